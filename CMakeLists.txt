@@ -1,0 +1,36 @@
+# barchan: CFD-DEM of subaqueous barchan dunes (LES of the water + Hertz-Mindlin DEM of the grains).
+# Layers: kernels/ (pure Kokkos) <- core/ (nouns and the time loop) <- drivers/ (thin mains).
+cmake_minimum_required(VERSION 3.20)
+project(barchan VERSION 0.1.0 DESCRIPTION "CFD-DEM of subaqueous barchan dunes" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(BARCHAN_ENABLE_MPI "Build with MPI (domain decomposition, parallel HDF5)" ON)
+option(BARCHAN_ENABLE_HDF5 "Build with HDF5 snapshot output" ON)
+option(BARCHAN_ENABLE_TESTS "Build the Catch2 test suite" ON)
+option(BARCHAN_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(BARCHAN_BOUNDS_CHECK "Kokkos View bounds checks in our code" OFF)
+option(BARCHAN_WARNINGS_AS_ERRORS "Treat warnings in our code as errors" OFF)
+set(BARCHAN_FFT "auto" CACHE STRING "FFT backend: auto (cuFFT with CUDA, else FFTW), fftw, cufft, none")
+set_property(CACHE BARCHAN_FFT PROPERTY STRINGS auto fftw cufft none)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(BarchanKokkos)
+include(BarchanWarnings)
+include(BarchanDependencies)
+
+add_subdirectory(kernels)
+add_subdirectory(core)
+add_subdirectory(drivers)
+add_subdirectory(perf)
+if(BARCHAN_ENABLE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

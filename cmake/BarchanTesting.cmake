@@ -1,0 +1,33 @@
+# ctest registration. One ctest entry per Catch2 tag group, labelled unit, scene, mpi or slow; MPI
+# entries run through mpiexec at each of the given rank counts (--oversubscribe, and
+# --allow-run-as-root when configured as root).
+
+set(BARCHAN_MPIEXEC_FLAGS "")
+if(BARCHAN_ENABLE_MPI)
+  find_program(BARCHAN_MPIEXEC NAMES mpiexec mpirun REQUIRED)
+  execute_process(COMMAND id -u OUTPUT_VARIABLE _uid OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND ${BARCHAN_MPIEXEC} --version OUTPUT_VARIABLE _mpi_version ERROR_QUIET)
+  if(_mpi_version MATCHES "Open MPI|OpenRTE")
+    list(APPEND BARCHAN_MPIEXEC_FLAGS --oversubscribe)
+    if(_uid STREQUAL "0")
+      list(APPEND BARCHAN_MPIEXEC_FLAGS --allow-run-as-root)
+    endif()
+  endif()
+endif()
+
+# barchan_catch_test(NAME n TARGET exe TAGS "[a][b]" LABELS l... [RANKS 1 2])
+function(barchan_catch_test)
+  cmake_parse_arguments(T "" "NAME;TARGET;TAGS" "LABELS;RANKS" ${ARGN})
+  if(NOT T_RANKS OR NOT BARCHAN_ENABLE_MPI)
+    add_test(NAME ${T_NAME} COMMAND $<TARGET_FILE:${T_TARGET}> "${T_TAGS}")
+    set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}")
+    return()
+  endif()
+  foreach(ranks IN LISTS T_RANKS)
+    add_test(NAME ${T_NAME}_np${ranks}
+             COMMAND ${BARCHAN_MPIEXEC} ${BARCHAN_MPIEXEC_FLAGS} -n ${ranks}
+                     $<TARGET_FILE:${T_TARGET}> "${T_TAGS}")
+    set_tests_properties(${T_NAME}_np${ranks} PROPERTIES LABELS "${T_LABELS};mpi"
+                                                         PROCESSORS ${ranks})
+  endforeach()
+endfunction()

@@ -1,0 +1,29 @@
+# barchan::core: the nouns and the loop (Scene, Simulation, I/O, logging, MPI helper, build info).
+configure_file(build_config.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_config.hpp @ONLY)
+add_custom_target(barchan_git_hash
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/generated/barchan_git_hash.hpp
+          -P ${PROJECT_SOURCE_DIR}/cmake/WriteGitHash.cmake
+  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/generated/barchan_git_hash.hpp
+  COMMENT "Recording the git hash")
+
+add_library(barchan_core
+  build_info.cpp
+  output_files.cpp
+  parallel.cpp
+  progress.cpp
+  run.cpp
+  run_log.cpp
+  scene.cpp
+  scene_schema.cpp
+  signals.cpp
+  simulation.cpp)
+add_library(barchan::core ALIAS barchan_core)
+add_dependencies(barchan_core barchan_git_hash)
+target_include_directories(barchan_core
+  PUBLIC ${PROJECT_SOURCE_DIR}
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(barchan_core
+  PUBLIC barchan::kernels nlohmann_json::nlohmann_json fmt::fmt-header-only
+  PRIVATE barchan_toml barchan_mpi barchan_hdf5 barchan_fft barchan_warnings)
+barchan_kokkos_sources(barchan_core)

@@ -1,0 +1,32 @@
+// The run directory and the files in it: preparing DIR (refusing to overwrite results), writing a
+// file atomically (temporary + rename, so a crash never leaves a torn file), and timeseries.csv.
+#pragma once
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace barchan {
+
+// Creates `dir` for a new run. An existing non-empty directory is refused unless `overwrite`, and
+// even then only when it holds an earlier barchan run (summary.json or log.txt): nothing else is
+// ever deleted. Throws InputError.
+void prepare_output_directory(const std::string& dir, bool overwrite);
+
+// Writes `content` to `path` through `path`.tmp and a rename. Throws RunError.
+void write_file_atomically(const std::string& path, const std::string& content);
+
+// timeseries.csv: a header of column names, then one row per call of `row`.
+class TimeSeriesWriter {
+ public:
+  void open(const std::string& path, std::vector<std::string> columns);
+  void row(const std::vector<double>& values);
+  void flush();  // at the end of a run and at checkpoints; throws RunError on a full disk
+  const std::vector<std::string>& columns() const { return columns_; }
+
+ private:
+  std::ofstream file_;
+  std::vector<std::string> columns_;
+};
+
+}  // namespace barchan

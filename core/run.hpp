@@ -1,0 +1,22 @@
+// `barchan run`: scene -> checked Simulation -> output directory -> the time loop -> summary.json.
+// Everything that can be checked is checked before the output directory is touched.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace barchan {
+
+struct RunOptions {
+  std::string scene_path;
+  std::optional<std::string> out_dir;  // default: out/<scene name>
+  std::vector<std::string> overrides;  // "section.key=value"
+  bool overwrite = false;
+};
+
+// Returns the process exit code: 0 ok, 1 run error, 128 + signal when interrupted. Input errors
+// (scene, options, output directory) are thrown as InputError before anything is written.
+int run_scene(const RunOptions& options);
+
+}  // namespace barchan

@@ -1,0 +1,24 @@
+// The run's log: each line goes to stdout and to DIR/log.txt, stamped with the wall time since the
+// run began. Only rank 0 writes. The progress line (progress.hpp) is separate: it never enters log.txt.
+#pragma once
+
+#include <chrono>
+#include <fstream>
+#include <string>
+
+namespace barchan {
+
+class RunLog {
+ public:
+  RunLog() = default;
+  void open(const std::string& path);  // throws RunError when the file cannot be created
+  void line(const std::string& text);
+  double elapsed_s() const;
+  bool is_open() const { return file_.is_open(); }
+
+ private:
+  std::ofstream file_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace barchan

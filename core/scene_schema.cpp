@@ -1,0 +1,241 @@
+// The declarations of every scene section and key (see scene_schema.hpp), with the helpers that
+// describe them to a user.
+#include "core/scene_schema.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <sstream>
+
+namespace barchan {
+
+namespace {
+
+constexpr double inf = std::numeric_limits<double>::infinity();
+
+Range positive() { return Range{0.0, inf, false, true}; }
+Range at_least(double lo) { return Range{lo, inf, true, true}; }
+
+KeySpec real_key(std::string section, std::string name, std::optional<double> def, Range range,
+                 std::string unit, std::string doc) {
+  KeySpec k{std::move(section), std::move(name), ValueType::real, std::nullopt, false,
+            range,              {},              std::move(unit),  std::move(doc)};
+  if (def) k.default_value = *def;
+  return k;
+}
+
+KeySpec integer_key(std::string section, std::string name, std::int64_t def, Range range,
+                    std::string unit, std::string doc) {
+  return KeySpec{std::move(section), std::move(name), ValueType::integer, SceneValue{def}, false,
+                 range,              {},              std::move(unit),     std::move(doc)};
+}
+
+KeySpec enabled_key(const std::string& section) {
+  return KeySpec{section,
+                 "enabled",
+                 ValueType::boolean,
+                 SceneValue{true},
+                 false,
+                 {},
+                 {},
+                 "",
+                 "construct this module (a section that is absent counts as enabled = false)"};
+}
+
+KeySpec path_key(std::string section, std::string name, std::string doc) {
+  return KeySpec{std::move(section), std::move(name), ValueType::path, std::nullopt, true, {}, {},
+                 "",                 std::move(doc)};
+}
+
+KeySpec choice_key(std::string section, std::string name, std::string def,
+                   std::vector<std::string> choices, std::string doc) {
+  return KeySpec{std::move(section),
+                 std::move(name),
+                 ValueType::choice,
+                 SceneValue{std::move(def)},
+                 false,
+                 {},
+                 std::move(choices),
+                 "",
+                 std::move(doc)};
+}
+
+SceneSchema build_schema() {
+  SceneSchema s;
+  s.sections = {
+      {"run", "length and stepping of the run", false, true},
+      {"domain", "the computational box (x streamwise, y wall-normal, z spanwise)", false, false},
+      {"fluid", "the water: LES of the half channel", true, false},
+      {"grains", "the sand: discrete elements with Hertz-Mindlin contacts", true, false},
+      {"coupling", "momentum exchange between water and grains", true, false},
+      {"output", "what the run writes and how often", false, false},
+  };
+
+  auto& k = s.keys;
+  // [run]
+  k.push_back(KeySpec{"run", "name", ValueType::string, std::nullopt, true, {}, {}, "",
+                      "scene name, used for the default output directory out/<name>/ "
+                      "(default: the scene file's name without .toml)"});
+  k.push_back(real_key("run", "end_time", std::nullopt, positive(), "s",
+                       "simulated time at which the run stops"));
+  k.push_back(real_key("run", "dt", std::nullopt, Range{0.0, 1.0, false, true}, "s",
+                       "time step of the outer loop (the fluid step in coupled scenes)"));
+  k.push_back(integer_key("run", "max_steps", 0, at_least(0), "",
+                          "stop after this many steps even before end_time (0: no limit)"));
+  k.push_back(real_key("run", "progress_interval", 10.0, positive(), "s (wall)",
+                       "wall time between progress lines when the output is not a terminal"));
+
+  // [domain] -- the paper's half channel by default (PHYSICS.md section 1)
+  k.push_back(real_key("domain", "lx", 0.4, positive(), "m", "streamwise length Lx"));
+  k.push_back(real_key("domain", "ly", 0.025, positive(), "m",
+                       "wall-normal height (the half-channel height delta)"));
+  k.push_back(real_key("domain", "lz", 0.1, positive(), "m", "spanwise width Lz"));
+
+  // [fluid]
+  k.push_back(enabled_key("fluid"));
+  k.push_back(real_key("fluid", "density", 1000.0, positive(), "kg/m^3", "fluid density rho_f"));
+  k.push_back(real_key("fluid", "viscosity", 1.0e-6, positive(), "m^2/s",
+                       "kinematic viscosity nu"));
+  k.push_back(path_key("fluid", "initial_field",
+                       "stored field to start from (relative to the scene file); "
+                       "absent: laminar profile plus perturbations"));
+
+  // [grains]
+  k.push_back(enabled_key("grains"));
+  k.push_back(real_key("grains", "density", 2500.0, positive(), "kg/m^3",
+                       "grain density rho_p (glass)"));
+  k.push_back(real_key("grains", "diameter_mean", 0.2e-3, positive(), "m",
+                       "mean of the Gaussian grain-diameter distribution"));
+  k.push_back(real_key("grains", "diameter_sd", 0.025e-3, at_least(0.0), "m",
+                       "standard deviation of the grain-diameter distribution"));
+  k.push_back(real_key("grains", "diameter_min", 0.15e-3, positive(), "m",
+                       "smallest diameter (the Gaussian is truncated here)"));
+  k.push_back(real_key("grains", "diameter_max", 0.25e-3, positive(), "m",
+                       "largest diameter (the Gaussian is truncated here)"));
+  k.push_back(path_key("grains", "initial_state",
+                       "settled grains to start from (relative to the scene file)"));
+
+  // [coupling]
+  k.push_back(enabled_key("coupling"));
+  k.push_back(choice_key("coupling", "formulation", "paper", {"paper", "volume_averaged"},
+                         "paper: div u = 0 with a momentum source; volume_averaged: CFDEM model A"));
+  k.push_back(choice_key("coupling", "drag", "di_felice", {"di_felice", "schiller_naumann"},
+                         "drag law on each grain"));
+
+  // [output]
+  k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",
+                          "write a row of timeseries.csv every this many steps"));
+  return s;
+}
+
+}  // namespace
+
+bool Range::contains(double x) const {
+  if (std::isnan(x)) return false;
+  const bool above = min_inclusive ? x >= min : x > min;
+  const bool below = max_inclusive ? x <= max : x < max;
+  return above && below;
+}
+
+std::string Range::describe() const {
+  const bool has_min = std::isfinite(min), has_max = std::isfinite(max);
+  if (has_min && has_max)
+    return fmt::format("{}{:g}, {:g}{}", min_inclusive ? "[" : "(", min, max,
+                       max_inclusive ? "]" : ")");
+  if (has_min) return fmt::format("{} {:g}", min_inclusive ? ">=" : ">", min);
+  if (has_max) return fmt::format("{} {:g}", max_inclusive ? "<=" : "<", max);
+  return "any";
+}
+
+const SectionSpec* SceneSchema::find_section(const std::string& name) const {
+  for (const auto& s : sections)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+const KeySpec* SceneSchema::find_key(const std::string& section, const std::string& name) const {
+  for (const auto& k : keys)
+    if (k.section == section && k.name == name) return &k;
+  return nullptr;
+}
+
+std::vector<const KeySpec*> SceneSchema::keys_of(const std::string& section) const {
+  std::vector<const KeySpec*> out;
+  for (const auto& k : keys)
+    if (k.section == section) out.push_back(&k);
+  return out;
+}
+
+const SceneSchema& scene_schema() {
+  static const SceneSchema schema = build_schema();
+  return schema;
+}
+
+std::string type_name(ValueType type) {
+  switch (type) {
+    case ValueType::boolean: return "boolean";
+    case ValueType::integer: return "integer";
+    case ValueType::real: return "real";
+    case ValueType::string: return "string";
+    case ValueType::choice: return "choice";
+    case ValueType::path: return "path";
+  }
+  return "?";
+}
+
+std::string format_value(const SceneValue& value) {
+  struct Formatter {
+    std::string operator()(bool b) const { return b ? "true" : "false"; }
+    std::string operator()(std::int64_t i) const { return std::to_string(i); }
+    std::string operator()(double d) const {
+      // shortest form that reads back as the same double, always with a '.' or exponent
+      std::string text = fmt::format("{}", d);
+      if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
+      return text;
+    }
+    std::string operator()(const std::string& s) const {
+      std::string quoted = "\"";
+      for (const char c : s) {
+        if (c == '"' || c == '\\') quoted += '\\';
+        quoted += c;
+      }
+      return quoted + "\"";
+    }
+  };
+  return std::visit(Formatter{}, value);
+}
+
+std::string schema_reference_markdown(const SceneSchema& schema) {
+  std::ostringstream out;
+  out << "# Scene parameters\n\n"
+      << "Every key a scene file (TOML) may hold. Generated by `barchan params`; a key not listed\n"
+      << "here is an error. A key without a default is required when its section is present.\n"
+      << "Override any key on the command line with `--set section.key=value`.\n";
+  for (const auto& section : schema.sections) {
+    out << "\n## [" << section.name << "]\n\n" << section.doc << ".";
+    if (section.is_module)
+      out << " A module: constructed only when the section is present and `enabled` is true.";
+    else if (section.required)
+      out << " Required.";
+    out << "\n\n| key | type | default | allowed | unit | meaning |\n"
+        << "| --- | --- | --- | --- | --- | --- |\n";
+    for (const KeySpec* key : schema.keys_of(section.name)) {
+      std::string allowed;
+      if (key->type == ValueType::choice) {
+        for (const auto& c : key->choices) allowed += (allowed.empty() ? "" : ", ") + c;
+      } else if (key->type == ValueType::integer || key->type == ValueType::real) {
+        allowed = key->range.describe();
+      } else if (key->type == ValueType::path) {
+        allowed = "existing file";
+      }
+      const std::string def = key->default_value ? format_value(*key->default_value)
+                              : key->optional    ? "(none)"
+                                                 : "**required**";
+      out << "| `" << key->name << "` | " << type_name(key->type) << " | " << def << " | "
+          << allowed << " | " << key->unit << " | " << key->doc << " |\n";
+    }
+  }
+  return out.str();
+}
+
+}  // namespace barchan

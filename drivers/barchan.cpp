@@ -1,0 +1,98 @@
+// barchan: the command-line driver. Parses the CLI of DESIGN.md, starts MPI and Kokkos, and hands
+// over to core/: run, resume, info, params. Exit 0 on success, 2 on bad input, 1 when a run fails.
+#include "core/build_info.hpp"
+#include "core/errors.hpp"
+#include "core/kokkos_compat.hpp"
+#include "core/parallel.hpp"
+#include "core/run.hpp"
+#include "core/scene_schema.hpp"
+
+#include <CLI/CLI.hpp>
+#include <Kokkos_Core.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <iostream>
+
+namespace {
+
+void error_line(const std::string& message) {
+  if (barchan::parallel::is_root()) std::fprintf(stderr, "barchan: error: %s\n", message.c_str());
+}
+
+void print_info(bool as_json) {
+  if (!barchan::parallel::is_root()) return;
+  if (as_json) {
+    std::cout << barchan::build_info_json().dump(2) << "\n";
+    return;
+  }
+  for (const auto& [label, value] : barchan::build_info())
+    std::cout << label << ":" << std::string(18 - std::min<std::size_t>(17, label.size()), ' ')
+              << value << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  barchan::parallel::MpiSession mpi(argc, argv);
+  // Kokkos first: it takes its own --kokkos-* options out of argv before we parse the rest.
+  Kokkos::ScopeGuard kokkos(argc, argv);
+
+  CLI::App app{"barchan: CFD-DEM simulation of subaqueous barchan dunes, grain by grain"};
+  app.set_version_flag("--version", barchan::version_string());
+  app.require_subcommand(1);
+
+  barchan::RunOptions run_options;
+  std::string out_dir;
+  auto* run = app.add_subcommand("run", "run a scene");
+  run->add_option("scene", run_options.scene_path, "scene file (TOML)")->required();
+  run->add_option("--out", out_dir, "output directory (default: out/<scene name>)");
+  run->add_option("--set", run_options.overrides, "override a scene key: section.key=value")
+      ->take_all();
+  run->add_flag("--overwrite", run_options.overwrite,
+                "replace an earlier run's output directory");
+
+  std::string checkpoint;
+  auto* resume = app.add_subcommand("resume", "continue a run from a checkpoint");
+  resume->add_option("checkpoint", checkpoint, "checkpoint file")->required();
+  resume->add_option("--out", out_dir, "output directory");
+
+  bool info_json = false;
+  auto* info = app.add_subcommand("info", "what this binary was built with");
+  info->add_flag("--json", info_json, "print as JSON");
+
+  app.add_subcommand("params", "print every scene key with its type, default, range and doc");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version are "errors" with exit code 0 in CLI11.
+    return barchan::parallel::is_root() ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
+  }
+
+  if (app.got_subcommand("params")) {
+    if (barchan::parallel::is_root())
+      std::cout << barchan::schema_reference_markdown(barchan::scene_schema());
+    return 0;
+  }
+  if (app.got_subcommand("resume")) {
+    error_line("checkpoints are not supported yet: 'barchan resume " + checkpoint +
+               "' cannot continue a run");
+    return barchan::exit_input_error;
+  }
+
+  if (app.got_subcommand("info")) {
+    print_info(info_json);
+    return 0;
+  }
+  if (!out_dir.empty()) run_options.out_dir = out_dir;
+  try {
+    return barchan::run_scene(run_options);
+  } catch (const barchan::InputError& e) {
+    error_line(e.what());
+    return barchan::exit_input_error;
+  } catch (const std::exception& e) {
+    error_line(e.what());
+    return barchan::exit_run_error;
+  }
+}

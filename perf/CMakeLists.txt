@@ -1,0 +1,4 @@
+# Benchmarks: one executable per benchmark, run through scripts/bench NAME.
+add_executable(bench_stream stream.cpp)
+target_link_libraries(bench_stream PRIVATE barchan::core CLI11::CLI11 barchan_warnings)
+barchan_kokkos_sources(bench_stream)

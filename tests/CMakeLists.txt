@@ -1,0 +1,34 @@
+# The test suite: Catch2 v2 unit tests (custom main: MPI + Kokkos once) and command-line tests that
+# run the built executables. Labels: unit, scene, mpi, slow.
+find_package(Catch2 2.13 REQUIRED)
+include(BarchanTesting)
+
+add_executable(barchan_unit_tests main.cpp test_kokkos.cpp test_parallel.cpp test_scene.cpp)
+target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2
+                                                 barchan_warnings)
+barchan_kokkos_sources(barchan_unit_tests)
+
+set(BARCHAN_TEST_SCRATCH ${CMAKE_BINARY_DIR}/test_scratch)
+add_executable(barchan_cli_tests cli_main.cpp test_cli.cpp)
+target_link_libraries(barchan_cli_tests PRIVATE nlohmann_json::nlohmann_json Catch2::Catch2
+                                                barchan_warnings)
+target_compile_definitions(barchan_cli_tests PRIVATE
+  BARCHAN_EXE="$<TARGET_FILE:barchan>"
+  BARCHAN_BENCH_STREAM="$<TARGET_FILE:bench_stream>"
+  BARCHAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BARCHAN_TEST_SCRATCH="${BARCHAN_TEST_SCRATCH}")
+add_dependencies(barchan_cli_tests barchan bench_stream)
+
+barchan_catch_test(NAME unit_kokkos TARGET barchan_unit_tests TAGS "[kokkos]" LABELS unit)
+barchan_catch_test(NAME unit_scene TARGET barchan_unit_tests TAGS "[scene]" LABELS unit scene)
+barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
+                   RANKS 1 2)
+barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)
+
+# scripts/bench itself: builds nothing here (BARCHAN_BENCH_NO_BUILD), must end on the JSON line.
+add_test(NAME bench_script_stream
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench stream --size 100000 --repeats 3)
+set_tests_properties(bench_script_stream PROPERTIES
+  LABELS unit
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR}"
+  PASS_REGULAR_EXPRESSION "\\{\"bench\":\"stream\",\"gb_per_s\":[0-9]")

@@ -1,0 +1,215 @@
+// The driver as a user meets it: exit codes, one-line errors naming file:line and the key, nothing
+// written on bad input, refuse-to-overwrite, --set, `info`, `params`, and the benchmark's JSON line.
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+
+namespace fs = std::filesystem;
+using Catch::Matchers::Contains;
+
+namespace {
+
+struct Result {
+  int exit_code;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A scratch directory per test case, under the build tree.
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::path(BARCHAN_TEST_SCRATCH) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+Result run(const std::string& args, const fs::path& cwd) {
+  const fs::path out = cwd / ".stdout", err = cwd / ".stderr";
+  const std::string command = "cd '" + cwd.string() + "' && " + args + " >'" + out.string() +
+                              "' 2>'" + err.string() + "' </dev/null";
+  const int status = std::system(command.c_str());
+  Result r{WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), slurp(out), slurp(err)};
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+std::string barchan() { return std::string("'") + BARCHAN_EXE + "'"; }
+
+void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+const char* tiny_scene = "[run]\nend_time = 1e-3\ndt = 1e-4\n";
+
+std::size_t count_lines(const std::string& s) {
+  std::size_t n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("a misspelt key exits 2 with one line naming file:line and the key, writing nothing",
+          "[cli]") {
+  const auto dir = scratch("misspelt");
+  write(dir / "bad.toml", std::string(tiny_scene) + "[output]\ntimeseries_evry = 3\n");
+  const Result r = run(barchan() + " run bad.toml", dir);
+  CHECK(r.exit_code == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK_THAT(r.err, Contains("bad.toml:5:"));
+  CHECK_THAT(r.err, Contains("unknown key 'output.timeseries_evry'"));
+  CHECK_THAT(r.err, Contains("did you mean 'output.timeseries_every'?"));
+  CHECK_FALSE(fs::exists(dir / "out"));
+}
+
+TEST_CASE("every scene error kind exits 2 and writes nothing", "[cli]") {
+  const auto dir = scratch("error_kinds");
+  struct Case {
+    const char* text;
+    const char* expect;
+  };
+  const Case cases[] = {
+      {"[run]\nend_time = \"x\"\ndt = 1e-4\n", "scene.toml:2: run.end_time: expected a real"},
+      {"[run]\nend_time = 1e-3\ndt = 7\n", "scene.toml:3: run.dt: 7 is out of range"},
+      {"[run]\nend_time = 1e-3\n", "scene.toml:1: missing required key 'run.dt'"},
+      {"[run]\nend_time = 1e-3\ndt = 1e-4\n[grains]\nenabled = false\ninitial_state = \"no.h5\"\n",
+       "scene.toml:6: grains.initial_state: file '"},
+      {"[run]\nend_time = 1e-3\ndt = 1e-4 1\n", "scene.toml:3:"},
+  };
+  for (const auto& c : cases) {
+    write(dir / "scene.toml", c.text);
+    const Result r = run(barchan() + " run scene.toml", dir);
+    INFO(c.text);
+    CHECK(r.exit_code == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK_THAT(r.err, Contains(c.expect));
+    CHECK_FALSE(fs::exists(dir / "out"));
+  }
+  const Result missing = run(barchan() + " run nosuch.toml", dir);
+  CHECK(missing.exit_code == 2);
+  CHECK_THAT(missing.err, Contains("scene file 'nosuch.toml' does not exist"));
+}
+
+TEST_CASE("a run writes log.txt, summary.json, timeseries.csv and the resolved scene", "[cli]") {
+  const auto dir = scratch("run_ok");
+  write(dir / "tiny.toml", tiny_scene);
+  const Result r = run(barchan() + " run tiny.toml", dir);
+  REQUIRE(r.exit_code == 0);
+  const fs::path out = dir / "out" / "tiny";
+  const auto summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  CHECK(summary["status"] == "ok");
+  CHECK(summary["steps"] == 10);
+  CHECK(summary["sim_time"].get<double>() == Approx(1e-3).epsilon(1e-12));
+  CHECK(summary["wall_s"].get<double>() > 0);
+  CHECK(summary["phases"].contains("step"));
+  CHECK(summary["phases"]["step"]["calls"] == 10);
+  CHECK(fs::exists(out / "log.txt"));
+  CHECK(count_lines(slurp(out / "timeseries.csv")) == 11);  // header + 10 steps
+  CHECK_THAT(slurp(out / "scene.toml"), Contains("dt = 0.0001"));
+}
+
+TEST_CASE("--set overrides a key and is checked, naming the option", "[cli]") {
+  const auto dir = scratch("overrides");
+  write(dir / "tiny.toml", tiny_scene);
+  const Result ok = run(barchan() + " run tiny.toml --out o --set run.dt=5e-4", dir);
+  REQUIRE(ok.exit_code == 0);
+  CHECK(nlohmann::json::parse(slurp(dir / "o" / "summary.json"))["steps"] == 2);
+  const Result bad = run(barchan() + " run tiny.toml --out p --set run.dtt=5e-4", dir);
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Contains("--set run.dtt=5e-4: unknown key 'run.dtt'"));
+  CHECK_FALSE(fs::exists(dir / "p"));
+}
+
+TEST_CASE("an existing output directory is refused unless --overwrite", "[cli]") {
+  const auto dir = scratch("overwrite");
+  write(dir / "tiny.toml", tiny_scene);
+  REQUIRE(run(barchan() + " run tiny.toml --out o", dir).exit_code == 0);
+  const auto first = slurp(dir / "o" / "summary.json");
+  const Result refused = run(barchan() + " run tiny.toml --out o", dir);
+  CHECK(refused.exit_code == 2);
+  CHECK_THAT(refused.err, Contains("exists and is not empty"));
+  CHECK(slurp(dir / "o" / "summary.json") == first);
+  CHECK(run(barchan() + " run tiny.toml --out o --overwrite", dir).exit_code == 0);
+
+  // A non-empty directory that is not a barchan run is never deleted.
+  fs::create_directories(dir / "precious");
+  write(dir / "precious" / "thesis.tex", "do not lose");
+  const Result kept = run(barchan() + " run tiny.toml --out precious --overwrite", dir);
+  CHECK(kept.exit_code == 2);
+  CHECK(slurp(dir / "precious" / "thesis.tex") == "do not lose");
+}
+
+TEST_CASE("a module this build lacks is refused before anything is written", "[cli]") {
+  const auto dir = scratch("module");
+  write(dir / "fluid.toml", std::string(tiny_scene) + "[fluid]\nviscosity = 1e-6\n");
+  const Result r = run(barchan() + " run fluid.toml", dir);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("fluid.toml:4:"));
+  CHECK_THAT(r.err, Contains("[fluid] is enabled"));
+  CHECK_FALSE(fs::exists(dir / "out"));
+}
+
+TEST_CASE("SIGTERM ends a run cleanly with status interrupted", "[cli]") {
+  const auto dir = scratch("interrupt");
+  // Enough steps to outlast the signal's arrival by far (ended by the signal, not by end_time).
+  write(dir / "long.toml", "[run]\nend_time = 1e6\ndt = 1e-3\n[output]\ntimeseries_every = 100000\n");
+  const Result r = run("( " + barchan() + " run long.toml & pid=$!; sleep 1; kill -TERM $pid; wait $pid )", dir);
+  CHECK(r.exit_code == 128 + 15);
+  const auto summary = nlohmann::json::parse(slurp(dir / "out" / "long" / "summary.json"));
+  CHECK(summary["status"] == "interrupted");
+  CHECK(summary["steps"].get<long long>() > 0);
+  CHECK(summary["sim_time"].get<double>() < 1e6);
+}
+
+TEST_CASE("info names the version, Kokkos and its backend, precision, MPI, FFT and HDF5", "[cli]") {
+  const auto dir = scratch("info");
+  const Result r = run(barchan() + " info --json", dir);
+  REQUIRE(r.exit_code == 0);
+  const auto info = nlohmann::json::parse(r.out);
+  for (const char* key : {"version", "git", "build type", "kokkos", "kokkos backends",
+                          "execution space", "precision", "mpi", "fft", "hdf5"})
+    CHECK(info.contains(key));
+  CHECK_THAT(info["kokkos backends"].get<std::string>(), Contains("Serial") || Contains("OpenMP") || Contains("Cuda"));
+  CHECK(info["precision"] == "double");
+  const Result text = run(barchan() + " info", dir);
+  CHECK_THAT(text.out, Contains("execution space:"));
+  CHECK(run(barchan() + " --version", dir).out.find("barchan") != std::string::npos);
+}
+
+TEST_CASE("params prints the schema, and docs/params.md is that output", "[cli]") {
+  const auto dir = scratch("params");
+  const Result r = run(barchan() + " params", dir);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.out, Contains("## [run]"));
+  CHECK_THAT(r.out, Contains("`end_time`"));
+  CHECK(r.out == slurp(fs::path(BARCHAN_SOURCE_DIR) / "docs" / "params.md"));
+}
+
+TEST_CASE("resume says checkpoints are not supported yet and fails", "[cli]") {
+  const auto dir = scratch("resume");
+  const Result r = run(barchan() + " resume x.chk", dir);
+  CHECK(r.exit_code == 2);
+  CHECK_THAT(r.err, Contains("checkpoints are not supported yet"));
+}
+
+TEST_CASE("the stream benchmark prints a JSON line with its bandwidth last", "[cli][bench]") {
+  const auto dir = scratch("bench");
+  const Result r = run(std::string("'") + BARCHAN_BENCH_STREAM + "' --size 100000 --repeats 3", dir);
+  REQUIRE(r.exit_code == 0);
+  const auto last_line = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+  const auto result = nlohmann::json::parse(last_line);
+  CHECK(result["bench"] == "stream");
+  CHECK(result["gb_per_s"].get<double>() > 0);
+  CHECK(result["entries"] == 100000);
+}
