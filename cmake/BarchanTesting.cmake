@@ -15,12 +15,16 @@ if(BARCHAN_ENABLE_MPI)
   endif()
 endif()
 
+# Kokkos' OpenMP backend asks for OMP_PROC_BIND=false in unit tests (threads share 2 cores with ctest -j).
+set(BARCHAN_TEST_ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2")
+
 # barchan_catch_test(NAME n TARGET exe TAGS "[a][b]" LABELS l... [RANKS 1 2])
 function(barchan_catch_test)
   cmake_parse_arguments(T "" "NAME;TARGET;TAGS" "LABELS;RANKS" ${ARGN})
   if(NOT T_RANKS OR NOT BARCHAN_ENABLE_MPI)
     add_test(NAME ${T_NAME} COMMAND $<TARGET_FILE:${T_TARGET}> "${T_TAGS}")
-    set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}")
+    set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}"
+                                              ENVIRONMENT "${BARCHAN_TEST_ENVIRONMENT}")
     return()
   endif()
   foreach(ranks IN LISTS T_RANKS)
@@ -28,6 +32,7 @@ function(barchan_catch_test)
              COMMAND ${BARCHAN_MPIEXEC} ${BARCHAN_MPIEXEC_FLAGS} -n ${ranks}
                      $<TARGET_FILE:${T_TARGET}> "${T_TAGS}")
     set_tests_properties(${T_NAME}_np${ranks} PROPERTIES LABELS "${T_LABELS};mpi"
-                                                         PROCESSORS ${ranks})
+                                                         PROCESSORS ${ranks}
+                                                         ENVIRONMENT "${BARCHAN_TEST_ENVIRONMENT}")
   endforeach()
 endfunction()

@@ -45,8 +45,7 @@ nlohmann::ordered_json rate(long long items, long long steps, double seconds) {
 
 }  // namespace
 
-int run_scene(const RunOptions& options) {
-  const Scene scene = Scene::load(options.scene_path, options.overrides);
+int run_scene(const Scene& scene, const RunOptions& options) {
   Simulation simulation(scene);
   const std::string dir = options.out_dir.value_or((fs::path("out") / scene.name()).string());
   prepare_on_root(dir, options.overwrite);

@@ -8,6 +8,8 @@
 
 namespace barchan {
 
+class Scene;
+
 struct RunOptions {
   std::string scene_path;
   std::optional<std::string> out_dir;  // default: out/<scene name>
@@ -15,8 +17,9 @@ struct RunOptions {
   bool overwrite = false;
 };
 
-// Returns the process exit code: 0 ok, 1 run error, 128 + signal when interrupted. Input errors
-// (scene, options, output directory) are thrown as InputError before anything is written.
-int run_scene(const RunOptions& options);
+// Runs `scene` (loaded from options.scene_path with options.overrides). Returns the process exit
+// code: 0 ok, 1 run error, 128 + signal when interrupted. Input errors (a module that cannot be
+// built, the output directory) are thrown as InputError before anything is written.
+int run_scene(const Scene& scene, const RunOptions& options);
 
 }  // namespace barchan

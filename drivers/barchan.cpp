@@ -5,6 +5,7 @@
 #include "core/kokkos_compat.hpp"
 #include "core/parallel.hpp"
 #include "core/run.hpp"
+#include "core/scene.hpp"
 #include "core/scene_schema.hpp"
 
 #include <CLI/CLI.hpp>
@@ -13,6 +14,8 @@
 
 #include <cstdio>
 #include <iostream>
+#include <optional>
+#include <vector>
 
 namespace {
 
@@ -33,14 +36,28 @@ void print_info(bool as_json) {
 
 }  // namespace
 
+// Kokkos' own options (--kokkos-...) go to Kokkos, everything else to our parser.
+struct SplitArguments {
+  std::vector<char*> ours, kokkos;
+};
+
+SplitArguments split_arguments(int argc, char** argv) {
+  SplitArguments split;
+  split.ours.push_back(argv[0]);
+  split.kokkos.push_back(argv[0]);
+  for (int i = 1; i < argc; ++i)
+    (std::string(argv[i]).rfind("--kokkos-", 0) == 0 ? split.kokkos : split.ours).push_back(argv[i]);
+  return split;
+}
+
 int main(int argc, char** argv) {
   barchan::parallel::MpiSession mpi(argc, argv);
-  // Kokkos first: it takes its own --kokkos-* options out of argv before we parse the rest.
-  Kokkos::ScopeGuard kokkos(argc, argv);
+  SplitArguments arguments = split_arguments(argc, argv);
 
   CLI::App app{"barchan: CFD-DEM simulation of subaqueous barchan dunes, grain by grain"};
   app.set_version_flag("--version", barchan::version_string());
   app.require_subcommand(1);
+  app.footer("Kokkos options (--kokkos-num-threads=N, --kokkos-device-id=N, ...) pass through.");
 
   barchan::RunOptions run_options;
   std::string out_dir;
@@ -64,7 +81,7 @@ int main(int argc, char** argv) {
   app.add_subcommand("params", "print every scene key with its type, default, range and doc");
 
   try {
-    app.parse(argc, argv);
+    app.parse(static_cast<int>(arguments.ours.size()), arguments.ours.data());
   } catch (const CLI::ParseError& e) {
     // --help and --version are "errors" with exit code 0 in CLI11.
     return barchan::parallel::is_root() ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 2);
@@ -81,13 +98,27 @@ int main(int argc, char** argv) {
     return barchan::exit_input_error;
   }
 
+  // A scene is checked before anything starts, Kokkos included.
+  std::optional<barchan::Scene> scene;
+  if (app.got_subcommand("run")) {
+    try {
+      scene = barchan::Scene::load(run_options.scene_path, run_options.overrides);
+    } catch (const barchan::InputError& e) {
+      error_line(e.what());
+      return barchan::exit_input_error;
+    }
+  }
+
+  int kokkos_argc = static_cast<int>(arguments.kokkos.size());
+  char** kokkos_argv = arguments.kokkos.data();
+  Kokkos::ScopeGuard kokkos(kokkos_argc, kokkos_argv);
   if (app.got_subcommand("info")) {
     print_info(info_json);
     return 0;
   }
   if (!out_dir.empty()) run_options.out_dir = out_dir;
   try {
-    return barchan::run_scene(run_options);
+    return barchan::run_scene(*scene, run_options);
   } catch (const barchan::InputError& e) {
     error_line(e.what());
     return barchan::exit_input_error;

@@ -30,5 +30,5 @@ add_test(NAME bench_script_stream
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench stream --size 100000 --repeats 3)
 set_tests_properties(bench_script_stream PROPERTIES
   LABELS unit
-  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR}"
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\":\"stream\",\"gb_per_s\":[0-9]")
