@@ -1,4 +1,7 @@
 # barchan::core: the nouns and the loop (Scene, Simulation, I/O, logging, MPI helper, build info).
+# The sources that need no Kokkos (scene parsing, files, logging, MPI) form barchan_core_host and are
+# always compiled by the host compiler: under CUDA only the Kokkos sources go through nvcc, which
+# cannot compile toml++.
 configure_file(build_config.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/build_config.hpp @ONLY)
 add_custom_target(barchan_git_hash
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
@@ -7,16 +10,22 @@ add_custom_target(barchan_git_hash
   BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/generated/barchan_git_hash.hpp
   COMMENT "Recording the git hash")
 
-add_library(barchan_core
-  build_info.cpp
+add_library(barchan_core_host
   output_files.cpp
   parallel.cpp
   progress.cpp
-  run.cpp
   run_log.cpp
   scene.cpp
   scene_schema.cpp
-  signals.cpp
+  signals.cpp)
+target_include_directories(barchan_core_host PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(barchan_core_host
+  PUBLIC nlohmann_json::nlohmann_json fmt::fmt-header-only
+  PRIVATE barchan_toml barchan_mpi barchan_warnings)
+
+add_library(barchan_core
+  build_info.cpp
+  run.cpp
   simulation.cpp)
 add_library(barchan::core ALIAS barchan_core)
 add_dependencies(barchan_core barchan_git_hash)
@@ -24,6 +33,6 @@ target_include_directories(barchan_core
   PUBLIC ${PROJECT_SOURCE_DIR}
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(barchan_core
-  PUBLIC barchan::kernels nlohmann_json::nlohmann_json fmt::fmt-header-only
-  PRIVATE barchan_toml barchan_mpi barchan_hdf5 barchan_fft barchan_warnings)
+  PUBLIC barchan_core_host barchan::kernels
+  PRIVATE barchan_mpi barchan_hdf5 barchan_fft barchan_warnings)
 barchan_kokkos_sources(barchan_core)

@@ -58,11 +58,10 @@ std::string version_string() {
 }
 
 std::vector<std::pair<std::string, std::string>> build_info() {
-  const std::string mpi =
-      parallel::mpi_enabled()
-          ? fmt::format("{}, {} rank{}", parallel::mpi_library(), parallel::size(),
-                        parallel::size() == 1 ? "" : "s")
-          : "none (built with BARCHAN_ENABLE_MPI=OFF)";
+  const std::string mpi = parallel::mpi_enabled()
+                              ? fmt::format("{}, {} rank{}", parallel::mpi_library(),
+                                            parallel::size(), parallel::size() == 1 ? "" : "s")
+                              : "none (built with BARCHAN_ENABLE_MPI=OFF)";
   return {
       {"version", BARCHAN_VERSION},
       {"git", BARCHAN_GIT_HASH},
@@ -70,8 +69,8 @@ std::vector<std::pair<std::string, std::string>> build_info() {
       {"compiler", BARCHAN_CXX_COMPILER},
       {"kokkos", compat::kokkos_version_string()},
       {"kokkos backends", join(compat::enabled_backends())},
-      {"execution space", fmt::format("{} (concurrency {})", ExecSpace::name(),
-                                      ExecSpace().concurrency())},
+      {"execution space",
+       fmt::format("{} (concurrency {})", ExecSpace::name(), ExecSpace().concurrency())},
       {"precision", precision_name},
       {"mpi", mpi},
       {"fft", fmt::format("{}: {}", BARCHAN_FFT_BACKEND, fft_description())},

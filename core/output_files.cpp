@@ -55,12 +55,13 @@ void write_file_atomically(const std::string& path, const std::string& content) 
     out << content;
     out.flush();
     if (!out)
-      throw RunError(fmt::format("cannot write '{}' (disk full or directory not writable?)",
-                                 temporary));
+      throw RunError(
+          fmt::format("cannot write '{}' (disk full or directory not writable?)", temporary));
   }
   std::error_code ec;
   fs::rename(temporary, path, ec);
-  if (ec) throw RunError(fmt::format("cannot rename '{}' to '{}': {}", temporary, path, ec.message()));
+  if (ec)
+    throw RunError(fmt::format("cannot rename '{}' to '{}': {}", temporary, path, ec.message()));
 }
 
 void TimeSeriesWriter::open(const std::string& path, std::vector<std::string> columns) {
@@ -75,7 +76,8 @@ void TimeSeriesWriter::row(const std::vector<double>& values) {
   if (!file_.is_open()) return;
   if (values.size() != columns_.size())
     throw std::logic_error("timeseries row has a different number of values than columns");
-  for (std::size_t i = 0; i < values.size(); ++i) file_ << (i ? "," : "") << fmt::format("{}", values[i]);
+  for (std::size_t i = 0; i < values.size(); ++i)
+    file_ << (i ? "," : "") << fmt::format("{}", values[i]);
   file_ << '\n';
   if (!file_) throw RunError("cannot write timeseries.csv (disk full?)");
 }

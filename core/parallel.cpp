@@ -42,7 +42,9 @@ int size() {
   return s;
 }
 
-bool mpi_enabled() { return true; }
+bool mpi_enabled() {
+  return true;
+}
 
 std::string mpi_library() {
   char text[MPI_MAX_LIBRARY_VERSION_STRING];
@@ -81,17 +83,35 @@ bool any(bool local) {
 
 MpiSession::MpiSession(int&, char**&) {}
 MpiSession::~MpiSession() = default;
-int rank() { return 0; }
-int size() { return 1; }
-bool mpi_enabled() { return false; }
-std::string mpi_library() { return "none"; }
-double sum(double local) { return local; }
-double max(double local) { return local; }
-long long sum(long long local) { return local; }
-bool any(bool local) { return local; }
+int rank() {
+  return 0;
+}
+int size() {
+  return 1;
+}
+bool mpi_enabled() {
+  return false;
+}
+std::string mpi_library() {
+  return "none";
+}
+double sum(double local) {
+  return local;
+}
+double max(double local) {
+  return local;
+}
+long long sum(long long local) {
+  return local;
+}
+bool any(bool local) {
+  return local;
+}
 
 #endif
 
-bool is_root() { return rank() == 0; }
+bool is_root() {
+  return rank() == 0;
+}
 
 }  // namespace barchan::parallel

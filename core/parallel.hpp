@@ -18,8 +18,8 @@ class MpiSession {
 int rank();
 int size();
 bool is_root();
-bool mpi_enabled();           // built with MPI
-std::string mpi_library();    // first line of MPI_Get_library_version, or "none"
+bool mpi_enabled();         // built with MPI
+std::string mpi_library();  // first line of MPI_Get_library_version, or "none"
 
 double sum(double local);
 double max(double local);

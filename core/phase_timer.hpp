@@ -1,5 +1,5 @@
-// Wall-clock time per named phase of the loop (DEM, fluid, projection, output, ...), accumulated over
-// a run for summary.json's timing table. A phase fences Kokkos when it ends, so asynchronous
+// Wall-clock time per named phase of the loop (DEM, fluid, projection, output, ...), accumulated
+// over a run for summary.json's timing table. A phase fences Kokkos when it ends, so asynchronous
 // backends (CUDA) are charged to the phase that launched the work.
 #pragma once
 

@@ -64,8 +64,7 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     for (const auto& [label, value] : build_info()) log.line(fmt::format("  {}: {}", label, value));
     if (parallel::is_root()) {
       write_file_atomically((fs::path(dir) / "scene.toml").string(), scene.resolved_toml());
-      timeseries.open((fs::path(dir) / "timeseries.csv").string(),
-                      simulation.timeseries_columns());
+      timeseries.open((fs::path(dir) / "timeseries.csv").string(), simulation.timeseries_columns());
     }
     const long long every = scene.integer("output.timeseries_every");
     Progress progress(simulation.end_time(), scene.real("run.progress_interval"), log);

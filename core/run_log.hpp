@@ -1,5 +1,6 @@
 // The run's log: each line goes to stdout and to DIR/log.txt, stamped with the wall time since the
-// run began. Only rank 0 writes. The progress line (progress.hpp) is separate: it never enters log.txt.
+// run began. Only rank 0 writes. The progress line (progress.hpp) is separate: it never enters
+// log.txt.
 #pragma once
 
 #include <chrono>

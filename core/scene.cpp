@@ -1,4 +1,5 @@
-// Scene parsing and checking: TOML (toml++) against the schema, --set overrides, defaults, input files.
+// Scene parsing and checking: TOML (toml++) against the schema, --set overrides, defaults, input
+// files.
 #include "core/scene.hpp"
 
 #include "core/errors.hpp"
@@ -53,11 +54,16 @@ std::string describe_node(const toml::node& node) {
 std::string expected_phrase(const KeySpec& key) {
   const std::string unit = key.unit.empty() ? "" : fmt::format(" ({})", key.unit);
   switch (key.type) {
-    case ValueType::boolean: return "expected true or false";
-    case ValueType::integer: return "expected an integer" + unit;
-    case ValueType::real: return "expected a real number" + unit;
-    case ValueType::string: return "expected a string";
-    case ValueType::path: return "expected a file path (string)";
+    case ValueType::boolean:
+      return "expected true or false";
+    case ValueType::integer:
+      return "expected an integer" + unit;
+    case ValueType::real:
+      return "expected a real number" + unit;
+    case ValueType::string:
+      return "expected a string";
+    case ValueType::path:
+      return "expected a file path (string)";
     case ValueType::choice: {
       std::string list;
       for (const auto& c : key.choices) list += (list.empty() ? "" : ", ") + c;
@@ -182,9 +188,9 @@ class SceneBuilder {
       const std::string where = location(scene_.source_, section_key.source());
       const SectionSpec* spec = schema_.find_section(section);
       if (!section_node.is_table()) {
-        throw InputError(fmt::format(
-            "{}: key '{}' is outside any section: scene keys belong in a [section]{}", where,
-            section, suggestion(section, full_key_names(schema_))));
+        throw InputError(
+            fmt::format("{}: key '{}' is outside any section: scene keys belong in a [section]{}",
+                        where, section, suggestion(section, full_key_names(schema_))));
       }
       if (!spec)
         throw InputError(fmt::format("{}: unknown section [{}]{}", where, section,
@@ -196,9 +202,9 @@ class SceneBuilder {
         const std::string key_where = location(scene_.source_, key_key.source());
         const KeySpec* key = schema_.find_key(section, name);
         if (!key)
-          throw InputError(fmt::format("{}: unknown key '{}.{}'{}", key_where, section, name,
-                                       suggestion(name, key_names(schema_, section),
-                                                  "'" + section + ".", "'")));
+          throw InputError(
+              fmt::format("{}: unknown key '{}.{}'{}", key_where, section, name,
+                          suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
         set(*key, convert(*key, value_node, key_where), key_where);
       }
     }
@@ -218,9 +224,9 @@ class SceneBuilder {
                                    suggestion(section, section_names(schema_), "[", "]")));
     const KeySpec* key = schema_.find_key(section, name);
     if (!key)
-      throw InputError(fmt::format(
-          "{}: unknown key '{}.{}'{}", where, section, name,
-          suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
+      throw InputError(
+          fmt::format("{}: unknown key '{}.{}'{}", where, section, name,
+                      suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
 
     // The value is read as TOML; text keys also take it bare (--set run.name=my_run).
     toml::table parsed;
@@ -249,9 +255,8 @@ class SceneBuilder {
       const std::string where =
           present ? scene_.section_origins_.at(section.name) : scene_.source_ + ":1";
       if (section.required && !present)
-        throw InputError(
-            fmt::format("{}: missing required section [{}] ({})", where, section.name,
-                        section.doc));
+        throw InputError(fmt::format("{}: missing required section [{}] ({})", where, section.name,
+                                     section.doc));
       if (!present && section.is_module) {
         scene_.values_[section.name + ".enabled"] = {false, "section absent"};
         continue;
@@ -307,7 +312,9 @@ class SceneBuilder {
 
   void check_relations() const {
     if (!scene_.enabled("grains")) return;
-    const auto real_of = [&](const char* k) { return std::get<double>(scene_.values_.at(k).value); };
+    const auto real_of = [&](const char* k) {
+      return std::get<double>(scene_.values_.at(k).value);
+    };
     const double lo = real_of("grains.diameter_min"), mean = real_of("grains.diameter_mean"),
                  hi = real_of("grains.diameter_max");
     if (!(lo <= mean && mean <= hi))
@@ -395,7 +402,8 @@ std::optional<std::string> Scene::path(const std::string& key) const {
 }
 
 std::string Scene::origin(const std::string& key_or_section) const {
-  if (const auto v = values_.find(key_or_section); v != values_.end() && v->second.origin != "default")
+  if (const auto v = values_.find(key_or_section);
+      v != values_.end() && v->second.origin != "default")
     return v->second.origin;
   const std::string section = key_or_section.substr(0, key_or_section.find('.'));
   if (const auto s = section_origins_.find(section); s != section_origins_.end()) return s->second;
@@ -415,8 +423,8 @@ std::string Scene::resolved_toml() const {
         out << "\n[" << section.name << "]\n";
         header_written = true;
       }
-      out << key->name << " = " << format_value(it->second.value) << "  # "
-          << it->second.origin << "\n";
+      out << key->name << " = " << format_value(it->second.value) << "  # " << it->second.origin
+          << "\n";
     }
   }
   return out.str();

@@ -33,7 +33,7 @@ class Scene {
   bool boolean(const std::string& key) const;
   std::int64_t integer(const std::string& key) const;
   double real(const std::string& key) const;
-  const std::string& text(const std::string& key) const;       // string and choice keys
+  const std::string& text(const std::string& key) const;          // string and choice keys
   std::optional<std::string> path(const std::string& key) const;  // absolute, checked to exist
 
   // Where a key's value (or a section, given without a key) came from: "file:line", "--set ...",

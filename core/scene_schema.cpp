@@ -13,21 +13,26 @@ namespace {
 
 constexpr double inf = std::numeric_limits<double>::infinity();
 
-Range positive() { return Range{0.0, inf, false, true}; }
-Range at_least(double lo) { return Range{lo, inf, true, true}; }
+Range positive() {
+  return Range{0.0, inf, false, true};
+}
+Range at_least(double lo) {
+  return Range{lo, inf, true, true};
+}
 
 KeySpec real_key(std::string section, std::string name, std::optional<double> def, Range range,
                  std::string unit, std::string doc) {
-  KeySpec k{std::move(section), std::move(name), ValueType::real, std::nullopt, false,
-            range,              {},              std::move(unit),  std::move(doc)};
+  KeySpec k{std::move(section), std::move(name), ValueType::real, std::nullopt, false, range, {},
+            std::move(unit),    std::move(doc)};
   if (def) k.default_value = *def;
   return k;
 }
 
 KeySpec integer_key(std::string section, std::string name, std::int64_t def, Range range,
                     std::string unit, std::string doc) {
-  return KeySpec{std::move(section), std::move(name), ValueType::integer, SceneValue{def}, false,
-                 range,              {},              std::move(unit),     std::move(doc)};
+  return KeySpec{
+      std::move(section), std::move(name), ValueType::integer, SceneValue{def}, false, range, {},
+      std::move(unit),    std::move(doc)};
 }
 
 KeySpec enabled_key(const std::string& section) {
@@ -43,8 +48,9 @@ KeySpec enabled_key(const std::string& section) {
 }
 
 KeySpec path_key(std::string section, std::string name, std::string doc) {
-  return KeySpec{std::move(section), std::move(name), ValueType::path, std::nullopt, true, {}, {},
-                 "",                 std::move(doc)};
+  return KeySpec{
+      std::move(section), std::move(name), ValueType::path, std::nullopt, true, {}, {}, "",
+      std::move(doc)};
 }
 
 KeySpec choice_key(std::string section, std::string name, std::string def,
@@ -73,7 +79,14 @@ SceneSchema build_schema() {
 
   auto& k = s.keys;
   // [run]
-  k.push_back(KeySpec{"run", "name", ValueType::string, std::nullopt, true, {}, {}, "",
+  k.push_back(KeySpec{"run",
+                      "name",
+                      ValueType::string,
+                      std::nullopt,
+                      true,
+                      {},
+                      {},
+                      "",
                       "scene name, used for the default output directory out/<name>/ "
                       "(default: the scene file's name without .toml)"});
   k.push_back(real_key("run", "end_time", std::nullopt, positive(), "s",
@@ -94,16 +107,16 @@ SceneSchema build_schema() {
   // [fluid]
   k.push_back(enabled_key("fluid"));
   k.push_back(real_key("fluid", "density", 1000.0, positive(), "kg/m^3", "fluid density rho_f"));
-  k.push_back(real_key("fluid", "viscosity", 1.0e-6, positive(), "m^2/s",
-                       "kinematic viscosity nu"));
+  k.push_back(
+      real_key("fluid", "viscosity", 1.0e-6, positive(), "m^2/s", "kinematic viscosity nu"));
   k.push_back(path_key("fluid", "initial_field",
                        "stored field to start from (relative to the scene file); "
                        "absent: laminar profile plus perturbations"));
 
   // [grains]
   k.push_back(enabled_key("grains"));
-  k.push_back(real_key("grains", "density", 2500.0, positive(), "kg/m^3",
-                       "grain density rho_p (glass)"));
+  k.push_back(
+      real_key("grains", "density", 2500.0, positive(), "kg/m^3", "grain density rho_p (glass)"));
   k.push_back(real_key("grains", "diameter_mean", 0.2e-3, positive(), "m",
                        "mean of the Gaussian grain-diameter distribution"));
   k.push_back(real_key("grains", "diameter_sd", 0.025e-3, at_least(0.0), "m",
@@ -117,8 +130,9 @@ SceneSchema build_schema() {
 
   // [coupling]
   k.push_back(enabled_key("coupling"));
-  k.push_back(choice_key("coupling", "formulation", "paper", {"paper", "volume_averaged"},
-                         "paper: div u = 0 with a momentum source; volume_averaged: CFDEM model A"));
+  k.push_back(
+      choice_key("coupling", "formulation", "paper", {"paper", "volume_averaged"},
+                 "paper: div u = 0 with a momentum source; volume_averaged: CFDEM model A"));
   k.push_back(choice_key("coupling", "drag", "di_felice", {"di_felice", "schiller_naumann"},
                          "drag law on each grain"));
 
@@ -173,12 +187,18 @@ const SceneSchema& scene_schema() {
 
 std::string type_name(ValueType type) {
   switch (type) {
-    case ValueType::boolean: return "boolean";
-    case ValueType::integer: return "integer";
-    case ValueType::real: return "real";
-    case ValueType::string: return "string";
-    case ValueType::choice: return "choice";
-    case ValueType::path: return "path";
+    case ValueType::boolean:
+      return "boolean";
+    case ValueType::integer:
+      return "integer";
+    case ValueType::real:
+      return "real";
+    case ValueType::string:
+      return "string";
+    case ValueType::choice:
+      return "choice";
+    case ValueType::path:
+      return "path";
   }
   return "?";
 }

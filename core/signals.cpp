@@ -7,7 +7,9 @@ namespace barchan::signals {
 
 namespace {
 volatile std::sig_atomic_t received = 0;
-extern "C" void record_signal(int sig) { received = sig; }
+extern "C" void record_signal(int sig) {
+  received = sig;
+}
 }  // namespace
 
 void install_stop_handlers() {
@@ -19,7 +21,11 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &action, nullptr);
 }
 
-int stop_signal() { return static_cast<int>(received); }
-void reset() { received = 0; }
+int stop_signal() {
+  return static_cast<int>(received);
+}
+void reset() {
+  received = 0;
+}
 
 }  // namespace barchan::signals

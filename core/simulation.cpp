@@ -21,10 +21,10 @@ Simulation::Simulation(const Scene& scene)
       max_steps_(scene.integer("run.max_steps")) {
   for (const char* module : modules_not_yet_built)
     if (scene.enabled(module))
-      throw InputError(fmt::format(
-          "{}: [{}] is enabled but this build of barchan has no {} module yet; set "
-          "{}.enabled = false",
-          scene.origin(std::string(module) + ".enabled"), module, module, module));
+      throw InputError(
+          fmt::format("{}: [{}] is enabled but this build of barchan has no {} module yet; set "
+                      "{}.enabled = false",
+                      scene.origin(std::string(module) + ".enabled"), module, module, module));
   if (dt_ > end_time_)
     throw InputError(fmt::format("{}: run.dt ({:g} s) is larger than run.end_time ({:g} s)",
                                  scene.origin("run.dt"), dt_, end_time_));
@@ -43,7 +43,9 @@ void Simulation::step(PhaseTimer& timer) {
   time_ = last_dt_ == dt_ ? static_cast<double>(steps_) * dt_ : end_time_;
 }
 
-std::vector<std::string> Simulation::timeseries_columns() const { return {"step", "time", "dt"}; }
+std::vector<std::string> Simulation::timeseries_columns() const {
+  return {"step", "time", "dt"};
+}
 
 std::vector<double> Simulation::timeseries_row() const {
   return {static_cast<double>(steps_), time_, last_dt_};

@@ -46,7 +46,8 @@ SplitArguments split_arguments(int argc, char** argv) {
   split.ours.push_back(argv[0]);
   split.kokkos.push_back(argv[0]);
   for (int i = 1; i < argc; ++i)
-    (std::string(argv[i]).rfind("--kokkos-", 0) == 0 ? split.kokkos : split.ours).push_back(argv[i]);
+    (std::string(argv[i]).rfind("--kokkos-", 0) == 0 ? split.kokkos : split.ours)
+        .push_back(argv[i]);
   return split;
 }
 
@@ -66,8 +67,7 @@ int main(int argc, char** argv) {
   run->add_option("--out", out_dir, "output directory (default: out/<scene name>)");
   run->add_option("--set", run_options.overrides, "override a scene key: section.key=value")
       ->take_all();
-  run->add_flag("--overwrite", run_options.overwrite,
-                "replace an earlier run's output directory");
+  run->add_flag("--overwrite", run_options.overwrite, "replace an earlier run's output directory");
 
   std::string checkpoint;
   auto* resume = app.add_subcommand("resume", "continue a run from a checkpoint");

@@ -1,6 +1,6 @@
-// STREAM triad benchmark (McCalpin): a = b + s c on Views far larger than the caches, in the default
-// execution space. Prints one JSON line last: {"bench": "stream", "gb_per_s": median, ...}. Its
-// bandwidth is the reference of every roofline fraction the other benchmarks report.
+// STREAM triad benchmark (McCalpin): a = b + s c on Views far larger than the caches, in the
+// default execution space. Prints one JSON line last: {"bench": "stream", "gb_per_s": median, ...}.
+// Its bandwidth is the reference of every roofline fraction the other benchmarks report.
 #include "core/build_info.hpp"
 #include "core/kokkos_compat.hpp"
 #include "core/types.hpp"
@@ -39,7 +39,8 @@ int main(int argc, char** argv) {
     const auto start = std::chrono::steady_clock::now();
     kernels::stream_triad(a, b, c, scalar);
     compat::fence("stream::triad");
-    seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    seconds.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   // The result is checked, so a broken kernel cannot report a bandwidth.
   const real expected = 1.0 + scalar * 2.0;

@@ -1,5 +1,5 @@
-// Catch2 main of the unit tests: initialises MPI and Kokkos once for the whole session, so every test
-// runs in the default execution space (Serial, OpenMP or CUDA, the same source for all three).
+// Catch2 main of the unit tests: initialises MPI and Kokkos once for the whole session, so every
+// test runs in the default execution space (Serial, OpenMP or CUDA, the same source for all three).
 #define CATCH_CONFIG_RUNNER
 #include <catch2/catch.hpp>
 

@@ -1,14 +1,15 @@
 // The driver as a user meets it: exit codes, one-line errors naming file:line and the key, nothing
-// written on bad input, refuse-to-overwrite, --set, `info`, `params`, and the benchmark's JSON line.
+// written on bad input, refuse-to-overwrite, --set, `info`, `params`, and the benchmark's JSON
+// line.
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <sys/wait.h>
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
@@ -40,15 +41,20 @@ Result run(const std::string& args, const fs::path& cwd) {
   const std::string command = "cd '" + cwd.string() + "' && " + args + " >'" + out.string() +
                               "' 2>'" + err.string() + "' </dev/null";
   const int status = std::system(command.c_str());
-  Result r{WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), slurp(out), slurp(err)};
+  Result r{WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), slurp(out),
+           slurp(err)};
   fs::remove(out);
   fs::remove(err);
   return r;
 }
 
-std::string barchan() { return std::string("'") + BARCHAN_EXE + "'"; }
+std::string barchan() {
+  return std::string("'") + BARCHAN_EXE + "'";
+}
 
-void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+void write(const fs::path& p, const std::string& text) {
+  std::ofstream(p) << text;
+}
 
 const char* tiny_scene = "[run]\nend_time = 1e-3\ndt = 1e-4\n";
 
@@ -163,8 +169,10 @@ TEST_CASE("a module this build lacks is refused before anything is written", "[c
 TEST_CASE("SIGTERM ends a run cleanly with status interrupted", "[cli]") {
   const auto dir = scratch("interrupt");
   // Enough steps to outlast the signal's arrival by far (ended by the signal, not by end_time).
-  write(dir / "long.toml", "[run]\nend_time = 1e6\ndt = 1e-3\n[output]\ntimeseries_every = 100000\n");
-  const Result r = run("( " + barchan() + " run long.toml & pid=$!; sleep 1; kill -TERM $pid; wait $pid )", dir);
+  write(dir / "long.toml",
+        "[run]\nend_time = 1e6\ndt = 1e-3\n[output]\ntimeseries_every = 100000\n");
+  const Result r =
+      run("( " + barchan() + " run long.toml & pid=$!; sleep 1; kill -TERM $pid; wait $pid )", dir);
   CHECK(r.exit_code == 128 + 15);
   const auto summary = nlohmann::json::parse(slurp(dir / "out" / "long" / "summary.json"));
   CHECK(summary["status"] == "interrupted");
@@ -180,7 +188,8 @@ TEST_CASE("info names the version, Kokkos and its backend, precision, MPI, FFT a
   for (const char* key : {"version", "git", "build type", "kokkos", "kokkos backends",
                           "execution space", "precision", "mpi", "fft", "hdf5"})
     CHECK(info.contains(key));
-  CHECK_THAT(info["kokkos backends"].get<std::string>(), Contains("Serial") || Contains("OpenMP") || Contains("Cuda"));
+  CHECK_THAT(info["kokkos backends"].get<std::string>(),
+             Contains("Serial") || Contains("OpenMP") || Contains("Cuda"));
   CHECK(info["precision"] == "double");
   const Result text = run(barchan() + " info", dir);
   CHECK_THAT(text.out, Contains("execution space:"));
@@ -205,7 +214,8 @@ TEST_CASE("resume says checkpoints are not supported yet and fails", "[cli]") {
 
 TEST_CASE("the stream benchmark prints a JSON line with its bandwidth last", "[cli][bench]") {
   const auto dir = scratch("bench");
-  const Result r = run(std::string("'") + BARCHAN_BENCH_STREAM + "' --size 100000 --repeats 3", dir);
+  const Result r =
+      run(std::string("'") + BARCHAN_BENCH_STREAM + "' --size 100000 --repeats 3", dir);
   REQUIRE(r.exit_code == 0);
   const auto last_line = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
   const auto result = nlohmann::json::parse(last_line);

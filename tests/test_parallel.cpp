@@ -1,4 +1,5 @@
-// The MPI helper's global reductions, run at 1 and 2 ranks (label mpi); on one rank they are identities.
+// The MPI helper's global reductions, run at 1 and 2 ranks (label mpi); on one rank they are
+// identities.
 #include <catch2/catch.hpp>
 
 #include "core/parallel.hpp"

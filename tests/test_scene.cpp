@@ -1,5 +1,5 @@
-// Scene parsing against the schema: every error kind names file:line and the key; overrides, defaults,
-// modules and the schema reference.
+// Scene parsing against the schema: every error kind names file:line and the key; overrides,
+// defaults, modules and the schema reference.
 #include <catch2/catch.hpp>
 
 #include "core/errors.hpp"
@@ -42,9 +42,8 @@ TEST_CASE("a minimal scene takes defaults and leaves modules off", "[scene]") {
 
 TEST_CASE("a present module section is enabled unless it says otherwise", "[scene]") {
   CHECK(Scene::parse(std::string(minimal) + "[fluid]\n", "s.toml", ".").enabled("fluid"));
-  CHECK_FALSE(
-      Scene::parse(std::string(minimal) + "[fluid]\nenabled = false\n", "s.toml", ".")
-          .enabled("fluid"));
+  CHECK_FALSE(Scene::parse(std::string(minimal) + "[fluid]\nenabled = false\n", "s.toml", ".")
+                  .enabled("fluid"));
 }
 
 TEST_CASE("unknown key names file:line, the key and a suggestion", "[scene]") {
@@ -124,8 +123,8 @@ TEST_CASE("TOML syntax errors give file:line:column", "[scene]") {
 }
 
 TEST_CASE("--set overrides are applied and checked like the file", "[scene]") {
-  const Scene scene =
-      Scene::parse(minimal, "s.toml", ".", {"run.dt=2e-4", "run.name=renamed", "fluid.enabled=false"});
+  const Scene scene = Scene::parse(minimal, "s.toml", ".",
+                                   {"run.dt=2e-4", "run.name=renamed", "fluid.enabled=false"});
   CHECK(scene.real("run.dt") == 2e-4);
   CHECK(scene.name() == "renamed");
   CHECK_THAT(scene.origin("run.dt"), Contains("--set run.dt=2e-4"));
@@ -133,13 +132,13 @@ TEST_CASE("--set overrides are applied and checked like the file", "[scene]") {
              Contains("--set run.dtt=1: unknown key 'run.dtt' (did you mean 'run.dt'?)"));
   CHECK_THAT(error_of(minimal, {"run.dt=abc"}),
              Contains("--set run.dt=abc: run.dt: expected a real number (s), got 'abc'"));
-  CHECK_THAT(error_of(minimal, {"run.dt=5"}), Contains("--set run.dt=5: run.dt: 5 is out of range"));
+  CHECK_THAT(error_of(minimal, {"run.dt=5"}),
+             Contains("--set run.dt=5: run.dt: 5 is out of range"));
   CHECK_THAT(error_of(minimal, {"rundt=5"}), Contains("expected section.key=value"));
 }
 
 TEST_CASE("cross-key relations are checked", "[scene]") {
-  const auto message =
-      error_of(std::string(minimal) + "[grains]\ndiameter_mean = 3e-4\n");
+  const auto message = error_of(std::string(minimal) + "[grains]\ndiameter_mean = 3e-4\n");
   CHECK_THAT(message, Contains("cases/test.toml:5:"));
   CHECK_THAT(message, Contains("grains.diameter_mean"));
 }
