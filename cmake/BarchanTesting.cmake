@@ -21,6 +21,7 @@ set(BARCHAN_TEST_ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2")
 # barchan_catch_test(NAME n TARGET exe TAGS "[a][b]" LABELS l... [RANKS 1 2])
 function(barchan_catch_test)
   cmake_parse_arguments(T "" "NAME;TARGET;TAGS" "LABELS;RANKS" ${ARGN})
+  set_property(GLOBAL APPEND PROPERTY BARCHAN_REGISTERED_TAGS_${T_TARGET} "${T_TAGS}")
   if(NOT T_RANKS OR NOT BARCHAN_ENABLE_MPI)
     add_test(NAME ${T_NAME} COMMAND $<TARGET_FILE:${T_TARGET}> "${T_TAGS}")
     set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}"
@@ -35,4 +36,18 @@ function(barchan_catch_test)
                                                          PROCESSORS ${ranks}
                                                          ENVIRONMENT "${BARCHAN_TEST_ENVIRONMENT}")
   endforeach()
+endfunction()
+
+# A test case whose tags no ctest entry selects would never run: this entry lists the test cases of
+# TARGET that none of the registered tag groups select, and fails if there is any.
+function(barchan_check_every_test_registered target)
+  get_property(tags GLOBAL PROPERTY BARCHAN_REGISTERED_TAGS_${target})
+  set(exclusion "")
+  foreach(tag IN LISTS tags)
+    string(APPEND exclusion "~${tag}")
+  endforeach()
+  add_test(NAME ${target}_all_registered
+           COMMAND $<TARGET_FILE:${target}> --list-test-names-only "${exclusion}")
+  set_tests_properties(${target}_all_registered PROPERTIES LABELS unit
+                       FAIL_REGULAR_EXPRESSION "[A-Za-z]")
 endfunction()
