@@ -71,10 +71,17 @@ if(BARCHAN_KOKKOS_CUDA AND Kokkos_COMPILE_LANGUAGE STREQUAL "CUDA")
   enable_language(CUDA)
 endif()
 
-# Our sources that include Kokkos are compiled as CUDA when Kokkos asks for it; with nvcc_wrapper as
-# the C++ compiler (or without CUDA) they stay C++.
+# Our sources that include Kokkos are compiled as CUDA when Kokkos asks for it
+# (Kokkos_ENABLE_COMPILE_AS_CMAKE_LANGUAGE); with nvcc_wrapper (Kokkos' launcher) or without CUDA
+# they stay C++. Call from the CMakeLists.txt that created the target.
 function(barchan_kokkos_sources target)
-  if(BARCHAN_KOKKOS_CUDA_LANGUAGE)
-    kokkos_compilation(TARGET ${target})
+  if(NOT BARCHAN_KOKKOS_CUDA_LANGUAGE)
+    return()
   endif()
+  get_target_property(_sources ${target} SOURCES)
+  foreach(_source IN LISTS _sources)
+    if(_source MATCHES "\\.cpp$")
+      set_source_files_properties(${_source} PROPERTIES LANGUAGE CUDA)
+    endif()
+  endforeach()
 endfunction()
