@@ -17,6 +17,12 @@ endif()
 
 # Kokkos' OpenMP backend asks for OMP_PROC_BIND=false in unit tests (threads share 2 cores with ctest -j).
 set(BARCHAN_TEST_ENVIRONMENT "OMP_PROC_BIND=false;OMP_NUM_THREADS=2")
+if(BARCHAN_SANITIZE)
+  # Full stacks so that MPI's own allocations are recognised by the suppressions; stop on any UB.
+  list(APPEND BARCHAN_TEST_ENVIRONMENT
+       "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizers/lsan.supp:fast_unwind_on_malloc=0:print_suppressions=0"
+       "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+endif()
 
 # barchan_catch_test(NAME n TARGET exe TAGS "[a][b]" LABELS l... [RANKS 1 2])
 function(barchan_catch_test)
@@ -49,5 +55,6 @@ function(barchan_check_every_test_registered target)
   add_test(NAME ${target}_all_registered
            COMMAND $<TARGET_FILE:${target}> --list-test-names-only "${exclusion}")
   set_tests_properties(${target}_all_registered PROPERTIES LABELS unit
+                       ENVIRONMENT "${BARCHAN_TEST_ENVIRONMENT}"
                        FAIL_REGULAR_EXPRESSION "[A-Za-z]")
 endfunction()
