@@ -12,6 +12,9 @@
 #if defined(BARCHAN_HAVE_FFTW)
 #include <fftw3.h>
 #endif
+#if defined(BARCHAN_HAVE_CUFFT)
+#include <cuda_runtime_api.h>
+#endif
 #if defined(BARCHAN_HAVE_HDF5)
 #include <hdf5.h>
 #endif
@@ -28,9 +31,10 @@ std::string join(const std::vector<std::string>& items) {
 
 std::string fft_description() {
 #if defined(BARCHAN_HAVE_FFTW)
-  return std::string(fftw_version);
+  return std::string("FFTW ") + fftw_version;
 #elif defined(BARCHAN_HAVE_CUFFT)
-  return "cuFFT";
+  return "cuFFT (CUDA " + std::to_string(CUDART_VERSION / 1000) + "." +
+         std::to_string(CUDART_VERSION % 1000 / 10) + ")";
 #else
   return "none (built with BARCHAN_FFT=none)";
 #endif
@@ -73,7 +77,7 @@ std::vector<std::pair<std::string, std::string>> build_info() {
        fmt::format("{} (concurrency {})", ExecSpace::name(), ExecSpace().concurrency())},
       {"precision", precision_name},
       {"mpi", mpi},
-      {"fft", fmt::format("{}: {}", BARCHAN_FFT_BACKEND, fft_description())},
+      {"fft", fft_description()},
       {"hdf5", hdf5_description()},
   };
 }
