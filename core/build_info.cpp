@@ -31,7 +31,7 @@ std::string join(const std::vector<std::string>& items) {
 
 std::string fft_description() {
 #if defined(BARCHAN_HAVE_FFTW)
-  return std::string("FFTW ") + fftw_version;
+  return fftw_version;
 #elif defined(BARCHAN_HAVE_CUFFT)
   return "cuFFT (CUDA " + std::to_string(CUDART_VERSION / 1000) + "." +
          std::to_string(CUDART_VERSION % 1000 / 10) + ")";
