@@ -25,6 +25,9 @@ target_link_libraries(barchan_core_host
 
 add_library(barchan_core
   build_info.cpp
+  contact_model.cpp
+  dem_engine.cpp
+  grain_set.cpp
   run.cpp
   simulation.cpp)
 add_library(barchan::core ALIAS barchan_core)

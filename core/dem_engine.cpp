@@ -1,0 +1,257 @@
+// The DEM step and its bookkeeping (see dem_engine.hpp).
+#include "core/dem_engine.hpp"
+
+#include "core/errors.hpp"
+#include "kernels/dem/gather.hpp"
+#include "kernels/dem/integrate.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace barchan {
+
+using namespace kernels::dem;
+using kernels::Vec3;
+
+namespace {
+
+const char* axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
+
+WallPlane plane(int axis, double position, double direction) {
+  WallPlane p{{0, 0, 0}, {0, 0, 0}};
+  p.point[axis] = position;
+  p.normal[axis] = direction;
+  return p;
+}
+
+template <RollingResistance R>
+OverlapReport pair_kernel(const GrainViews& g, const Box& b, const NeighbourList& l,
+                          const ContactHistory& h, const ContactModel& m, real dt) {
+  return pair_forces<R>(g, b, l, h, m, dt);
+}
+
+template <RollingResistance R>
+OverlapReport wall_kernel(const GrainViews& g, const Kokkos::View<WallPlane*, MemSpace>& w,
+                          const WallHistory& h, const ContactModel& m, real dt) {
+  return wall_forces<R>(g, w, h, m, dt);
+}
+
+}  // namespace
+
+DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
+    : settings_(settings),
+      model_(make_contact_model(settings.material, settings.material, settings.restitution,
+                                settings.friction, settings.rolling_friction)),
+      gravity_(settings.gravity[0], settings.gravity[1], settings.gravity[2]) {
+  if (grains.size() == 0) throw InputError("grains: no grains to simulate");
+  if (!(settings.dt > 0)) throw InputError("grains.dt must be positive");
+  if (!(settings.skin > 0)) throw InputError("grains.skin must be positive");
+  const double r_max = *std::max_element(grains.radius.begin(), grains.radius.end());
+  const double r_min = *std::min_element(grains.radius.begin(), grains.radius.end());
+  if (!(r_min > 0)) throw InputError("grains: every radius must be positive");
+
+  // Stability guard: the time step against the Rayleigh time of the smallest grain.
+  const double t_rayleigh = rayleigh_time(r_min, settings.material);
+  if (settings.dt > settings.max_dt_over_rayleigh * t_rayleigh && !settings.allow_large_dt)
+    throw InputError(fmt::format(
+        "grains.dt = {:g} s is {:.3f} x the Rayleigh time of the smallest grain (t_R = {:g} s "
+        "at d = {:g} m); the limit is {:g} t_R (grains.allow_large_dt = true runs anyway)",
+        settings.dt, settings.dt / t_rayleigh, t_rayleigh, 2 * r_min,
+        settings.max_dt_over_rayleigh));
+
+  const double reach = 2 * r_max + settings.skin;
+  for (int a = 0; a < 3; ++a) {
+    box_.lo[a] = settings.box_lo[a];
+    box_.hi[a] = settings.box_hi[a];
+    box_.periodic[a] = settings.boundary[a] == GrainBoundary::periodic;
+    if (!(box_.hi[a] > box_.lo[a]))
+      throw InputError(fmt::format("grains: the box is empty along {}", axis_name(a)));
+    if (box_.periodic[a] && box_.length(a) < 2 * reach)
+      throw InputError(fmt::format(
+          "grains: periodic {} length {:g} m is less than twice the neighbour reach {:g} m",
+          axis_name(a), box_.length(a), reach));
+    any_open_ = any_open_ || settings.boundary[a] == GrainBoundary::open;
+  }
+
+  std::vector<WallPlane> planes = settings.extra_walls;
+  for (int a = 0; a < 3; ++a) {
+    if (settings.boundary[a] != GrainBoundary::wall) continue;
+    planes.push_back(plane(a, box_.lo[a], +1));
+    if (a != 1 || settings.top_wall) planes.push_back(plane(a, box_.hi[a], -1));
+  }
+  walls_ = Kokkos::View<WallPlane*, MemSpace>("dem::walls", planes.size());
+  auto walls_host = Kokkos::create_mirror_view(walls_);
+  for (std::size_t w = 0; w < planes.size(); ++w) walls_host(w) = planes[w];
+  Kokkos::deep_copy(walls_, walls_host);
+
+  switch (settings.rolling) {
+    case RollingResistance::none:
+      pair_kernel_ = pair_kernel<RollingResistance::none>;
+      wall_kernel_ = wall_kernel<RollingResistance::none>;
+      break;
+    case RollingResistance::epsd2:
+      pair_kernel_ = pair_kernel<RollingResistance::epsd2>;
+      wall_kernel_ = wall_kernel<RollingResistance::epsd2>;
+      break;
+    case RollingResistance::cdt:
+      pair_kernel_ = pair_kernel<RollingResistance::cdt>;
+      wall_kernel_ = wall_kernel<RollingResistance::cdt>;
+      break;
+  }
+
+  grains_ = make_grain_views(grains, settings.material.density);
+  grid_ = make_cell_grid(box_, reach);
+  const int n = grains_.count;
+  list_.capacity = std::max(1, settings.initial_capacity);
+  list_.skin = settings.skin;
+  history_ = ContactHistory(n, list_.capacity);
+  wall_history_.shear = decltype(wall_history_.shear)("dem::wall_shear", n, planes.size());
+  wall_history_.roll = decltype(wall_history_.roll)("dem::wall_roll", n, planes.size());
+  if (any_open_) remove_outside_open_axes();
+  rebuild(false);
+  // Forces at t = 0 for the first half kick; dt = 0 leaves the contact history as it is.
+  const double dt = settings_.dt;
+  settings_.dt = 0;
+  compute_forces();
+  settings_.dt = dt;
+}
+
+void DemEngine::permute(const IntView& order, int rows) {
+  grains_.x = gather_rows(grains_.x, order, rows);
+  grains_.v = gather_rows(grains_.v, order, rows);
+  grains_.omega = gather_rows(grains_.omega, order, rows);
+  grains_.force = gather_rows(grains_.force, order, rows);
+  grains_.torque = gather_rows(grains_.torque, order, rows);
+  grains_.radius = gather_rows(grains_.radius, order, rows);
+  grains_.mass = gather_rows(grains_.mass, order, rows);
+  grains_.inv_mass = gather_rows(grains_.inv_mass, order, rows);
+  grains_.inv_inertia = gather_rows(grains_.inv_inertia, order, rows);
+  grains_.id = gather_rows(grains_.id, order, rows);
+  grains_.tag = gather_rows(grains_.tag, order, rows);
+  grains_.count = rows;
+  history_.partner_id = gather_rows(history_.partner_id, order, rows);
+  history_.shear = gather_rows(history_.shear, order, rows);
+  history_.roll = gather_rows(history_.roll, order, rows);
+  wall_history_.shear = gather_rows(wall_history_.shear, order, rows);
+  wall_history_.roll = gather_rows(wall_history_.roll, order, rows);
+}
+
+void DemEngine::rebuild(bool reorder) {
+  bin_grains(grains_, grid_, bins_);
+  const int n = grains_.count;
+  if (reorder) {
+    permute(bins_.sorted, n);
+    bin_grains(grains_, grid_, bins_);
+  }
+  for (;;) {
+    if (static_cast<int>(list_.partner.extent(0)) != n ||
+        static_cast<int>(list_.partner.extent(1)) != list_.capacity) {
+      list_.partner = Kokkos::View<int**, MemSpace>("dem::partner", n, list_.capacity);
+      list_.count = IntView("dem::partner_count", n);
+    }
+    const int largest = build_neighbour_list(grains_, box_, bins_, list_);
+    if (largest <= list_.capacity) break;
+    list_.capacity = largest + largest / 4 + 2;  // overflow: grow and build again
+  }
+  ContactHistory fresh(n, list_.capacity);
+  rematch_history(grains_, list_, history_, fresh);
+  history_ = fresh;
+  x_at_build_ = Vec3View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), n);
+  Kokkos::deep_copy(x_at_build_, grains_.x);
+  ++rebuilds_;
+}
+
+void DemEngine::remove_outside_open_axes() {
+  const auto x = grains_.x;
+  const auto mass = grains_.mass;
+  bool open[3];
+  for (int a = 0; a < 3; ++a) open[a] = settings_.boundary[a] == GrainBoundary::open;
+  const Box box = box_;
+  const auto outside = KOKKOS_LAMBDA(const int i) {
+    for (int a = 0; a < 3; ++a)
+      if (open[a] && (x(i, a) < box.lo[a] || x(i, a) >= box.hi[a])) return true;
+    return false;
+  };
+  int removed = 0;
+  real removed_mass = 0;
+  Kokkos::parallel_reduce(
+      "dem::count_outside", RangePolicy(0, grains_.count),
+      KOKKOS_LAMBDA(const int i, int& count, real& m) {
+        if (outside(i)) {
+          ++count;
+          m += mass(i);
+        }
+      },
+      removed, removed_mass);
+  if (removed == 0) return;
+  const int kept = grains_.count - removed;
+  IntView order("dem::kept_order", kept);
+  Kokkos::parallel_scan(
+      "dem::kept_scan", RangePolicy(0, grains_.count),
+      KOKKOS_LAMBDA(const int i, int& running, const bool final) {
+        if (outside(i)) return;
+        if (final) order(running) = i;
+        ++running;
+      });
+  permute(order, kept);
+  removed_grains_ += removed;
+  removed_mass_ += removed_mass;
+  if (kept == 0) throw RunError("grains: every grain has left the domain");
+}
+
+void DemEngine::compute_forces() {
+  reset_forces(grains_, gravity_);
+  const OverlapReport pairs = pair_kernel_(grains_, box_, list_, history_, model_, settings_.dt);
+  OverlapReport worst = pairs;
+  if (walls_.extent(0) > 0) {
+    const OverlapReport walls = wall_kernel_(grains_, walls_, wall_history_, model_, settings_.dt);
+    if (walls.ratio > worst.ratio) worst = walls;
+  }
+  last_overlap_ratio_ = worst.ratio;
+  if (worst.ratio > settings_.overlap_limit)
+    throw RunError(fmt::format(
+        "grains: at step {} grain {} overlaps by {:.2f} % of the smaller diameter (limit {:g} "
+        "%): the time step is too large for these grains or they were placed overlapping",
+        steps_, worst.grain_id, 100 * worst.ratio, 100 * settings_.overlap_limit));
+}
+
+void DemEngine::step() {
+  const real dt = settings_.dt;
+  half_kick_and_drift(grains_, box_, dt);
+  bool must_rebuild = false;
+  if (any_open_) {
+    const long long before = removed_grains_;
+    remove_outside_open_axes();
+    must_rebuild = removed_grains_ != before;
+  }
+  const real half_skin = real(0.5) * settings_.skin;
+  if (must_rebuild || max_displacement_squared(grains_, box_, x_at_build_) > half_skin * half_skin) {
+    const bool reorder = settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
+    rebuild(reorder);
+  }
+  compute_forces();
+  half_kick(grains_, dt);
+  ++steps_;
+  const int bad = first_non_finite(grains_);
+  if (bad >= 0) {
+    std::int64_t bad_id = 0;
+    Kokkos::deep_copy(bad_id, Kokkos::subview(grains_.id, bad));
+    throw RunError(fmt::format("grains: at step {} grain {} has a non-finite position or velocity",
+                               steps_, bad_id));
+  }
+}
+
+std::vector<std::pair<std::int64_t, std::int64_t>> DemEngine::listed_pairs_by_id() const {
+  const auto partner = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.partner);
+  const auto count = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.count);
+  const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), grains_.id);
+  std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+  for (int i = 0; i < grains_.count; ++i)
+    for (int s = 0; s < std::min(count(i), list_.capacity); ++s)
+      pairs.emplace_back(id(i), id(partner(i, s)));
+  return pairs;
+}
+
+}  // namespace barchan

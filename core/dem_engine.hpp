@@ -1,0 +1,96 @@
+// DemEngine: the grain half of barchan. Owns the grains, the Verlet list with its contact history,
+// the walls and the boundaries, and advances them one DEM step at a time (velocity Verlet with
+// Hertz-Mindlin contacts). The rolling-resistance model is chosen once at construction; the inner
+// loops never test it. Stability guards: the time step against the Rayleigh time at start, and the
+// overlap and finiteness of every step.
+#pragma once
+
+#include "core/contact_model.hpp"
+#include "core/grain_set.hpp"
+#include "kernels/dem/contact_forces.hpp"
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace barchan {
+
+enum class GrainBoundary { periodic, wall, open };
+
+struct DemSettings {
+  GrainMaterial material{5e6, 0.45, 2500};
+  double restitution = 0.1;
+  double friction = 0.6;
+  double rolling_friction = 0;
+  kernels::dem::RollingResistance rolling = kernels::dem::RollingResistance::none;
+  double dt = 1e-6;                             // [s]
+  double skin = 5e-5;                           // Verlet skin [m]
+  std::array<double, 3> gravity{0, -9.81, 0};   // [m/s^2]
+  std::array<double, 3> box_lo{0, 0, 0}, box_hi{1, 1, 1};  // [m]
+  // Per axis: periodic, wall (planes at both ends), or open (grains leaving are removed).
+  std::array<GrainBoundary, 3> boundary{GrainBoundary::open, GrainBoundary::wall,
+                                        GrainBoundary::periodic};
+  bool top_wall = true;                          // with boundary[1] == wall: the plane at box_hi[1]
+  std::vector<kernels::dem::WallPlane> extra_walls;  // further planes
+  double overlap_limit = 0.05;   // largest overlap / smaller diameter before the run stops
+  double max_dt_over_rayleigh = 0.3;
+  bool allow_large_dt = false;   // accept dt above max_dt_over_rayleigh x t_R
+  int reorder_every = 20;        // spatial reorder every this many rebuilds (0: never)
+  int initial_capacity = 12;     // neighbour slots per grain to start with (grows on demand)
+};
+
+class DemEngine {
+ public:
+  // Throws InputError when the settings are inconsistent (dt guard, box too small, ...).
+  DemEngine(const DemSettings& settings, const HostGrains& grains);
+
+  void step();                       // one DEM step of settings.dt
+  void rebuild(bool reorder);        // neighbour list now (and a reorder), history kept
+
+  const kernels::dem::GrainViews& grains() const { return grains_; }
+  HostGrains host_grains() const { return copy_to_host(grains_); }
+  const kernels::dem::ContactModel& contact_model() const { return model_; }
+  const DemSettings& settings() const { return settings_; }
+  long long steps() const { return steps_; }
+  long long rebuilds() const { return rebuilds_; }
+  long long removed_grains() const { return removed_grains_; }
+  double removed_mass() const { return removed_mass_; }
+  int neighbour_capacity() const { return list_.capacity; }
+  double max_overlap_ratio() const { return last_overlap_ratio_; }
+
+  // Half-list pairs (i, partner index) within reach r_i + r_j + skin, for tests.
+  std::vector<std::pair<std::int64_t, std::int64_t>> listed_pairs_by_id() const;
+
+ private:
+  void compute_forces();
+  void remove_outside_open_axes();
+  void permute(const kernels::dem::IntView& order, int rows);
+
+  using PairKernel = kernels::dem::OverlapReport (*)(
+      const kernels::dem::GrainViews&, const kernels::dem::Box&, const kernels::dem::NeighbourList&,
+      const kernels::dem::ContactHistory&, const kernels::dem::ContactModel&, real);
+  using WallKernel = kernels::dem::OverlapReport (*)(
+      const kernels::dem::GrainViews&, const Kokkos::View<kernels::dem::WallPlane*, MemSpace>&,
+      const kernels::dem::WallHistory&, const kernels::dem::ContactModel&, real);
+
+  DemSettings settings_;
+  kernels::dem::ContactModel model_;
+  kernels::dem::Box box_;
+  kernels::Vec3 gravity_;
+  kernels::dem::GrainViews grains_;
+  kernels::dem::CellBins bins_;
+  kernels::dem::CellGrid grid_;
+  kernels::dem::NeighbourList list_;
+  kernels::dem::ContactHistory history_;
+  kernels::dem::WallHistory wall_history_;
+  Kokkos::View<kernels::dem::WallPlane*, MemSpace> walls_;
+  kernels::dem::Vec3View x_at_build_;
+  PairKernel pair_kernel_;
+  WallKernel wall_kernel_;
+  bool any_open_ = false;
+  long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0;
+  double removed_mass_ = 0;
+  double last_overlap_ratio_ = 0;
+};
+
+}  // namespace barchan

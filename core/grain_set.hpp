@@ -1,0 +1,31 @@
+// GrainSet: the grains of a run (positions, velocities, spins, forces, radii, masses, ids, origin
+// tags) as device Views, built from host arrays and copied back for output and tests.
+#pragma once
+
+#include "core/contact_model.hpp"
+#include "kernels/dem/grains.hpp"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace barchan {
+
+// Grains on the host: what a scene's insertion or a file provides, and what tests inspect.
+struct HostGrains {
+  std::vector<std::array<double, 3>> x, v, omega, force, torque;
+  std::vector<double> radius;
+  std::vector<std::int64_t> id;
+  std::vector<int> tag;
+
+  std::size_t size() const { return radius.size(); }
+  // Appends a grain at rest-free state; its id is the next free one.
+  void add(const std::array<double, 3>& position, double r, const std::array<double, 3>& velocity = {},
+           const std::array<double, 3>& spin = {}, int origin_tag = 0);
+};
+
+// Device Views of the grains, masses and inertias from one density.
+kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density);
+HostGrains copy_to_host(const kernels::dem::GrainViews& grains);
+
+}  // namespace barchan

@@ -1,0 +1,169 @@
+// Contact forces of one DEM step: grain-grain pairs over the half Verlet list (the partner's share
+// added atomically, so the kernel is race-free on every backend) and grain-wall contacts with
+// planes. Both reduce the largest overlap relative to the smaller diameter for the overlap guard.
+#pragma once
+
+#include "kernels/dem/contact_history.hpp"
+#include "kernels/dem/contact_law.hpp"
+
+namespace barchan::kernels::dem {
+
+// A flat wall: points p with dot(p - point, normal) >= 0 are inside.
+struct WallPlane {
+  real point[3];
+  real normal[3];  // unit, into the domain
+};
+
+// Largest overlap / smaller diameter found, and the global id of a grain involved.
+struct OverlapReport {
+  real ratio = 0;
+  std::int64_t grain_id = -1;
+};
+
+// From a MaxLoc result (which holds the reducer's identity, not 0, when no grain touched).
+inline OverlapReport make_overlap_report(real ratio, int index, const IdView& id) {
+  OverlapReport report;
+  if (!(ratio > 0) || index < 0 || index >= static_cast<int>(id.extent(0))) return report;
+  report.ratio = ratio;
+  Kokkos::deep_copy(report.grain_id, Kokkos::subview(id, index));
+  return report;
+}
+
+template <RollingResistance Rolling>
+OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
+                          const ContactHistory& history, const ContactModel& model, real dt) {
+  const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
+  const auto radius = g.radius, mass = g.mass;
+  const auto id = g.id;
+  const auto partner = list.partner;
+  const auto count = list.count;
+  const int capacity = list.capacity;
+  const auto shear_h = history.shear;
+  const auto roll_h = history.roll;
+  using Loc = Kokkos::MaxLoc<real, int>;
+  typename Loc::value_type worst;
+  worst.val = 0;
+  worst.loc = -1;
+  Kokkos::parallel_reduce(
+      "dem::pair_forces", RangePolicy(0, g.count),
+      KOKKOS_LAMBDA(const int i, typename Loc::value_type& most) {
+        const Vec3 xi = load3(x, i), vi = load3(v, i), wi = load3(omega, i);
+        const real ri = radius(i), mi = mass(i);
+        const int listed = count(i) < capacity ? count(i) : capacity;
+        Vec3 f_i, t_i;
+        for (int s = 0; s < listed; ++s) {
+          const int j = partner(i, s);
+          const Vec3 d = box.minimum_image(xi - load3(x, j));
+          const real rj = radius(j);
+          const real dist2 = dot(d, d);
+          Vec3 shear(shear_h(i, s, 0), shear_h(i, s, 1), shear_h(i, s, 2));
+          Vec3 roll(roll_h(i, s, 0), roll_h(i, s, 1), roll_h(i, s, 2));
+          if (dist2 >= (ri + rj) * (ri + rj)) {
+            shear = Vec3();  // contact broken: its history ends
+            roll = Vec3();
+          } else {
+            const real dist = compat::math::sqrt(dist2);
+            const real overlap = ri + rj - dist;
+            const real mj = mass(j);
+            ContactGeometry c;
+            c.normal = d * (real(1) / dist);
+            c.overlap = overlap;
+            c.r_eff = ri * rj / (ri + rj);
+            c.m_eff = mi * mj / (mi + mj);
+            c.arm_i = ri - real(0.5) * overlap;
+            c.arm_j = rj - real(0.5) * overlap;
+            c.v_rel = vi - load3(v, j);
+            c.omega_i = wi;
+            c.omega_j = load3(omega, j);
+            const ContactForces out = hertz_mindlin<Rolling>(model, c, dt, shear, roll);
+            f_i += out.force_i;
+            t_i += out.torque_i;
+            atomic_add3(force, j, -out.force_i);
+            atomic_add3(torque, j, out.torque_j);
+            const real ratio = overlap / (2 * (ri < rj ? ri : rj));
+            if (ratio > most.val) {
+              most.val = ratio;
+              most.loc = i;
+            }
+          }
+          for (int k = 0; k < 3; ++k) {
+            shear_h(i, s, k) = shear[k];
+            roll_h(i, s, k) = roll[k];
+          }
+        }
+        atomic_add3(force, i, f_i);
+        atomic_add3(torque, i, t_i);
+      },
+      Loc(worst));
+  return make_overlap_report(worst.val, worst.loc, id);
+}
+
+// History of grain-wall contacts: (grain, wall) slots.
+struct WallHistory {
+  Kokkos::View<real** [3], MemSpace> shear;
+  Kokkos::View<real** [3], MemSpace> roll;
+};
+
+template <RollingResistance Rolling>
+OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, MemSpace>& walls,
+                          const WallHistory& history, const ContactModel& model, real dt) {
+  const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
+  const auto radius = g.radius, mass = g.mass;
+  const auto id = g.id;
+  const int n_walls = static_cast<int>(walls.extent(0));
+  const auto shear_h = history.shear;
+  const auto roll_h = history.roll;
+  using Loc = Kokkos::MaxLoc<real, int>;
+  typename Loc::value_type worst;
+  worst.val = 0;
+  worst.loc = -1;
+  Kokkos::parallel_reduce(
+      "dem::wall_forces", RangePolicy(0, g.count),
+      KOKKOS_LAMBDA(const int i, typename Loc::value_type& most) {
+        const Vec3 xi = load3(x, i);
+        const real ri = radius(i);
+        Vec3 f_i, t_i;
+        for (int w = 0; w < n_walls; ++w) {
+          const WallPlane plane = walls(w);
+          const Vec3 n(plane.normal[0], plane.normal[1], plane.normal[2]);
+          const Vec3 p(plane.point[0], plane.point[1], plane.point[2]);
+          const real gap = dot(xi - p, n) - ri;
+          Vec3 shear(shear_h(i, w, 0), shear_h(i, w, 1), shear_h(i, w, 2));
+          Vec3 roll(roll_h(i, w, 0), roll_h(i, w, 1), roll_h(i, w, 2));
+          if (gap >= 0) {
+            shear = Vec3();
+            roll = Vec3();
+          } else {
+            const real overlap = -gap;
+            ContactGeometry c;
+            c.normal = n;
+            c.overlap = overlap;
+            c.r_eff = ri;
+            c.m_eff = mass(i);
+            c.arm_i = ri - overlap;  // the contact point lies on the plane
+            c.arm_j = 0;
+            c.v_rel = load3(v, i);
+            c.omega_i = load3(omega, i);
+            c.omega_j = Vec3();
+            const ContactForces out = hertz_mindlin<Rolling>(model, c, dt, shear, roll);
+            f_i += out.force_i;
+            t_i += out.torque_i;
+            const real ratio = overlap / (2 * ri);
+            if (ratio > most.val) {
+              most.val = ratio;
+              most.loc = i;
+            }
+          }
+          for (int k = 0; k < 3; ++k) {
+            shear_h(i, w, k) = shear[k];
+            roll_h(i, w, k) = roll[k];
+          }
+        }
+        store3(force, i, load3(force, i) + f_i);  // one thread per grain: no race
+        store3(torque, i, load3(torque, i) + t_i);
+      },
+      Loc(worst));
+  return make_overlap_report(worst.val, worst.loc, id);
+}
+
+}  // namespace barchan::kernels::dem

@@ -1,0 +1,61 @@
+// Contact history (tangential spring and rolling torque) in per-grain slots aligned with the
+// neighbour list: slot s of grain i belongs to the pair (i, partner(i, s)) and records the partner's
+// global id. After every rebuild the new slots are re-matched to the old ones by partner id, so a
+// rebuild or a reorder never loses a contact's history.
+#pragma once
+
+#include "kernels/dem/neighbors.hpp"
+
+namespace barchan::kernels::dem {
+
+struct ContactHistory {
+  Kokkos::View<std::int64_t**, MemSpace> partner_id;  // -1: slot unused
+  Kokkos::View<real** [3], MemSpace> shear;           // tangential spring displacement [m]
+  Kokkos::View<real** [3], MemSpace> roll;            // rolling spring torque         [N m]
+
+  ContactHistory() = default;
+  ContactHistory(int grains, int capacity)
+      : partner_id("dem::history_partner", grains, capacity),
+        shear("dem::history_shear", grains, capacity),
+        roll("dem::history_roll", grains, capacity) {
+    Kokkos::deep_copy(partner_id, -1);
+  }
+  int capacity() const { return static_cast<int>(partner_id.extent(1)); }
+};
+
+// History for the new list `list` (fresh, sized like it) taken from `old` by partner id.
+inline void rematch_history(const GrainViews& g, const NeighbourList& list,
+                            const ContactHistory& old, ContactHistory& fresh) {
+  const auto id = g.id;
+  const auto partner = list.partner;
+  const auto count = list.count;
+  const int old_capacity = old.capacity();
+  const auto old_id = old.partner_id;
+  const auto old_shear = old.shear;
+  const auto old_roll = old.roll;
+  const auto new_id = fresh.partner_id;
+  const auto new_shear = fresh.shear;
+  const auto new_roll = fresh.roll;
+  const int new_capacity = fresh.capacity();
+  Kokkos::parallel_for(
+      "dem::rematch_history", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        const int listed = count(i) < new_capacity ? count(i) : new_capacity;
+        for (int s = 0; s < new_capacity; ++s) {
+          const std::int64_t pid = s < listed ? id(partner(i, s)) : -1;
+          new_id(i, s) = pid;
+          int from = -1;
+          if (pid >= 0 && i < static_cast<int>(old_id.extent(0)))
+            for (int o = 0; o < old_capacity; ++o)
+              if (old_id(i, o) == pid) {
+                from = o;
+                break;
+              }
+          for (int k = 0; k < 3; ++k) {
+            new_shear(i, s, k) = from >= 0 ? old_shear(i, from, k) : real(0);
+            new_roll(i, s, k) = from >= 0 ? old_roll(i, from, k) : real(0);
+          }
+        }
+      });
+}
+
+}  // namespace barchan::kernels::dem

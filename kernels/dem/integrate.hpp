@@ -1,0 +1,76 @@
+// Time integration of the grains: velocity Verlet for translation and rotation (spheres, isotropic
+// inertia, so no gyroscopic term), as LIGGGHTS' nve/sphere: half kick, drift, forces, half kick.
+// Also the per-step checks the stability guards need.
+#pragma once
+
+#include "kernels/dem/grains.hpp"
+
+namespace barchan::kernels::dem {
+
+// v += dt/2 F/m, omega += dt/2 T/I, then x += dt v (wrapped on periodic axes).
+inline void half_kick_and_drift(const GrainViews& g, const Box& box, real dt) {
+  const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
+  const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia;
+  const real half = real(0.5) * dt;
+  Kokkos::parallel_for(
+      "dem::half_kick_drift", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        const Vec3 vi = load3(v, i) + load3(force, i) * (half * inv_mass(i));
+        store3(v, i, vi);
+        store3(omega, i, load3(omega, i) + load3(torque, i) * (half * inv_inertia(i)));
+        store3(x, i, box.wrap(load3(x, i) + vi * dt));
+      });
+}
+
+inline void half_kick(const GrainViews& g, real dt) {
+  const auto v = g.v, omega = g.omega, force = g.force, torque = g.torque;
+  const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia;
+  const real half = real(0.5) * dt;
+  Kokkos::parallel_for(
+      "dem::half_kick", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        store3(v, i, load3(v, i) + load3(force, i) * (half * inv_mass(i)));
+        store3(omega, i, load3(omega, i) + load3(torque, i) * (half * inv_inertia(i)));
+      });
+}
+
+// F = m g (the body force), T = 0: the start of each force evaluation.
+inline void reset_forces(const GrainViews& g, const Vec3& gravity) {
+  const auto force = g.force, torque = g.torque;
+  const auto mass = g.mass;
+  Kokkos::parallel_for(
+      "dem::reset_forces", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        store3(force, i, gravity * mass(i));
+        store3(torque, i, Vec3());
+      });
+}
+
+// Largest squared displacement since `x_at_build` (minimum image), for the Verlet rebuild rule.
+inline real max_displacement_squared(const GrainViews& g, const Box& box, const Vec3View& x_at_build) {
+  const auto x = g.x;
+  real largest = 0;
+  Kokkos::parallel_reduce(
+      "dem::max_displacement", RangePolicy(0, g.count),
+      KOKKOS_LAMBDA(const int i, real& most) {
+        const Vec3 d = box.minimum_image(load3(x, i) - load3(x_at_build, i));
+        const real d2 = dot(d, d);
+        if (d2 > most) most = d2;
+      },
+      Kokkos::Max<real>(largest));
+  return largest > 0 ? largest : real(0);  // the Max identity is returned for no grains
+}
+
+// Index of a grain whose position or velocity is not finite, or -1.
+inline int first_non_finite(const GrainViews& g) {
+  const auto x = g.x, v = g.v;
+  int found = -1;
+  Kokkos::parallel_reduce(
+      "dem::non_finite", RangePolicy(0, g.count),
+      KOKKOS_LAMBDA(const int i, int& any) {
+        real s = 0;
+        for (int k = 0; k < 3; ++k) s += x(i, k) + v(i, k);
+        if (!(s - s == 0) && i > any) any = i;  // NaN or inf: s - s is NaN
+      },
+      Kokkos::Max<int>(found));
+  return found >= 0 ? found : -1;
+}
+
+}  // namespace barchan::kernels::dem

@@ -1,0 +1,162 @@
+// Neighbour search: a parallel counting sort of grains into cells (histogram, scan, scatter) and a
+// Verlet list with a skin built from it. The list is a half list in fixed-capacity per-grain slots:
+// grain i lists partner j when id(j) > id(i), so a pair has one owner whatever the grains' order,
+// and its contact history (contact_history.hpp) stays with that owner across rebuilds and reorders.
+#pragma once
+
+#include "kernels/dem/grains.hpp"
+
+namespace barchan::kernels::dem {
+
+struct CellGrid {
+  int n[3] = {1, 1, 1};
+  real size[3] = {1, 1, 1};
+  real lo[3] = {0, 0, 0};
+
+  KOKKOS_INLINE_FUNCTION int cells() const { return n[0] * n[1] * n[2]; }
+  KOKKOS_INLINE_FUNCTION int axis_cell(int a, real p) const {
+    int c = static_cast<int>(compat::math::floor((p - lo[a]) / size[a]));
+    return c < 0 ? 0 : (c >= n[a] ? n[a] - 1 : c);
+  }
+  KOKKOS_INLINE_FUNCTION int flat(int cx, int cy, int cz) const { return (cz * n[1] + cy) * n[0] + cx; }
+};
+
+// Cells at least `min_size` wide covering the box (positions outside the box on bounded axes go to
+// the edge cells).
+inline CellGrid make_cell_grid(const Box& box, real min_size) {
+  CellGrid g;
+  for (int a = 0; a < 3; ++a) {
+    const real l = box.length(a);
+    g.n[a] = static_cast<int>(l / min_size);
+    if (g.n[a] < 1) g.n[a] = 1;
+    g.size[a] = l / g.n[a];
+    g.lo[a] = box.lo[a];
+  }
+  return g;
+}
+
+// Grains sorted by cell: sorted(cell_start(c) .. cell_start(c+1)-1) are the grains in cell c.
+struct CellBins {
+  CellGrid grid;
+  IntView cell_of;     // per grain
+  IntView cell_start;  // cells + 1
+  IntView sorted;      // grain indices ordered by cell
+};
+
+inline void bin_grains(const GrainViews& g, const CellGrid& grid, CellBins& bins) {
+  const int n = g.count, cells = grid.cells();
+  bins.grid = grid;
+  if (static_cast<int>(bins.cell_of.extent(0)) < n) bins.cell_of = IntView("dem::cell_of", n);
+  if (static_cast<int>(bins.sorted.extent(0)) < n) bins.sorted = IntView("dem::sorted", n);
+  if (static_cast<int>(bins.cell_start.extent(0)) != cells + 1)
+    bins.cell_start = IntView("dem::cell_start", cells + 1);
+  IntView counts("dem::cell_counts", cells + 1);
+  const auto x = g.x;
+  const auto cell_of = bins.cell_of;
+  Kokkos::parallel_for(
+      "dem::bin_count", RangePolicy(0, n), KOKKOS_LAMBDA(const int i) {
+        const int c = grid.flat(grid.axis_cell(0, x(i, 0)), grid.axis_cell(1, x(i, 1)),
+                                grid.axis_cell(2, x(i, 2)));
+        cell_of(i) = c;
+        Kokkos::atomic_add(&counts(c), 1);
+      });
+  const auto start = bins.cell_start;
+  Kokkos::parallel_scan(
+      "dem::bin_scan", RangePolicy(0, cells + 1),
+      KOKKOS_LAMBDA(const int c, int& running, const bool final) {
+        const int here = counts(c);
+        if (final) start(c) = running;
+        running += here;
+      });
+  Kokkos::deep_copy(counts, 0);
+  const auto sorted = bins.sorted;
+  Kokkos::parallel_for(
+      "dem::bin_scatter", RangePolicy(0, n), KOKKOS_LAMBDA(const int i) {
+        const int c = cell_of(i);
+        sorted(start(c) + Kokkos::atomic_fetch_add(&counts(c), 1)) = i;
+      });
+}
+
+// The cells to visit along one axis around cell c: c-1..c+1 clipped on bounded axes, wrapped on
+// periodic ones, and every cell once when a periodic axis has fewer than 3.
+struct AxisRange {
+  int cells[3];
+  int count;
+};
+
+KOKKOS_INLINE_FUNCTION AxisRange neighbour_cells(int c, int n, bool periodic) {
+  AxisRange r{{0, 0, 0}, 0};
+  if (periodic && n < 3) {
+    for (int k = 0; k < n; ++k) r.cells[r.count++] = k;
+    return r;
+  }
+  for (int d = -1; d <= 1; ++d) {
+    int k = c + d;
+    if (periodic) k = (k + n) % n;
+    if (k < 0 || k >= n) continue;
+    r.cells[r.count++] = k;
+  }
+  return r;
+}
+
+// Verlet half list: partner(i, s) for s < count(i) (count may exceed the capacity: overflow).
+struct NeighbourList {
+  Kokkos::View<int**, MemSpace> partner;
+  IntView count;
+  int capacity = 0;
+  real skin = 0;
+};
+
+// Builds `list` for all grains; returns the largest count, which exceeds list.capacity when the
+// slots overflowed (the caller grows the capacity and builds again: no pair is ever dropped).
+inline int build_neighbour_list(const GrainViews& g, const Box& box, const CellBins& bins,
+                                NeighbourList& list) {
+  const int n = g.count;
+  const auto x = g.x;
+  const auto radius = g.radius;
+  const auto id = g.id;
+  const auto grid = bins.grid;
+  const auto start = bins.cell_start;
+  const auto sorted = bins.sorted;
+  const auto cell_of = bins.cell_of;
+  const auto partner = list.partner;
+  const auto count = list.count;
+  const int capacity = list.capacity;
+  const real skin = list.skin;
+  int largest = 0;
+  Kokkos::parallel_reduce(
+      "dem::neighbour_list", RangePolicy(0, n),
+      KOKKOS_LAMBDA(const int i, int& most) {
+        const Vec3 xi = load3(x, i);
+        const real ri = radius(i);
+        const std::int64_t idi = id(i);
+        const int c = cell_of(i);
+        const int cx = c % grid.n[0], cy = (c / grid.n[0]) % grid.n[1],
+                  cz = c / (grid.n[0] * grid.n[1]);
+        const AxisRange rx = neighbour_cells(cx, grid.n[0], box.periodic[0]);
+        const AxisRange ry = neighbour_cells(cy, grid.n[1], box.periodic[1]);
+        const AxisRange rz = neighbour_cells(cz, grid.n[2], box.periodic[2]);
+        int found = 0;
+        for (int a = 0; a < rx.count; ++a)
+          for (int b = 0; b < ry.count; ++b)
+            for (int e = 0; e < rz.count; ++e) {
+              const int cell = grid.flat(rx.cells[a], ry.cells[b], rz.cells[e]);
+              for (int k = start(cell); k < start(cell + 1); ++k) {
+                const int j = sorted(k);
+                if (id(j) <= idi) continue;
+                const Vec3 d = box.minimum_image(xi - load3(x, j));
+                const real reach = ri + radius(j) + skin;
+                if (dot(d, d) < reach * reach) {
+                  if (found < capacity) partner(i, found) = j;
+                  ++found;
+                }
+              }
+            }
+        count(i) = found;
+        if (found > most) most = found;
+      },
+      Kokkos::Max<int>(largest));
+  return largest > 0 ? largest : 0;
+}
+
+}  // namespace barchan::kernels::dem

@@ -1,0 +1,217 @@
+// The DEM engine as a whole: the Verlet list against an O(N^2) search (periodic axes, polydisperse,
+// before and after reorder and rebuild), contact history across rebuilds, energy conservation of an
+// elastic gas, outlet removal and the stability guards.
+#include <catch2/catch.hpp>
+
+#include "core/errors.hpp"
+#include "dem_test_helpers.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+using namespace barchan;
+using namespace barchan::testing;
+
+namespace {
+
+using PairSet = std::set<std::pair<std::int64_t, std::int64_t>>;
+
+double periodic_delta(double d, double length, bool periodic) {
+  if (!periodic) return d;
+  if (d > 0.5 * length) d -= length;
+  if (d < -0.5 * length) d += length;
+  return d;
+}
+
+// Every pair within r_i + r_j + skin, by brute force, as (smaller id, larger id).
+PairSet brute_force_pairs(const HostGrains& g, const DemSettings& s) {
+  PairSet pairs;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = i + 1; j < g.size(); ++j) {
+      double d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double d = periodic_delta(g.x[i][a] - g.x[j][a], s.box_hi[a] - s.box_lo[a],
+                                        s.boundary[a] == GrainBoundary::periodic);
+        d2 += d * d;
+      }
+      const double reach = g.radius[i] + g.radius[j] + s.skin;
+      if (d2 < reach * reach) pairs.emplace(std::min(g.id[i], g.id[j]), std::max(g.id[i], g.id[j]));
+    }
+  return pairs;
+}
+
+PairSet listed(const DemEngine& engine) {
+  PairSet pairs;
+  for (const auto& [a, b] : engine.listed_pairs_by_id()) {
+    REQUIRE(a < b);  // half list: the smaller id owns the pair
+    REQUIRE(pairs.emplace(a, b).second);  // and lists it once
+  }
+  return pairs;
+}
+
+DemSettings packed_box_settings() {
+  DemSettings s;
+  s.gravity = {0, 0, 0};
+  s.box_lo = {0, 0, 0};
+  s.box_hi = {3e-3, 2e-3, 2.5e-3};
+  s.boundary = {GrainBoundary::periodic, GrainBoundary::wall, GrainBoundary::periodic};
+  s.dt = 0.1 * rayleigh_time(0.075e-3, s.material);
+  return s;
+}
+
+std::map<std::int64_t, std::array<double, 3>> forces_by_id(const HostGrains& g) {
+  std::map<std::int64_t, std::array<double, 3>> f;
+  for (std::size_t i = 0; i < g.size(); ++i) f[g.id[i]] = g.force[i];
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("the Verlet list equals a brute-force search, before and after reorder", "[dem]") {
+  DemSettings s = packed_box_settings();
+  s.skin = 0.1e-3;
+  // Spacing 0.23 mm, radii 0.075-0.1 mm, jitter 0.01 mm: no overlaps, most lattice neighbours
+  // within reach (0.25-0.3 mm), and pairs across the periodic x and z boundaries.
+  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.23e-3, 0.075e-3, 0.1e-3, 0.01e-3,
+                                      0.2, 7);
+  DemEngine engine(s, g);
+  const PairSet expected = brute_force_pairs(engine.host_grains(), s);
+  REQUIRE(expected.size() > 2 * g.size());
+  CHECK(listed(engine) == expected);
+
+  engine.rebuild(/*reorder=*/true);
+  CHECK(listed(engine) == expected);
+
+  for (int step = 0; step < 1000; ++step) engine.step();
+  CHECK(engine.rebuilds() > 3);  // the grains moved more than half the skin, several times
+  engine.rebuild(true);
+  CHECK(listed(engine) == brute_force_pairs(engine.host_grains(), s));
+}
+
+TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
+  DemSettings s = packed_box_settings();
+  s.initial_capacity = 1;
+  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.27e-3, 0.075e-3, 0.125e-3, 0.01e-3,
+                                      0.0, 3);
+  DemEngine engine(s, g);
+  CHECK(engine.neighbour_capacity() > 1);
+  CHECK(listed(engine) == brute_force_pairs(engine.host_grains(), s));
+}
+
+TEST_CASE("forces are the same with and without a rebuild and reorder in between", "[dem]") {
+  DemSettings s = packed_box_settings();
+  s.restitution = 0.5;
+  s.reorder_every = 0;
+  // Touching grains (spacing below the diameter) with random velocities: contacts slide and stick,
+  // so tangential springs carry history.
+  const HostGrains g =
+      lattice_grains(s.box_lo, s.box_hi, 0.1995e-3, 0.1e-3, 0.1e-3, 0.0, 0.02, 11);
+  DemEngine plain(s, g), rebuilt(s, g);
+  for (int step = 0; step < 40; ++step) {
+    plain.step();
+    rebuilt.step();
+    if (step == 20) rebuilt.rebuild(/*reorder=*/true);
+  }
+  const auto a = forces_by_id(plain.host_grains());
+  const auto b = forces_by_id(rebuilt.host_grains());
+  double largest = 0, worst_difference = 0;
+  for (const auto& [id, f] : a)
+    for (int k = 0; k < 3; ++k) {
+      largest = std::max(largest, std::abs(f[k]));
+      worst_difference = std::max(worst_difference, std::abs(f[k] - b.at(id)[k]));
+    }
+  REQUIRE(largest > 0);
+  // Only the order of the floating-point sums differs.
+  CHECK(worst_difference <= 1e-10 * largest);
+}
+
+TEST_CASE("an elastic frictionless gas conserves its energy", "[dem]") {
+  DemSettings s;
+  s.restitution = 1.0;
+  s.friction = 0.0;
+  s.gravity = {0, 0, 0};
+  s.box_lo = {0, 0, 0};
+  s.box_hi = {2.4e-3, 2.4e-3, 2.4e-3};
+  s.boundary = {GrainBoundary::periodic, GrainBoundary::periodic, GrainBoundary::periodic};
+  s.dt = 0.1 * rayleigh_time(0.075e-3, s.material);
+  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.3e-3, 0.075e-3, 0.125e-3, 0.02e-3,
+                                      0.1, 5);
+  const auto model = make_contact_model(s.material, s.material, 1.0, 0.0, 0.0);
+  const auto energy = [&](const HostGrains& h) {
+    double e = 0;
+    for (std::size_t i = 0; i < h.size(); ++i) {
+      const double m = s.material.density * 4.0 / 3.0 * M_PI * std::pow(h.radius[i], 3);
+      for (int k = 0; k < 3; ++k)
+        e += 0.5 * m * h.v[i][k] * h.v[i][k] + 0.5 * 0.4 * m * h.radius[i] * h.radius[i] *
+                                                   h.omega[i][k] * h.omega[i][k];
+      for (std::size_t j = i + 1; j < h.size(); ++j) {
+        double d2 = 0;
+        for (int a = 0; a < 3; ++a) {
+          const double d = periodic_delta(h.x[i][a] - h.x[j][a], 2.4e-3, true);
+          d2 += d * d;
+        }
+        const double overlap = h.radius[i] + h.radius[j] - std::sqrt(d2);
+        const double r_eff = h.radius[i] * h.radius[j] / (h.radius[i] + h.radius[j]);
+        if (overlap > 0)  // Hertz: integral of kn delta = (8/15) Y* sqrt(R*) delta^(5/2)
+          e += 8.0 / 15.0 * model.y_eff * std::sqrt(r_eff) * std::pow(overlap, 2.5);
+      }
+    }
+    return e;
+  };
+  DemEngine engine(s, g);
+  const double initial = energy(engine.host_grains());
+  double worst = 0;
+  for (int block = 0; block < 20; ++block) {
+    for (int step = 0; step < 500; ++step) engine.step();
+    worst = std::max(worst, std::abs(energy(engine.host_grains()) / initial - 1));
+  }
+  INFO("largest relative energy error over 1e4 steps: " << worst);
+  // Velocity Verlet at dt = 0.1 t_R: bounded O(dt^2) error, no drift (measured 1e-5 here).
+  CHECK(worst < 1e-4);
+  CHECK(engine.rebuilds() > 5);
+}
+
+TEST_CASE("grains leaving an open boundary are removed and counted exactly", "[dem]") {
+  DemSettings s;
+  s.gravity = {0, 0, 0};
+  s.box_lo = {0, 0, 0};
+  s.box_hi = {3e-3, 2e-3, 2e-3};
+  s.boundary = {GrainBoundary::open, GrainBoundary::wall, GrainBoundary::periodic};
+  s.dt = 1e-6;
+  HostGrains g;
+  // Ten grains moving downstream at 0.1 m/s; in 10 ms they travel 1 mm, so the four starting
+  // beyond x = 2 mm leave through x = 3 mm.
+  for (int k = 0; k < 10; ++k)
+    g.add({0.35e-3 + 0.3e-3 * k, 1e-3, 1e-3}, k % 2 ? 0.1e-3 : 0.08e-3, {0.1, 0, 0});
+  DemEngine engine(s, g);
+  for (int step = 0; step < 10000; ++step) engine.step();
+  CHECK(engine.removed_grains() == 4);
+  double mass = 0;
+  for (int k = 6; k < 10; ++k) mass += s.material.density * 4.0 / 3.0 * M_PI * std::pow(g.radius[k], 3);
+  CHECK(engine.removed_mass() == Approx(mass).epsilon(1e-12));
+  CHECK(engine.grains().count == 6);
+}
+
+TEST_CASE("the time step guard refuses dt above 0.3 Rayleigh times unless allowed", "[dem]") {
+  DemSettings s = isolated_settings(0.5, 0.5);
+  HostGrains g;
+  g.add({0, 0, 0}, 0.075e-3);
+  g.add({0.5e-3, 0, 0}, 0.1e-3);
+  const double t_r = rayleigh_time(0.075e-3, s.material);
+  CHECK(t_r == Approx(9.44e-6).epsilon(0.005));  // peers/README: LIGGGHTS reports 9.44e-6 s
+  s.dt = 0.31 * t_r;
+  CHECK_THROWS_WITH(DemEngine(s, g), Catch::Contains("Rayleigh time") && Catch::Contains("0.310"));
+  s.allow_large_dt = true;
+  CHECK_NOTHROW(DemEngine(s, g));
+}
+
+TEST_CASE("the overlap guard stops the run naming the grain", "[dem]") {
+  DemSettings s = isolated_settings(0.5, 0.5);
+  s.dt = 1e-6;
+  HostGrains g;
+  g.add({0, 0, 0}, 0.1e-3);
+  g.add({0.18e-3, 0, 0}, 0.1e-3);  // overlap 0.02 mm = 10 % of d
+  CHECK_THROWS_WITH(DemEngine(s, g), Catch::Contains("grain 0 overlaps by 10.00 %"));
+}
