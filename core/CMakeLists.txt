@@ -27,6 +27,7 @@ add_library(barchan_core
   build_info.cpp
   contact_model.cpp
   dem_engine.cpp
+  grain_insertion.cpp
   grain_set.cpp
   run.cpp
   simulation.cpp)

@@ -4,6 +4,7 @@
 #include "core/errors.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
+#include "kernels/dem/open_boundaries.hpp"
 
 #include <fmt/format.h>
 
@@ -164,41 +165,15 @@ void DemEngine::rebuild(bool reorder) {
 }
 
 void DemEngine::remove_outside_open_axes() {
-  const auto x = grains_.x;
-  const auto mass = grains_.mass;
-  bool open[3];
-  for (int a = 0; a < 3; ++a) open[a] = settings_.boundary[a] == GrainBoundary::open;
-  const Box box = box_;
-  const auto outside = KOKKOS_LAMBDA(const int i) {
-    for (int a = 0; a < 3; ++a)
-      if (open[a] && (x(i, a) < box.lo[a] || x(i, a) >= box.hi[a])) return true;
-    return false;
-  };
-  int removed = 0;
-  real removed_mass = 0;
-  Kokkos::parallel_reduce(
-      "dem::count_outside", RangePolicy(0, grains_.count),
-      KOKKOS_LAMBDA(const int i, int& count, real& m) {
-        if (outside(i)) {
-          ++count;
-          m += mass(i);
-        }
-      },
-      removed, removed_mass);
-  if (removed == 0) return;
-  const int kept = grains_.count - removed;
-  IntView order("dem::kept_order", kept);
-  Kokkos::parallel_scan(
-      "dem::kept_scan", RangePolicy(0, grains_.count),
-      KOKKOS_LAMBDA(const int i, int& running, const bool final) {
-        if (outside(i)) return;
-        if (final) order(running) = i;
-        ++running;
-      });
-  permute(order, kept);
-  removed_grains_ += removed;
-  removed_mass_ += removed_mass;
+  OpenAxes axes;
+  for (int a = 0; a < 3; ++a) axes.open[a] = settings_.boundary[a] == GrainBoundary::open;
+  const Departures left = count_departures(grains_, box_, axes);
+  if (left.count == 0) return;
+  const int kept = grains_.count - left.count;
   if (kept == 0) throw RunError("grains: every grain has left the domain");
+  permute(staying_grains(grains_, box_, axes, kept), kept);
+  removed_grains_ += left.count;
+  removed_mass_ += left.mass;
 }
 
 void DemEngine::compute_forces() {
