@@ -194,21 +194,37 @@ void DemEngine::compute_forces() {
 
 void DemEngine::step() {
   const real dt = settings_.dt;
-  half_kick_and_drift(grains_, box_, dt);
+  {
+    auto phase = timer_.scope("integrate");
+    half_kick_and_drift(grains_, box_, dt);
+  }
   bool must_rebuild = false;
   if (any_open_) {
+    auto phase = timer_.scope("boundaries");
     const long long before = removed_grains_;
     remove_outside_open_axes();
     must_rebuild = removed_grains_ != before;
   }
-  const real half_skin = real(0.5) * settings_.skin;
-  if (must_rebuild || max_displacement_squared(grains_, box_, x_at_build_) > half_skin * half_skin) {
-    const bool reorder = settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
-    rebuild(reorder);
+  {
+    auto phase = timer_.scope("neighbours");
+    const real half_skin = real(0.5) * settings_.skin;
+    if (must_rebuild ||
+        max_displacement_squared(grains_, box_, x_at_build_) > half_skin * half_skin) {
+      const bool reorder =
+          settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
+      rebuild(reorder);
+    }
   }
-  compute_forces();
-  half_kick(grains_, dt);
+  {
+    auto phase = timer_.scope("contacts");
+    compute_forces();
+  }
+  {
+    auto phase = timer_.scope("integrate");
+    half_kick(grains_, dt);
+  }
   ++steps_;
+  auto phase = timer_.scope("checks");
   const int bad = first_non_finite(grains_);
   if (bad >= 0) {
     std::int64_t bad_id = 0;
@@ -216,6 +232,19 @@ void DemEngine::step() {
     throw RunError(fmt::format("grains: at step {} grain {} has a non-finite position or velocity",
                                steps_, bad_id));
   }
+}
+
+double DemEngine::bytes_per_grain() const {
+  const double bytes =
+      grains_.x.span() * 5 * sizeof(real) +  // x, v, omega, force, torque
+      grains_.radius.span() * 4 * sizeof(real) + grains_.id.span() * sizeof(std::int64_t) +
+      grains_.tag.span() * sizeof(int) + x_at_build_.span() * sizeof(real) +
+      list_.partner.span() * sizeof(int) + list_.count.span() * sizeof(int) +
+      history_.partner_id.span() * sizeof(std::int64_t) +
+      (history_.shear.span() + history_.roll.span()) * sizeof(real) +
+      (wall_history_.shear.span() + wall_history_.roll.span()) * sizeof(real) +
+      bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int);
+  return grains_.count > 0 ? bytes / grains_.count : 0;
 }
 
 std::vector<std::pair<std::int64_t, std::int64_t>> DemEngine::listed_pairs_by_id() const {

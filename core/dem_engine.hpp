@@ -7,6 +7,7 @@
 
 #include "core/contact_model.hpp"
 #include "core/grain_set.hpp"
+#include "core/phase_timer.hpp"
 #include "kernels/dem/contact_forces.hpp"
 
 #include <array>
@@ -57,6 +58,10 @@ class DemEngine {
   double removed_mass() const { return removed_mass_; }
   int neighbour_capacity() const { return list_.capacity; }
   double max_overlap_ratio() const { return last_overlap_ratio_; }
+  // Time per phase of step(): integrate, boundaries, neighbours, contacts, checks.
+  const PhaseTimer& timer() const { return timer_; }
+  // Device memory held per grain: grain arrays, neighbour slots, contact and wall history [bytes].
+  double bytes_per_grain() const;
 
   // Half-list pairs (i, partner index) within reach r_i + r_j + skin, for tests.
   std::vector<std::pair<std::int64_t, std::int64_t>> listed_pairs_by_id() const;
@@ -91,6 +96,7 @@ class DemEngine {
   long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0;
   double removed_mass_ = 0;
   double last_overlap_ratio_ = 0;
+  PhaseTimer timer_;
 };
 
 }  // namespace barchan

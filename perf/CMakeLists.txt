@@ -2,3 +2,7 @@
 add_executable(bench_stream stream.cpp)
 target_link_libraries(bench_stream PRIVATE barchan::core CLI11::CLI11 barchan_warnings)
 barchan_kokkos_sources(bench_stream)
+
+add_executable(bench_dem dem.cpp)
+target_link_libraries(bench_dem PRIVATE barchan::core CLI11::CLI11 barchan_warnings)
+barchan_kokkos_sources(bench_dem)

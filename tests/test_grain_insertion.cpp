@@ -14,12 +14,14 @@ namespace {
 const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // PHYSICS.md section 1
 
 void check_no_overlap(const HostGrains& g) {
+  std::size_t overlapping = 0;
   for (std::size_t i = 0; i < g.size(); ++i)
     for (std::size_t j = i + 1; j < g.size(); ++j) {
       const double d = std::hypot(g.x[i][0] - g.x[j][0], g.x[i][1] - g.x[j][1],
                                   g.x[i][2] - g.x[j][2]);
-      REQUIRE(d >= g.radius[i] + g.radius[j]);
+      overlapping += d < g.radius[i] + g.radius[j];
     }
+  CHECK(overlapping == 0);
 }
 
 }  // namespace
@@ -28,14 +30,16 @@ TEST_CASE("diameters follow the truncated Gaussian and repeat with the seed", "[
   std::mt19937_64 a(42), b(42);
   double sum = 0, sum2 = 0;
   const int n = 200000;
+  int outside = 0, different = 0;
   for (int k = 0; k < n; ++k) {
     const double d = draw_diameter(paper, a);
-    REQUIRE(d >= paper.min);
-    REQUIRE(d <= paper.max);
-    REQUIRE(d == draw_diameter(paper, b));
+    outside += d < paper.min || d > paper.max;
+    different += d != draw_diameter(paper, b);
     sum += d;
     sum2 += d * d;
   }
+  CHECK(outside == 0);
+  CHECK(different == 0);
   const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
   // Truncation at +-2 sd keeps the mean (symmetric) and shrinks the s.d. to 0.880 sd:
   // sd_t^2 = sd^2 (1 - 2 * 2 phi(2) / (2 Phi(2) - 1)), phi(2) = 0.05399, Phi(2) = 0.97725.

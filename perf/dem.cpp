@@ -1,0 +1,149 @@
+// DEM throughput benchmark: a dense settled bed of the paper's grains in a closed box, built the way
+// the LIGGGHTS baseline builds it (../shared/peers/liggghts/README: five diameters 0.150-0.250 mm,
+// 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin 0.05 mm; box
+// L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part at solid
+// fraction 0.3 moving down at 0.2 m/s, settled for the fall time of the top layer + 15 ms).
+// Times STEPS steady steps (settling excluded) several times and prints one JSON line last. With
+// --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
+// the very same bed (scripts/bench dem does that).
+#include "core/build_info.hpp"
+#include "core/dem_engine.hpp"
+#include "core/grain_insertion.hpp"
+
+#include <CLI/CLI.hpp>
+#include <Kokkos_Core.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+
+using namespace barchan;
+
+namespace {
+
+void write_liggghts_data(const HostGrains& g, const DemSettings& s, const std::string& path) {
+  std::ofstream out(path);
+  out << "barchan settled bed (LIGGGHTS data file, atom_style granular, SI units)\n\n"
+      << g.size() << " atoms\n1 atom types\n\n"
+      << fmt::format("{:.9e} {:.9e} xlo xhi\n{:.9e} {:.9e} ylo yhi\n{:.9e} {:.9e} zlo zhi\n\n",
+                     s.box_lo[0], s.box_hi[0], s.box_lo[1], s.box_hi[1], s.box_lo[2], s.box_hi[2])
+      << "Atoms\n\n";
+  for (std::size_t i = 0; i < g.size(); ++i)  // id type diameter density x y z
+    out << fmt::format("{} 1 {:.12e} {} {:.12e} {:.12e} {:.12e}\n", g.id[i] + 1, 2 * g.radius[i],
+                       s.material.density, g.x[i][0], g.x[i][1], g.x[i][2]);
+  out << "\nVelocities\n\n";
+  for (std::size_t i = 0; i < g.size(); ++i)  // id vx vy vz wx wy wz
+    out << fmt::format("{} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e} {:.12e}\n", g.id[i] + 1,
+                       g.v[i][0], g.v[i][1], g.v[i][2], g.omega[i][0], g.omega[i][1],
+                       g.omega[i][2]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Kokkos::ScopeGuard kokkos(argc, argv);
+  long long particles = 20000;
+  int steps = 1000, repeats = 3;
+  long long settle_steps = -1;
+  std::string bed_file;
+  CLI::App app{"DEM throughput on a settled dense bed"};
+  app.add_option("--particles", particles, "grains in the bed")->check(CLI::Range(100LL, 100000000LL));
+  app.add_option("--steps", steps, "timed steps per repeat")->check(CLI::Range(1, 10000000));
+  app.add_option("--repeats", repeats, "timed repeats (median reported)")->check(CLI::Range(1, 100));
+  app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
+  app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
+  CLI11_PARSE(app, argc, argv);
+
+  DemSettings s;
+  s.restitution = 0.5;
+  s.friction = 0.6;
+  s.dt = 1.9e-6;
+  s.skin = 5e-5;
+  const double bed_height = 4e-3, packing = 0.6, insertion_fraction = 0.3, v0 = 0.2;
+  double mean_d3 = 0;  // five diameters, 20 % of the number each
+  for (int k = 0; k < 5; ++k) mean_d3 += std::pow((0.15 + 0.025 * k) * 1e-3, 3) / 5;
+  const double solid_volume = particles * M_PI / 6 * mean_d3;
+  const double width = std::sqrt(solid_volume / (packing * bed_height));
+  const double insertion_height = packing * bed_height / insertion_fraction;
+  s.box_lo = {0, 0, 0};
+  s.box_hi = {width, insertion_height + 1e-3, width};
+  s.boundary = {GrainBoundary::wall, GrainBoundary::wall, GrainBoundary::wall};
+  if (settle_steps < 0) {
+    // Top layer falls insertion_height - bed_height: fall = v0 t + g t^2 / 2; then 15 ms more.
+    const double fall = insertion_height - bed_height, a = 4.905;
+    const double t = (-v0 + std::sqrt(v0 * v0 + 4 * a * fall)) / (2 * a) + 0.015;
+    settle_steps = static_cast<long long>(t / s.dt) + 1;
+  }
+
+  HostGrains grains;
+  const auto wall_clock = [] { return std::chrono::steady_clock::now(); };
+  const auto t_insert = wall_clock();
+  for (int k = 0; k < 5; ++k) {  // the five sizes, inserted largest first
+    const double d = (0.25 - 0.025 * k) * 1e-3;
+    InsertionRequest request{particles / 5 + (k < particles % 5 ? 1 : 0),
+                             {d, 0, d, d},
+                             {},
+                             {0, -v0, 0},
+                             0,
+                             static_cast<std::uint64_t>(k + 1),
+                             20000};
+    request.region.lo = {0, 0, 0};
+    request.region.hi = {width, insertion_height, width};
+    insert_grains(grains, request);
+  }
+  DemEngine engine(s, grains);
+  const auto t_settle = wall_clock();
+  for (long long i = 0; i < settle_steps; ++i) engine.step();
+  const double settle_s = std::chrono::duration<double>(wall_clock() - t_settle).count();
+  const double insert_s = std::chrono::duration<double>(t_settle - t_insert).count();
+  if (!bed_file.empty()) write_liggghts_data(engine.host_grains(), s, bed_file);
+  std::cerr << fmt::format("bench dem: N = {}, box {:.3g} x {:.3g} x {:.3g} mm, settled {} steps "
+                           "in {:.1f} s\n",
+                           particles, 1e3 * width, 1e3 * s.box_hi[1], 1e3 * width, settle_steps,
+                           settle_s);
+
+  std::vector<double> rates;
+  nlohmann::ordered_json phases;
+  const long long rebuilds_before = engine.rebuilds();
+  for (int r = 0; r < repeats; ++r) {
+    const PhaseTimer before = engine.timer();
+    const auto start = wall_clock();
+    for (int i = 0; i < steps; ++i) engine.step();
+    const double wall = std::chrono::duration<double>(wall_clock() - start).count();
+    rates.push_back(static_cast<double>(particles) * steps / wall);
+    if (r == repeats - 1) {
+      for (const auto& [name, totals] : engine.timer().phases()) {
+        const auto it = before.phases().find(name);
+        const double seconds = totals.seconds - (it == before.phases().end() ? 0 : it->second.seconds);
+        phases[name] = {{"seconds", seconds}, {"fraction", seconds / wall}};
+      }
+    }
+  }
+  std::vector<double> sorted = rates;
+  std::sort(sorted.begin(), sorted.end());
+  const auto pairs = engine.listed_pairs_by_id();
+  nlohmann::ordered_json result = {
+      {"bench", "dem"},
+      {"particles", particles},
+      {"steps", steps},
+      {"repeats", repeats},
+      {"particle_steps_per_s", sorted[sorted.size() / 2]},
+      {"particle_steps_per_s_best", sorted.back()},
+      {"neighbors_per_particle", 2.0 * pairs.size() / particles},
+      {"bytes_per_particle", engine.bytes_per_grain()},
+      {"rebuilds_per_1000_steps",
+       1000.0 * (engine.rebuilds() - rebuilds_before) / (static_cast<double>(steps) * repeats)},
+      {"phases", phases},
+      {"settle_steps", settle_steps},
+      {"settle_s", settle_s},
+      {"insert_s", insert_s},
+      {"execution_space", ExecSpace::name()},
+      {"build", build_info_json()},
+  };
+  std::cout << result.dump() << std::endl;
+  return 0;
+}
