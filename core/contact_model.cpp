@@ -63,13 +63,15 @@ kernels::dem::ContactModel make_contact_model(const GrainMaterial& a, const Grai
   m.beta_tangential = restitution == 1 ? 0.0 : liggghts_damping_factor(restitution);
   m.friction = friction;
   m.rolling_friction = rolling_friction;
+  const double two_sqrt_5_6 = 2 * std::sqrt(5.0 / 6.0);
+  m.damping_normal = -two_sqrt_5_6 * m.beta_normal * std::sqrt(2 * m.y_eff);
+  m.damping_tangential = -two_sqrt_5_6 * m.beta_tangential * std::sqrt(8 * m.g_eff);
   return m;
 }
 
 double rayleigh_time(double radius, const GrainMaterial& m) {
   const double shear_modulus = m.young_modulus / (2 * (1 + m.poisson_ratio));
-  return M_PI * radius * std::sqrt(m.density / shear_modulus) /
-         (0.1631 * m.poisson_ratio + 0.8766);
+  return M_PI * radius * std::sqrt(m.density / shear_modulus) / (0.1631 * m.poisson_ratio + 0.8766);
 }
 
 double hertz_contact_time(double m_eff, double r_eff, double y_eff, double impact_speed) {

@@ -18,7 +18,9 @@ using kernels::Vec3;
 
 namespace {
 
-const char* axis_name(int a) { return a == 0 ? "x" : (a == 1 ? "y" : "z"); }
+const char* axis_name(int a) {
+  return a == 0 ? "x" : (a == 1 ? "y" : "z");
+}
 
 WallPlane plane(int axis, double position, double direction) {
   WallPlane p{{0, 0, 0}, {0, 0, 0}};
@@ -235,15 +237,15 @@ void DemEngine::step() {
 }
 
 double DemEngine::bytes_per_grain() const {
-  const double bytes =
-      grains_.x.span() * 5 * sizeof(real) +  // x, v, omega, force, torque
-      grains_.radius.span() * 4 * sizeof(real) + grains_.id.span() * sizeof(std::int64_t) +
-      grains_.tag.span() * sizeof(int) + x_at_build_.span() * sizeof(real) +
-      list_.partner.span() * sizeof(int) + list_.count.span() * sizeof(int) +
-      history_.partner_id.span() * sizeof(std::int64_t) +
-      (history_.shear.span() + history_.roll.span()) * sizeof(real) +
-      (wall_history_.shear.span() + wall_history_.roll.span()) * sizeof(real) +
-      bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int);
+  const double bytes = grains_.x.span() * 5 * sizeof(real) +  // x, v, omega, force, torque
+                       grains_.radius.span() * 4 * sizeof(real) +
+                       grains_.id.span() * sizeof(std::int64_t) + grains_.tag.span() * sizeof(int) +
+                       x_at_build_.span() * sizeof(real) + list_.partner.span() * sizeof(int) +
+                       list_.count.span() * sizeof(int) +
+                       history_.partner_id.span() * sizeof(std::int64_t) +
+                       (history_.shear.span() + history_.roll.span()) * sizeof(real) +
+                       (wall_history_.shear.span() + wall_history_.roll.span()) * sizeof(real) +
+                       bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int);
   return grains_.count > 0 ? bytes / grains_.count : 0;
 }
 

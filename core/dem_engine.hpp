@@ -24,20 +24,20 @@ struct DemSettings {
   double friction = 0.6;
   double rolling_friction = 0;
   kernels::dem::RollingResistance rolling = kernels::dem::RollingResistance::none;
-  double dt = 1e-6;                             // [s]
-  double skin = 5e-5;                           // Verlet skin [m]
-  std::array<double, 3> gravity{0, -9.81, 0};   // [m/s^2]
+  double dt = 1e-6;                                        // [s]
+  double skin = 5e-5;                                      // Verlet skin [m]
+  std::array<double, 3> gravity{0, -9.81, 0};              // [m/s^2]
   std::array<double, 3> box_lo{0, 0, 0}, box_hi{1, 1, 1};  // [m]
   // Per axis: periodic, wall (planes at both ends), or open (grains leaving are removed).
   std::array<GrainBoundary, 3> boundary{GrainBoundary::open, GrainBoundary::wall,
                                         GrainBoundary::periodic};
-  bool top_wall = true;                          // with boundary[1] == wall: the plane at box_hi[1]
+  bool top_wall = true;  // with boundary[1] == wall: the plane at box_hi[1]
   std::vector<kernels::dem::WallPlane> extra_walls;  // further planes
-  double overlap_limit = 0.05;   // largest overlap / smaller diameter before the run stops
+  double overlap_limit = 0.05;  // largest overlap / smaller diameter before the run stops
   double max_dt_over_rayleigh = 0.3;
-  bool allow_large_dt = false;   // accept dt above max_dt_over_rayleigh x t_R
-  int reorder_every = 20;        // spatial reorder every this many rebuilds (0: never)
-  int initial_capacity = 12;     // neighbour slots per grain to start with (grows on demand)
+  bool allow_large_dt = false;  // accept dt above max_dt_over_rayleigh x t_R
+  int reorder_every = 20;       // spatial reorder every this many rebuilds (0: never)
+  int initial_capacity = 12;    // neighbour slots per grain to start with (grows on demand)
 };
 
 class DemEngine {
@@ -45,8 +45,8 @@ class DemEngine {
   // Throws InputError when the settings are inconsistent (dt guard, box too small, ...).
   DemEngine(const DemSettings& settings, const HostGrains& grains);
 
-  void step();                       // one DEM step of settings.dt
-  void rebuild(bool reorder);        // neighbour list now (and a reorder), history kept
+  void step();                 // one DEM step of settings.dt
+  void rebuild(bool reorder);  // neighbour list now (and a reorder), history kept
 
   const kernels::dem::GrainViews& grains() const { return grains_; }
   HostGrains host_grains() const { return copy_to_host(grains_); }
@@ -71,9 +71,11 @@ class DemEngine {
   void remove_outside_open_axes();
   void permute(const kernels::dem::IntView& order, int rows);
 
-  using PairKernel = kernels::dem::OverlapReport (*)(
-      const kernels::dem::GrainViews&, const kernels::dem::Box&, const kernels::dem::NeighbourList&,
-      const kernels::dem::ContactHistory&, const kernels::dem::ContactModel&, real);
+  using PairKernel = kernels::dem::OverlapReport (*)(const kernels::dem::GrainViews&,
+                                                     const kernels::dem::Box&,
+                                                     const kernels::dem::NeighbourList&,
+                                                     const kernels::dem::ContactHistory&,
+                                                     const kernels::dem::ContactModel&, real);
   using WallKernel = kernels::dem::OverlapReport (*)(
       const kernels::dem::GrainViews&, const Kokkos::View<kernels::dem::WallPlane*, MemSpace>&,
       const kernels::dem::WallHistory&, const kernels::dem::ContactModel&, real);

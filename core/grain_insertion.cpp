@@ -126,9 +126,10 @@ class SphereHash {
 void insert_grains(HostGrains& grains, const InsertionRequest& request) {
   const auto& dist = request.diameters;
   if (!(dist.min > 0 && dist.min <= dist.mean && dist.mean <= dist.max))
-    throw InputError(fmt::format("grains: diameters need 0 < min <= mean <= max (got {:g}, {:g}, "
-                                 "{:g} m)",
-                                 dist.min, dist.mean, dist.max));
+    throw InputError(
+        fmt::format("grains: diameters need 0 < min <= mean <= max (got {:g}, {:g}, "
+                    "{:g} m)",
+                    dist.min, dist.mean, dist.max));
   std::mt19937_64 rng(request.seed);
   SphereHash hash(dist.max);
   for (std::size_t i = 0; i < grains.size(); ++i) hash.add(grains.x[i], grains.radius[i]);

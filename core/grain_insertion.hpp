@@ -22,8 +22,8 @@ double draw_diameter(const DiameterDistribution& dist, std::mt19937_64& rng);
 struct InsertionRegion {
   enum class Shape { box, cylinder, cone } shape = Shape::box;
   std::array<double, 3> lo{0, 0, 0}, hi{0, 0, 0};  // box
-  double center_x = 0, center_z = 0;                // cylinder and cone axis
-  double base_y = 0, height = 0, radius = 0;        // cylinder and cone (radius at the base)
+  double center_x = 0, center_z = 0;               // cylinder and cone axis
+  double base_y = 0, height = 0, radius = 0;       // cylinder and cone (radius at the base)
   bool contains_sphere(const std::array<double, 3>& p, double r) const;
   std::array<double, 3> bounding_lo() const;
   std::array<double, 3> bounding_hi() const;

@@ -20,8 +20,9 @@ struct HostGrains {
 
   std::size_t size() const { return radius.size(); }
   // Appends a grain at rest-free state; its id is the next free one.
-  void add(const std::array<double, 3>& position, double r, const std::array<double, 3>& velocity = {},
-           const std::array<double, 3>& spin = {}, int origin_tag = 0);
+  void add(const std::array<double, 3>& position, double r,
+           const std::array<double, 3>& velocity = {}, const std::array<double, 3>& spin = {},
+           int origin_tag = 0);
 };
 
 // Device Views of the grains, masses and inertias from one density.

@@ -1,7 +1,7 @@
-// DEM throughput benchmark: a dense settled bed of the paper's grains in a closed box, built the way
-// the LIGGGHTS baseline builds it (../shared/peers/liggghts/README: five diameters 0.150-0.250 mm,
-// 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin 0.05 mm; box
-// L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part at solid
+// DEM throughput benchmark: a dense settled bed of the paper's grains in a closed box, built the
+// way the LIGGGHTS baseline builds it (../shared/peers/liggghts/README: five diameters 0.150-0.250
+// mm, 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin 0.05 mm;
+// box L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part at solid
 // fraction 0.3 moving down at 0.2 m/s, settled for the fall time of the top layer + 15 ms).
 // Times STEPS steady steps (settling excluded) several times and prints one JSON line last. With
 // --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
@@ -10,9 +10,9 @@
 #include "core/dem_engine.hpp"
 #include "core/grain_insertion.hpp"
 
+#include <fmt/format.h>
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -51,9 +51,11 @@ int main(int argc, char** argv) {
   long long settle_steps = -1;
   std::string bed_file;
   CLI::App app{"DEM throughput on a settled dense bed"};
-  app.add_option("--particles", particles, "grains in the bed")->check(CLI::Range(100LL, 100000000LL));
+  app.add_option("--particles", particles, "grains in the bed")
+      ->check(CLI::Range(100LL, 100000000LL));
   app.add_option("--steps", steps, "timed steps per repeat")->check(CLI::Range(1, 10000000));
-  app.add_option("--repeats", repeats, "timed repeats (median reported)")->check(CLI::Range(1, 100));
+  app.add_option("--repeats", repeats, "timed repeats (median reported)")
+      ->check(CLI::Range(1, 100));
   app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
   app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
   CLI11_PARSE(app, argc, argv);
@@ -84,13 +86,9 @@ int main(int argc, char** argv) {
   const auto t_insert = wall_clock();
   for (int k = 0; k < 5; ++k) {  // the five sizes, inserted largest first
     const double d = (0.25 - 0.025 * k) * 1e-3;
-    InsertionRequest request{particles / 5 + (k < particles % 5 ? 1 : 0),
-                             {d, 0, d, d},
-                             {},
-                             {0, -v0, 0},
-                             0,
-                             static_cast<std::uint64_t>(k + 1),
-                             20000};
+    InsertionRequest request{
+        particles / 5 + (k < particles % 5 ? 1 : 0), {d, 0, d, d}, {}, {0, -v0, 0}, 0,
+        static_cast<std::uint64_t>(k + 1),           20000};
     request.region.lo = {0, 0, 0};
     request.region.hi = {width, insertion_height, width};
     insert_grains(grains, request);
@@ -101,10 +99,10 @@ int main(int argc, char** argv) {
   const double settle_s = std::chrono::duration<double>(wall_clock() - t_settle).count();
   const double insert_s = std::chrono::duration<double>(t_settle - t_insert).count();
   if (!bed_file.empty()) write_liggghts_data(engine.host_grains(), s, bed_file);
-  std::cerr << fmt::format("bench dem: N = {}, box {:.3g} x {:.3g} x {:.3g} mm, settled {} steps "
-                           "in {:.1f} s\n",
-                           particles, 1e3 * width, 1e3 * s.box_hi[1], 1e3 * width, settle_steps,
-                           settle_s);
+  std::cerr << fmt::format(
+      "bench dem: N = {}, box {:.3g} x {:.3g} x {:.3g} mm, settled {} steps "
+      "in {:.1f} s\n",
+      particles, 1e3 * width, 1e3 * s.box_hi[1], 1e3 * width, settle_steps, settle_s);
 
   std::vector<double> rates;
   nlohmann::ordered_json phases;
@@ -118,7 +116,8 @@ int main(int argc, char** argv) {
     if (r == repeats - 1) {
       for (const auto& [name, totals] : engine.timer().phases()) {
         const auto it = before.phases().find(name);
-        const double seconds = totals.seconds - (it == before.phases().end() ? 0 : it->second.seconds);
+        const double seconds =
+            totals.seconds - (it == before.phases().end() ? 0 : it->second.seconds);
         phases[name] = {{"seconds", seconds}, {"fraction", seconds / wall}};
       }
     }

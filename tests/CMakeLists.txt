@@ -39,3 +39,10 @@ set_tests_properties(bench_script_stream PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\":\"stream\",\"gb_per_s\":[0-9]")
+add_test(NAME bench_script_dem
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench dem --particles 300 --steps 20 --repeats 2
+                 --settle-steps 50 --no-peer)
+set_tests_properties(bench_script_dem PROPERTIES
+  LABELS unit
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
+  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"dem\", \"particles\": 300, \"steps\": 20, \"particle_steps_per_s\": [0-9]")

@@ -1,5 +1,6 @@
 // Hertz-Mindlin contacts against theory: restitution of head-on impacts (sphere-sphere and
-// sphere-wall), the Hertz contact time, the Coulomb cap and the 5/7 rolling speed of a sliding sphere.
+// sphere-wall), the Hertz contact time, the Coulomb cap and the 5/7 rolling speed of a sliding
+// sphere.
 #include <catch2/catch.hpp>
 
 #include "dem_test_helpers.hpp"
@@ -62,7 +63,8 @@ Impact wall_impact(double e, double steps_per_contact) {
     const HostGrains h = engine.host_grains();
     const bool touching = h.x[0][1] - s.box_lo[1] < r;
     if (touching) ++in_contact;
-    if (in_contact > 0 && !touching) return {h.v[0][1] / impact_speed, in_contact * s.dt, in_contact};
+    if (in_contact > 0 && !touching)
+      return {h.v[0][1] / impact_speed, in_contact * s.dt, in_contact};
   }
   FAIL("the sphere did not rebound");
   return {};

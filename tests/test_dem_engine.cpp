@@ -45,7 +45,7 @@ PairSet brute_force_pairs(const HostGrains& g, const DemSettings& s) {
 PairSet listed(const DemEngine& engine) {
   PairSet pairs;
   for (const auto& [a, b] : engine.listed_pairs_by_id()) {
-    REQUIRE(a < b);  // half list: the smaller id owns the pair
+    REQUIRE(a < b);                       // half list: the smaller id owns the pair
     REQUIRE(pairs.emplace(a, b).second);  // and lists it once
   }
   return pairs;
@@ -74,8 +74,8 @@ TEST_CASE("the Verlet list equals a brute-force search, before and after reorder
   s.skin = 0.1e-3;
   // Spacing 0.23 mm, radii 0.075-0.1 mm, jitter 0.01 mm: no overlaps, most lattice neighbours
   // within reach (0.25-0.3 mm), and pairs across the periodic x and z boundaries.
-  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.23e-3, 0.075e-3, 0.1e-3, 0.01e-3,
-                                      0.2, 7);
+  const HostGrains g =
+      lattice_grains(s.box_lo, s.box_hi, 0.23e-3, 0.075e-3, 0.1e-3, 0.01e-3, 0.2, 7);
   DemEngine engine(s, g);
   const PairSet expected = brute_force_pairs(engine.host_grains(), s);
   REQUIRE(expected.size() > 2 * g.size());
@@ -93,8 +93,8 @@ TEST_CASE("the Verlet list equals a brute-force search, before and after reorder
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
   DemSettings s = packed_box_settings();
   s.initial_capacity = 1;
-  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.27e-3, 0.075e-3, 0.125e-3, 0.01e-3,
-                                      0.0, 3);
+  const HostGrains g =
+      lattice_grains(s.box_lo, s.box_hi, 0.27e-3, 0.075e-3, 0.125e-3, 0.01e-3, 0.0, 3);
   DemEngine engine(s, g);
   CHECK(engine.neighbour_capacity() > 1);
   CHECK(listed(engine) == brute_force_pairs(engine.host_grains(), s));
@@ -106,8 +106,7 @@ TEST_CASE("forces are the same with and without a rebuild and reorder in between
   s.reorder_every = 0;
   // Touching grains (spacing below the diameter) with random velocities: contacts slide and stick,
   // so tangential springs carry history.
-  const HostGrains g =
-      lattice_grains(s.box_lo, s.box_hi, 0.1995e-3, 0.1e-3, 0.1e-3, 0.0, 0.02, 11);
+  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.1995e-3, 0.1e-3, 0.1e-3, 0.0, 0.02, 11);
   DemEngine plain(s, g), rebuilt(s, g);
   for (int step = 0; step < 40; ++step) {
     plain.step();
@@ -136,16 +135,16 @@ TEST_CASE("an elastic frictionless gas conserves its energy", "[dem]") {
   s.box_hi = {2.4e-3, 2.4e-3, 2.4e-3};
   s.boundary = {GrainBoundary::periodic, GrainBoundary::periodic, GrainBoundary::periodic};
   s.dt = 0.1 * rayleigh_time(0.075e-3, s.material);
-  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.3e-3, 0.075e-3, 0.125e-3, 0.02e-3,
-                                      0.1, 5);
+  const HostGrains g =
+      lattice_grains(s.box_lo, s.box_hi, 0.3e-3, 0.075e-3, 0.125e-3, 0.02e-3, 0.1, 5);
   const auto model = make_contact_model(s.material, s.material, 1.0, 0.0, 0.0);
   const auto energy = [&](const HostGrains& h) {
     double e = 0;
     for (std::size_t i = 0; i < h.size(); ++i) {
       const double m = s.material.density * 4.0 / 3.0 * M_PI * std::pow(h.radius[i], 3);
       for (int k = 0; k < 3; ++k)
-        e += 0.5 * m * h.v[i][k] * h.v[i][k] + 0.5 * 0.4 * m * h.radius[i] * h.radius[i] *
-                                                   h.omega[i][k] * h.omega[i][k];
+        e += 0.5 * m * h.v[i][k] * h.v[i][k] +
+             0.5 * 0.4 * m * h.radius[i] * h.radius[i] * h.omega[i][k] * h.omega[i][k];
       for (std::size_t j = i + 1; j < h.size(); ++j) {
         double d2 = 0;
         for (int a = 0; a < 3; ++a) {
@@ -189,7 +188,8 @@ TEST_CASE("grains leaving an open boundary are removed and counted exactly", "[d
   for (int step = 0; step < 10000; ++step) engine.step();
   CHECK(engine.removed_grains() == 4);
   double mass = 0;
-  for (int k = 6; k < 10; ++k) mass += s.material.density * 4.0 / 3.0 * M_PI * std::pow(g.radius[k], 3);
+  for (int k = 6; k < 10; ++k)
+    mass += s.material.density * 4.0 / 3.0 * M_PI * std::pow(g.radius[k], 3);
   CHECK(engine.removed_mass() == Approx(mass).epsilon(1e-12));
   CHECK(engine.grains().count == 6);
 }

@@ -17,8 +17,8 @@ void check_no_overlap(const HostGrains& g) {
   std::size_t overlapping = 0;
   for (std::size_t i = 0; i < g.size(); ++i)
     for (std::size_t j = i + 1; j < g.size(); ++j) {
-      const double d = std::hypot(g.x[i][0] - g.x[j][0], g.x[i][1] - g.x[j][1],
-                                  g.x[i][2] - g.x[j][2]);
+      const double d =
+          std::hypot(g.x[i][0] - g.x[j][0], g.x[i][1] - g.x[j][1], g.x[i][2] - g.x[j][2]);
       overlapping += d < g.radius[i] + g.radius[j];
     }
   CHECK(overlapping == 0);
@@ -93,6 +93,6 @@ TEST_CASE("a region too small for the grains is a clear error", "[insertion]") {
   request.region.lo = {0, 0, 0};
   request.region.hi = {1e-3, 1e-3, 1e-3};
   HostGrains g;
-  CHECK_THROWS_WITH(insert_grains(g, request), Catch::Contains("could place only") &&
-                                                   Catch::Contains("of 5000 grains"));
+  CHECK_THROWS_WITH(insert_grains(g, request),
+                    Catch::Contains("could place only") && Catch::Contains("of 5000 grains"));
 }

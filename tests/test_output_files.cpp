@@ -1,5 +1,5 @@
-// The run directory rules: results are never overwritten by accident, atomic writes leave either the
-// old or the new file, and write failures are errors, not silent losses.
+// The run directory rules: results are never overwritten by accident, atomic writes leave either
+// the old or the new file, and write failures are errors, not silent losses.
 #include <catch2/catch.hpp>
 
 #include "core/errors.hpp"

@@ -32,14 +32,18 @@ struct Vec3 {
   }
 };
 
-KOKKOS_INLINE_FUNCTION Vec3 operator*(real s, const Vec3& v) { return v * s; }
+KOKKOS_INLINE_FUNCTION Vec3 operator*(real s, const Vec3& v) {
+  return v * s;
+}
 KOKKOS_INLINE_FUNCTION real dot(const Vec3& a, const Vec3& b) {
   return a.x * b.x + a.y * b.y + a.z * b.z;
 }
 KOKKOS_INLINE_FUNCTION Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-KOKKOS_INLINE_FUNCTION real norm(const Vec3& a) { return compat::math::sqrt(dot(a, a)); }
+KOKKOS_INLINE_FUNCTION real norm(const Vec3& a) {
+  return compat::math::sqrt(dot(a, a));
+}
 
 // Rows of (n, 3) Views as Vec3.
 template <class View>

@@ -20,6 +20,16 @@ struct OverlapReport {
   std::int64_t grain_id = -1;
 };
 
+// Writes a contact's springs back to its slot (the rolling one only when a rolling model is on).
+template <class HistoryView>
+KOKKOS_INLINE_FUNCTION void store_history(const HistoryView& shear_h, const HistoryView& roll_h,
+                                          int i, int slot, const Vec3& shear, const Vec3& roll,
+                                          RollingResistance rolling) {
+  for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = shear[k];
+  if (rolling != RollingResistance::none)
+    for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = roll[k];
+}
+
 // From a MaxLoc result (which holds the reducer's identity, not 0, when no grain touched).
 inline OverlapReport make_overlap_report(real ratio, int index, const IdView& id) {
   OverlapReport report;
@@ -56,12 +66,17 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
           const Vec3 d = box.minimum_image(xi - load3(x, j));
           const real rj = radius(j);
           const real dist2 = dot(d, d);
-          Vec3 shear(shear_h(i, s, 0), shear_h(i, s, 1), shear_h(i, s, 2));
-          Vec3 roll(roll_h(i, s, 0), roll_h(i, s, 1), roll_h(i, s, 2));
           if (dist2 >= (ri + rj) * (ri + rj)) {
-            shear = Vec3();  // contact broken: its history ends
-            roll = Vec3();
+            // Not touching: a contact that just broke ends its history.
+            if (shear_h(i, s, 0) != 0 || shear_h(i, s, 1) != 0 || shear_h(i, s, 2) != 0)
+              for (int k = 0; k < 3; ++k) shear_h(i, s, k) = 0;
+            if constexpr (Rolling != RollingResistance::none)
+              for (int k = 0; k < 3; ++k) roll_h(i, s, k) = 0;
           } else {
+            Vec3 shear(shear_h(i, s, 0), shear_h(i, s, 1), shear_h(i, s, 2));
+            Vec3 roll;
+            if constexpr (Rolling != RollingResistance::none)
+              roll = Vec3(roll_h(i, s, 0), roll_h(i, s, 1), roll_h(i, s, 2));
             const real dist = compat::math::sqrt(dist2);
             const real overlap = ri + rj - dist;
             const real mj = mass(j);
@@ -85,10 +100,7 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
               most.val = ratio;
               most.loc = i;
             }
-          }
-          for (int k = 0; k < 3; ++k) {
-            shear_h(i, s, k) = shear[k];
-            roll_h(i, s, k) = roll[k];
+            store_history(shear_h, roll_h, i, s, shear, roll, Rolling);
           }
         }
         atomic_add3(force, i, f_i);
@@ -128,12 +140,16 @@ OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, Me
           const Vec3 n(plane.normal[0], plane.normal[1], plane.normal[2]);
           const Vec3 p(plane.point[0], plane.point[1], plane.point[2]);
           const real gap = dot(xi - p, n) - ri;
-          Vec3 shear(shear_h(i, w, 0), shear_h(i, w, 1), shear_h(i, w, 2));
-          Vec3 roll(roll_h(i, w, 0), roll_h(i, w, 1), roll_h(i, w, 2));
           if (gap >= 0) {
-            shear = Vec3();
-            roll = Vec3();
+            if (shear_h(i, w, 0) != 0 || shear_h(i, w, 1) != 0 || shear_h(i, w, 2) != 0)
+              for (int k = 0; k < 3; ++k) shear_h(i, w, k) = 0;
+            if constexpr (Rolling != RollingResistance::none)
+              for (int k = 0; k < 3; ++k) roll_h(i, w, k) = 0;
           } else {
+            Vec3 shear(shear_h(i, w, 0), shear_h(i, w, 1), shear_h(i, w, 2));
+            Vec3 roll;
+            if constexpr (Rolling != RollingResistance::none)
+              roll = Vec3(roll_h(i, w, 0), roll_h(i, w, 1), roll_h(i, w, 2));
             const real overlap = -gap;
             ContactGeometry c;
             c.normal = n;
@@ -153,10 +169,7 @@ OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, Me
               most.val = ratio;
               most.loc = i;
             }
-          }
-          for (int k = 0; k < 3; ++k) {
-            shear_h(i, w, k) = shear[k];
-            roll_h(i, w, k) = roll[k];
+            store_history(shear_h, roll_h, i, w, shear, roll, Rolling);
           }
         }
         store3(force, i, load3(force, i) + f_i);  // one thread per grain: no race

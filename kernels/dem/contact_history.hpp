@@ -1,7 +1,7 @@
 // Contact history (tangential spring and rolling torque) in per-grain slots aligned with the
-// neighbour list: slot s of grain i belongs to the pair (i, partner(i, s)) and records the partner's
-// global id. After every rebuild the new slots are re-matched to the old ones by partner id, so a
-// rebuild or a reorder never loses a contact's history.
+// neighbour list: slot s of grain i belongs to the pair (i, partner(i, s)) and records the
+// partner's global id. After every rebuild the new slots are re-matched to the old ones by partner
+// id, so a rebuild or a reorder never loses a contact's history.
 #pragma once
 
 #include "kernels/dem/neighbors.hpp"

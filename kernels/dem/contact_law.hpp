@@ -1,6 +1,7 @@
 // Hertz-Mindlin contact with tangential history, as LIGGGHTS' `hertz tangential history`, and the
 // two rolling-resistance models (EPSD2, CDT). One function serves grain-grain and grain-wall
-// contacts; formulas and symbols as in PHYSICS.md section 2 (checked there against LIGGGHTS' source).
+// contacts; formulas and symbols as in PHYSICS.md section 2 (checked there against LIGGGHTS'
+// source).
 #pragma once
 
 #include "core/kokkos_compat.hpp"
@@ -13,48 +14,51 @@ enum class RollingResistance { none, epsd2, cdt };
 
 // Material constants of one contact pair, computed once on the host (contact_model.hpp).
 struct ContactModel {
-  real y_eff;            // Y* = 1/[(1-nu1^2)/E1 + (1-nu2^2)/E2]                     [Pa]
-  real g_eff;            // G* = 1/[2(2-nu1)(1+nu1)/E1 + 2(2-nu2)(1+nu2)/E2]          [Pa]
-  real beta_normal;      // normal damping factor; calibrated so the clamped force gives e
-  real beta_tangential;  // LIGGGHTS' beta = ln e / sqrt(ln^2 e + pi^2)
-  real friction;         // sliding friction mu
-  real rolling_friction; // rolling friction mu_r
+  real y_eff;               // Y* = 1/[(1-nu1^2)/E1 + (1-nu2^2)/E2]                     [Pa]
+  real g_eff;               // G* = 1/[2(2-nu1)(1+nu1)/E1 + 2(2-nu2)(1+nu2)/E2]          [Pa]
+  real beta_normal;         // normal damping factor; calibrated so the clamped force gives e
+  real beta_tangential;     // LIGGGHTS' beta = ln e / sqrt(ln^2 e + pi^2)
+  real friction;            // sliding friction mu
+  real rolling_friction;    // rolling friction mu_r
+  real damping_normal;      // -2 sqrt(5/6) beta_normal sqrt(2 Y*)                  [Pa^1/2]
+  real damping_tangential;  // -2 sqrt(5/6) beta_tangential sqrt(8 G*)              [Pa^1/2]
 };
 
 // The geometry and kinematics of one contact, seen from grain i. n points from the partner to i.
 struct ContactGeometry {
-  Vec3 normal;       // unit vector, partner -> i
-  real overlap;      // delta_n > 0                                                     [m]
-  real r_eff;        // R* = Ri Rj / (Ri + Rj), Ri for a wall                           [m]
-  real m_eff;        // m* = mi mj / (mi + mj), mi for a wall                           [kg]
-  real arm_i;        // centre of i to the contact point                               [m]
-  real arm_j;        // centre of the partner to the contact point (0 for a wall)       [m]
-  Vec3 v_rel;        // vi - vj                                                        [m/s]
-  Vec3 omega_i, omega_j;                                                             // [1/s]
+  Vec3 normal;            // unit vector, partner -> i
+  real overlap;           // delta_n > 0                                                     [m]
+  real r_eff;             // R* = Ri Rj / (Ri + Rj), Ri for a wall                           [m]
+  real m_eff;             // m* = mi mj / (mi + mj), mi for a wall                           [kg]
+  real arm_i;             // centre of i to the contact point                               [m]
+  real arm_j;             // centre of the partner to the contact point (0 for a wall)       [m]
+  Vec3 v_rel;             // vi - vj                                                        [m/s]
+  Vec3 omega_i, omega_j;  // [1/s]
 };
 
 struct ContactForces {
-  Vec3 force_i;   // on i; the partner receives -force_i                               [N]
-  Vec3 torque_i;  // on i                                                              [N m]
-  Vec3 torque_j;  // on the partner                                                    [N m]
+  Vec3 force_i;       // on i; the partner receives -force_i                               [N]
+  Vec3 torque_i;      // on i                                                              [N m]
+  Vec3 torque_j;      // on the partner                                                    [N m]
   real normal_force;  // |Fn| >= 0                                                    [N]
 };
 
 // Advances the contact's history (shear displacement `shear`, rolling torque `roll`) by dt and
-// returns the forces. Fn = kn delta - gamma_n v_n is clamped at 0 (never attractive); Ft = -kt shear
+// returns the forces. Fn = kn delta - gamma_n v_n is clamped at 0 (never attractive); Ft = -kt
+// shear
 // - gamma_t v_t, capped at mu Fn by rescaling the spring (Coulomb).
 template <RollingResistance Rolling>
 KOKKOS_INLINE_FUNCTION ContactForces hertz_mindlin(const ContactModel& model,
                                                    const ContactGeometry& c, real dt, Vec3& shear,
                                                    Vec3& roll) {
   const real sqrt_rd = compat::math::sqrt(c.r_eff * c.overlap);
-  const real s_n = 2 * model.y_eff * sqrt_rd;  // Sn = 2 Y* sqrt(R* delta)
-  const real s_t = 8 * model.g_eff * sqrt_rd;  // St = 8 G* sqrt(R* delta)
   const real k_n = real(4) / 3 * model.y_eff * sqrt_rd;
-  const real k_t = s_t;
-  constexpr real two_sqrt_5_6 = 1.8257418583505538;  // 2 sqrt(5/6)
-  const real gamma_n = -two_sqrt_5_6 * model.beta_normal * compat::math::sqrt(s_n * c.m_eff);
-  const real gamma_t = -two_sqrt_5_6 * model.beta_tangential * compat::math::sqrt(s_t * c.m_eff);
+  const real k_t = 8 * model.g_eff * sqrt_rd;  // kt = St = 8 G* sqrt(R* delta)
+  // gamma = -2 sqrt(5/6) beta sqrt(S m*) with Sn = 2 Y* sqrt(R* delta), St = kt: both share
+  // sqrt(sqrt(R* delta) m*), the rest is in model.damping_normal / damping_tangential.
+  const real root = compat::math::sqrt(sqrt_rd * c.m_eff);
+  const real gamma_n = model.damping_normal * root;
+  const real gamma_t = model.damping_tangential * root;
 
   const Vec3& n = c.normal;
   const real v_n = dot(c.v_rel, n);  // < 0 while approaching

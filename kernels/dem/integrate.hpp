@@ -44,7 +44,8 @@ inline void reset_forces(const GrainViews& g, const Vec3& gravity) {
 }
 
 // Largest squared displacement since `x_at_build` (minimum image), for the Verlet rebuild rule.
-inline real max_displacement_squared(const GrainViews& g, const Box& box, const Vec3View& x_at_build) {
+inline real max_displacement_squared(const GrainViews& g, const Box& box,
+                                     const Vec3View& x_at_build) {
   const auto x = g.x;
   real largest = 0;
   Kokkos::parallel_reduce(

@@ -18,7 +18,9 @@ struct CellGrid {
     int c = static_cast<int>(compat::math::floor((p - lo[a]) / size[a]));
     return c < 0 ? 0 : (c >= n[a] ? n[a] - 1 : c);
   }
-  KOKKOS_INLINE_FUNCTION int flat(int cx, int cy, int cz) const { return (cz * n[1] + cy) * n[0] + cx; }
+  KOKKOS_INLINE_FUNCTION int flat(int cx, int cy, int cz) const {
+    return (cz * n[1] + cy) * n[0] + cx;
+  }
 };
 
 // Cells at least `min_size` wide covering the box (positions outside the box on bounded axes go to
