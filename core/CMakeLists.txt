@@ -28,6 +28,7 @@ add_library(barchan_core
   contact_model.cpp
   dem_engine.cpp
   grain_insertion.cpp
+  grain_scene.cpp
   grain_set.cpp
   run.cpp
   simulation.cpp)

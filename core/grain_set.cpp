@@ -1,6 +1,7 @@
 // Host <-> device copies of the grains (see grain_set.hpp).
 #include "core/grain_set.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace barchan {
@@ -8,14 +9,13 @@ namespace barchan {
 void HostGrains::add(const std::array<double, 3>& position, double r,
                      const std::array<double, 3>& velocity, const std::array<double, 3>& spin,
                      int origin_tag) {
-  const std::int64_t next = id.empty() ? 0 : id.back() + 1;
   x.push_back(position);
   v.push_back(velocity);
   omega.push_back(spin);
   force.push_back({0, 0, 0});
   torque.push_back({0, 0, 0});
   radius.push_back(r);
-  id.push_back(next);
+  id.push_back(next_id++);
   tag.push_back(origin_tag);
 }
 
@@ -92,6 +92,7 @@ HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
     h.torque.push_back({torque(i, 0), torque(i, 1), torque(i, 2)});
     h.radius.push_back(radius(i));
     h.id.push_back(id(i));
+    h.next_id = std::max(h.next_id, id(i) + 1);
     h.tag.push_back(tag(i));
   }
   return h;

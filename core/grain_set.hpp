@@ -17,9 +17,10 @@ struct HostGrains {
   std::vector<double> radius;
   std::vector<std::int64_t> id;
   std::vector<int> tag;
+  std::int64_t next_id = 0;  // one above every id used so far
 
   std::size_t size() const { return radius.size(); }
-  // Appends a grain at rest-free state; its id is the next free one.
+  // Appends a grain; its id is the next free one.
   void add(const std::array<double, 3>& position, double r,
            const std::array<double, 3>& velocity = {}, const std::array<double, 3>& spin = {},
            int origin_tag = 0);

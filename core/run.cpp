@@ -38,9 +38,9 @@ void prepare_on_root(const std::string& dir, bool overwrite) {
                                      : failure);
 }
 
-nlohmann::ordered_json rate(long long items, long long steps, double seconds) {
-  if (items <= 0 || seconds <= 0) return nullptr;
-  return static_cast<double>(items) * static_cast<double>(steps) / seconds;
+nlohmann::ordered_json rate(long long item_steps, double seconds) {
+  if (item_steps <= 0 || seconds <= 0) return nullptr;
+  return static_cast<double>(item_steps) / seconds;
 }
 
 }  // namespace
@@ -79,6 +79,7 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     }
     progress.finish();
     timeseries.flush();
+    if (parallel::is_root()) simulation.write_final_state(dir);
     if (const int sig = signals::stop_signal(); sig != 0) {
       status = "interrupted";
       exit_code = 128 + sig;
@@ -106,8 +107,8 @@ int run_scene(const Scene& scene, const RunOptions& options) {
       {"sim_time", simulation.time()},
       {"wall_s", wall_s},
       {"phases", timer.to_json(wall_s)},
-      {"particle_steps_per_s", rate(simulation.grain_count(), simulation.steps(), wall_s)},
-      {"cell_steps_per_s", rate(simulation.cell_count(), simulation.steps(), wall_s)},
+      {"particle_steps_per_s", rate(simulation.particle_steps(), wall_s)},
+      {"cell_steps_per_s", rate(simulation.cell_steps(), wall_s)},
       {"ranks", parallel::size()},
       {"results", simulation.results()},
       {"build", build_info_json()},

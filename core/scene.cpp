@@ -58,7 +58,7 @@ std::string expected_phrase(const KeySpec& key) {
       return "expected true or false";
     case ValueType::integer:
       return "expected an integer" + unit;
-    case ValueType::real:
+    case ValueType::real_number:
       return "expected a real number" + unit;
     case ValueType::string:
       return "expected a string";
@@ -97,7 +97,7 @@ SceneValue convert(const KeySpec& key, const toml::node& node, const std::string
         return static_cast<std::int64_t>(i->get());
       }
       throw wrong_type();
-    case ValueType::real: {
+    case ValueType::real_number: {
       double x;
       if (auto f = node.as_floating_point())
         x = f->get();
@@ -384,7 +384,7 @@ std::int64_t Scene::integer(const std::string& key) const {
 }
 
 double Scene::real(const std::string& key) const {
-  const Entry* e = find(key, ValueType::real);
+  const Entry* e = find(key, ValueType::real_number);
   if (!e) throw std::logic_error("scene key '" + key + "' read from a section that is absent");
   return std::get<double>(e->value);
 }

@@ -22,7 +22,7 @@ Range at_least(double lo) {
 
 KeySpec real_key(std::string section, std::string name, std::optional<double> def, Range range,
                  std::string unit, std::string doc) {
-  KeySpec k{std::move(section), std::move(name), ValueType::real, std::nullopt, false, range, {},
+  KeySpec k{std::move(section), std::move(name), ValueType::real_number, std::nullopt, false, range, {},
             std::move(unit),    std::move(doc)};
   if (def) k.default_value = *def;
   return k;
@@ -126,7 +126,59 @@ SceneSchema build_schema() {
   k.push_back(real_key("grains", "diameter_max", 0.25e-3, positive(), "m",
                        "largest diameter (the Gaussian is truncated here)"));
   k.push_back(path_key("grains", "initial_state",
-                       "settled grains to start from (relative to the scene file)"));
+                       "grains to start from: a grains_final.csv of an earlier run (relative to "
+                       "the scene file); inserted grains are added to them"));
+  k.push_back(real_key("grains", "young_modulus", 5e6, positive(), "Pa", "Young's modulus E"));
+  k.push_back(real_key("grains", "poisson_ratio", 0.45, Range{0.0, 0.5, true, false}, "",
+                       "Poisson ratio nu"));
+  k.push_back(real_key("grains", "restitution", 0.1, Range{0.01, 1.0, true, true}, "",
+                       "normal restitution coefficient e (grain-grain and grain-wall)"));
+  k.push_back(real_key("grains", "friction", 0.6, at_least(0.0), "", "sliding friction mu"));
+  k.push_back(real_key("grains", "rolling_friction", 0.0, at_least(0.0), "",
+                       "rolling friction mu_r (used by rolling_model epsd2 and cdt)"));
+  k.push_back(choice_key("grains", "rolling_model", "none", {"none", "epsd2", "cdt"},
+                         "rolling resistance: none, EPSD2 spring, or CDT constant torque"));
+  k.push_back(real_key("grains", "dt_fraction", 0.2, Range{0.0, 1.0, false, true}, "",
+                       "DEM step as a fraction of the Rayleigh time of the smallest grain "
+                       "(rounded down so that run.dt holds a whole number of DEM steps)"));
+  k.push_back(KeySpec{"grains", "allow_large_dt", ValueType::boolean, SceneValue{false}, false,
+                      {}, {}, "", "run even when the DEM step exceeds 0.3 Rayleigh times"});
+  k.push_back(real_key("grains", "skin", 5e-5, positive(), "m", "Verlet-list skin"));
+  k.push_back(real_key("grains", "overlap_limit", 0.05, Range{0.0, 1.0, false, true}, "",
+                       "stop when an overlap exceeds this fraction of the smaller diameter"));
+  k.push_back(real_key("grains", "gravity", 9.81, at_least(0.0), "m/s^2",
+                       "gravitational acceleration, along -y"));
+  for (const char* axis : {"x", "y", "z"})
+    k.push_back(choice_key("grains", std::string("boundary_") + axis,
+                           axis[0] == 'x' ? "open" : (axis[0] == 'y' ? "wall" : "periodic"),
+                           {"periodic", "wall", "open"},
+                           std::string("grains at the ends of the domain along ") + axis +
+                               ": periodic, wall (planes at 0 and L), open (leaving grains are "
+                               "removed and counted)"));
+  k.push_back(KeySpec{"grains", "top_wall", ValueType::boolean, SceneValue{false}, false, {}, {},
+                      "", "with boundary_y = wall: also a wall at y = ly (the paper has none)"});
+  k.push_back(integer_key("grains", "count", 0, at_least(0), "",
+                          "grains to insert without overlaps into the insertion region"));
+  k.push_back(choice_key("grains", "insert_shape", "box", {"box", "cylinder", "cone"},
+                         "insertion region; cylinder and cone stand on y = insert_base_y with "
+                         "their axis along y"));
+  for (const char* axis : {"x", "y", "z"}) {
+    k.push_back(real_key("grains", std::string("insert_lo_") + axis, 0.0, {}, "m",
+                         std::string("box region: lower ") + axis));
+    k.push_back(real_key("grains", std::string("insert_hi_") + axis, 0.0, {}, "m",
+                         std::string("box region: upper ") + axis));
+  }
+  k.push_back(real_key("grains", "insert_center_x", 0.0, {}, "m", "cylinder/cone axis: x"));
+  k.push_back(real_key("grains", "insert_center_z", 0.0, {}, "m", "cylinder/cone axis: z"));
+  k.push_back(real_key("grains", "insert_base_y", 0.0, {}, "m", "cylinder/cone base: y"));
+  k.push_back(real_key("grains", "insert_radius", 0.0, at_least(0.0), "m",
+                       "cylinder/cone radius (at the base)"));
+  k.push_back(real_key("grains", "insert_height", 0.0, at_least(0.0), "m",
+                       "cylinder/cone height"));
+  k.push_back(real_key("grains", "insert_velocity_y", 0.0, {}, "m/s",
+                       "initial y velocity of the inserted grains"));
+  k.push_back(integer_key("grains", "seed", 1, at_least(0), "",
+                          "random seed of the diameters and positions (same seed, same grains)"));
 
   // [coupling]
   k.push_back(enabled_key("coupling"));
@@ -191,7 +243,7 @@ std::string type_name(ValueType type) {
       return "boolean";
     case ValueType::integer:
       return "integer";
-    case ValueType::real:
+    case ValueType::real_number:
       return "real";
     case ValueType::string:
       return "string";
@@ -243,7 +295,7 @@ std::string schema_reference_markdown(const SceneSchema& schema) {
       std::string allowed;
       if (key->type == ValueType::choice) {
         for (const auto& c : key->choices) allowed += (allowed.empty() ? "" : ", ") + c;
-      } else if (key->type == ValueType::integer || key->type == ValueType::real) {
+      } else if (key->type == ValueType::integer || key->type == ValueType::real_number) {
         allowed = key->range.describe();
       } else if (key->type == ValueType::path) {
         allowed = "existing file";

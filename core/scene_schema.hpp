@@ -12,7 +12,7 @@
 
 namespace barchan {
 
-enum class ValueType { boolean, integer, real, string, choice, path };
+enum class ValueType { boolean, integer, real_number, string, choice, path };
 
 // A scalar scene value. Integers stay integers; a real key also accepts an integer literal.
 using SceneValue = std::variant<bool, std::int64_t, double, std::string>;

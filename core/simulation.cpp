@@ -2,6 +2,8 @@
 #include "core/simulation.hpp"
 
 #include "core/errors.hpp"
+#include "core/grain_scene.hpp"
+#include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>
 
@@ -12,7 +14,7 @@ namespace barchan {
 
 namespace {
 // Modules whose physics later issues add; enabling one in this build is an input error.
-constexpr const char* modules_not_yet_built[] = {"grains", "fluid", "coupling"};
+constexpr const char* modules_not_yet_built[] = {"fluid", "coupling"};
 }  // namespace
 
 Simulation::Simulation(const Scene& scene)
@@ -28,6 +30,11 @@ Simulation::Simulation(const Scene& scene)
   if (dt_ > end_time_)
     throw InputError(fmt::format("{}: run.dt ({:g} s) is larger than run.end_time ({:g} s)",
                                  scene.origin("run.dt"), dt_, end_time_));
+  if (scene.enabled("grains")) {
+    const HostGrains grains = initial_grains_from_scene(scene);
+    dem_substeps_ = dem_substeps(scene, grains);
+    dem_ = std::make_unique<DemEngine>(dem_settings_from_scene(scene, grains), grains);
+  }
 }
 
 bool Simulation::finished() const {
@@ -36,23 +43,66 @@ bool Simulation::finished() const {
 }
 
 void Simulation::step(PhaseTimer& timer) {
-  auto phase = timer.scope("step");
   last_dt_ = std::min(dt_, end_time_ - time_);
+  if (dem_) {
+    auto phase = timer.scope("grains");
+    // A shortened last step takes proportionally fewer DEM steps (at least one).
+    const int substeps = last_dt_ == dt_ ? dem_substeps_
+                                         : std::max(1, static_cast<int>(std::ceil(
+                                                           last_dt_ / dem_->settings().dt - 1e-9)));
+    for (int k = 0; k < substeps; ++k) {
+      particle_steps_ += dem_->grains().count;
+      dem_->step();
+    }
+  }
   ++steps_;
   // Exact time from the step count while the step is uniform, so no error accumulates.
   time_ = last_dt_ == dt_ ? static_cast<double>(steps_) * dt_ : end_time_;
 }
 
 std::vector<std::string> Simulation::timeseries_columns() const {
-  return {"step", "time", "dt"};
+  std::vector<std::string> columns{"step", "time", "dt"};
+  if (dem_)
+    for (const char* c : {"grains", "grains_removed", "grain_kinetic_energy", "max_overlap_ratio",
+                          "neighbour_rebuilds"})
+      columns.emplace_back(c);
+  return columns;
 }
 
 std::vector<double> Simulation::timeseries_row() const {
-  return {static_cast<double>(steps_), time_, last_dt_};
+  std::vector<double> row{static_cast<double>(steps_), time_, last_dt_};
+  if (dem_) {
+    row.push_back(dem_->grains().count);
+    row.push_back(static_cast<double>(dem_->removed_grains()));
+    row.push_back(kernels::dem::kinetic_energy(dem_->grains()));
+    row.push_back(dem_->max_overlap_ratio());
+    row.push_back(static_cast<double>(dem_->rebuilds()));
+  }
+  return row;
 }
 
 nlohmann::ordered_json Simulation::results() const {
-  return {{"sim_time", time_}, {"modules", nlohmann::ordered_json::array()}};
+  nlohmann::ordered_json modules = nlohmann::ordered_json::array();
+  nlohmann::ordered_json r = {{"sim_time", time_}};
+  if (dem_) {
+    modules.push_back("grains");
+    nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+    for (const auto& [name, t] : dem_->timer().phases()) phases[name] = t.seconds;
+    r["grains"] = {{"count", dem_->grains().count},
+                   {"removed", dem_->removed_grains()},
+                   {"removed_mass_kg", dem_->removed_mass()},
+                   {"dem_dt_s", dem_->settings().dt},
+                   {"dem_steps", dem_->steps()},
+                   {"kinetic_energy_j", kernels::dem::kinetic_energy(dem_->grains())},
+                   {"neighbour_rebuilds", dem_->rebuilds()},
+                   {"phase_seconds", phases}};
+  }
+  r["modules"] = modules;
+  return r;
+}
+
+void Simulation::write_final_state(const std::string& dir) const {
+  if (dem_) write_grain_state(dir + "/grains_final.csv", dem_->host_grains());
 }
 
 }  // namespace barchan

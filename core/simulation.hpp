@@ -4,11 +4,13 @@
 // never silently skipped.
 #pragma once
 
+#include "core/dem_engine.hpp"
 #include "core/phase_timer.hpp"
 #include "core/scene.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -30,11 +32,17 @@ class Simulation {
   std::vector<std::string> timeseries_columns() const;
   std::vector<double> timeseries_row() const;
 
-  long long grain_count() const { return 0; }
-  long long cell_count() const { return 0; }
+  long long particle_steps() const { return particle_steps_; }  // grains x DEM steps so far
+  long long cell_steps() const { return 0; }
   nlohmann::ordered_json results() const;  // the scene's key results for summary.json
 
+  // Files written at the end of a run into `dir` (grains_final.csv with grains).
+  void write_final_state(const std::string& dir) const;
+
  private:
+  std::unique_ptr<DemEngine> dem_;  // the grains, when [grains] is enabled
+  int dem_substeps_ = 0;
+  long long particle_steps_ = 0;
   double end_time_;
   double dt_;
   long long max_steps_;

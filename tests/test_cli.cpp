@@ -223,3 +223,48 @@ TEST_CASE("the stream benchmark prints a JSON line with its bandwidth last", "[c
   CHECK(result["gb_per_s"].get<double>() > 0);
   CHECK(result["entries"] == 100000);
 }
+
+TEST_CASE("a grains scene settles, reports its DEM figures and writes a state that restarts",
+          "[cli]") {
+  const auto dir = scratch("grains");
+  const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/dem_settle.toml";
+  const Result r = run(barchan() + " run '" + scene +
+                           "' --out first --set grains.count=300 --set run.end_time=2e-3",
+                       dir);
+  REQUIRE(r.exit_code == 0);
+  const auto summary = nlohmann::json::parse(slurp(dir / "first" / "summary.json"));
+  CHECK(summary["results"]["grains"]["count"] == 300);
+  CHECK(summary["results"]["grains"]["dem_steps"].get<long long>() > 20 * 53 - 1);
+  CHECK(summary["particle_steps_per_s"].get<double>() > 0);
+  const std::string state = slurp(dir / "first" / "grains_final.csv");
+  CHECK(count_lines(state) == 301);
+  CHECK_THAT(slurp(dir / "first" / "timeseries.csv"), Contains("grain_kinetic_energy"));
+
+  // The final state starts a second scene (no insertion): same grains.
+  write(dir / "again.toml", std::string("[run]\nend_time = 1e-4\ndt = 1e-4\n[domain]\nlx = 4e-3\n"
+                                        "ly = 6e-3\nlz = 4e-3\n[grains]\nboundary_x = \"wall\"\n"
+                                        "initial_state = \"first/grains_final.csv\"\n"));
+  const Result again = run(barchan() + " run again.toml --out second", dir);
+  REQUIRE(again.exit_code == 0);
+  CHECK(nlohmann::json::parse(slurp(dir / "second" / "summary.json"))["results"]["grains"]["count"] ==
+        300);
+}
+
+TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "[cli]") {
+  const auto dir = scratch("grains_errors");
+  write(dir / "empty.toml", std::string(tiny_scene) + "[grains]\nfriction = 0.5\n");
+  const Result empty = run(barchan() + " run empty.toml", dir);
+  CHECK(empty.exit_code == 2);
+  CHECK_THAT(empty.err, Contains("empty.toml:4:") && Contains("has no grains"));
+  CHECK_FALSE(fs::exists(dir / "out"));
+  const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/dem_settle.toml";
+  const Result fast = run(barchan() + " run '" + scene + "' --set grains.dt_fraction=0.5", dir);
+  CHECK(fast.exit_code == 2);
+  CHECK_THAT(fast.err, Contains("Rayleigh time"));
+  CHECK_FALSE(fs::exists(dir / "out"));
+  write(dir / "bad.csv", "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius\n0,0,1,2,3,0,0,0,0,0,0,abc\n");
+  write(dir / "badstate.toml", std::string(tiny_scene) + "[grains]\ninitial_state = \"bad.csv\"\n");
+  const Result bad = run(barchan() + " run badstate.toml", dir);
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Contains("bad.csv:2: 'abc' is not a number"));
+}

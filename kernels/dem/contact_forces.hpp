@@ -70,12 +70,12 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
             // Not touching: a contact that just broke ends its history.
             if (shear_h(i, s, 0) != 0 || shear_h(i, s, 1) != 0 || shear_h(i, s, 2) != 0)
               for (int k = 0; k < 3; ++k) shear_h(i, s, k) = 0;
-            if constexpr (Rolling != RollingResistance::none)
+            if (Rolling != RollingResistance::none)  // constant: folded away
               for (int k = 0; k < 3; ++k) roll_h(i, s, k) = 0;
           } else {
             Vec3 shear(shear_h(i, s, 0), shear_h(i, s, 1), shear_h(i, s, 2));
             Vec3 roll;
-            if constexpr (Rolling != RollingResistance::none)
+            if (Rolling != RollingResistance::none)  // constant: folded away
               roll = Vec3(roll_h(i, s, 0), roll_h(i, s, 1), roll_h(i, s, 2));
             const real dist = compat::math::sqrt(dist2);
             const real overlap = ri + rj - dist;
@@ -143,12 +143,12 @@ OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, Me
           if (gap >= 0) {
             if (shear_h(i, w, 0) != 0 || shear_h(i, w, 1) != 0 || shear_h(i, w, 2) != 0)
               for (int k = 0; k < 3; ++k) shear_h(i, w, k) = 0;
-            if constexpr (Rolling != RollingResistance::none)
+            if (Rolling != RollingResistance::none)  // constant: folded away
               for (int k = 0; k < 3; ++k) roll_h(i, w, k) = 0;
           } else {
             Vec3 shear(shear_h(i, w, 0), shear_h(i, w, 1), shear_h(i, w, 2));
             Vec3 roll;
-            if constexpr (Rolling != RollingResistance::none)
+            if (Rolling != RollingResistance::none)  // constant: folded away
               roll = Vec3(roll_h(i, w, 0), roll_h(i, w, 1), roll_h(i, w, 2));
             const real overlap = -gap;
             ContactGeometry c;

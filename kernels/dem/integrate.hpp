@@ -59,6 +59,21 @@ inline real max_displacement_squared(const GrainViews& g, const Box& box,
   return largest > 0 ? largest : real(0);  // the Max identity is returned for no grains
 }
 
+// Kinetic energy of translation and rotation, sum of m v^2 / 2 + I w^2 / 2 [J].
+inline real kinetic_energy(const GrainViews& g) {
+  const auto v = g.v, omega = g.omega;
+  const auto mass = g.mass, inv_inertia = g.inv_inertia;
+  real total = 0;
+  Kokkos::parallel_reduce(
+      "dem::kinetic_energy", RangePolicy(0, g.count),
+      KOKKOS_LAMBDA(const int i, real& sum) {
+        const Vec3 vi = load3(v, i), wi = load3(omega, i);
+        sum += real(0.5) * (mass(i) * dot(vi, vi) + dot(wi, wi) / inv_inertia(i));
+      },
+      total);
+  return total;
+}
+
 // Index of a grain whose position or velocity is not finite, or -1.
 inline int first_non_finite(const GrainViews& g) {
   const auto x = g.x, v = g.v;

@@ -1,0 +1,168 @@
+// Scene -> DEM settings and grains; the grain state file (see grain_scene.hpp).
+#include "core/grain_scene.hpp"
+
+#include "core/errors.hpp"
+#include "core/grain_insertion.hpp"
+#include "core/output_files.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace barchan {
+
+namespace {
+
+GrainBoundary boundary_of(const std::string& name) {
+  if (name == "periodic") return GrainBoundary::periodic;
+  if (name == "wall") return GrainBoundary::wall;
+  return GrainBoundary::open;
+}
+
+GrainMaterial material_of(const Scene& scene) {
+  return {scene.real("grains.young_modulus"), scene.real("grains.poisson_ratio"),
+          scene.real("grains.density")};
+}
+
+double smallest_radius(const Scene& scene, const HostGrains& grains) {
+  double r = 0.5 * scene.real("grains.diameter_min");
+  for (const double g : grains.radius) r = std::min(r, g);
+  return r;
+}
+
+const char* state_header = "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius";
+
+}  // namespace
+
+int dem_substeps(const Scene& scene, const HostGrains& grains) {
+  const double t_r = rayleigh_time(smallest_radius(scene, grains), material_of(scene));
+  const double wanted = scene.real("grains.dt_fraction") * t_r;
+  return static_cast<int>(std::ceil(scene.real("run.dt") / wanted - 1e-9));
+}
+
+DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains) {
+  DemSettings s;
+  s.material = material_of(scene);
+  s.restitution = scene.real("grains.restitution");
+  s.friction = scene.real("grains.friction");
+  s.rolling_friction = scene.real("grains.rolling_friction");
+  const std::string& rolling = scene.text("grains.rolling_model");
+  s.rolling = rolling == "epsd2" ? kernels::dem::RollingResistance::epsd2
+              : rolling == "cdt" ? kernels::dem::RollingResistance::cdt
+                                 : kernels::dem::RollingResistance::none;
+  s.dt = scene.real("run.dt") / dem_substeps(scene, grains);
+  s.allow_large_dt = scene.boolean("grains.allow_large_dt");
+  s.skin = scene.real("grains.skin");
+  s.overlap_limit = scene.real("grains.overlap_limit");
+  s.gravity = {0, -scene.real("grains.gravity"), 0};
+  s.box_lo = {0, 0, 0};
+  s.box_hi = {scene.real("domain.lx"), scene.real("domain.ly"), scene.real("domain.lz")};
+  s.boundary = {boundary_of(scene.text("grains.boundary_x")),
+                boundary_of(scene.text("grains.boundary_y")),
+                boundary_of(scene.text("grains.boundary_z"))};
+  s.top_wall = scene.boolean("grains.top_wall");
+  return s;
+}
+
+HostGrains initial_grains_from_scene(const Scene& scene) {
+  HostGrains grains;
+  if (const auto file = scene.path("grains.initial_state")) grains = read_grain_state(*file);
+  const long long count = scene.integer("grains.count");
+  if (count > 0) {
+    InsertionRequest request;
+    request.count = count;
+    request.diameters = {scene.real("grains.diameter_mean"), scene.real("grains.diameter_sd"),
+                         scene.real("grains.diameter_min"), scene.real("grains.diameter_max")};
+    auto& region = request.region;
+    const std::string& shape = scene.text("grains.insert_shape");
+    region.shape = shape == "cone"       ? InsertionRegion::Shape::cone
+                   : shape == "cylinder" ? InsertionRegion::Shape::cylinder
+                                         : InsertionRegion::Shape::box;
+    region.lo = {scene.real("grains.insert_lo_x"), scene.real("grains.insert_lo_y"),
+                 scene.real("grains.insert_lo_z")};
+    region.hi = {scene.real("grains.insert_hi_x"), scene.real("grains.insert_hi_y"),
+                 scene.real("grains.insert_hi_z")};
+    region.center_x = scene.real("grains.insert_center_x");
+    region.center_z = scene.real("grains.insert_center_z");
+    region.base_y = scene.real("grains.insert_base_y");
+    region.radius = scene.real("grains.insert_radius");
+    region.height = scene.real("grains.insert_height");
+    const bool empty = region.shape == InsertionRegion::Shape::box
+                           ? !(region.hi[0] > region.lo[0] && region.hi[1] > region.lo[1] &&
+                               region.hi[2] > region.lo[2])
+                           : !(region.radius > 0 && region.height > 0);
+    if (empty)
+      throw InputError(fmt::format("{}: grains.count = {} but the {} insertion region is empty",
+                                   scene.origin("grains.count"), count, shape));
+    request.velocity = {0, scene.real("grains.insert_velocity_y"), 0};
+    request.seed = static_cast<std::uint64_t>(scene.integer("grains.seed"));
+    if (!grains.id.empty()) request.tag = 1 + *std::max_element(grains.tag.begin(), grains.tag.end());
+    insert_grains(grains, request);
+  }
+  if (grains.size() == 0)
+    throw InputError(fmt::format("{}: [grains] is enabled but has no grains: set grains.count or "
+                                 "grains.initial_state",
+                                 scene.origin("grains")));
+  return grains;
+}
+
+void write_grain_state(const std::string& path, const HostGrains& g) {
+  std::ostringstream out;
+  out << state_header << '\n';
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    out << g.id[i] << ',' << g.tag[i];
+    for (const auto* v : {&g.x[i], &g.v[i], &g.omega[i]})
+      for (const double c : *v) out << ',' << fmt::format("{}", c);
+    out << ',' << fmt::format("{}", g.radius[i]) << '\n';
+  }
+  write_file_atomically(path, out.str());
+}
+
+HostGrains read_grain_state(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot read the grain state file", path));
+  std::string line;
+  std::getline(in, line);
+  if (line != state_header)
+    throw InputError(fmt::format("{}:1: not a barchan grain state file (expected the header '{}')",
+                                 path, state_header));
+  HostGrains g;
+  int number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty()) continue;
+    std::istringstream fields(line);
+    std::string field;
+    std::vector<double> values;
+    while (std::getline(fields, field, ',')) {
+      try {
+        std::size_t used = 0;
+        values.push_back(std::stod(field, &used));
+        if (used != field.size()) throw std::invalid_argument(field);
+      } catch (const std::exception&) {
+        throw InputError(fmt::format("{}:{}: '{}' is not a number", path, number, field));
+      }
+    }
+    if (values.size() != 12)
+      throw InputError(
+          fmt::format("{}:{}: expected 12 values ({}), got {}", path, number, state_header,
+                      values.size()));
+    if (!(values[11] > 0))
+      throw InputError(fmt::format("{}:{}: the radius must be positive", path, number));
+    g.x.push_back({values[2], values[3], values[4]});
+    g.v.push_back({values[5], values[6], values[7]});
+    g.omega.push_back({values[8], values[9], values[10]});
+    g.force.push_back({0, 0, 0});
+    g.torque.push_back({0, 0, 0});
+    g.radius.push_back(values[11]);
+    g.id.push_back(static_cast<std::int64_t>(values[0]));
+    g.next_id = std::max(g.next_id, g.id.back() + 1);
+    g.tag.push_back(static_cast<int>(values[1]));
+  }
+  return g;
+}
+
+}  // namespace barchan
