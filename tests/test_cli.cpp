@@ -118,8 +118,9 @@ TEST_CASE("a run writes log.txt, summary.json, timeseries.csv and the resolved s
   CHECK(summary["steps"] == 10);
   CHECK(summary["sim_time"].get<double>() == Approx(1e-3).epsilon(1e-12));
   CHECK(summary["wall_s"].get<double>() > 0);
-  CHECK(summary["phases"].contains("step"));
-  CHECK(summary["phases"]["step"]["calls"] == 10);
+  REQUIRE(summary["phases"].contains("output"));
+  CHECK(summary["phases"]["output"]["calls"] == 10);  // a timeseries row per step
+  CHECK(summary["results"]["modules"].empty());
   CHECK(fs::exists(out / "log.txt"));
   CHECK(count_lines(slurp(out / "timeseries.csv")) == 11);  // header + 10 steps
   CHECK_THAT(slurp(out / "scene.toml"), Contains("dt = 0.0001"));
