@@ -16,7 +16,8 @@ double clamped_hertz_restitution(double beta) {
   const double b = std::sqrt(5.0) * (-beta);
   const auto accel = [b](double xi, double u) {
     if (xi <= 0) return 0.0;
-    const double f = std::pow(xi, 1.5) + b * std::pow(xi, 0.25) * u;
+    const double root = std::sqrt(xi);
+    const double f = xi * root + b * std::sqrt(root) * u;  // xi^(3/2) + b xi^(1/4) u
     return f > 0 ? -f : 0.0;
   };
   // The elastic contact lasts 3.22 time units (2 (5/4)^(2/5) times 1.47); ~1.3e4 steps

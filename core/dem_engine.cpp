@@ -36,8 +36,8 @@ OverlapReport pair_kernel(const GrainViews& g, const Box& b, const NeighbourList
 }
 
 template <RollingResistance R>
-OverlapReport wall_kernel(const GrainViews& g, const Kokkos::View<WallPlane*, MemSpace>& w,
-                          const WallHistory& h, const ContactModel& m, real dt) {
+OverlapReport wall_kernel(const GrainViews& g, const WallSet& w, const WallHistory& h,
+                          const ContactModel& m, real dt) {
   return wall_forces<R>(g, w, h, m, dt);
 }
 
@@ -84,10 +84,11 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
     planes.push_back(plane(a, box_.lo[a], +1));
     if (a != 1 || settings.top_wall) planes.push_back(plane(a, box_.hi[a], -1));
   }
-  walls_ = Kokkos::View<WallPlane*, MemSpace>("dem::walls", planes.size());
-  auto walls_host = Kokkos::create_mirror_view(walls_);
-  for (std::size_t w = 0; w < planes.size(); ++w) walls_host(w) = planes[w];
-  Kokkos::deep_copy(walls_, walls_host);
+  if (planes.size() > static_cast<std::size_t>(WallSet::max_walls))
+    throw InputError(fmt::format("grains: {} walls, at most {} are supported", planes.size(),
+                                 WallSet::max_walls));
+  walls_.count = static_cast<int>(planes.size());
+  std::copy(planes.begin(), planes.end(), walls_.planes);
 
   switch (settings.rolling) {
     case RollingResistance::none:
@@ -182,7 +183,7 @@ void DemEngine::compute_forces() {
   reset_forces(grains_, gravity_);
   const OverlapReport pairs = pair_kernel_(grains_, box_, list_, history_, model_, settings_.dt);
   OverlapReport worst = pairs;
-  if (walls_.extent(0) > 0) {
+  if (walls_.count > 0) {
     const OverlapReport walls = wall_kernel_(grains_, walls_, wall_history_, model_, settings_.dt);
     if (walls.ratio > worst.ratio) worst = walls;
   }

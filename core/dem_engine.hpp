@@ -76,9 +76,10 @@ class DemEngine {
                                                      const kernels::dem::NeighbourList&,
                                                      const kernels::dem::ContactHistory&,
                                                      const kernels::dem::ContactModel&, real);
-  using WallKernel = kernels::dem::OverlapReport (*)(
-      const kernels::dem::GrainViews&, const Kokkos::View<kernels::dem::WallPlane*, MemSpace>&,
-      const kernels::dem::WallHistory&, const kernels::dem::ContactModel&, real);
+  using WallKernel = kernels::dem::OverlapReport (*)(const kernels::dem::GrainViews&,
+                                                     const kernels::dem::WallSet&,
+                                                     const kernels::dem::WallHistory&,
+                                                     const kernels::dem::ContactModel&, real);
 
   DemSettings settings_;
   kernels::dem::ContactModel model_;
@@ -90,7 +91,7 @@ class DemEngine {
   kernels::dem::NeighbourList list_;
   kernels::dem::ContactHistory history_;
   kernels::dem::WallHistory wall_history_;
-  Kokkos::View<kernels::dem::WallPlane*, MemSpace> walls_;
+  kernels::dem::WallSet walls_;
   kernels::dem::Vec3View x_at_build_;
   PairKernel pair_kernel_;
   WallKernel wall_kernel_;

@@ -99,13 +99,15 @@ HostGrains initial_grains_from_scene(const Scene& scene) {
                                    scene.origin("grains.count"), count, shape));
     request.velocity = {0, scene.real("grains.insert_velocity_y"), 0};
     request.seed = static_cast<std::uint64_t>(scene.integer("grains.seed"));
-    if (!grains.id.empty()) request.tag = 1 + *std::max_element(grains.tag.begin(), grains.tag.end());
+    if (!grains.id.empty())
+      request.tag = 1 + *std::max_element(grains.tag.begin(), grains.tag.end());
     insert_grains(grains, request);
   }
   if (grains.size() == 0)
-    throw InputError(fmt::format("{}: [grains] is enabled but has no grains: set grains.count or "
-                                 "grains.initial_state",
-                                 scene.origin("grains")));
+    throw InputError(
+        fmt::format("{}: [grains] is enabled but has no grains: set grains.count or "
+                    "grains.initial_state",
+                    scene.origin("grains")));
   return grains;
 }
 
@@ -147,9 +149,8 @@ HostGrains read_grain_state(const std::string& path) {
       }
     }
     if (values.size() != 12)
-      throw InputError(
-          fmt::format("{}:{}: expected 12 values ({}), got {}", path, number, state_header,
-                      values.size()));
+      throw InputError(fmt::format("{}:{}: expected 12 values ({}), got {}", path, number,
+                                   state_header, values.size()));
     if (!(values[11] > 0))
       throw InputError(fmt::format("{}:{}: the radius must be positive", path, number));
     g.x.push_back({values[2], values[3], values[4]});

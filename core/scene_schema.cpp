@@ -22,8 +22,9 @@ Range at_least(double lo) {
 
 KeySpec real_key(std::string section, std::string name, std::optional<double> def, Range range,
                  std::string unit, std::string doc) {
-  KeySpec k{std::move(section), std::move(name), ValueType::real_number, std::nullopt, false, range, {},
-            std::move(unit),    std::move(doc)};
+  KeySpec k{
+      std::move(section), std::move(name), ValueType::real_number, std::nullopt, false, range, {},
+      std::move(unit),    std::move(doc)};
   if (def) k.default_value = *def;
   return k;
 }
@@ -141,8 +142,15 @@ SceneSchema build_schema() {
   k.push_back(real_key("grains", "dt_fraction", 0.2, Range{0.0, 1.0, false, true}, "",
                        "DEM step as a fraction of the Rayleigh time of the smallest grain "
                        "(rounded down so that run.dt holds a whole number of DEM steps)"));
-  k.push_back(KeySpec{"grains", "allow_large_dt", ValueType::boolean, SceneValue{false}, false,
-                      {}, {}, "", "run even when the DEM step exceeds 0.3 Rayleigh times"});
+  k.push_back(KeySpec{"grains",
+                      "allow_large_dt",
+                      ValueType::boolean,
+                      SceneValue{false},
+                      false,
+                      {},
+                      {},
+                      "",
+                      "run even when the DEM step exceeds 0.3 Rayleigh times"});
   k.push_back(real_key("grains", "skin", 5e-5, positive(), "m", "Verlet-list skin"));
   k.push_back(real_key("grains", "overlap_limit", 0.05, Range{0.0, 1.0, false, true}, "",
                        "stop when an overlap exceeds this fraction of the smaller diameter"));
@@ -155,8 +163,15 @@ SceneSchema build_schema() {
                            std::string("grains at the ends of the domain along ") + axis +
                                ": periodic, wall (planes at 0 and L), open (leaving grains are "
                                "removed and counted)"));
-  k.push_back(KeySpec{"grains", "top_wall", ValueType::boolean, SceneValue{false}, false, {}, {},
-                      "", "with boundary_y = wall: also a wall at y = ly (the paper has none)"});
+  k.push_back(KeySpec{"grains",
+                      "top_wall",
+                      ValueType::boolean,
+                      SceneValue{false},
+                      false,
+                      {},
+                      {},
+                      "",
+                      "with boundary_y = wall: also a wall at y = ly (the paper has none)"});
   k.push_back(integer_key("grains", "count", 0, at_least(0), "",
                           "grains to insert without overlaps into the insertion region"));
   k.push_back(choice_key("grains", "insert_shape", "box", {"box", "cylinder", "cone"},
@@ -173,8 +188,7 @@ SceneSchema build_schema() {
   k.push_back(real_key("grains", "insert_base_y", 0.0, {}, "m", "cylinder/cone base: y"));
   k.push_back(real_key("grains", "insert_radius", 0.0, at_least(0.0), "m",
                        "cylinder/cone radius (at the base)"));
-  k.push_back(real_key("grains", "insert_height", 0.0, at_least(0.0), "m",
-                       "cylinder/cone height"));
+  k.push_back(real_key("grains", "insert_height", 0.0, at_least(0.0), "m", "cylinder/cone height"));
   k.push_back(real_key("grains", "insert_velocity_y", 0.0, {}, "m/s",
                        "initial y velocity of the inserted grains"));
   k.push_back(integer_key("grains", "seed", 1, at_least(0), "",

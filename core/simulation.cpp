@@ -47,9 +47,10 @@ void Simulation::step(PhaseTimer& timer) {
   if (dem_) {
     auto phase = timer.scope("grains");
     // A shortened last step takes proportionally fewer DEM steps (at least one).
-    const int substeps = last_dt_ == dt_ ? dem_substeps_
-                                         : std::max(1, static_cast<int>(std::ceil(
-                                                           last_dt_ / dem_->settings().dt - 1e-9)));
+    const int substeps =
+        last_dt_ == dt_
+            ? dem_substeps_
+            : std::max(1, static_cast<int>(std::ceil(last_dt_ / dem_->settings().dt - 1e-9)));
     for (int k = 0; k < substeps; ++k) {
       particle_steps_ += dem_->grains().count;
       dem_->step();

@@ -14,6 +14,13 @@ struct WallPlane {
   real normal[3];  // unit, into the domain
 };
 
+// The walls of a run, few enough to travel by value into the kernel (registers, not memory).
+struct WallSet {
+  static constexpr int max_walls = 16;
+  int count = 0;
+  WallPlane planes[max_walls];
+};
+
 // Largest overlap / smaller diameter found, and the global id of a grain involved.
 struct OverlapReport {
   real ratio = 0;
@@ -117,12 +124,12 @@ struct WallHistory {
 };
 
 template <RollingResistance Rolling>
-OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, MemSpace>& walls,
-                          const WallHistory& history, const ContactModel& model, real dt) {
+OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallHistory& history,
+                          const ContactModel& model, real dt) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
   const auto radius = g.radius, mass = g.mass;
   const auto id = g.id;
-  const int n_walls = static_cast<int>(walls.extent(0));
+  const int n_walls = walls.count;
   const auto shear_h = history.shear;
   const auto roll_h = history.roll;
   using Loc = Kokkos::MaxLoc<real, int>;
@@ -136,11 +143,14 @@ OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, Me
         const real ri = radius(i);
         Vec3 f_i, t_i;
         for (int w = 0; w < n_walls; ++w) {
-          const WallPlane plane = walls(w);
-          const Vec3 n(plane.normal[0], plane.normal[1], plane.normal[2]);
-          const Vec3 p(plane.point[0], plane.point[1], plane.point[2]);
-          const real gap = dot(xi - p, n) - ri;
-          if (gap >= 0) {
+          const WallPlane& plane = walls.planes[w];
+          const real gap = (xi.x - plane.point[0]) * plane.normal[0] +
+                           (xi.y - plane.point[1]) * plane.normal[1] +
+                           (xi.z - plane.point[2]) * plane.normal[2] - ri;
+          if (gap >= ri) {
+            // Far from this wall: a contact that ended was cleared while the grain was still
+            // within one radius of it (a grain never moves a radius in one step).
+          } else if (gap >= 0) {
             if (shear_h(i, w, 0) != 0 || shear_h(i, w, 1) != 0 || shear_h(i, w, 2) != 0)
               for (int k = 0; k < 3; ++k) shear_h(i, w, k) = 0;
             if (Rolling != RollingResistance::none)  // constant: folded away
@@ -152,7 +162,7 @@ OverlapReport wall_forces(const GrainViews& g, const Kokkos::View<WallPlane*, Me
               roll = Vec3(roll_h(i, w, 0), roll_h(i, w, 1), roll_h(i, w, 2));
             const real overlap = -gap;
             ContactGeometry c;
-            c.normal = n;
+            c.normal = Vec3(plane.normal[0], plane.normal[1], plane.normal[2]);
             c.overlap = overlap;
             c.r_eff = ri;
             c.m_eff = mass(i);
