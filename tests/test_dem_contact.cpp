@@ -80,6 +80,9 @@ TEST_CASE("the clamped-force damping factor reproduces each restitution", "[dem]
     CHECK(beta < liggghts_damping_factor(e));
   }
   CHECK(clamped_hertz_damping_factor(1.0) == 0.0);
+  // Why the calibration exists: LIGGGHTS' beta(e) with the clamp rebounds far above e.
+  CHECK(clamped_hertz_restitution(liggghts_damping_factor(0.1)) == Approx(0.2527).epsilon(0.002));
+  CHECK(clamped_hertz_restitution(liggghts_damping_factor(0.5)) == Approx(0.5503).epsilon(0.002));
 }
 
 TEST_CASE("head-on sphere-sphere impact rebounds with the input restitution", "[dem]") {
