@@ -50,7 +50,6 @@ class DemEngine {
 
   const kernels::dem::GrainViews& grains() const { return grains_; }
   HostGrains host_grains() const { return copy_to_host(grains_); }
-  const kernels::dem::ContactModel& contact_model() const { return model_; }
   const DemSettings& settings() const { return settings_; }
   long long steps() const { return steps_; }
   long long rebuilds() const { return rebuilds_; }

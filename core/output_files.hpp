@@ -22,7 +22,6 @@ class TimeSeriesWriter {
   void open(const std::string& path, std::vector<std::string> columns);
   void row(const std::vector<double>& values);
   void flush();  // at the end of a run and at checkpoints; throws RunError on a full disk
-  const std::vector<std::string>& columns() const { return columns_; }
 
  private:
   std::ofstream file_;

@@ -15,7 +15,6 @@ class RunLog {
   void open(const std::string& path);  // throws RunError when the file cannot be created
   void line(const std::string& text);
   double elapsed_s() const;
-  bool is_open() const { return file_.is_open(); }
 
  private:
   std::ofstream file_;

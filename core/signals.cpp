@@ -24,8 +24,5 @@ void install_stop_handlers() {
 int stop_signal() {
   return static_cast<int>(received);
 }
-void reset() {
-  received = 0;
-}
 
 }  // namespace barchan::signals

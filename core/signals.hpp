@@ -6,6 +6,5 @@ namespace barchan::signals {
 
 void install_stop_handlers();  // SIGINT and SIGTERM
 int stop_signal();             // the signal received, 0 when none
-void reset();                  // forget a recorded signal (tests)
 
 }  // namespace barchan::signals

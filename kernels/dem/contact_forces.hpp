@@ -27,14 +27,34 @@ struct OverlapReport {
   std::int64_t grain_id = -1;
 };
 
-// Writes a contact's springs back to its slot (the rolling one only when a rolling model is on).
+// A contact's springs in slot (i, slot) of a history: read, written back, and cleared when the
+// contact has ended. The rolling spring is touched only when a rolling model is on.
+template <class HistoryView>
+KOKKOS_INLINE_FUNCTION void load_history(const HistoryView& shear_h, const HistoryView& roll_h,
+                                         int i, int slot, RollingResistance rolling, Vec3& shear,
+                                         Vec3& roll) {
+  shear = Vec3(shear_h(i, slot, 0), shear_h(i, slot, 1), shear_h(i, slot, 2));
+  if (rolling != RollingResistance::none)
+    roll = Vec3(roll_h(i, slot, 0), roll_h(i, slot, 1), roll_h(i, slot, 2));
+}
+
 template <class HistoryView>
 KOKKOS_INLINE_FUNCTION void store_history(const HistoryView& shear_h, const HistoryView& roll_h,
-                                          int i, int slot, const Vec3& shear, const Vec3& roll,
-                                          RollingResistance rolling) {
+                                          int i, int slot, RollingResistance rolling,
+                                          const Vec3& shear, const Vec3& roll) {
   for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = shear[k];
   if (rolling != RollingResistance::none)
     for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = roll[k];
+}
+
+// Not touching: a contact that has just ended loses its history (written only when non-zero).
+template <class HistoryView>
+KOKKOS_INLINE_FUNCTION void end_history(const HistoryView& shear_h, const HistoryView& roll_h,
+                                        int i, int slot, RollingResistance rolling) {
+  if (shear_h(i, slot, 0) != 0 || shear_h(i, slot, 1) != 0 || shear_h(i, slot, 2) != 0)
+    for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = 0;
+  if (rolling != RollingResistance::none)
+    for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = 0;
 }
 
 // From a MaxLoc result (which holds the reducer's identity, not 0, when no grain touched).
@@ -74,16 +94,10 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
           const real rj = radius(j);
           const real dist2 = dot(d, d);
           if (dist2 >= (ri + rj) * (ri + rj)) {
-            // Not touching: a contact that just broke ends its history.
-            if (shear_h(i, s, 0) != 0 || shear_h(i, s, 1) != 0 || shear_h(i, s, 2) != 0)
-              for (int k = 0; k < 3; ++k) shear_h(i, s, k) = 0;
-            if (Rolling != RollingResistance::none)  // constant: folded away
-              for (int k = 0; k < 3; ++k) roll_h(i, s, k) = 0;
+            end_history(shear_h, roll_h, i, s, Rolling);
           } else {
-            Vec3 shear(shear_h(i, s, 0), shear_h(i, s, 1), shear_h(i, s, 2));
-            Vec3 roll;
-            if (Rolling != RollingResistance::none)  // constant: folded away
-              roll = Vec3(roll_h(i, s, 0), roll_h(i, s, 1), roll_h(i, s, 2));
+            Vec3 shear, roll;
+            load_history(shear_h, roll_h, i, s, Rolling, shear, roll);
             const real dist = compat::math::sqrt(dist2);
             const real overlap = ri + rj - dist;
             const real mj = mass(j);
@@ -107,7 +121,7 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
               most.val = ratio;
               most.loc = i;
             }
-            store_history(shear_h, roll_h, i, s, shear, roll, Rolling);
+            store_history(shear_h, roll_h, i, s, Rolling, shear, roll);
           }
         }
         atomic_add3(force, i, f_i);
@@ -151,15 +165,10 @@ OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallH
             // Far from this wall: a contact that ended was cleared while the grain was still
             // within one radius of it (a grain never moves a radius in one step).
           } else if (gap >= 0) {
-            if (shear_h(i, w, 0) != 0 || shear_h(i, w, 1) != 0 || shear_h(i, w, 2) != 0)
-              for (int k = 0; k < 3; ++k) shear_h(i, w, k) = 0;
-            if (Rolling != RollingResistance::none)  // constant: folded away
-              for (int k = 0; k < 3; ++k) roll_h(i, w, k) = 0;
+            end_history(shear_h, roll_h, i, w, Rolling);
           } else {
-            Vec3 shear(shear_h(i, w, 0), shear_h(i, w, 1), shear_h(i, w, 2));
-            Vec3 roll;
-            if (Rolling != RollingResistance::none)  // constant: folded away
-              roll = Vec3(roll_h(i, w, 0), roll_h(i, w, 1), roll_h(i, w, 2));
+            Vec3 shear, roll;
+            load_history(shear_h, roll_h, i, w, Rolling, shear, roll);
             const real overlap = -gap;
             ContactGeometry c;
             c.normal = Vec3(plane.normal[0], plane.normal[1], plane.normal[2]);
@@ -179,7 +188,7 @@ OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallH
               most.val = ratio;
               most.loc = i;
             }
-            store_history(shear_h, roll_h, i, w, shear, roll, Rolling);
+            store_history(shear_h, roll_h, i, w, Rolling, shear, roll);
           }
         }
         store3(force, i, load3(force, i) + f_i);  // one thread per grain: no race
