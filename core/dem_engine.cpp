@@ -105,8 +105,19 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
       break;
   }
 
+  switch (settings.still_water) {
+    case StillWaterDrag::none:
+      break;
+    case StillWaterDrag::di_felice:
+      body_kernel_ = add_still_water_forces<kernels::coupling::DiFeliceDrag>;
+      break;
+    case StillWaterDrag::schiller_naumann:
+      body_kernel_ = add_still_water_forces<kernels::coupling::SchillerNaumannDrag>;
+      break;
+  }
+
   grains_ = make_grain_views(grains, settings.material.density);
-  grid_ = make_cell_grid(box_, reach);
+  reach_ = reach;
   const int n = grains_.count;
   list_.capacity = std::max(1, settings.initial_capacity);
   list_.skin = settings.skin;
@@ -143,11 +154,12 @@ void DemEngine::permute(const IntView& order, int rows) {
 }
 
 void DemEngine::rebuild(bool reorder) {
-  bin_grains(grains_, grid_, bins_);
+  const CellGrid grid = make_cell_grid(grains_, box_, reach_);
+  bin_grains(grains_, grid, bins_);
   const int n = grains_.count;
   if (reorder) {
     permute(bins_.sorted, n);
-    bin_grains(grains_, grid_, bins_);
+    bin_grains(grains_, grid, bins_);
   }
   for (;;) {
     if (static_cast<int>(list_.partner.extent(0)) != n ||
@@ -181,6 +193,7 @@ void DemEngine::remove_outside_open_axes() {
 
 void DemEngine::compute_forces() {
   reset_forces(grains_, gravity_);
+  if (body_kernel_) body_kernel_(grains_, settings_.water, gravity_);
   const OverlapReport pairs = pair_kernel_(grains_, box_, list_, history_, model_, settings_.dt);
   OverlapReport worst = pairs;
   if (walls_.count > 0) {
@@ -246,7 +259,8 @@ double DemEngine::bytes_per_grain() const {
                        history_.partner_id.span() * sizeof(std::int64_t) +
                        (history_.shear.span() + history_.roll.span()) * sizeof(real) +
                        (wall_history_.shear.span() + wall_history_.roll.span()) * sizeof(real) +
-                       bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int);
+                       bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int) +
+                       (bins_.cell_start.span() + bins_.fill.span()) * sizeof(int);
   return grains_.count > 0 ? bytes / grains_.count : 0;
 }
 

@@ -9,6 +9,7 @@
 #include "core/grain_set.hpp"
 #include "core/phase_timer.hpp"
 #include "kernels/dem/contact_forces.hpp"
+#include "kernels/dem/still_water.hpp"
 
 #include <array>
 #include <string>
@@ -17,6 +18,8 @@
 namespace barchan {
 
 enum class GrainBoundary { periodic, wall, open };
+// The water at rest around settling grains (one-way, no fluid solver): off, or its drag law.
+enum class StillWaterDrag { none, di_felice, schiller_naumann };
 
 struct DemSettings {
   GrainMaterial material{5e6, 0.45, 2500};
@@ -32,7 +35,9 @@ struct DemSettings {
   std::array<GrainBoundary, 3> boundary{GrainBoundary::open, GrainBoundary::wall,
                                         GrainBoundary::periodic};
   bool top_wall = true;  // with boundary[1] == wall: the plane at box_hi[1]
-  std::vector<kernels::dem::WallPlane> extra_walls;  // further planes
+  std::vector<kernels::dem::WallPlane> extra_walls;   // further planes
+  StillWaterDrag still_water = StillWaterDrag::none;  // buoyancy and drag of water at rest
+  kernels::dem::StillWater water;                     // its density and viscosity
   double overlap_limit = 0.05;  // largest overlap / smaller diameter before the run stops
   double max_dt_over_rayleigh = 0.3;
   bool allow_large_dt = false;  // accept dt above max_dt_over_rayleigh x t_R
@@ -79,6 +84,8 @@ class DemEngine {
                                                      const kernels::dem::WallSet&,
                                                      const kernels::dem::WallHistory&,
                                                      const kernels::dem::ContactModel&, real);
+  using BodyKernel = void (*)(const kernels::dem::GrainViews&, const kernels::dem::StillWater&,
+                              const kernels::Vec3&);
 
   DemSettings settings_;
   kernels::dem::ContactModel model_;
@@ -86,7 +93,7 @@ class DemEngine {
   kernels::Vec3 gravity_;
   kernels::dem::GrainViews grains_;
   kernels::dem::CellBins bins_;
-  kernels::dem::CellGrid grid_;
+  double reach_ = 0;  // largest contact distance plus skin: the smallest cell
   kernels::dem::NeighbourList list_;
   kernels::dem::ContactHistory history_;
   kernels::dem::WallHistory wall_history_;
@@ -94,6 +101,7 @@ class DemEngine {
   kernels::dem::Vec3View x_at_build_;
   PairKernel pair_kernel_;
   WallKernel wall_kernel_;
+  BodyKernel body_kernel_ = nullptr;  // forces besides gravity and contacts (none: not called)
   bool any_open_ = false;
   long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0;
   double removed_mass_ = 0;

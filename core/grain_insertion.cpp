@@ -142,7 +142,8 @@ void insert_grains(HostGrains& grains, const InsertionRequest& request) {
       const std::array<double, 3> p{ux(rng), uy(rng), uz(rng)};
       if (!request.region.contains_sphere(p, r) || hash.overlaps(p, r)) continue;
       hash.add(p, r);
-      grains.add(p, r, request.velocity, {0, 0, 0}, request.tag);
+      grains.add(p, r, request.fixed ? std::array<double, 3>{} : request.velocity, {0, 0, 0},
+                 request.tag, request.fixed);
       done = true;
     }
     if (!done)

@@ -38,6 +38,7 @@ struct InsertionRequest {
   int tag = 0;                              // origin tag of the new grains
   std::uint64_t seed = 1;
   int attempts_per_grain = 2000;
+  bool fixed = false;  // the new grains never move
 };
 
 // Adds request.count grains to `grains` inside the region without overlapping each other or the

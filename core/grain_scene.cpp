@@ -33,7 +33,7 @@ double smallest_radius(const Scene& scene, const HostGrains& grains) {
   return r;
 }
 
-const char* state_header = "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius";
+const char* state_header = "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed";
 
 }  // namespace
 
@@ -64,48 +64,72 @@ DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains
                 boundary_of(scene.text("grains.boundary_y")),
                 boundary_of(scene.text("grains.boundary_z"))};
   s.top_wall = scene.boolean("grains.top_wall");
+  const std::string& water = scene.text("grains.still_water");
+  s.still_water = water == "di_felice"          ? StillWaterDrag::di_felice
+                  : water == "schiller_naumann" ? StillWaterDrag::schiller_naumann
+                                                : StillWaterDrag::none;
+  s.water = {scene.real("grains.water_density"), scene.real("grains.water_viscosity")};
   return s;
 }
+
+namespace {
+
+// Table i of [[insert]] as an insertion request (diameters and seed from [grains]).
+InsertionRequest insertion_of(const Scene& scene, int table, int tag) {
+  const std::string t = Scene::instance("insert", table) + ".";
+  const auto real = [&](const char* key) { return scene.real(t + key); };
+  InsertionRequest request;
+  request.count = scene.integer(t + "count");
+  request.diameters = {scene.real("grains.diameter_mean"), scene.real("grains.diameter_sd"),
+                       scene.real("grains.diameter_min"), scene.real("grains.diameter_max")};
+  auto& region = request.region;
+  const std::string& shape = scene.text(t + "shape");
+  region.shape = shape == "cone"       ? InsertionRegion::Shape::cone
+                 : shape == "cylinder" ? InsertionRegion::Shape::cylinder
+                                       : InsertionRegion::Shape::box;
+  region.lo = {real("lo_x"), real("lo_y"), real("lo_z")};
+  region.hi = {real("hi_x"), real("hi_y"), real("hi_z")};
+  region.center_x = real("center_x");
+  region.center_z = real("center_z");
+  region.base_y = real("base_y");
+  region.radius = real("radius");
+  region.height = real("height");
+  const bool empty = region.shape == InsertionRegion::Shape::box
+                         ? !(region.hi[0] > region.lo[0] && region.hi[1] > region.lo[1] &&
+                             region.hi[2] > region.lo[2])
+                         : !(region.radius > 0 && region.height > 0);
+  if (empty)
+    throw InputError(fmt::format("{}: [[insert]] table {}: the {} region is empty (set its {})",
+                                 scene.origin(t + "count"), table, shape,
+                                 region.shape == InsertionRegion::Shape::box
+                                     ? "lo_x..hi_z with lo < hi"
+                                     : "radius and height"));
+  request.velocity = {0, real("velocity_y"), 0};
+  request.fixed = scene.boolean(t + "fixed");
+  request.seed = static_cast<std::uint64_t>(scene.integer("grains.seed")) + table;
+  request.tag = tag;
+  return request;
+}
+
+}  // namespace
 
 HostGrains initial_grains_from_scene(const Scene& scene) {
   HostGrains grains;
   if (const auto file = scene.path("grains.initial_state")) grains = read_grain_state(*file);
-  const long long count = scene.integer("grains.count");
-  if (count > 0) {
-    InsertionRequest request;
-    request.count = count;
-    request.diameters = {scene.real("grains.diameter_mean"), scene.real("grains.diameter_sd"),
-                         scene.real("grains.diameter_min"), scene.real("grains.diameter_max")};
-    auto& region = request.region;
-    const std::string& shape = scene.text("grains.insert_shape");
-    region.shape = shape == "cone"       ? InsertionRegion::Shape::cone
-                   : shape == "cylinder" ? InsertionRegion::Shape::cylinder
-                                         : InsertionRegion::Shape::box;
-    region.lo = {scene.real("grains.insert_lo_x"), scene.real("grains.insert_lo_y"),
-                 scene.real("grains.insert_lo_z")};
-    region.hi = {scene.real("grains.insert_hi_x"), scene.real("grains.insert_hi_y"),
-                 scene.real("grains.insert_hi_z")};
-    region.center_x = scene.real("grains.insert_center_x");
-    region.center_z = scene.real("grains.insert_center_z");
-    region.base_y = scene.real("grains.insert_base_y");
-    region.radius = scene.real("grains.insert_radius");
-    region.height = scene.real("grains.insert_height");
-    const bool empty = region.shape == InsertionRegion::Shape::box
-                           ? !(region.hi[0] > region.lo[0] && region.hi[1] > region.lo[1] &&
-                               region.hi[2] > region.lo[2])
-                           : !(region.radius > 0 && region.height > 0);
-    if (empty)
-      throw InputError(fmt::format("{}: grains.count = {} but the {} insertion region is empty",
-                                   scene.origin("grains.count"), count, shape));
-    request.velocity = {0, scene.real("grains.insert_velocity_y"), 0};
-    request.seed = static_cast<std::uint64_t>(scene.integer("grains.seed"));
-    if (!grains.id.empty())
-      request.tag = 1 + *std::max_element(grains.tag.begin(), grains.tag.end());
-    insert_grains(grains, request);
+  const int first_tag =
+      grains.tag.empty() ? 0 : 1 + *std::max_element(grains.tag.begin(), grains.tag.end());
+  for (int table = 1; table <= scene.instances("insert"); ++table) {
+    try {
+      insert_grains(grains, insertion_of(scene, table, first_tag + table - 1));
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: [[insert]] table {}: {}",
+                                   scene.origin(Scene::instance("insert", table)), table,
+                                   e.what()));
+    }
   }
   if (grains.size() == 0)
     throw InputError(
-        fmt::format("{}: [grains] is enabled but has no grains: set grains.count or "
+        fmt::format("{}: [grains] is enabled but has no grains: add an [[insert]] table or set "
                     "grains.initial_state",
                     scene.origin("grains")));
   return grains;
@@ -118,7 +142,7 @@ void write_grain_state(const std::string& path, const HostGrains& g) {
     out << g.id[i] << ',' << g.tag[i];
     for (const auto* v : {&g.x[i], &g.v[i], &g.omega[i]})
       for (const double c : *v) out << ',' << fmt::format("{}", c);
-    out << ',' << fmt::format("{}", g.radius[i]) << '\n';
+    out << ',' << fmt::format("{}", g.radius[i]) << ',' << int(g.fixed[i]) << '\n';
   }
   write_file_atomically(path, out.str());
 }
@@ -148,9 +172,11 @@ HostGrains read_grain_state(const std::string& path) {
         throw InputError(fmt::format("{}:{}: '{}' is not a number", path, number, field));
       }
     }
-    if (values.size() != 12)
-      throw InputError(fmt::format("{}:{}: expected 12 values ({}), got {}", path, number,
+    if (values.size() != 13)
+      throw InputError(fmt::format("{}:{}: expected 13 values ({}), got {}", path, number,
                                    state_header, values.size()));
+    if (values[12] != 0 && values[12] != 1)
+      throw InputError(fmt::format("{}:{}: fixed must be 0 or 1", path, number));
     if (!(values[11] > 0))
       throw InputError(fmt::format("{}:{}: the radius must be positive", path, number));
     g.x.push_back({values[2], values[3], values[4]});
@@ -162,6 +188,7 @@ HostGrains read_grain_state(const std::string& path) {
     g.id.push_back(static_cast<std::int64_t>(values[0]));
     g.next_id = std::max(g.next_id, g.id.back() + 1);
     g.tag.push_back(static_cast<int>(values[1]));
+    g.fixed.push_back(values[12] != 0 ? 1 : 0);
   }
   return g;
 }

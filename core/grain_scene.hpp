@@ -15,10 +15,10 @@ namespace barchan {
 DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains);
 int dem_substeps(const Scene& scene, const HostGrains& grains);
 
-// grains.initial_state (if any) plus grains.count inserted grains. Throws InputError.
+// grains.initial_state (if any) plus the grains of each [[insert]] table. Throws InputError.
 HostGrains initial_grains_from_scene(const Scene& scene);
 
-// CSV with a header: id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius (SI units).
+// CSV with a header: id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed (SI units; fixed 0 or 1).
 void write_grain_state(const std::string& path, const HostGrains& grains);
 HostGrains read_grain_state(const std::string& path);  // InputError naming file:line
 

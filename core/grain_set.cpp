@@ -8,7 +8,7 @@ namespace barchan {
 
 void HostGrains::add(const std::array<double, 3>& position, double r,
                      const std::array<double, 3>& velocity, const std::array<double, 3>& spin,
-                     int origin_tag) {
+                     int origin_tag, bool is_fixed) {
   x.push_back(position);
   v.push_back(velocity);
   omega.push_back(spin);
@@ -17,6 +17,7 @@ void HostGrains::add(const std::array<double, 3>& position, double r,
   radius.push_back(r);
   id.push_back(next_id++);
   tag.push_back(origin_tag);
+  fixed.push_back(is_fixed ? 1 : 0);
 }
 
 kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density) {
@@ -55,8 +56,11 @@ kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density
     const double m = density * 4.0 / 3.0 * M_PI * r * r * r;
     radius(i) = r;
     mass(i) = m;
-    inv_mass(i) = 1 / m;
-    inv_inertia(i) = 1 / (0.4 * m * r * r);  // solid sphere I = 2/5 m r^2
+    const bool is_fixed = host.fixed[i] != 0;
+    inv_mass(i) = is_fixed ? 0 : 1 / m;
+    inv_inertia(i) = is_fixed ? 0 : 1 / (0.4 * m * r * r);  // solid sphere I = 2/5 m r^2
+    if (is_fixed)
+      for (int k = 0; k < 3; ++k) v(i, k) = omega(i, k) = 0;
     id(i) = host.id[i];
     tag(i) = host.tag[i];
   }
@@ -83,6 +87,7 @@ HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
   const auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.radius);
   const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.id);
   const auto tag = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.tag);
+  const auto inv_mass = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.inv_mass);
   HostGrains h;
   for (int i = 0; i < g.count; ++i) {
     h.x.push_back({x(i, 0), x(i, 1), x(i, 2)});
@@ -94,6 +99,7 @@ HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
     h.id.push_back(id(i));
     h.next_id = std::max(h.next_id, id(i) + 1);
     h.tag.push_back(tag(i));
+    h.fixed.push_back(inv_mass(i) == 0 ? 1 : 0);
   }
   return h;
 }

@@ -79,6 +79,11 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     }
     progress.finish();
     timeseries.flush();
+    if (simulation.settled_since() >= 0)
+      log.line(
+          fmt::format("grains settled: every grain slower than grains.settled_speed since "
+                      "t = {:g} s; the run ends at t = {:g} s",
+                      simulation.settled_since(), simulation.time()));
     if (parallel::is_root()) simulation.write_final_state(dir);
     if (const int sig = signals::stop_signal(); sig != 0) {
       status = "interrupted";

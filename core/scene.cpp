@@ -75,16 +75,18 @@ std::string expected_phrase(const KeySpec& key) {
 
 // Converts one TOML value to the key's type and checks range and choices. `where` is "file:line" or
 // "--set ...": every message starts with it and names the key.
-SceneValue convert(const KeySpec& key, const toml::node& node, const std::string& where) {
+// `shown` names the key in messages ("section.key", or "name[i].key" in a repeated section).
+SceneValue convert(const KeySpec& key, const toml::node& node, const std::string& where,
+                   const std::string& shown) {
   const auto fail = [&](const std::string& what) {
-    return InputError(fmt::format("{}: {}: {}", where, key.full_name(), what));
+    return InputError(fmt::format("{}: {}: {}", where, shown, what));
   };
   const auto wrong_type = [&] {
     return fail(fmt::format("{}, got {}", expected_phrase(key), describe_node(node)));
   };
-  const auto check_range = [&](double x, const std::string& shown) {
+  const auto check_range = [&](double x, const std::string& as_written) {
     if (!key.range.contains(x))
-      throw fail(fmt::format("{} is out of range {}{}", shown, key.range.describe(),
+      throw fail(fmt::format("{} is out of range {}{}", as_written, key.range.describe(),
                              key.unit.empty() ? "" : " " + key.unit));
   };
   switch (key.type) {
@@ -150,6 +152,20 @@ std::string location(const std::string& source, const toml::source_region& regio
   return fmt::format("{}:{}", source, region.begin.line);
 }
 
+// "name[i]" -> ("name", i); a plain section name -> (name, 0); a malformed index -> (name, -1).
+std::pair<std::string, int> split_instance(const std::string& section) {
+  const auto open = section.find('[');
+  if (open == std::string::npos) return {section, 0};
+  const std::string name = section.substr(0, open);
+  const std::string index = section.substr(open + 1);
+  if (index.size() < 2 || index.back() != ']') return {name, -1};
+  const std::string digits = index.substr(0, index.size() - 1);
+  if (digits.empty() || digits.size() > 6 ||
+      digits.find_first_not_of("0123456789") != std::string::npos)
+    return {name, -1};
+  return {name, std::stoi(digits)};
+}
+
 }  // namespace
 
 std::optional<std::string> did_you_mean(const std::string& word,
@@ -187,6 +203,24 @@ class SceneBuilder {
       const std::string section(section_key.str());
       const std::string where = location(scene_.source_, section_key.source());
       const SectionSpec* spec = schema_.find_section(section);
+      if (spec && spec->repeated) {
+        const toml::array* tables = section_node.as_array();
+        if (!tables || !tables->is_array_of_tables())
+          throw InputError(fmt::format("{}: [{}] is a list of tables: write each one as [[{}]]",
+                                       where, section, section));
+        scene_.present_sections_.insert(section);
+        int index = 0;
+        for (auto&& table : *tables) {
+          const std::string instance = Scene::instance(section, ++index);
+          scene_.section_origins_[instance] = location(scene_.source_, table.source());
+          read_table(section, instance, *table.as_table());
+        }
+        scene_.instances_[section] = index;
+        continue;
+      }
+      if (spec && section_node.is_array())
+        throw InputError(fmt::format("{}: [{}] is a single table: write it as [{}], not [[{}]]",
+                                     where, section, section, section));
       if (!section_node.is_table()) {
         throw InputError(
             fmt::format("{}: key '{}' is outside any section: scene keys belong in a [section]{}",
@@ -197,16 +231,23 @@ class SceneBuilder {
                                      suggestion(section, section_names(schema_), "[", "]")));
       scene_.present_sections_.insert(section);
       scene_.section_origins_[section] = where;
-      for (auto&& [key_key, value_node] : *section_node.as_table()) {
-        const std::string name(key_key.str());
-        const std::string key_where = location(scene_.source_, key_key.source());
-        const KeySpec* key = schema_.find_key(section, name);
-        if (!key)
-          throw InputError(
-              fmt::format("{}: unknown key '{}.{}'{}", key_where, section, name,
-                          suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
-        set(*key, convert(*key, value_node, key_where), key_where);
-      }
+      read_table(section, section, *section_node.as_table());
+    }
+  }
+
+  // The keys of one table of `section`, stored as "instance.key" (instance: the section name, or
+  // "name[i]" for table i of a repeated section).
+  void read_table(const std::string& section, const std::string& instance,
+                  const toml::table& table) {
+    for (auto&& [key_key, value_node] : table) {
+      const std::string name(key_key.str());
+      const std::string key_where = location(scene_.source_, key_key.source());
+      const KeySpec* key = schema_.find_key(section, name);
+      if (!key)
+        throw InputError(
+            fmt::format("{}: unknown key '{}.{}'{}", key_where, instance, name,
+                        suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
+      set(instance, *key, convert(*key, value_node, key_where, instance + "." + name), key_where);
     }
   }
 
@@ -216,16 +257,26 @@ class SceneBuilder {
     const auto dot = option.find('.');
     if (equals == std::string::npos || dot == std::string::npos || dot > equals)
       throw InputError(fmt::format("{}: expected section.key=value", where));
-    const std::string section = option.substr(0, dot);
+    const std::string instance = option.substr(0, dot);
     const std::string name = option.substr(dot + 1, equals - dot - 1);
     const std::string value_text = option.substr(equals + 1);
-    if (!schema_.find_section(section))
+    const auto [section, index] = split_instance(instance);
+    const SectionSpec* spec = schema_.find_section(section);
+    if (!spec)
       throw InputError(fmt::format("{}: unknown section [{}]{}", where, section,
                                    suggestion(section, section_names(schema_), "[", "]")));
+    const int tables = scene_.instances(section);
+    if (spec->repeated && (index < 1 || index > tables))
+      throw InputError(fmt::format(
+          "{}: say which [[{}]] table to set, as {}[i].{} with i from 1 to {} (the scene has {})",
+          where, section, section, name, std::max(tables, 1), tables));
+    if (!spec->repeated && index != 0)
+      throw InputError(
+          fmt::format("{}: [{}] is a single table; write {}.{}", where, section, section, name));
     const KeySpec* key = schema_.find_key(section, name);
     if (!key)
       throw InputError(
-          fmt::format("{}: unknown key '{}.{}'{}", where, section, name,
+          fmt::format("{}: unknown key '{}.{}'{}", where, instance, name,
                       suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
 
     // The value is read as TOML; text keys also take it bare (--set run.name=my_run).
@@ -242,34 +293,29 @@ class SceneBuilder {
     toml::value<std::string> bare(value_text);
     if (text_key && (!node || !node->is_string())) node = &bare;
     if (!node)
-      throw InputError(fmt::format("{}: {}: {}, got '{}'", where, key->full_name(),
+      throw InputError(fmt::format("{}: {}.{}: {}, got '{}'", where, instance, name,
                                    expected_phrase(*key), value_text));
     scene_.present_sections_.insert(section);
-    scene_.section_origins_.emplace(section, where);
-    set(*key, convert(*key, *node, where), where, /*relative_to_cwd=*/true);
+    scene_.section_origins_.emplace(instance, where);
+    set(instance, *key, convert(*key, *node, where, instance + "." + name), where,
+        /*relative_to_cwd=*/true);
   }
 
   Scene finish() {
     for (const auto& section : schema_.sections) {
       const bool present = scene_.present_sections_.count(section.name) > 0;
-      const std::string where =
-          present ? scene_.section_origins_.at(section.name) : scene_.source_ + ":1";
       if (section.required && !present)
-        throw InputError(fmt::format("{}: missing required section [{}] ({})", where, section.name,
-                                     section.doc));
+        throw InputError(fmt::format("{}:1: missing required section [{}] ({})", scene_.source_,
+                                     section.name, section.doc));
       if (!present && section.is_module) {
         scene_.values_[section.name + ".enabled"] = {false, "section absent"};
         continue;
       }
-      for (const KeySpec* key : schema_.keys_of(section.name)) {
-        if (scene_.values_.count(key->full_name())) continue;
-        if (key->default_value) {
-          scene_.values_[key->full_name()] = {*key->default_value, "default"};
-        } else if (key->required()) {
-          throw InputError(fmt::format("{}: missing required key '{}' in [{}] ({}{})", where,
-                                       key->full_name(), section.name, key->doc,
-                                       key->unit.empty() ? "" : ", " + key->unit));
-        }
+      if (section.repeated) {
+        for (int i = 1; i <= scene_.instances(section.name); ++i)
+          fill_defaults(section, Scene::instance(section.name, i));
+      } else if (present || !section.is_module) {
+        fill_defaults(section, section.name);
       }
     }
     check_input_files();
@@ -287,14 +333,34 @@ class SceneBuilder {
   }
 
  private:
-  void set(const KeySpec& key, SceneValue value, const std::string& where,
-           bool relative_to_cwd = false) {
+  // Defaults of every key of one table not given; a missing required key is an error.
+  void fill_defaults(const SectionSpec& section, const std::string& instance) {
+    const auto origin = scene_.section_origins_.find(instance);
+    const std::string where =
+        origin != scene_.section_origins_.end() ? origin->second : scene_.source_ + ":1";
+    for (const KeySpec* key : schema_.keys_of(section.name)) {
+      const std::string stored = instance + "." + key->name;
+      if (scene_.values_.count(stored)) continue;
+      if (key->default_value) {
+        scene_.values_[stored] = {*key->default_value, "default"};
+      } else if (key->required()) {
+        const std::string table = section.repeated ? fmt::format("[[{}]] table {}", section.name,
+                                                                 split_instance(instance).second)
+                                                   : "[" + section.name + "]";
+        throw InputError(fmt::format("{}: missing required key '{}' in {} ({}{})", where, stored,
+                                     table, key->doc, key->unit.empty() ? "" : ", " + key->unit));
+      }
+    }
+  }
+
+  void set(const std::string& instance, const KeySpec& key, SceneValue value,
+           const std::string& where, bool relative_to_cwd = false) {
     if (key.type == ValueType::path) {
       const fs::path given(std::get<std::string>(value));
       const fs::path base = relative_to_cwd ? fs::current_path() : base_dir_;
       value = fs::absolute(given.is_absolute() ? given : base / given).lexically_normal().string();
     }
-    scene_.values_[key.full_name()] = {std::move(value), where};
+    scene_.values_[instance + "." + key.name] = {std::move(value), where};
   }
 
   // Every file a scene names must exist, whether or not the module reading it is enabled.
@@ -311,7 +377,18 @@ class SceneBuilder {
   }
 
   void check_relations() const {
+    if (scene_.instances("insert") > 0 && !scene_.enabled("grains"))
+      throw InputError(
+          fmt::format("{}: [[insert]] places grains but [grains] is {}",
+                      scene_.section_origins_.at(Scene::instance("insert", 1)),
+                      scene_.present_sections_.count("grains") ? "disabled" : "absent"));
     if (!scene_.enabled("grains")) return;
+    if (scene_.enabled("fluid") &&
+        std::get<std::string>(scene_.values_.at("grains.still_water").value) != "none")
+      throw InputError(fmt::format(
+          "{}: grains.still_water is for settling without a fluid; with [fluid] enabled the "
+          "coupling gives the water's forces (set grains.still_water = \"none\")",
+          scene_.values_.at("grains.still_water").origin));
     const auto real_of = [&](const char* k) {
       return std::get<double>(scene_.values_.at(k).value);
     };
@@ -354,11 +431,21 @@ bool Scene::enabled(const std::string& section) const {
   return it != values_.end() && std::get<bool>(it->second.value);
 }
 
+int Scene::instances(const std::string& section) const {
+  const auto it = instances_.find(section);
+  return it == instances_.end() ? 0 : it->second;
+}
+
+std::string Scene::instance(const std::string& section, int i) {
+  return fmt::format("{}[{}]", section, i);
+}
+
 const Scene::Entry* Scene::find(const std::string& key, ValueType expected) const {
   const auto dot = key.find('.');
-  const KeySpec* spec = dot == std::string::npos
-                            ? nullptr
-                            : scene_schema().find_key(key.substr(0, dot), key.substr(dot + 1));
+  const KeySpec* spec =
+      dot == std::string::npos
+          ? nullptr
+          : scene_schema().find_key(split_instance(key.substr(0, dot)).first, key.substr(dot + 1));
   const bool text_like = [&] {
     if (!spec) return false;
     if (expected == ValueType::string)
@@ -414,18 +501,26 @@ std::string Scene::resolved_toml() const {
   std::ostringstream out;
   out << "# Resolved scene '" << name_ << "' from " << source_
       << ": every value in force, with where it came from.\n";
-  for (const auto& section : scene_schema().sections) {
+  const auto write_table = [&](const std::string& header, const SectionSpec& section,
+                               const std::string& instance) {
     bool header_written = false;
     for (const KeySpec* key : scene_schema().keys_of(section.name)) {
-      const auto it = values_.find(key->full_name());
+      const auto it = values_.find(instance + "." + key->name);
       if (it == values_.end()) continue;
       if (!header_written) {
-        out << "\n[" << section.name << "]\n";
+        out << "\n" << header << "\n";
         header_written = true;
       }
       out << key->name << " = " << format_value(it->second.value) << "  # " << it->second.origin
           << "\n";
     }
+  };
+  for (const auto& section : scene_schema().sections) {
+    if (section.repeated)
+      for (int i = 1; i <= instances(section.name); ++i)
+        write_table("[[" + section.name + "]]", section, instance(section.name, i));
+    else
+      write_table("[" + section.name + "]", section, section.name);
   }
   return out.str();
 }

@@ -29,6 +29,10 @@ class Scene {
   // True when a module section is present with enabled = true (false for absent sections).
   bool enabled(const std::string& section) const;
 
+  // How many tables a repeated section ([[name]]) holds; table i's keys are "name[i].key".
+  int instances(const std::string& section) const;
+  static std::string instance(const std::string& section, int i);  // "name[i]"
+
   // Typed access by full key "section.key"; the key must be declared with that type.
   bool boolean(const std::string& key) const;
   std::int64_t integer(const std::string& key) const;
@@ -53,7 +57,8 @@ class Scene {
   std::string source_;
   std::string name_;
   std::set<std::string> present_sections_;
-  std::map<std::string, std::string> section_origins_;
+  std::map<std::string, std::string> section_origins_;  // also "name[i]" of repeated sections
+  std::map<std::string, int> instances_;
   std::map<std::string, Entry> values_;
 
   friend class SceneBuilder;

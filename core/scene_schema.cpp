@@ -74,6 +74,8 @@ SceneSchema build_schema() {
       {"domain", "the computational box (x streamwise, y wall-normal, z spanwise)", false, false},
       {"fluid", "the water: LES of the half channel", true, false},
       {"grains", "the sand: discrete elements with Hertz-Mindlin contacts", true, false},
+      {"insert", "an insertion region of [grains]: `count` grains placed without overlap", false,
+       false, true},
       {"coupling", "momentum exchange between water and grains", true, false},
       {"output", "what the run writes and how often", false, false},
   };
@@ -172,27 +174,54 @@ SceneSchema build_schema() {
                       {},
                       "",
                       "with boundary_y = wall: also a wall at y = ly (the paper has none)"});
-  k.push_back(integer_key("grains", "count", 0, at_least(0), "",
-                          "grains to insert without overlaps into the insertion region"));
-  k.push_back(choice_key("grains", "insert_shape", "box", {"box", "cylinder", "cone"},
-                         "insertion region; cylinder and cone stand on y = insert_base_y with "
-                         "their axis along y"));
-  for (const char* axis : {"x", "y", "z"}) {
-    k.push_back(real_key("grains", std::string("insert_lo_") + axis, 0.0, {}, "m",
-                         std::string("box region: lower ") + axis));
-    k.push_back(real_key("grains", std::string("insert_hi_") + axis, 0.0, {}, "m",
-                         std::string("box region: upper ") + axis));
-  }
-  k.push_back(real_key("grains", "insert_center_x", 0.0, {}, "m", "cylinder/cone axis: x"));
-  k.push_back(real_key("grains", "insert_center_z", 0.0, {}, "m", "cylinder/cone axis: z"));
-  k.push_back(real_key("grains", "insert_base_y", 0.0, {}, "m", "cylinder/cone base: y"));
-  k.push_back(real_key("grains", "insert_radius", 0.0, at_least(0.0), "m",
-                       "cylinder/cone radius (at the base)"));
-  k.push_back(real_key("grains", "insert_height", 0.0, at_least(0.0), "m", "cylinder/cone height"));
-  k.push_back(real_key("grains", "insert_velocity_y", 0.0, {}, "m/s",
-                       "initial y velocity of the inserted grains"));
+  k.push_back(choice_key("grains", "still_water", "none", {"none", "di_felice", "schiller_naumann"},
+                         "settle in water at rest (one-way, no fluid solver): buoyancy and the "
+                         "drag of this law on every grain; none: grains in vacuum"));
+  k.push_back(real_key("grains", "water_density", 1000.0, positive(), "kg/m^3",
+                       "density of the still water"));
+  k.push_back(real_key("grains", "water_viscosity", 1.0e-6, positive(), "m^2/s",
+                       "kinematic viscosity of the still water"));
+  k.push_back(real_key("grains", "settled_speed", 0.0, at_least(0.0), "m/s",
+                       "end the run early once every grain has stayed slower than this for "
+                       "settled_window (0: never; for building piles)"));
+  k.push_back(real_key("grains", "settled_window", 0.01, positive(), "s",
+                       "how long the grains must stay below settled_speed"));
   k.push_back(integer_key("grains", "seed", 1, at_least(0), "",
-                          "random seed of the diameters and positions (same seed, same grains)"));
+                          "random seed of the diameters and positions (same seed, same grains; "
+                          "[[insert]] table i draws from seed + i)"));
+
+  // [[insert]] -- one table per region; grains of table i get origin tag t0 + i - 1, t0 one above
+  // the largest tag of grains.initial_state (0 without one)
+  KeySpec count = integer_key("insert", "count", 0, at_least(1), "",
+                              "grains to insert without overlaps into this region");
+  count.default_value.reset();  // required
+  k.push_back(count);
+  k.push_back(choice_key("insert", "shape", "box", {"box", "cylinder", "cone"},
+                         "region; cylinder and cone stand on y = base_y with their axis along y"));
+  for (const char* axis : {"x", "y", "z"}) {
+    k.push_back(real_key("insert", std::string("lo_") + axis, 0.0, {}, "m",
+                         std::string("box: lower ") + axis));
+    k.push_back(real_key("insert", std::string("hi_") + axis, 0.0, {}, "m",
+                         std::string("box: upper ") + axis));
+  }
+  k.push_back(real_key("insert", "center_x", 0.0, {}, "m", "cylinder/cone axis: x"));
+  k.push_back(real_key("insert", "center_z", 0.0, {}, "m", "cylinder/cone axis: z"));
+  k.push_back(real_key("insert", "base_y", 0.0, {}, "m", "cylinder/cone base: y"));
+  k.push_back(
+      real_key("insert", "radius", 0.0, at_least(0.0), "m", "cylinder/cone radius (at the base)"));
+  k.push_back(real_key("insert", "height", 0.0, at_least(0.0), "m", "cylinder/cone height"));
+  k.push_back(real_key("insert", "velocity_y", 0.0, {}, "m/s",
+                       "initial y velocity of the inserted grains"));
+  k.push_back(KeySpec{"insert",
+                      "fixed",
+                      ValueType::boolean,
+                      SceneValue{false},
+                      false,
+                      {},
+                      {},
+                      "",
+                      "the grains never move (a rough base or an obstacle); they still touch "
+                      "the others"});
 
   // [coupling]
   k.push_back(enabled_key("coupling"));
@@ -298,7 +327,12 @@ std::string schema_reference_markdown(const SceneSchema& schema) {
       << "here is an error. A key without a default is required when its section is present.\n"
       << "Override any key on the command line with `--set section.key=value`.\n";
   for (const auto& section : schema.sections) {
-    out << "\n## [" << section.name << "]\n\n" << section.doc << ".";
+    if (section.repeated)
+      out << "\n## [[" << section.name << "]]\n\n"
+          << section.doc << ". Repeatable: write one `[[" << section.name
+          << "]]` table each; `--set " << section.name << "[i].key=value` sets table i (from 1).";
+    else
+      out << "\n## [" << section.name << "]\n\n" << section.doc << ".";
     if (section.is_module)
       out << " A module: constructed only when the section is present and `enabled` is true.";
     else if (section.required)

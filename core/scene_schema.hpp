@@ -46,6 +46,9 @@ struct SectionSpec {
   std::string doc;
   bool is_module;  // has an `enabled` key; absent or enabled = false means never constructed
   bool required;   // the scene must contain it
+  // A list of tables, each written [[name]] (e.g. one per insertion region); its keys are read as
+  // "name[i].key" with i counting from 1.
+  bool repeated = false;
 };
 
 struct SceneSchema {

@@ -34,12 +34,14 @@ Simulation::Simulation(const Scene& scene)
     const HostGrains grains = initial_grains_from_scene(scene);
     dem_substeps_ = dem_substeps(scene, grains);
     dem_ = std::make_unique<DemEngine>(dem_settings_from_scene(scene, grains), grains);
+    settled_speed_ = scene.real("grains.settled_speed");
+    settled_window_ = scene.real("grains.settled_window");
   }
 }
 
 bool Simulation::finished() const {
   // Relative slack so that end_time = n * dt ends after exactly n steps despite rounding.
-  return time_ >= end_time_ * (1 - 1e-12) || (max_steps_ > 0 && steps_ >= max_steps_);
+  return settled_ || time_ >= end_time_ * (1 - 1e-12) || (max_steps_ > 0 && steps_ >= max_steps_);
 }
 
 void Simulation::step(PhaseTimer& timer) {
@@ -59,6 +61,13 @@ void Simulation::step(PhaseTimer& timer) {
   ++steps_;
   // Exact time from the step count while the step is uniform, so no error accumulates.
   time_ = last_dt_ == dt_ ? static_cast<double>(steps_) * dt_ : end_time_;
+  if (dem_ && settled_speed_ > 0) {
+    if (kernels::dem::max_speed(dem_->grains()) >= settled_speed_)
+      slow_since_ = -1;
+    else if (slow_since_ < 0)
+      slow_since_ = time_;
+    settled_ = slow_since_ >= 0 && time_ - slow_since_ >= settled_window_ * (1 - 1e-12);
+  }
 }
 
 std::vector<std::string> Simulation::timeseries_columns() const {
@@ -96,6 +105,7 @@ nlohmann::ordered_json Simulation::results() const {
                    {"dem_steps", dem_->steps()},
                    {"kinetic_energy_j", kernels::dem::kinetic_energy(dem_->grains())},
                    {"neighbour_rebuilds", dem_->rebuilds()},
+                   {"settled_at_s", settled_ ? nlohmann::ordered_json(slow_since_) : nullptr},
                    {"phase_seconds", phases}};
   }
   r["modules"] = modules;

@@ -23,7 +23,10 @@ class Simulation {
   // Advances one outer step (the fluid step in coupled scenes), charging phases to `timer`.
   void step(PhaseTimer& timer);
 
-  bool finished() const;
+  bool finished() const;  // end time, max_steps, or the grains have settled
+  // The time since which every grain has been slower than grains.settled_speed when that lasted
+  // grains.settled_window (the run then ends early); negative otherwise.
+  double settled_since() const { return settled_ ? slow_since_ : -1; }
   double time() const { return time_; }
   long long steps() const { return steps_; }
   double end_time() const { return end_time_; }
@@ -49,6 +52,9 @@ class Simulation {
   double time_ = 0;
   double last_dt_ = 0;
   long long steps_ = 0;
+  double settled_speed_ = 0, settled_window_ = 0;  // the settling criterion (speed 0: off)
+  double slow_since_ = -1;                         // every grain slower since then (-1: not)
+  bool settled_ = false;
 };
 
 }  // namespace barchan

@@ -3,7 +3,7 @@
 find_package(Catch2 2.13 REQUIRED)
 include(BarchanTesting)
 
-add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp
+add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp test_still_water.cpp
                                   test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
                                   test_parallel.cpp test_scene.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2

@@ -230,7 +230,7 @@ TEST_CASE("a grains scene settles, reports its DEM figures and writes a state th
   const auto dir = scratch("grains");
   const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/dem_settle.toml";
   const Result r = run(barchan() + " run '" + scene +
-                           "' --out first --set grains.count=300 --set run.end_time=2e-3",
+                           "' --out first --set insert[1].count=300 --set run.end_time=2e-3",
                        dir);
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "first" / "summary.json"));
@@ -247,8 +247,8 @@ TEST_CASE("a grains scene settles, reports its DEM figures and writes a state th
                                         "initial_state = \"first/grains_final.csv\"\n"));
   const Result again = run(barchan() + " run again.toml --out second", dir);
   REQUIRE(again.exit_code == 0);
-  CHECK(nlohmann::json::parse(slurp(dir / "second" / "summary.json"))["results"]["grains"]["count"] ==
-        300);
+  CHECK(nlohmann::json::parse(
+            slurp(dir / "second" / "summary.json"))["results"]["grains"]["count"] == 300);
 }
 
 TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "[cli]") {
@@ -263,7 +263,8 @@ TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "
   CHECK(fast.exit_code == 2);
   CHECK_THAT(fast.err, Contains("Rayleigh time"));
   CHECK_FALSE(fs::exists(dir / "out"));
-  write(dir / "bad.csv", "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius\n0,0,1,2,3,0,0,0,0,0,0,abc\n");
+  write(dir / "bad.csv",
+        "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed\n0,0,1,2,3,0,0,0,0,0,0,abc,0\n");
   write(dir / "badstate.toml", std::string(tiny_scene) + "[grains]\ninitial_state = \"bad.csv\"\n");
   const Result bad = run(barchan() + " run badstate.toml", dir);
   CHECK(bad.exit_code == 2);

@@ -5,6 +5,7 @@
 
 #include "core/errors.hpp"
 #include "dem_test_helpers.hpp"
+#include "kernels/dem/integrate.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -88,6 +89,48 @@ TEST_CASE("the Verlet list equals a brute-force search, before and after reorder
   CHECK(engine.rebuilds() > 3);  // the grains moved more than half the skin, several times
   engine.rebuild(true);
   CHECK(listed(engine) == brute_force_pairs(engine.host_grains(), s));
+}
+
+TEST_CASE("grains in one corner of a large box are listed as by brute force", "[dem]") {
+  // The cell grid spans the grains, not the box, on bounded axes: a 40 x 25 x 3 mm box (x open,
+  // y walls, z periodic) with the grains in its lower corner, as the piles sit in the channel.
+  DemSettings s = packed_box_settings();
+  s.skin = 0.1e-3;
+  s.box_hi = {40e-3, 25e-3, 2.5e-3};
+  s.boundary = {GrainBoundary::open, GrainBoundary::wall, GrainBoundary::periodic};
+  const HostGrains g = lattice_grains({1e-3, 0, 0}, {4e-3, 1.5e-3, 2.5e-3}, 0.23e-3, 0.075e-3,
+                                      0.1e-3, 0.01e-3, 0.2, 5);
+  DemEngine engine(s, g);
+  const PairSet expected = brute_force_pairs(engine.host_grains(), s);
+  REQUIRE(expected.size() > 2 * g.size());
+  CHECK(listed(engine) == expected);
+  for (int step = 0; step < 1000; ++step) engine.step();
+  engine.rebuild(true);
+  CHECK(listed(engine) == brute_force_pairs(engine.host_grains(), s));
+}
+
+TEST_CASE("a fixed grain never moves yet pushes the grains that hit it", "[dem]") {
+  DemSettings s = isolated_settings(0.5, 0.5);
+  s.dt = 0.1 * rayleigh_time(0.1e-3, s.material);
+  HostGrains g;
+  g.add({0, 0, 0}, 0.1e-3, {0, 0, 0}, {0, 0, 0}, 0, /*is_fixed=*/true);
+  g.add({0.3e-3, 0.02e-3, 0}, 0.1e-3, {-0.1, 0, 0});  // off-centre: friction spins it
+  DemEngine engine(s, g);
+  for (int step = 0; step < 3000; ++step) engine.step();
+  const HostGrains after = engine.host_grains();
+  const int fixed = after.id[0] == 0 ? 0 : 1, moving = 1 - fixed;
+  CHECK(after.fixed[fixed] == 1);
+  CHECK(after.fixed[moving] == 0);
+  for (int k = 0; k < 3; ++k) {
+    CHECK(after.x[fixed][k] == g.x[0][k]);
+    CHECK(after.v[fixed][k] == 0);
+    CHECK(after.omega[fixed][k] == 0);
+  }
+  CHECK(after.v[moving][0] > 0);  // bounced back
+  // Against an immovable partner the rebound keeps e of the normal approach speed (within the
+  // tangential share of an oblique hit).
+  CHECK(std::hypot(after.v[moving][0], after.v[moving][1]) == Approx(0.05).epsilon(0.05));
+  CHECK(std::isfinite(kernels::dem::kinetic_energy(engine.grains())));
 }
 
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {

@@ -154,6 +154,50 @@ TEST_CASE("the resolved scene reads back to the same values", "[scene]") {
   CHECK(again.name() == "s");
 }
 
+TEST_CASE("repeated [[insert]] tables are read, defaulted, overridden and checked each",
+          "[scene]") {
+  const std::string two = std::string(minimal) +
+                          "[grains]\n"
+                          "[[insert]]\ncount = 10\nshape = \"cone\"\nradius = 1e-3\n"  // lines 5-8
+                          "[[insert]]\ncount = 20\nfixed = true\n";                    // lines 9-11
+  const Scene scene = Scene::parse(two, "s.toml", ".", {"insert[2].count=25"});
+  REQUIRE(scene.instances("insert") == 2);
+  CHECK(scene.integer("insert[1].count") == 10);
+  CHECK(scene.text("insert[1].shape") == "cone");
+  CHECK(scene.text("insert[2].shape") == "box");  // default, per table
+  CHECK(scene.integer("insert[2].count") == 25);
+  CHECK(scene.boolean("insert[2].fixed"));
+  CHECK_FALSE(scene.boolean("insert[1].fixed"));
+  CHECK(scene.origin("insert[1].radius") == "s.toml:8");
+  CHECK(scene.origin("insert[2]") == "s.toml:9");
+
+  // The resolved scene keeps the tables apart and in order.
+  const Scene again = Scene::parse(scene.resolved_toml(), "resolved.toml", ".");
+  REQUIRE(again.instances("insert") == 2);
+  CHECK(again.integer("insert[2].count") == 25);
+  CHECK(again.real("insert[1].radius") == 1e-3);
+
+  CHECK_THAT(
+      error_of(two, {"insert[3].count=1"}),
+      Contains("--set insert[3].count=1: say which [[insert]] table") && Contains("from 1 to 2"));
+  CHECK_THAT(error_of(two, {"insert.count=1"}), Contains("say which [[insert]] table"));
+  CHECK_THAT(error_of(two, {"grains[1].density=1"}), Contains("[grains] is a single table"));
+  CHECK_THAT(error_of(two, {"insert[1].cont=1"}),
+             Contains("unknown key 'insert[1].cont' (did you mean 'insert.count'?)"));
+  CHECK_THAT(error_of(std::string(minimal) + "[grains]\n[[insert]]\nshape = \"box\"\n"),
+             Contains("cases/test.toml:5: missing required key 'insert[1].count' in [[insert]] "
+                      "table 1"));
+  CHECK_THAT(error_of(std::string(minimal) + "[grains]\n[[insert]]\ncount = 0\n"),
+             Contains("cases/test.toml:6: insert[1].count: 0 is out of range >= 1"));
+  CHECK_THAT(error_of(std::string(minimal) + "[insert]\ncount = 3\n"),
+             Contains("cases/test.toml:4: [insert] is a list of tables: write each one as "
+                      "[[insert]]"));
+  CHECK_THAT(error_of(std::string(minimal) + "[[grains]]\n"),
+             Contains("[grains] is a single table"));
+  CHECK_THAT(error_of(std::string(minimal) + "[[insert]]\ncount = 3\n"),
+             Contains("cases/test.toml:4: [[insert]] places grains but [grains] is absent"));
+}
+
 TEST_CASE("did_you_mean finds close names only", "[scene]") {
   CHECK(did_you_mean("viscosty", {"density", "viscosity"}) == std::string("viscosity"));
   CHECK_FALSE(did_you_mean("temperature", {"density", "viscosity"}));

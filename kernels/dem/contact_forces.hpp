@@ -70,7 +70,7 @@ template <RollingResistance Rolling>
 OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
                           const ContactHistory& history, const ContactModel& model, real dt) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
-  const auto radius = g.radius, mass = g.mass;
+  const auto radius = g.radius, inv_mass = g.inv_mass;
   const auto id = g.id;
   const auto partner = list.partner;
   const auto count = list.count;
@@ -85,7 +85,7 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
       "dem::pair_forces", RangePolicy(0, g.count),
       KOKKOS_LAMBDA(const int i, typename Loc::value_type& most) {
         const Vec3 xi = load3(x, i), vi = load3(v, i), wi = load3(omega, i);
-        const real ri = radius(i), mi = mass(i);
+        const real ri = radius(i), inv_mi = inv_mass(i);
         const int listed = count(i) < capacity ? count(i) : capacity;
         Vec3 f_i, t_i;
         for (int s = 0; s < listed; ++s) {
@@ -100,12 +100,14 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
             load_history(shear_h, roll_h, i, s, Rolling, shear, roll);
             const real dist = compat::math::sqrt(dist2);
             const real overlap = ri + rj - dist;
-            const real mj = mass(j);
+            const real inv_sum = inv_mi + inv_mass(j);
             ContactGeometry c;
             c.normal = d * (real(1) / dist);
             c.overlap = overlap;
             c.r_eff = ri * rj / (ri + rj);
-            c.m_eff = mi * mj / (mi + mj);
+            // m* = 1 / (1/mi + 1/mj): a fixed grain (1/m = 0) acts as a wall does, m* = m of
+            // the other; two fixed grains get no damping (neither moves).
+            c.m_eff = inv_sum > 0 ? real(1) / inv_sum : real(0);
             c.arm_i = ri - real(0.5) * overlap;
             c.arm_j = rj - real(0.5) * overlap;
             c.v_rel = vi - load3(v, j);

@@ -29,7 +29,7 @@ struct ContactGeometry {
   Vec3 normal;            // unit vector, partner -> i
   real overlap;           // delta_n > 0                                                     [m]
   real r_eff;             // R* = Ri Rj / (Ri + Rj), Ri for a wall                           [m]
-  real m_eff;             // m* = mi mj / (mi + mj), mi for a wall                           [kg]
+  real m_eff;             // m* = mi mj / (mi + mj), mi for a wall or a fixed grain          [kg]
   real arm_i;             // centre of i to the contact point                               [m]
   real arm_j;             // centre of the partner to the contact point (0 for a wall)       [m]
   Vec3 v_rel;             // vi - vj                                                        [m/s]

@@ -5,6 +5,8 @@
 
 #include "kernels/dem/grains.hpp"
 
+#include <cmath>
+
 namespace barchan::kernels::dem {
 
 // v += dt/2 F/m, omega += dt/2 T/I, then x += dt v (wrapped on periodic axes).
@@ -62,16 +64,32 @@ inline real max_displacement_squared(const GrainViews& g, const Box& box,
 // Kinetic energy of translation and rotation, sum of m v^2 / 2 + I w^2 / 2 [J].
 inline real kinetic_energy(const GrainViews& g) {
   const auto v = g.v, omega = g.omega;
-  const auto mass = g.mass, inv_inertia = g.inv_inertia;
+  const auto mass = g.mass, radius = g.radius;
   real total = 0;
   Kokkos::parallel_reduce(
       "dem::kinetic_energy", RangePolicy(0, g.count),
       KOKKOS_LAMBDA(const int i, real& sum) {
         const Vec3 vi = load3(v, i), wi = load3(omega, i);
-        sum += real(0.5) * (mass(i) * dot(vi, vi) + dot(wi, wi) / inv_inertia(i));
+        const real inertia = real(0.4) * mass(i) * radius(i) * radius(i);  // I = 2/5 m r^2
+        sum += real(0.5) * (mass(i) * dot(vi, vi) + inertia * dot(wi, wi));
       },
       total);
   return total;
+}
+
+// Largest grain speed |v| [m/s] (0 for no grains): the settling criterion.
+inline real max_speed(const GrainViews& g) {
+  const auto v = g.v;
+  real largest = 0;
+  Kokkos::parallel_reduce(
+      "dem::max_speed", RangePolicy(0, g.count),
+      KOKKOS_LAMBDA(const int i, real& most) {
+        const Vec3 vi = load3(v, i);
+        const real s2 = dot(vi, vi);
+        if (s2 > most) most = s2;
+      },
+      Kokkos::Max<real>(largest));
+  return largest > 0 ? std::sqrt(largest) : real(0);  // on the host
 }
 
 // Index of a grain whose position or velocity is not finite, or -1.

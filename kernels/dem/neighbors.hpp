@@ -23,18 +23,36 @@ struct CellGrid {
   }
 };
 
-// Cells at least `min_size` wide covering the box (positions outside the box on bounded axes go to
-// the edge cells).
-inline CellGrid make_cell_grid(const Box& box, real min_size) {
-  CellGrid g;
+// Cells at least `min_size` wide: the whole box along periodic axes, and along bounded axes the
+// span of the grains (grown by one cell, clipped to the box), so that a tall or long domain with
+// grains in one corner (the paper's piles) holds no empty cells. Rebuilt with every list; a grain
+// outside the span goes to the edge cell, which is still correct because the list only needs the
+// positions at build time.
+inline CellGrid make_cell_grid(const GrainViews& g, const Box& box, real min_size) {
+  CellGrid grid;
   for (int a = 0; a < 3; ++a) {
-    const real l = box.length(a);
-    g.n[a] = static_cast<int>(l / min_size);
-    if (g.n[a] < 1) g.n[a] = 1;
-    g.size[a] = l / g.n[a];
-    g.lo[a] = box.lo[a];
+    real lo = box.lo[a], hi = box.hi[a];
+    if (!box.periodic[a] && g.count > 0) {
+      const auto x = g.x;
+      Kokkos::MinMaxScalar<real> span;
+      Kokkos::parallel_reduce(
+          "dem::grain_span", RangePolicy(0, g.count),
+          KOKKOS_LAMBDA(const int i, Kokkos::MinMaxScalar<real>& s) {
+            if (x(i, a) < s.min_val) s.min_val = x(i, a);
+            if (x(i, a) > s.max_val) s.max_val = x(i, a);
+          },
+          Kokkos::MinMax<real>(span));
+      lo = span.min_val - min_size > lo ? span.min_val - min_size : lo;
+      hi = span.max_val + min_size < hi ? span.max_val + min_size : hi;
+      if (!(hi > lo)) hi = lo + min_size;  // grains outside the box: one cell, soon removed
+    }
+    const real l = hi - lo;
+    grid.n[a] = static_cast<int>(l / min_size);
+    if (grid.n[a] < 1) grid.n[a] = 1;
+    grid.size[a] = l / grid.n[a];
+    grid.lo[a] = lo;
   }
-  return g;
+  return grid;
 }
 
 // Grains sorted by cell: sorted(cell_start(c) .. cell_start(c+1)-1) are the grains in cell c.
@@ -43,6 +61,7 @@ struct CellBins {
   IntView cell_of;     // per grain
   IntView cell_start;  // cells + 1
   IntView sorted;      // grain indices ordered by cell
+  IntView fill;        // cells + 1, scratch of the sort
 };
 
 inline void bin_grains(const GrainViews& g, const CellGrid& grid, CellBins& bins) {
@@ -50,9 +69,13 @@ inline void bin_grains(const GrainViews& g, const CellGrid& grid, CellBins& bins
   bins.grid = grid;
   if (static_cast<int>(bins.cell_of.extent(0)) < n) bins.cell_of = IntView("dem::cell_of", n);
   if (static_cast<int>(bins.sorted.extent(0)) < n) bins.sorted = IntView("dem::sorted", n);
-  if (static_cast<int>(bins.cell_start.extent(0)) != cells + 1)
+  if (static_cast<int>(bins.cell_start.extent(0)) != cells + 1) {
     bins.cell_start = IntView("dem::cell_start", cells + 1);
-  IntView counts("dem::cell_counts", cells + 1);
+    bins.fill = IntView("dem::cell_fill", cells + 1);
+  } else {
+    Kokkos::deep_copy(bins.fill, 0);
+  }
+  const auto counts = bins.fill;
   const auto x = g.x;
   const auto cell_of = bins.cell_of;
   Kokkos::parallel_for(

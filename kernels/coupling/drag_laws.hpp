@@ -1,0 +1,47 @@
+// Drag on one grain in a fluid: Di Felice (1994) and Schiller-Naumann (1933), as PHYSICS.md section
+// 4 gives them. Each law returns F_d for the slip velocity u_rel = u_f - u_p; the forms below are
+// rearranged so that they stay finite as |u_rel| -> 0 (no 1/Re), and they compile for every
+// backend.
+#pragma once
+
+#include "core/kokkos_compat.hpp"
+#include "kernels/common/vec3.hpp"
+
+namespace barchan::kernels::coupling {
+
+// Di Felice: Re = eps d |u| / nu, Cd = (0.63 + 4.8 / sqrt(Re))^2,
+// F = 1/8 Cd rho_f pi d^2 eps^(2 - chi) |u| u, chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2).
+// With Cd |u| = (0.63 sqrt|u| + 4.8 sqrt(nu / (eps d)))^2 no term divides by Re.
+struct DiFeliceDrag {
+  KOKKOS_INLINE_FUNCTION static Vec3 force(const Vec3& u_rel, real d, real rho_f, real nu,
+                                           real eps) {
+    const real speed = norm(u_rel);
+    const real root =
+        real(0.63) * compat::math::sqrt(speed) + real(4.8) * compat::math::sqrt(nu / (eps * d));
+    const real cd_speed = root * root;
+    const real re = eps * d * speed / nu;
+    real voidage = 1;  // eps^(2 - chi); exactly 1 in the single-grain limit eps = 1
+    if (eps < 1 && re > 0) {
+      const real l = real(1.5) - compat::math::log10(re);
+      const real chi = real(3.7) - real(0.65) * compat::math::exp(-l * l / 2);
+      voidage = compat::math::pow(eps, 2 - chi);
+    }
+    return u_rel * (real(0.125) * cd_speed * rho_f * real(M_PI) * d * d * voidage);
+  }
+};
+
+// Schiller-Naumann: Cd = 24/Re (1 + 0.15 Re^0.687) for Re < 1000, 0.44 above; a single-grain law
+// (eps is not used). Cd |u| = 24 nu/d (1 + 0.15 Re^0.687) below Re = 1000.
+struct SchillerNaumannDrag {
+  KOKKOS_INLINE_FUNCTION static Vec3 force(const Vec3& u_rel, real d, real rho_f, real nu,
+                                           real /*eps*/) {
+    const real speed = norm(u_rel);
+    const real re = d * speed / nu;
+    const real cd_speed =
+        re < 1000 ? real(24) * nu / d * (1 + real(0.15) * compat::math::pow(re, real(0.687)))
+                  : real(0.44) * speed;
+    return u_rel * (real(0.125) * cd_speed * rho_f * real(M_PI) * d * d);
+  }
+};
+
+}  // namespace barchan::kernels::coupling
