@@ -30,6 +30,7 @@ add_library(barchan_core
   grain_insertion.cpp
   grain_scene.cpp
   grain_set.cpp
+  pile_shape.cpp
   run.cpp
   simulation.cpp)
 add_library(barchan::core ALIAS barchan_core)

@@ -3,6 +3,7 @@
 
 #include "core/errors.hpp"
 #include "core/grain_scene.hpp"
+#include "core/pile_shape.hpp"
 #include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>
@@ -73,8 +74,8 @@ void Simulation::step(PhaseTimer& timer) {
 std::vector<std::string> Simulation::timeseries_columns() const {
   std::vector<std::string> columns{"step", "time", "dt"};
   if (dem_)
-    for (const char* c : {"grains", "grains_removed", "grain_kinetic_energy", "max_overlap_ratio",
-                          "neighbour_rebuilds"})
+    for (const char* c : {"grains", "grains_removed", "grain_kinetic_energy", "max_grain_speed",
+                          "max_overlap_ratio", "neighbour_rebuilds"})
       columns.emplace_back(c);
   return columns;
 }
@@ -85,6 +86,7 @@ std::vector<double> Simulation::timeseries_row() const {
     row.push_back(dem_->grains().count);
     row.push_back(static_cast<double>(dem_->removed_grains()));
     row.push_back(kernels::dem::kinetic_energy(dem_->grains()));
+    row.push_back(kernels::dem::max_speed(dem_->grains()));
     row.push_back(dem_->max_overlap_ratio());
     row.push_back(static_cast<double>(dem_->rebuilds()));
   }
@@ -106,7 +108,15 @@ nlohmann::ordered_json Simulation::results() const {
                    {"kinetic_energy_j", kernels::dem::kinetic_energy(dem_->grains())},
                    {"neighbour_rebuilds", dem_->rebuilds()},
                    {"settled_at_s", settled_ ? nlohmann::ordered_json(slow_since_) : nullptr},
-                   {"phase_seconds", phases}};
+                   {"phase_seconds", phases},
+                   {"piles", nlohmann::ordered_json::array()}};
+    for (const PileShape& p : pile_shapes(dem_->host_grains()))
+      r["grains"]["piles"].push_back({{"tag", p.tag},
+                                      {"grains", p.grains},
+                                      {"centroid_x_m", p.centroid_x},
+                                      {"centroid_z_m", p.centroid_z},
+                                      {"radius_m", p.radius},
+                                      {"height_m", p.height}});
   }
   r["modules"] = modules;
   return r;
