@@ -3,7 +3,7 @@
 find_package(Catch2 2.13 REQUIRED)
 include(BarchanTesting)
 
-add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp test_still_water.cpp
+add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp test_dem_repose.cpp test_still_water.cpp
                                   test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
                                   test_parallel.cpp test_scene.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2
@@ -24,6 +24,7 @@ add_dependencies(barchan_cli_tests barchan bench_stream)
 barchan_catch_test(NAME unit_kokkos TARGET barchan_unit_tests TAGS "[kokkos]" LABELS unit)
 barchan_catch_test(NAME unit_scene TARGET barchan_unit_tests TAGS "[scene]" LABELS unit scene)
 barchan_catch_test(NAME unit_dem TARGET barchan_unit_tests TAGS "[dem]" LABELS unit)
+barchan_catch_test(NAME unit_repose TARGET barchan_unit_tests TAGS "[repose]" LABELS unit slow)
 barchan_catch_test(NAME unit_insertion TARGET barchan_unit_tests TAGS "[insertion]" LABELS unit)
 barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABELS unit)
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
