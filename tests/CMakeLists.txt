@@ -30,6 +30,7 @@ barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABE
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
                    RANKS 1 2)
 barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)
+barchan_catch_test(NAME scene_piles TARGET barchan_cli_tests TAGS "[piles]" LABELS scene slow)
 barchan_check_every_test_registered(barchan_unit_tests)
 barchan_check_every_test_registered(barchan_cli_tests)
 

@@ -270,3 +270,43 @@ TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "
   CHECK(bad.exit_code == 2);
   CHECK_THAT(bad.err, Contains("bad.csv:2: 'abc' is not a number"));
 }
+
+// The reduced pile scenes (2 x 2000 grains): each builds two settled piles where its header says,
+// writes them, and reports their shapes and the build time.
+TEST_CASE("the reduced pile scenes build two settled piles each, placed as stated", "[piles]") {
+  const auto dir = scratch("piles");
+  struct Expected {
+    const char* scene;
+    double z_up, z_down;  // pile centres across the span [m]
+  };
+  for (const Expected& e : {Expected{"piles_aligned_small", 0.05, 0.05},
+                            Expected{"piles_offcentred_small", 0.047, 0.053}}) {
+    CAPTURE(e.scene);
+    const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/" + e.scene + ".toml";
+    const Result r = run(barchan() + " run '" + scene + "' --out " + e.scene, dir);
+    REQUIRE(r.exit_code == 0);
+    const auto summary = nlohmann::json::parse(slurp(dir / e.scene / "summary.json"));
+    const auto& grains = summary["results"]["grains"];
+    CHECK(summary["status"] == "ok");
+    CHECK_FALSE(grains["settled_at_s"].is_null());  // stopped because the grains came to rest
+    CHECK(grains["count"] == 4000);
+    CHECK(grains["removed"] == 0);
+    CHECK(count_lines(slurp(dir / e.scene / "grains_final.csv")) == 4001);
+    const auto& piles = grains["piles"];
+    REQUIRE(piles.size() == 2);
+    const double x_centre[] = {0.034, 0.050}, z_centre[] = {e.z_up, e.z_down};
+    for (int k = 0; k < 2; ++k) {
+      CAPTURE(k);
+      CHECK(piles[k]["grains"] == 2000);
+      CHECK(piles[k]["centroid_x_m"].get<double>() == Approx(x_centre[k]).margin(0.2e-3));
+      CHECK(piles[k]["centroid_z_m"].get<double>() == Approx(z_centre[k]).margin(0.2e-3));
+      // The paper's piles scaled by 0.27: R ~ 3.9 mm, h ~ 0.8 mm.
+      CHECK(piles[k]["radius_m"].get<double>() == Approx(3.9e-3).margin(0.5e-3));
+      CHECK(piles[k]["height_m"].get<double>() == Approx(0.8e-3).margin(0.3e-3));
+    }
+    WARN(e.scene << ": settled at t = " << grains["settled_at_s"] << " s, built in "
+                 << summary["wall_s"] << " s wall; piles R = " << piles[0]["radius_m"] << ", "
+                 << piles[1]["radius_m"] << " m, h = " << piles[0]["height_m"] << ", "
+                 << piles[1]["height_m"] << " m");
+  }
+}
