@@ -314,7 +314,7 @@ class SceneBuilder {
       if (section.repeated) {
         for (int i = 1; i <= scene_.instances(section.name); ++i)
           fill_defaults(section, Scene::instance(section.name, i));
-      } else if (present || !section.is_module) {
+      } else {
         fill_defaults(section, section.name);
       }
     }

@@ -48,3 +48,10 @@ set_tests_properties(bench_script_dem PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\": \"dem\", \"particles\": 300, \"steps\": 20, \"particle_steps_per_s\": [0-9]")
+add_test(NAME bench_script_dem_dt
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench dem-dt --fractions 0.3 --grains 100
+                 --out ${BARCHAN_TEST_SCRATCH}/bench_dem_dt)
+set_tests_properties(bench_script_dem_dt PROPERTIES
+  LABELS unit
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
+  PASS_REGULAR_EXPRESSION "\\{\"bench\":\"dem-dt\",.*\"rows\":\\[\\{\"dt_over_rayleigh\":0.3,")

@@ -19,8 +19,8 @@ namespace {
 const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // PHYSICS.md section 1
 
 // Flank angle [degrees] of the heap of free grains: the surface height (highest grain top) in
-// 0.25 mm bins along x, fitted by least squares between 20 % and 80 % of the heap height, downstream
-// of its highest bin.
+// 0.25 mm bins along x, fitted by least squares between 20 % and 80 % of the heap height,
+// downstream of its highest bin.
 double flank_angle(const HostGrains& g) {
   const double bin = 0.25e-3;
   std::map<int, double> surface;
@@ -72,8 +72,8 @@ double repose_angle(kernels::dem::RollingResistance rolling, double rolling_fric
   column.region.hi = {3e-3, 8e-3, 1.6e-3};
   insert_grains(grains, column);
 
-  // ... settles behind a gate at x = 3 mm; then the gate goes, the base extends to x = 10 mm and the
-  // column slumps until it is at rest.
+  // ... settles behind a gate at x = 3 mm; then the gate goes, the base extends to x = 10 mm and
+  // the column slumps until it is at rest.
   DemSettings gated = s;
   gated.extra_walls.push_back({{3e-3, 0, 0}, {-1, 0, 0}});
   DemEngine settling(gated, grains);
