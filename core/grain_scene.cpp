@@ -119,8 +119,9 @@ HostGrains initial_grains_from_scene(const Scene& scene) {
   const int first_tag =
       grains.tag.empty() ? 0 : 1 + *std::max_element(grains.tag.begin(), grains.tag.end());
   for (int table = 1; table <= scene.instances("insert"); ++table) {
+    const InsertionRequest request = insertion_of(scene, table, first_tag + table - 1);
     try {
-      insert_grains(grains, insertion_of(scene, table, first_tag + table - 1));
+      insert_grains(grains, request);
     } catch (const InputError& e) {
       throw InputError(fmt::format("{}: [[insert]] table {}: {}",
                                    scene.origin(Scene::instance("insert", table)), table,

@@ -4,6 +4,7 @@
 
 #include "core/errors.hpp"
 #include "core/grain_insertion.hpp"
+#include "core/grain_scene.hpp"
 
 #include <cmath>
 
@@ -95,4 +96,37 @@ TEST_CASE("a region too small for the grains is a clear error", "[insertion]") {
   HostGrains g;
   CHECK_THROWS_WITH(insert_grains(g, request),
                     Catch::Contains("could place only") && Catch::Contains("of 5000 grains"));
+}
+
+TEST_CASE("each [[insert]] table adds its grains with its own tag, fixed or free", "[insertion]") {
+  const std::string head =
+      "[run]\nend_time = 1e-3\ndt = 1e-4\n[domain]\nlx = 4e-3\nly = 4e-3\n"
+      "lz = 4e-3\n[grains]\n";
+  const std::string base =
+      "[[insert]]\ncount = 30\nfixed = true\nhi_x = 4e-3\nhi_y = 0.4e-3\n"
+      "hi_z = 4e-3\n";
+  const std::string cone =
+      "[[insert]]\ncount = 50\nshape = \"cone\"\ncenter_x = 2e-3\n"
+      "center_z = 2e-3\nbase_y = 0.5e-3\nradius = 1.5e-3\nheight = 2e-3\n";
+  const HostGrains g = initial_grains_from_scene(Scene::parse(head + base + cone, "s.toml", "."));
+  REQUIRE(g.size() == 80);
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    CHECK(g.tag[i] == (i < 30 ? 0 : 1));
+    CHECK(g.fixed[i] == (i < 30 ? 1 : 0));
+  }
+  check_no_overlap(g);
+
+  // A region that cannot be built is named by its table, once.
+  const auto error = [&](const std::string& text) {
+    try {
+      initial_grains_from_scene(Scene::parse(text, "s.toml", "."));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK(error(head + base + "[[insert]]\ncount = 5\nshape = \"cone\"\n") ==
+        "s.toml:16: [[insert]] table 2: the cone region is empty (set its radius and height)");
+  CHECK_THAT(error(head + "[[insert]]\ncount = 100000\nhi_x = 1e-3\nhi_y = 1e-3\nhi_z = 1e-3\n"),
+             Catch::Matchers::StartsWith("s.toml:9: [[insert]] table 1: grains: could place only"));
 }
