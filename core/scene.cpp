@@ -246,7 +246,7 @@ class SceneBuilder {
       if (!key)
         throw InputError(
             fmt::format("{}: unknown key '{}.{}'{}", key_where, instance, name,
-                        suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
+                        suggestion(name, key_names(schema_, section), "'" + instance + ".", "'")));
       set(instance, *key, convert(*key, value_node, key_where, instance + "." + name), key_where);
     }
   }
@@ -266,10 +266,12 @@ class SceneBuilder {
       throw InputError(fmt::format("{}: unknown section [{}]{}", where, section,
                                    suggestion(section, section_names(schema_), "[", "]")));
     const int tables = scene_.instances(section);
+    if (spec->repeated && tables == 0)
+      throw InputError(fmt::format("{}: the scene has no [[{}]] table to set", where, section));
     if (spec->repeated && (index < 1 || index > tables))
-      throw InputError(fmt::format(
-          "{}: say which [[{}]] table to set, as {}[i].{} with i from 1 to {} (the scene has {})",
-          where, section, section, name, std::max(tables, 1), tables));
+      throw InputError(
+          fmt::format("{}: say which [[{}]] table to set, as {}[i].{} with i from 1 to {}", where,
+                      section, section, name, tables));
     if (!spec->repeated && index != 0)
       throw InputError(
           fmt::format("{}: [{}] is a single table; write {}.{}", where, section, section, name));
@@ -277,7 +279,7 @@ class SceneBuilder {
     if (!key)
       throw InputError(
           fmt::format("{}: unknown key '{}.{}'{}", where, instance, name,
-                      suggestion(name, key_names(schema_, section), "'" + section + ".", "'")));
+                      suggestion(name, key_names(schema_, section), "'" + instance + ".", "'")));
 
     // The value is read as TOML; text keys also take it bare (--set run.name=my_run).
     toml::table parsed;

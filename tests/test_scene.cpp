@@ -181,9 +181,11 @@ TEST_CASE("repeated [[insert]] tables are read, defaulted, overridden and checke
       error_of(two, {"insert[3].count=1"}),
       Contains("--set insert[3].count=1: say which [[insert]] table") && Contains("from 1 to 2"));
   CHECK_THAT(error_of(two, {"insert.count=1"}), Contains("say which [[insert]] table"));
+  CHECK_THAT(error_of(minimal, {"insert[1].count=1"}),
+             Contains("--set insert[1].count=1: the scene has no [[insert]] table to set"));
   CHECK_THAT(error_of(two, {"grains[1].density=1"}), Contains("[grains] is a single table"));
   CHECK_THAT(error_of(two, {"insert[1].cont=1"}),
-             Contains("unknown key 'insert[1].cont' (did you mean 'insert.count'?)"));
+             Contains("unknown key 'insert[1].cont' (did you mean 'insert[1].count'?)"));
   CHECK_THAT(error_of(std::string(minimal) + "[grains]\n[[insert]]\nshape = \"box\"\n"),
              Contains("cases/test.toml:5: missing required key 'insert[1].count' in [[insert]] "
                       "table 1"));
