@@ -29,10 +29,17 @@ WallPlane plane(int axis, double position, double direction) {
   return p;
 }
 
-template <RollingResistance R>
+template <RollingResistance R, bool Full>
 OverlapReport pair_kernel(const GrainViews& g, const Box& b, const NeighbourList& l,
                           const ContactHistory& h, const ContactModel& m, real dt) {
-  return pair_forces<R>(g, b, l, h, m, dt);
+  return pair_forces<R, Full>(g, b, l, h, m, dt);
+}
+
+// Half lists where memory is the host's (CPU backends: half the contact work, and the atomics are
+// cheap or absent), full lists on devices (no atomic contention on the forces).
+bool full_list_for(NeighbourListKind kind) {
+  if (kind != NeighbourListKind::automatic) return kind == NeighbourListKind::full;
+  return !Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
 }
 
 template <RollingResistance R>
@@ -90,17 +97,21 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   walls_.count = static_cast<int>(planes.size());
   std::copy(planes.begin(), planes.end(), walls_.planes);
 
+  const bool full = full_list_for(settings.list_kind);
   switch (settings.rolling) {
     case RollingResistance::none:
-      pair_kernel_ = pair_kernel<RollingResistance::none>;
+      pair_kernel_ = full ? pair_kernel<RollingResistance::none, true>
+                          : pair_kernel<RollingResistance::none, false>;
       wall_kernel_ = wall_kernel<RollingResistance::none>;
       break;
     case RollingResistance::epsd2:
-      pair_kernel_ = pair_kernel<RollingResistance::epsd2>;
+      pair_kernel_ = full ? pair_kernel<RollingResistance::epsd2, true>
+                          : pair_kernel<RollingResistance::epsd2, false>;
       wall_kernel_ = wall_kernel<RollingResistance::epsd2>;
       break;
     case RollingResistance::cdt:
-      pair_kernel_ = pair_kernel<RollingResistance::cdt>;
+      pair_kernel_ = full ? pair_kernel<RollingResistance::cdt, true>
+                          : pair_kernel<RollingResistance::cdt, false>;
       wall_kernel_ = wall_kernel<RollingResistance::cdt>;
       break;
   }
@@ -121,6 +132,7 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   const int n = grains_.count;
   list_.capacity = std::max(1, settings.initial_capacity);
   list_.skin = settings.skin;
+  list_.full = full;
   history_ = ContactHistory(n, list_.capacity);
   wall_history_.shear = decltype(wall_history_.shear)("dem::wall_shear", n, planes.size());
   wall_history_.roll = decltype(wall_history_.roll)("dem::wall_roll", n, planes.size());

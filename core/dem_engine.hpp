@@ -18,6 +18,8 @@
 namespace barchan {
 
 enum class GrainBoundary { periodic, wall, open };
+// Half or full Verlet list; automatic: half on host backends, full on devices.
+enum class NeighbourListKind { automatic, half, full };
 // The water at rest around settling grains (one-way, no fluid solver): off, or its drag law.
 enum class StillWaterDrag { none, di_felice, schiller_naumann };
 
@@ -41,8 +43,9 @@ struct DemSettings {
   double overlap_limit = 0.05;  // largest overlap / smaller diameter before the run stops
   double max_dt_over_rayleigh = 0.3;
   bool allow_large_dt = false;  // accept dt above max_dt_over_rayleigh x t_R
-  int reorder_every = 20;       // spatial reorder every this many rebuilds (0: never)
-  int initial_capacity = 12;    // neighbour slots per grain to start with (grows on demand)
+  NeighbourListKind list_kind = NeighbourListKind::automatic;
+  int reorder_every = 20;     // spatial reorder every this many rebuilds (0: never)
+  int initial_capacity = 12;  // neighbour slots per grain to start with (grows on demand)
 };
 
 class DemEngine {
@@ -61,13 +64,15 @@ class DemEngine {
   long long removed_grains() const { return removed_grains_; }
   double removed_mass() const { return removed_mass_; }
   int neighbour_capacity() const { return list_.capacity; }
+  bool full_list() const { return list_.full; }
   double max_overlap_ratio() const { return last_overlap_ratio_; }
   // Time per phase of step(): integrate, boundaries, neighbours, contacts, checks.
   const PhaseTimer& timer() const { return timer_; }
   // Device memory held per grain: grain arrays, neighbour slots, contact and wall history [bytes].
   double bytes_per_grain() const;
 
-  // Half-list pairs (i, partner index) within reach r_i + r_j + skin, for tests.
+  // Listed pairs (id of i, id of its partner) within reach r_i + r_j + skin, for tests: each pair
+  // once (smaller id first) in a half list, in both orders in a full list.
   std::vector<std::pair<std::int64_t, std::int64_t>> listed_pairs_by_id() const;
 
  private:

@@ -56,6 +56,10 @@ DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains
   s.dt = scene.real("run.dt") / dem_substeps(scene, grains);
   s.allow_large_dt = scene.boolean("grains.allow_large_dt");
   s.skin = scene.real("grains.skin");
+  const std::string& list = scene.text("grains.neighbour_list");
+  s.list_kind = list == "half"   ? NeighbourListKind::half
+                : list == "full" ? NeighbourListKind::full
+                                 : NeighbourListKind::automatic;
   s.overlap_limit = scene.real("grains.overlap_limit");
   s.gravity = {0, -scene.real("grains.gravity"), 0};
   s.box_lo = {0, 0, 0};

@@ -154,6 +154,10 @@ SceneSchema build_schema() {
                       "",
                       "run even when the DEM step exceeds 0.3 Rayleigh times"});
   k.push_back(real_key("grains", "skin", 5e-5, positive(), "m", "Verlet-list skin"));
+  k.push_back(choice_key("grains", "neighbour_list", "auto", {"auto", "half", "full"},
+                         "Verlet list: half (each pair once, partner's force added atomically), "
+                         "full (each pair from both sides, no atomics); auto: half on CPU "
+                         "backends, full on GPUs"));
   k.push_back(real_key("grains", "overlap_limit", 0.05, Range{0.0, 1.0, false, true}, "",
                        "stop when an overlap exceeds this fraction of the smaller diameter"));
   k.push_back(real_key("grains", "gravity", 9.81, at_least(0.0), "m/s^2",

@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100));
   app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
   app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
+  std::string list = "auto";
+  app.add_option("--list", list, "Verlet list: half, full, or auto (the backend's default)")
+      ->check(CLI::IsMember({"auto", "half", "full"}));
   CLI11_PARSE(app, argc, argv);
 
   DemSettings s;
@@ -65,6 +68,9 @@ int main(int argc, char** argv) {
   s.friction = 0.6;
   s.dt = 1.9e-6;
   s.skin = 5e-5;
+  s.list_kind = list == "half"   ? NeighbourListKind::half
+                : list == "full" ? NeighbourListKind::full
+                                 : NeighbourListKind::automatic;
   const double bed_height = 4e-3, packing = 0.6, insertion_fraction = 0.3, v0 = 0.2;
   double mean_d3 = 0;  // five diameters, 20 % of the number each
   for (int k = 0; k < 5; ++k) mean_d3 += std::pow((0.15 + 0.025 * k) * 1e-3, 3) / 5;
@@ -132,7 +138,8 @@ int main(int argc, char** argv) {
       {"repeats", repeats},
       {"particle_steps_per_s", sorted[sorted.size() / 2]},
       {"particle_steps_per_s_best", sorted.back()},
-      {"neighbors_per_particle", 2.0 * pairs.size() / particles},
+      {"neighbors_per_particle", (engine.full_list() ? 1.0 : 2.0) * pairs.size() / particles},
+      {"neighbour_list", engine.full_list() ? "full" : "half"},
       {"bytes_per_particle", engine.bytes_per_grain()},
       {"rebuilds_per_1000_steps",
        1000.0 * (engine.rebuilds() - rebuilds_before) / (static_cast<double>(steps) * repeats)},

@@ -24,12 +24,14 @@ parser.add_argument("--steps", type=int, default=1000)
 parser.add_argument("--repeats", type=int, default=3)
 parser.add_argument("--settle-steps", type=int)
 parser.add_argument("--no-peer", action="store_true", help="skip LIGGGHTS")
+parser.add_argument("--list", choices=["auto", "half", "full"], default="auto",
+                    help="barchan's Verlet list")
 args = parser.parse_args()
 
 work = tempfile.mkdtemp(prefix="barchan_bench_dem_")
 bed = os.path.join(work, "bed.data")
 command = [args.bench_binary, "--particles", str(args.particles), "--steps", str(args.steps),
-           "--repeats", str(args.repeats), "--write-bed", bed]
+           "--repeats", str(args.repeats), "--write-bed", bed, "--list", args.list]
 if args.settle_steps is not None:
     command += ["--settle-steps", str(args.settle_steps)]
 ours = json.loads(subprocess.run(command, check=True, stdout=subprocess.PIPE,

@@ -133,6 +133,44 @@ TEST_CASE("a fixed grain never moves yet pushes the grains that hit it", "[dem]"
   CHECK(std::isfinite(kernels::dem::kinetic_energy(engine.grains())));
 }
 
+TEST_CASE("a full Verlet list holds every pair from both sides and gives the half list's forces",
+          "[dem]") {
+  DemSettings s = packed_box_settings();
+  s.skin = 0.1e-3;
+  s.restitution = 0.5;
+  const HostGrains g = lattice_grains(s.box_lo, s.box_hi, 0.1995e-3, 0.1e-3, 0.1e-3, 0.0, 0.02, 11);
+  DemSettings full_settings = s, half_settings = s;
+  full_settings.list_kind = NeighbourListKind::full;
+  half_settings.list_kind = NeighbourListKind::half;
+  DemEngine full(full_settings, g), half(half_settings, g);
+  REQUIRE(full.full_list());
+  REQUIRE_FALSE(half.full_list());
+  const auto both_orders = [](const PairSet& pairs) {
+    PairSet out;
+    for (const auto& [a, b] : pairs) out.emplace(a, b), out.emplace(b, a);
+    return out;
+  };
+  PairSet listed_full;
+  for (const auto& pair : full.listed_pairs_by_id()) REQUIRE(listed_full.insert(pair).second);
+  CHECK(listed_full == both_orders(brute_force_pairs(full.host_grains(), s)));
+
+  // Touching grains with random velocities slide and stick for 200 steps: both lists give the same
+  // forces (each pair of the full list is computed from both sides, antisymmetrically).
+  for (int step = 0; step < 200; ++step) {
+    full.step();
+    half.step();
+  }
+  const auto a = forces_by_id(full.host_grains()), b = forces_by_id(half.host_grains());
+  double largest = 0, worst_difference = 0;
+  for (const auto& [id, f] : a)
+    for (int k = 0; k < 3; ++k) {
+      largest = std::max(largest, std::abs(f[k]));
+      worst_difference = std::max(worst_difference, std::abs(f[k] - b.at(id)[k]));
+    }
+  REQUIRE(largest > 0);
+  CHECK(worst_difference <= 1e-9 * largest);
+}
+
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
   DemSettings s = packed_box_settings();
   s.initial_capacity = 1;

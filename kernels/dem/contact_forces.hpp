@@ -1,6 +1,7 @@
-// Contact forces of one DEM step: grain-grain pairs over the half Verlet list (the partner's share
-// added atomically, so the kernel is race-free on every backend) and grain-wall contacts with
-// planes. Both reduce the largest overlap relative to the smaller diameter for the overlap guard.
+// Contact forces of one DEM step: grain-grain pairs over the Verlet list (a half list adds the
+// partner's share atomically; a full list computes each pair from both sides and writes only its
+// own grain, so either is race-free on every backend) and grain-wall contacts with planes. Both
+// reduce the largest overlap relative to the smaller diameter for the overlap guard.
 #pragma once
 
 #include "kernels/dem/contact_history.hpp"
@@ -66,7 +67,7 @@ inline OverlapReport make_overlap_report(real ratio, int index, const IdView& id
   return report;
 }
 
-template <RollingResistance Rolling>
+template <RollingResistance Rolling, bool FullList>
 OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
                           const ContactHistory& history, const ContactModel& model, real dt) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
@@ -116,8 +117,10 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
             const ContactForces out = hertz_mindlin<Rolling>(model, c, dt, shear, roll);
             f_i += out.force_i;
             t_i += out.torque_i;
-            atomic_add3(force, j, -out.force_i);
-            atomic_add3(torque, j, out.torque_j);
+            if constexpr (!FullList) {
+              atomic_add3(force, j, -out.force_i);
+              atomic_add3(torque, j, out.torque_j);
+            }
             const real ratio = overlap / (2 * (ri < rj ? ri : rj));
             if (ratio > most.val) {
               most.val = ratio;
@@ -126,8 +129,13 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
             store_history(shear_h, roll_h, i, s, Rolling, shear, roll);
           }
         }
-        atomic_add3(force, i, f_i);
-        atomic_add3(torque, i, t_i);
+        if constexpr (FullList) {  // only this thread writes grain i
+          store3(force, i, load3(force, i) + f_i);
+          store3(torque, i, load3(torque, i) + t_i);
+        } else {
+          atomic_add3(force, i, f_i);
+          atomic_add3(torque, i, t_i);
+        }
       },
       Loc(worst));
   return make_overlap_report(worst.val, worst.loc, id);

@@ -1,7 +1,10 @@
 // Neighbour search: a parallel counting sort of grains into cells (histogram, scan, scatter) and a
-// Verlet list with a skin built from it. The list is a half list in fixed-capacity per-grain slots:
-// grain i lists partner j when id(j) > id(i), so a pair has one owner whatever the grains' order,
-// and its contact history (contact_history.hpp) stays with that owner across rebuilds and reorders.
+// Verlet list with a skin built from it, in fixed-capacity per-grain slots. A half list has grain i
+// list partner j when id(j) > id(i), so a pair has one owner whatever the grains' order and its
+// contact history (contact_history.hpp) stays with that owner across rebuilds and reorders; the
+// force kernel then adds the partner's share atomically. A full list has every grain list all its
+// partners: each pair is computed twice (once from each side, bitwise antisymmetric) and no grain
+// is written by another's thread.
 #pragma once
 
 #include "kernels/dem/grains.hpp"
@@ -124,12 +127,13 @@ KOKKOS_INLINE_FUNCTION AxisRange neighbour_cells(int c, int n, bool periodic) {
   return r;
 }
 
-// Verlet half list: partner(i, s) for s < count(i) (count may exceed the capacity: overflow).
+// Verlet list: partner(i, s) for s < count(i) (count may exceed the capacity: overflow).
 struct NeighbourList {
   Kokkos::View<int**, MemSpace> partner;
   IntView count;
   int capacity = 0;
   real skin = 0;
+  bool full = false;  // false: half list (partners with a larger id only)
 };
 
 // Builds `list` for all grains; returns the largest count, which exceeds list.capacity when the
@@ -148,6 +152,7 @@ inline int build_neighbour_list(const GrainViews& g, const Box& box, const CellB
   const auto count = list.count;
   const int capacity = list.capacity;
   const real skin = list.skin;
+  const bool full = list.full;
   int largest = 0;
   Kokkos::parallel_reduce(
       "dem::neighbour_list", RangePolicy(0, n),
@@ -168,7 +173,7 @@ inline int build_neighbour_list(const GrainViews& g, const Box& box, const CellB
               const int cell = grid.flat(rx.cells[a], ry.cells[b], rz.cells[e]);
               for (int k = start(cell); k < start(cell + 1); ++k) {
                 const int j = sorted(k);
-                if (id(j) <= idi) continue;
+                if (full ? j == i : id(j) <= idi) continue;
                 const Vec3 d = box.minimum_image(xi - load3(x, j));
                 const real reach = ri + radius(j) + skin;
                 if (dot(d, d) < reach * reach) {
