@@ -35,6 +35,43 @@ double smallest_radius(const Scene& scene, const HostGrains& grains) {
 
 const char* state_header = "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed";
 
+// Table i of [[insert]] as an insertion request (diameters and seed from [grains]).
+InsertionRequest insertion_of(const Scene& scene, int table, int tag) {
+  const std::string t = Scene::instance("insert", table) + ".";
+  const auto real = [&](const char* key) { return scene.real(t + key); };
+  InsertionRequest request;
+  request.count = scene.integer(t + "count");
+  request.diameters = {scene.real("grains.diameter_mean"), scene.real("grains.diameter_sd"),
+                       scene.real("grains.diameter_min"), scene.real("grains.diameter_max")};
+  auto& region = request.region;
+  const std::string& shape = scene.text(t + "shape");
+  region.shape = shape == "cone"       ? InsertionRegion::Shape::cone
+                 : shape == "cylinder" ? InsertionRegion::Shape::cylinder
+                                       : InsertionRegion::Shape::box;
+  region.lo = {real("lo_x"), real("lo_y"), real("lo_z")};
+  region.hi = {real("hi_x"), real("hi_y"), real("hi_z")};
+  region.center_x = real("center_x");
+  region.center_z = real("center_z");
+  region.base_y = real("base_y");
+  region.radius = real("radius");
+  region.height = real("height");
+  const bool empty = region.shape == InsertionRegion::Shape::box
+                         ? !(region.hi[0] > region.lo[0] && region.hi[1] > region.lo[1] &&
+                             region.hi[2] > region.lo[2])
+                         : !(region.radius > 0 && region.height > 0);
+  if (empty)
+    throw InputError(fmt::format("{}: [[insert]] table {}: the {} region is empty (set its {})",
+                                 scene.origin(t + "count"), table, shape,
+                                 region.shape == InsertionRegion::Shape::box
+                                     ? "lo_x..hi_z with lo < hi"
+                                     : "radius and height"));
+  request.velocity = {0, real("velocity_y"), 0};
+  request.fixed = scene.boolean(t + "fixed");
+  request.seed = static_cast<std::uint64_t>(scene.integer("grains.seed")) + table;
+  request.tag = tag;
+  return request;
+}
+
 }  // namespace
 
 int dem_substeps(const Scene& scene, const HostGrains& grains) {
@@ -75,47 +112,6 @@ DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains
   s.water = {scene.real("grains.water_density"), scene.real("grains.water_viscosity")};
   return s;
 }
-
-namespace {
-
-// Table i of [[insert]] as an insertion request (diameters and seed from [grains]).
-InsertionRequest insertion_of(const Scene& scene, int table, int tag) {
-  const std::string t = Scene::instance("insert", table) + ".";
-  const auto real = [&](const char* key) { return scene.real(t + key); };
-  InsertionRequest request;
-  request.count = scene.integer(t + "count");
-  request.diameters = {scene.real("grains.diameter_mean"), scene.real("grains.diameter_sd"),
-                       scene.real("grains.diameter_min"), scene.real("grains.diameter_max")};
-  auto& region = request.region;
-  const std::string& shape = scene.text(t + "shape");
-  region.shape = shape == "cone"       ? InsertionRegion::Shape::cone
-                 : shape == "cylinder" ? InsertionRegion::Shape::cylinder
-                                       : InsertionRegion::Shape::box;
-  region.lo = {real("lo_x"), real("lo_y"), real("lo_z")};
-  region.hi = {real("hi_x"), real("hi_y"), real("hi_z")};
-  region.center_x = real("center_x");
-  region.center_z = real("center_z");
-  region.base_y = real("base_y");
-  region.radius = real("radius");
-  region.height = real("height");
-  const bool empty = region.shape == InsertionRegion::Shape::box
-                         ? !(region.hi[0] > region.lo[0] && region.hi[1] > region.lo[1] &&
-                             region.hi[2] > region.lo[2])
-                         : !(region.radius > 0 && region.height > 0);
-  if (empty)
-    throw InputError(fmt::format("{}: [[insert]] table {}: the {} region is empty (set its {})",
-                                 scene.origin(t + "count"), table, shape,
-                                 region.shape == InsertionRegion::Shape::box
-                                     ? "lo_x..hi_z with lo < hi"
-                                     : "radius and height"));
-  request.velocity = {0, real("velocity_y"), 0};
-  request.fixed = scene.boolean(t + "fixed");
-  request.seed = static_cast<std::uint64_t>(scene.integer("grains.seed")) + table;
-  request.tag = tag;
-  return request;
-}
-
-}  // namespace
 
 HostGrains initial_grains_from_scene(const Scene& scene) {
   HostGrains grains;

@@ -62,10 +62,20 @@ DemSettings packed_box_settings() {
   return s;
 }
 
-std::map<std::int64_t, std::array<double, 3>> forces_by_id(const HostGrains& g) {
-  std::map<std::int64_t, std::array<double, 3>> f;
-  for (std::size_t i = 0; i < g.size(); ++i) f[g.id[i]] = g.force[i];
-  return f;
+// Largest difference between the forces two engines hold on the same grain (matched by id),
+// relative to the largest force component.
+double relative_force_difference(const DemEngine& a, const DemEngine& b) {
+  const HostGrains ga = a.host_grains(), gb = b.host_grains();
+  std::map<std::int64_t, std::array<double, 3>> force_b;
+  for (std::size_t i = 0; i < gb.size(); ++i) force_b[gb.id[i]] = gb.force[i];
+  double largest = 0, worst = 0;
+  for (std::size_t i = 0; i < ga.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      largest = std::max(largest, std::abs(ga.force[i][k]));
+      worst = std::max(worst, std::abs(ga.force[i][k] - force_b.at(ga.id[i])[k]));
+    }
+  REQUIRE(largest > 0);
+  return worst / largest;
 }
 
 }  // namespace
@@ -160,15 +170,7 @@ TEST_CASE("a full Verlet list holds every pair from both sides and gives the hal
     full.step();
     half.step();
   }
-  const auto a = forces_by_id(full.host_grains()), b = forces_by_id(half.host_grains());
-  double largest = 0, worst_difference = 0;
-  for (const auto& [id, f] : a)
-    for (int k = 0; k < 3; ++k) {
-      largest = std::max(largest, std::abs(f[k]));
-      worst_difference = std::max(worst_difference, std::abs(f[k] - b.at(id)[k]));
-    }
-  REQUIRE(largest > 0);
-  CHECK(worst_difference <= 1e-9 * largest);
+  CHECK(relative_force_difference(full, half) <= 1e-9);
 }
 
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
@@ -194,17 +196,8 @@ TEST_CASE("forces are the same with and without a rebuild and reorder in between
     rebuilt.step();
     if (step == 20) rebuilt.rebuild(/*reorder=*/true);
   }
-  const auto a = forces_by_id(plain.host_grains());
-  const auto b = forces_by_id(rebuilt.host_grains());
-  double largest = 0, worst_difference = 0;
-  for (const auto& [id, f] : a)
-    for (int k = 0; k < 3; ++k) {
-      largest = std::max(largest, std::abs(f[k]));
-      worst_difference = std::max(worst_difference, std::abs(f[k] - b.at(id)[k]));
-    }
-  REQUIRE(largest > 0);
   // Only the order of the floating-point sums differs.
-  CHECK(worst_difference <= 1e-10 * largest);
+  CHECK(relative_force_difference(plain, rebuilt) <= 1e-10);
 }
 
 TEST_CASE("an elastic frictionless gas conserves its energy", "[dem]") {
