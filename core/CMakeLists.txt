@@ -27,10 +27,13 @@ add_library(barchan_core
   build_info.cpp
   contact_model.cpp
   dem_engine.cpp
+  fluid_grid.cpp
+  fluid_solver.cpp
   grain_insertion.cpp
   grain_scene.cpp
   grain_set.cpp
   pile_shape.cpp
+  poisson_solver.cpp
   run.cpp
   simulation.cpp)
 add_library(barchan::core ALIAS barchan_core)

@@ -1,12 +1,14 @@
 # The test suite: Catch2 v2 unit tests (custom main: MPI + Kokkos once) and command-line tests that
 # run the built executables. Labels: unit, scene, mpi, slow.
 find_package(Catch2 2.13 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 include(BarchanTesting)
 
 add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp test_dem_repose.cpp test_still_water.cpp
+                                  test_fluid_poisson.cpp test_fluid_solver.cpp
                                   test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
                                   test_parallel.cpp test_scene.cpp)
-target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2
+target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2 Eigen3::Eigen
                                                  barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
 
@@ -24,6 +26,7 @@ add_dependencies(barchan_cli_tests barchan bench_stream)
 barchan_catch_test(NAME unit_kokkos TARGET barchan_unit_tests TAGS "[kokkos]" LABELS unit)
 barchan_catch_test(NAME unit_scene TARGET barchan_unit_tests TAGS "[scene]" LABELS unit scene)
 barchan_catch_test(NAME unit_dem TARGET barchan_unit_tests TAGS "[dem]" LABELS unit)
+barchan_catch_test(NAME unit_fluid TARGET barchan_unit_tests TAGS "[fluid]" LABELS unit)
 barchan_catch_test(NAME unit_repose TARGET barchan_unit_tests TAGS "[repose]" LABELS unit slow)
 barchan_catch_test(NAME unit_insertion TARGET barchan_unit_tests TAGS "[insertion]" LABELS unit)
 barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABELS unit)

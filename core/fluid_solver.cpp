@@ -1,0 +1,204 @@
+// FluidSolver (see fluid_solver.hpp).
+#include "core/fluid_solver.hpp"
+
+#include "core/errors.hpp"
+#include "kernels/fluid/boundaries.hpp"
+#include "kernels/fluid/diagnostics.hpp"
+#include "kernels/fluid/implicit_diffusion.hpp"
+#include "kernels/fluid/projection.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace barchan {
+
+using namespace kernels::fluid;
+
+FluidSolver::FluidSolver(const FluidSettings& settings)
+    : settings_(settings), grid_(settings.grid), poisson_(make_poisson_solver(grid_)),
+      poisson_name_(poisson_->name()) {
+  const GridViews& g = grid_.views();
+  velocity_ = make_velocity("fluid::velocity", g);
+  previous_ = make_velocity("fluid::rhs_previous", g);
+  delta_ = make_velocity("fluid::increment", g);
+  if (settings.momentum_source) source_ = make_velocity("fluid::momentum_source", g);
+  phi_ = make_field("fluid::pressure", g);
+  rhs_ = make_field("fluid::poisson_rhs", g);
+  nu_sgs_ = make_field("fluid::nu_sgs", g);
+  if (settings.implicit_diffusion) scratch_ = make_field("fluid::thomas_scratch", g);
+  if (settings.grid.top_velocity != 0 && settings.grid.top != WallType::no_slip)
+    throw std::invalid_argument("a top wall velocity needs a no-slip top");
+}
+
+void FluidSolver::project(double factor, double u_shift) {
+  const GridViews& g = grid_.views();
+  divergence(velocity_, g, 1 / factor, rhs_);
+  poisson_->solve(rhs_, phi_);
+  fill_scalar_ghosts(phi_, g);
+  subtract_gradient(velocity_, phi_, g, factor, u_shift);
+  fill_velocity_ghosts(velocity_, g);
+}
+
+void FluidSolver::set_velocity(const Velocity& host) {
+  const GridViews& g = grid_.views();
+  Kokkos::deep_copy(velocity_.u, host.u);
+  Kokkos::deep_copy(velocity_.v, host.v);
+  Kokkos::deep_copy(velocity_.w, host.w);
+  fill_velocity_ghosts(velocity_, g);
+  project(1.0, 0.0);
+  Kokkos::deep_copy(phi_, 0.0);  // the projection's phi is not a pressure
+  update_subgrid_viscosity();
+}
+
+void FluidSolver::set_laminar_perturbed(double amplitude, unsigned seed) {
+  const GridViews& g = grid_.views();
+  const auto& spec = grid_.spec();
+  const bool closed = spec.top == WallType::no_slip && spec.bottom == WallType::no_slip;
+  const double ub = settings_.bulk_velocity, ly = spec.ly, pi = std::acos(-1.0);
+  Velocity h{Kokkos::create_mirror(velocity_.u), Kokkos::create_mirror(velocity_.v),
+             Kokkos::create_mirror(velocity_.w)};
+  Kokkos::deep_copy(h.u, 0.0);
+  Kokkos::deep_copy(h.v, 0.0);
+  Kokkos::deep_copy(h.w, 0.0);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> noise(-1, 1);
+  const auto& yc = grid_.y_centre();
+  const auto& yf = grid_.y_face();
+  // Laminar profile with bulk velocity ub: 3/2 ub (1 - s^2) across a closed channel, 3/2 ub
+  // (2 e - e^2) under a free surface (e = y / ly); perturbations vanish at no-slip walls.
+  auto laminar = [&](double y) {
+    if (closed) {
+      const double s = 2 * y / ly - 1;
+      return 1.5 * ub * (1 - s * s);
+    }
+    const double e = y / ly;
+    return 1.5 * ub * (2 * e - e * e);
+  };
+  auto envelope = [&](double y) { return closed ? std::sin(pi * y / ly) : std::sin(0.5 * pi * y / ly); };
+  // Streamwise rolls: v = A ub sin(pi y / ly)-like in y times cos(2 pi m z / lz) cos(2 pi x / lx),
+  // four rolls across the span; the projection makes the whole field divergence free.
+  const int rolls = 4;
+  for (int i = 1; i <= g.nx; ++i)
+    for (int j = 1; j <= g.ny; ++j)
+      for (int k = 1; k <= g.nz; ++k) {
+        const double x = (i - 0.5) * g.dx, z = (k - 0.5) * g.dz;
+        const double xu = i * g.dx, zw = k * g.dz;
+        h.u(i, j, k) = laminar(yc[j]) + amplitude * ub * envelope(yc[j]) *
+                                            (std::cos(2 * pi * rolls * z / spec.lz) + noise(rng));
+        if (j < g.ny)
+          h.v(i, j, k) = amplitude * ub * envelope(yf[j]) *
+                         (std::sin(2 * pi * rolls * z / spec.lz) * std::cos(2 * pi * xu / spec.lx) + noise(rng));
+        h.w(i, j, k) = amplitude * ub * envelope(yc[j]) *
+                       (std::cos(2 * pi * rolls * zw / spec.lz) * std::sin(2 * pi * x / spec.lx) + noise(rng));
+      }
+  set_velocity(h);
+}
+
+void FluidSolver::update_subgrid_viscosity() {
+  if (settings_.subgrid.model == SubgridModel::none) return;
+  const GridViews& g = grid_.views();
+  SubgridParameters p = settings_.subgrid;
+  p.nu = settings_.viscosity;
+  if (p.model == SubgridModel::smagorinsky) p.u_tau = friction_velocity();
+  kernels::fluid::subgrid_viscosity(velocity_, g, p, nu_sgs_);
+  fill_viscosity_ghosts(nu_sgs_, g);
+}
+
+template <bool ImplicitY, bool Subgrid, bool Source>
+void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
+  const GridViews& g = grid_.views();
+  BodyForce body;
+  if (settings_.forcing == FluidForcing::pressure_gradient)
+    body.x = settings_.pressure_gradient / settings_.density;
+  MomentumStage<ImplicitY, Subgrid, Source> stage{g,    velocity_, nu_sgs_, source_,
+                                                 previous_, delta_, settings_.viscosity,
+                                                 body, rk,       dt};
+  run_momentum_stage(stage);
+  if constexpr (ImplicitY) {
+    const WallMirror bottom = tangential_mirror(g.bottom, 0), top = tangential_mirror(g.top, 0);
+    ImplicitDiffusion<Subgrid> solve{g,  nu_sgs_, delta_, scratch_, settings_.viscosity, rk.beta * dt,
+                                     bottom.sign, top.sign};
+    run_implicit_diffusion(solve);
+  }
+  add_increment(velocity_, delta_, g);
+  fill_velocity_ghosts(velocity_, g);
+  double shift = 0;
+  if (settings_.forcing == FluidForcing::flow_rate)
+    shift = settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
+  step_shift_ += shift;
+  project((rk.alpha + rk.beta) * dt, shift);
+}
+
+template <bool ImplicitY, bool Subgrid>
+void FluidSolver::substep_source(const RK3Coefficients& rk, double dt) {
+  if (settings_.momentum_source)
+    substep<ImplicitY, Subgrid, true>(rk, dt);
+  else
+    substep<ImplicitY, Subgrid, false>(rk, dt);
+}
+
+template <bool ImplicitY>
+void FluidSolver::substep_subgrid(const RK3Coefficients& rk, double dt) {
+  if (settings_.subgrid.model != SubgridModel::none)
+    substep_source<ImplicitY, true>(rk, dt);
+  else
+    substep_source<ImplicitY, false>(rk, dt);
+}
+
+void FluidSolver::step(double dt) {
+  step_shift_ = 0;
+  for (const RK3Coefficients& rk : rk3_substeps) {
+    update_subgrid_viscosity();
+    if (settings_.implicit_diffusion)
+      substep_subgrid<true>(rk, dt);
+    else
+      substep_subgrid<false>(rk, dt);
+  }
+  time_ += dt;
+  ++steps_;
+  mean_pressure_gradient_ = settings_.forcing == FluidForcing::pressure_gradient
+                                ? settings_.pressure_gradient
+                                : settings_.density * step_shift_ / dt;
+  if (settings_.divergence_every > 0 && steps_ % settings_.divergence_every == 0) {
+    last_divergence_ = dt * max_divergence_now();
+    if (!(last_divergence_ <= settings_.divergence_limit))
+      throw RunError(fmt::format(
+          "fluid: after the projection of step {} (t = {:g} s) dt max|div u| = {:.3g} exceeds "
+          "fluid.divergence_limit = {:.3g}",
+          steps_, time_, last_divergence_, settings_.divergence_limit));
+  }
+}
+
+double FluidSolver::stable_dt(double dt_max) const {
+  const GridViews& g = grid_.views();
+  const double rate = advective_rate(velocity_, g);
+  if (!std::isfinite(rate))
+    throw RunError(fmt::format("fluid: the velocity is not finite at step {} (t = {:g} s)", steps_, time_));
+  double dt = dt_max;
+  if (rate > 0) dt = std::min(dt, settings_.cfl / rate);
+  const double nu_max =
+      settings_.viscosity +
+      (settings_.subgrid.model == SubgridModel::none ? 0.0 : max_interior(nu_sgs_, g));
+  double inverse_squares = g.inv_dx * g.inv_dx + g.inv_dz * g.inv_dz;
+  if (!settings_.implicit_diffusion) {
+    double largest = 0;
+    for (int j = 1; j <= g.ny; ++j) largest = std::max(largest, 1 / (grid_.dy_cell()[j] * grid_.dy_cell()[j]));
+    inverse_squares += largest;
+  }
+  return std::min(dt, settings_.diffusion_number / (nu_max * inverse_squares));
+}
+
+double FluidSolver::bulk_velocity() const { return kernels::fluid::bulk_velocity(velocity_, grid_.views()); }
+double FluidSolver::kinetic_energy() const { return kernels::fluid::kinetic_energy(velocity_, grid_.views()); }
+double FluidSolver::cfl(double dt) const { return dt * advective_rate(velocity_, grid_.views()); }
+double FluidSolver::max_divergence_now() const { return max_abs_divergence(velocity_, grid_.views()); }
+
+double FluidSolver::friction_velocity() const {
+  return std::sqrt(settings_.viscosity * std::abs(mean_wall_gradients(velocity_, grid_.views()).bottom));
+}
+
+}  // namespace barchan

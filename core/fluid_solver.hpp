@@ -1,0 +1,94 @@
+// FluidSolver: the incompressible LES of the channel on a FluidGrid. One step() is a low-storage RK3
+// step (momentum.hpp) with a pressure projection per substep (poisson_solver.hpp, projection.hpp),
+// optional implicit wall-normal diffusion (implicit_diffusion.hpp), a subgrid model (subgrid.hpp),
+// the mean-flow forcing and an optional momentum source field (the grains' reaction, per unit mass).
+#pragma once
+
+#include "core/fluid_grid.hpp"
+#include "core/poisson_solver.hpp"
+#include "kernels/fluid/momentum.hpp"
+#include "kernels/fluid/subgrid.hpp"
+
+#include <memory>
+#include <vector>
+
+namespace barchan {
+
+// How the mean flow is driven: a bulk velocity held fixed (the mean pressure gradient follows), a
+// fixed mean pressure gradient, or nothing (decaying flows, tests).
+enum class FluidForcing { none, flow_rate, pressure_gradient };
+
+struct FluidSettings {
+  FluidGridSpec grid;
+  double viscosity = 1e-6;  // nu, m^2/s
+  double density = 1000;    // rho_f, kg/m^3 (converts the kinematic pressure to Pa)
+  kernels::fluid::SubgridParameters subgrid;
+  FluidForcing forcing = FluidForcing::flow_rate;
+  double bulk_velocity = 0.28;       // target U_b of flow_rate forcing, m/s
+  double pressure_gradient = 10.24;  // -dP/dx of pressure_gradient forcing, Pa/m
+  double cfl = 0.5;                  // advective limit dt max(|u|/dx + |v|/dy + |w|/dz)
+  double diffusion_number = 0.5;     // viscous limit dt nu_eff (sum of 1/dx^2 over explicit axes)
+  bool implicit_diffusion = true;    // wall-normal diffusion implicit (Crank-Nicolson per substep)
+  int divergence_every = 10;         // steps between divergence checks (0: never)
+  double divergence_limit = 1e-8;    // largest dt max|div u| accepted after the projection
+  bool momentum_source = false;      // allocate and apply the source field
+};
+
+class FluidSolver {
+ public:
+  explicit FluidSolver(const FluidSettings& settings);
+
+  const FluidSettings& settings() const { return settings_; }
+  const FluidGrid& grid() const { return grid_; }
+  const kernels::fluid::Velocity& velocity() const { return velocity_; }
+  const View3D<real>& pressure() const { return phi_; }  // kinematic pressure P/rho at cell centres
+  const View3D<real>& subgrid_viscosity() const { return nu_sgs_; }
+  // The momentum source per unit mass on the faces (m/s^2); only with settings.momentum_source.
+  const kernels::fluid::Velocity& source() const { return source_; }
+
+  // Sets the velocity (interior values of host arrays shaped like the device fields), fills the
+  // ghosts and projects it onto the divergence-free fields.
+  void set_velocity(const kernels::fluid::Velocity& host_velocity);
+  // Laminar profile of settings.bulk_velocity plus divergence-free perturbations of relative
+  // amplitude `amplitude` (streamwise rolls and random noise, seeded), projected.
+  void set_laminar_perturbed(double amplitude, unsigned seed);
+
+  // The largest stable step: min of the CFL and viscous limits (and `dt_max`).
+  double stable_dt(double dt_max) const;
+  void step(double dt);  // one RK3 step; throws RunError when a check fails
+
+  double time() const { return time_; }
+  long long steps() const { return steps_; }
+  double bulk_velocity() const;
+  double kinetic_energy() const;       // 1/2 integral of |u|^2, m^5/s^2
+  double cfl(double dt) const;         // dt max(|u|/dx + |v|/dy + |w|/dz)
+  double mean_pressure_gradient() const { return mean_pressure_gradient_; }  // -dP/dx of the last step, Pa/m
+  double friction_velocity() const;    // sqrt(nu |dU/dy|) at the bottom wall, m/s
+  double last_divergence() const { return last_divergence_; }  // dt max|div u| at the last check (-1: none yet)
+  double max_divergence_now() const;   // max|div u| now, 1/s
+  const std::string& poisson_name() const { return poisson_name_; }
+
+ private:
+  void project(double factor, double u_shift);
+  void update_subgrid_viscosity();
+  template <bool ImplicitY, bool Subgrid, bool Source>
+  void substep(const kernels::fluid::RK3Coefficients& rk, double dt);
+  template <bool ImplicitY, bool Subgrid>
+  void substep_source(const kernels::fluid::RK3Coefficients& rk, double dt);
+  template <bool ImplicitY>
+  void substep_subgrid(const kernels::fluid::RK3Coefficients& rk, double dt);
+
+  FluidSettings settings_;
+  FluidGrid grid_;
+  std::unique_ptr<PoissonSolver> poisson_;
+  std::string poisson_name_;
+  kernels::fluid::Velocity velocity_, previous_, delta_, source_;
+  View3D<real> phi_, rhs_, nu_sgs_, scratch_;
+  double time_ = 0;
+  long long steps_ = 0;
+  double mean_pressure_gradient_ = 0;
+  double step_shift_ = 0;  // sum of the flow-rate corrections within the current step, m/s
+  double last_divergence_ = -1;
+};
+
+}  // namespace barchan

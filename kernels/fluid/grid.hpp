@@ -1,0 +1,59 @@
+// The staggered (MAC) grid as the fluid kernels see it: sizes, the uniform x and z spacings and the
+// wall-normal metrics of the stretched y grid, as device Views. Built by core/fluid_grid.hpp.
+//
+// Storage: every field is a View3D (i, j, k) = (x, y, z) with one ghost layer on each side, so an
+// interior index runs 1..n. Cell (i, j, k) spans x in [(i-1) dx, i dx], y in [y_face(j-1), y_face(j)],
+// z in [(k-1) dz, k dz]. Velocities live on the upper face of their cell along their own axis:
+// u(i, j, k) at x = i dx, v(i, j, k) at y = y_face(j), w(i, j, k) at z = k dz. Pressure, the subgrid
+// viscosity and volume fractions live at cell centres. v(., 0, .) and v(., ny, .) are the bottom and
+// top boundaries (zero: no penetration).
+#pragma once
+
+#include "core/kokkos_compat.hpp"
+#include "core/types.hpp"
+
+namespace barchan::kernels::fluid {
+
+// What the top and bottom boundaries impose on the tangential velocity.
+enum class WallType { no_slip, free_slip };
+
+struct GridViews {
+  int nx = 0, ny = 0, nz = 0;  // interior cells per axis
+  real dx = 0, dz = 0, inv_dx = 0, inv_dz = 0;
+  real lx = 0, ly = 0, lz = 0;
+  // Indexed 0..ny+1 (ghost cells mirror the first and last cell about the wall):
+  View1D<real> y_centre, dy_cell, inv_dy_cell;
+  // Indexed 0..ny: y_face(j) is the upper face of cell j; dy_face(j) = y_centre(j+1) - y_centre(j)
+  // is the distance between the centres either side of that face (the v control volume's height).
+  View1D<real> y_face, dy_face, inv_dy_face;
+  WallType bottom = WallType::no_slip, top = WallType::free_slip;
+  real top_velocity = 0;  // x velocity of a no-slip top wall (Couette), m/s
+
+  long long cells() const { return static_cast<long long>(nx) * ny * nz; }
+};
+
+// The velocity field: one View3D per component, each with the ghost layer.
+struct Velocity {
+  View3D<real> u, v, w;
+};
+
+inline View3D<real> make_field(const std::string& label, const GridViews& g) {
+  return View3D<real>(label, g.nx + 2, g.ny + 2, g.nz + 2);
+}
+
+inline Velocity make_velocity(const std::string& label, const GridViews& g) {
+  return {make_field(label + "_u", g), make_field(label + "_v", g), make_field(label + "_w", g)};
+}
+
+// Interior iteration ranges (one ghost layer): cells 1..n on each axis; v's unknowns are faces
+// 1..ny-1 (faces 0 and ny are the walls).
+using Policy3D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3, Kokkos::Iterate::Right,
+                                                               Kokkos::Iterate::Right>>;
+inline Policy3D interior_cells(const GridViews& g) {
+  return Policy3D({1, 1, 1}, {g.nx + 1, g.ny + 1, g.nz + 1});
+}
+inline Policy3D interior_v_faces(const GridViews& g) {
+  return Policy3D({1, 1, 1}, {g.nx + 1, g.ny, g.nz + 1});
+}
+
+}  // namespace barchan::kernels::fluid

@@ -1,0 +1,199 @@
+// The explicit momentum right-hand side on the staggered grid and its low-storage RK3 combination.
+//
+// Advection: the symmetry-preserving divergence form of Verstappen & Veldman (2003, J. Comput. Phys.
+// 187, 343), which on a uniform grid is the divergence form of Harlow & Welch / Morinishi et al.
+// (1998, J. Comput. Phys. 143, 90). Each face's control volume takes its advecting mass fluxes as the
+// area-weighted sums of the neighbouring cells' face fluxes and the advected velocity as the plain
+// mean of the two velocities either side. The discrete convective operator is then skew-symmetric in
+// the volume-weighted inner product on any stretched grid, so advection conserves kinetic energy
+// whenever the discrete divergence vanishes.
+//
+// Diffusion: div(2 nu_eff S) with nu_eff = nu + nu_sgs, nu_sgs at cell centres and averaged to the
+// cell edges for the shear stresses. With implicit wall-normal diffusion the term d/dy(nu_eff du_i/dy)
+// of every component is left out here and handled by implicit_diffusion.hpp.
+//
+// Low-storage RK3 (Spalart, Moser & Rogers 1991, J. Comput. Phys. 96, 297): substep s advances
+//   u' - u_s = dt [gamma_s H(u_s) + zeta_s H(u_{s-1}) + alpha_s L u_s + beta_s L u'] - (alpha_s+beta_s) dt grad(phi)
+// with H the explicit terms, L the implicit wall-normal diffusion.
+#pragma once
+
+#include "kernels/fluid/grid.hpp"
+
+namespace barchan::kernels::fluid {
+
+struct RK3Coefficients {
+  real gamma, zeta, alpha, beta;
+};
+inline constexpr RK3Coefficients rk3_substeps[3] = {
+    {8.0 / 15.0, 0.0, 4.0 / 15.0, 4.0 / 15.0},
+    {5.0 / 12.0, -17.0 / 60.0, 1.0 / 15.0, 1.0 / 15.0},
+    {3.0 / 4.0, -5.0 / 12.0, 1.0 / 6.0, 1.0 / 6.0}};
+
+// Uniform body force per unit mass (the mean pressure gradient of the forcing), m/s^2.
+struct BodyForce {
+  real x = 0, y = 0, z = 0;
+};
+
+// What one RK3 substep's explicit stage needs. The template flags keep switched-off terms out of the
+// inner loop: ImplicitY (wall-normal diffusion left to the tridiagonal solve), Subgrid (read nu_sgs),
+// Source (add the momentum source field, force per unit mass on the faces).
+template <bool ImplicitY, bool Subgrid, bool Source>
+struct MomentumStage {
+  GridViews g;
+  Velocity vel;         // u_s, ghosts filled
+  View3D<real> nu_sgs;  // cell centres, ghosts filled (read only when Subgrid)
+  Velocity source;      // read only when Source
+  Velocity previous;    // in: H(u_{s-1}); out: H(u_s)
+  Velocity delta;       // out: dt [gamma H(u_s) + zeta H(u_{s-1}) + (alpha + beta) L u_s]
+  real nu;
+  BodyForce body;
+  RK3Coefficients rk;
+  real dt;
+
+  KOKKOS_INLINE_FUNCTION real nus(int i, int j, int k) const {
+    if constexpr (Subgrid) return nu_sgs(i, j, k);
+    else return 0;
+  }
+  // Effective viscosity on the edges (the mean of the four cells around the edge).
+  KOKKOS_INLINE_FUNCTION real nu_xy(int i, int j, int k) const {
+    if constexpr (Subgrid)
+      return nu + real(0.25) * (nu_sgs(i, j, k) + nu_sgs(i + 1, j, k) + nu_sgs(i, j + 1, k) +
+                                nu_sgs(i + 1, j + 1, k));
+    else return nu;
+  }
+  KOKKOS_INLINE_FUNCTION real nu_xz(int i, int j, int k) const {
+    if constexpr (Subgrid)
+      return nu + real(0.25) * (nu_sgs(i, j, k) + nu_sgs(i + 1, j, k) + nu_sgs(i, j, k + 1) +
+                                nu_sgs(i + 1, j, k + 1));
+    else return nu;
+  }
+  KOKKOS_INLINE_FUNCTION real nu_yz(int i, int j, int k) const {
+    if constexpr (Subgrid)
+      return nu + real(0.25) * (nu_sgs(i, j, k) + nu_sgs(i, j + 1, k) + nu_sgs(i, j, k + 1) +
+                                nu_sgs(i, j + 1, k + 1));
+    else return nu;
+  }
+
+  KOKKOS_INLINE_FUNCTION void combine(const View3D<real>& prev, const View3D<real>& out, int i, int j,
+                                      int k, real h, real implicit_part) const {
+    const real d = dt * (rk.gamma * h + rk.zeta * prev(i, j, k) + (rk.alpha + rk.beta) * implicit_part);
+    prev(i, j, k) = h;
+    out(i, j, k) = d;
+  }
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int i, const int j, const int k) const {
+    const auto& u = vel.u;
+    const auto& v = vel.v;
+    const auto& w = vel.w;
+    const real idx = g.inv_dx, idz = g.inv_dz;
+    const real idy = g.inv_dy_cell(j);
+    const real idyf_n = g.inv_dy_face(j), idyf_s = g.inv_dy_face(j - 1);
+
+    // ---- u on face (i, j, k) -------------------------------------------------------------------
+    {
+      const real ue = real(0.5) * (u(i, j, k) + u(i + 1, j, k));
+      const real uw = real(0.5) * (u(i - 1, j, k) + u(i, j, k));
+      const real vn = real(0.5) * (v(i, j, k) + v(i + 1, j, k));
+      const real vs = real(0.5) * (v(i, j - 1, k) + v(i + 1, j - 1, k));
+      const real wt = real(0.5) * (w(i, j, k) + w(i + 1, j, k));
+      const real wb = real(0.5) * (w(i, j, k - 1) + w(i + 1, j, k - 1));
+      const real advection =
+          (ue * ue - uw * uw) * idx +
+          (vn * real(0.5) * (u(i, j, k) + u(i, j + 1, k)) - vs * real(0.5) * (u(i, j - 1, k) + u(i, j, k))) * idy +
+          (wt * real(0.5) * (u(i, j, k) + u(i, j, k + 1)) - wb * real(0.5) * (u(i, j, k - 1) + u(i, j, k))) * idz;
+      const real dudy_n = (u(i, j + 1, k) - u(i, j, k)) * idyf_n;
+      const real dudy_s = (u(i, j, k) - u(i, j - 1, k)) * idyf_s;
+      const real nu_n = nu_xy(i, j, k), nu_s = nu_xy(i, j - 1, k);
+      const real xx = 2 * ((nu + nus(i + 1, j, k)) * (u(i + 1, j, k) - u(i, j, k)) -
+                           (nu + nus(i, j, k)) * (u(i, j, k) - u(i - 1, j, k))) * idx * idx;
+      const real tau_n = nu_n * ((ImplicitY ? real(0) : dudy_n) + (v(i + 1, j, k) - v(i, j, k)) * idx);
+      const real tau_s = nu_s * ((ImplicitY ? real(0) : dudy_s) + (v(i + 1, j - 1, k) - v(i, j - 1, k)) * idx);
+      const real tau_t = nu_xz(i, j, k) * ((u(i, j, k + 1) - u(i, j, k)) * idz + (w(i + 1, j, k) - w(i, j, k)) * idx);
+      const real tau_b = nu_xz(i, j, k - 1) *
+                         ((u(i, j, k) - u(i, j, k - 1)) * idz + (w(i + 1, j, k - 1) - w(i, j, k - 1)) * idx);
+      real h = -advection + xx + (tau_n - tau_s) * idy + (tau_t - tau_b) * idz + body.x;
+      if constexpr (Source) h += source.u(i, j, k);
+      const real implicit_part = ImplicitY ? (nu_n * dudy_n - nu_s * dudy_s) * idy : real(0);
+      combine(previous.u, delta.u, i, j, k, h, implicit_part);
+    }
+
+    // ---- w on face (i, j, k) -------------------------------------------------------------------
+    {
+      const real wt = real(0.5) * (w(i, j, k) + w(i, j, k + 1));
+      const real wb = real(0.5) * (w(i, j, k - 1) + w(i, j, k));
+      const real ue = real(0.5) * (u(i, j, k) + u(i, j, k + 1));
+      const real uw = real(0.5) * (u(i - 1, j, k) + u(i - 1, j, k + 1));
+      const real vn = real(0.5) * (v(i, j, k) + v(i, j, k + 1));
+      const real vs = real(0.5) * (v(i, j - 1, k) + v(i, j - 1, k + 1));
+      const real advection =
+          (wt * wt - wb * wb) * idz +
+          (ue * real(0.5) * (w(i, j, k) + w(i + 1, j, k)) - uw * real(0.5) * (w(i - 1, j, k) + w(i, j, k))) * idx +
+          (vn * real(0.5) * (w(i, j, k) + w(i, j + 1, k)) - vs * real(0.5) * (w(i, j - 1, k) + w(i, j, k))) * idy;
+      const real dwdy_n = (w(i, j + 1, k) - w(i, j, k)) * idyf_n;
+      const real dwdy_s = (w(i, j, k) - w(i, j - 1, k)) * idyf_s;
+      const real nu_n = nu_yz(i, j, k), nu_s = nu_yz(i, j - 1, k);
+      const real zz = 2 * ((nu + nus(i, j, k + 1)) * (w(i, j, k + 1) - w(i, j, k)) -
+                           (nu + nus(i, j, k)) * (w(i, j, k) - w(i, j, k - 1))) * idz * idz;
+      const real tau_e = nu_xz(i, j, k) * ((w(i + 1, j, k) - w(i, j, k)) * idx + (u(i, j, k + 1) - u(i, j, k)) * idz);
+      const real tau_w = nu_xz(i - 1, j, k) *
+                         ((w(i, j, k) - w(i - 1, j, k)) * idx + (u(i - 1, j, k + 1) - u(i - 1, j, k)) * idz);
+      const real tau_n = nu_n * ((ImplicitY ? real(0) : dwdy_n) + (v(i, j, k + 1) - v(i, j, k)) * idz);
+      const real tau_s = nu_s * ((ImplicitY ? real(0) : dwdy_s) + (v(i, j - 1, k + 1) - v(i, j - 1, k)) * idz);
+      real h = -advection + zz + (tau_e - tau_w) * idx + (tau_n - tau_s) * idy + body.z;
+      if constexpr (Source) h += source.w(i, j, k);
+      const real implicit_part = ImplicitY ? (nu_n * dwdy_n - nu_s * dwdy_s) * idy : real(0);
+      combine(previous.w, delta.w, i, j, k, h, implicit_part);
+    }
+
+    // ---- v on face (i, j, k), the upper face of the cell; faces ny (the top) is a wall ----------
+    if (j < g.ny) {
+      const real dy_lo = g.dy_cell(j), dy_hi = g.dy_cell(j + 1);
+      const real idyf = idyf_n;
+      // Mass fluxes through the v control volume's x and z faces: area-weighted over the two cells.
+      const real ue = real(0.5) * (u(i, j, k) * dy_lo + u(i, j + 1, k) * dy_hi) * idyf;
+      const real uw = real(0.5) * (u(i - 1, j, k) * dy_lo + u(i - 1, j + 1, k) * dy_hi) * idyf;
+      const real wt = real(0.5) * (w(i, j, k) * dy_lo + w(i, j + 1, k) * dy_hi) * idyf;
+      const real wb = real(0.5) * (w(i, j, k - 1) * dy_lo + w(i, j + 1, k - 1) * dy_hi) * idyf;
+      const real vn = real(0.5) * (v(i, j, k) + v(i, j + 1, k));
+      const real vs = real(0.5) * (v(i, j - 1, k) + v(i, j, k));
+      const real advection =
+          (ue * real(0.5) * (v(i, j, k) + v(i + 1, j, k)) - uw * real(0.5) * (v(i - 1, j, k) + v(i, j, k))) * idx +
+          (vn * vn - vs * vs) * idyf +
+          (wt * real(0.5) * (v(i, j, k) + v(i, j, k + 1)) - wb * real(0.5) * (v(i, j, k - 1) + v(i, j, k))) * idz;
+      const real nu_hi = nu + nus(i, j + 1, k), nu_lo = nu + nus(i, j, k);
+      const real dvdy_hi = (v(i, j + 1, k) - v(i, j, k)) * g.inv_dy_cell(j + 1);
+      const real dvdy_lo = (v(i, j, k) - v(i, j - 1, k)) * idy;
+      const real tau_e = nu_xy(i, j, k) * ((v(i + 1, j, k) - v(i, j, k)) * idx + (u(i, j + 1, k) - u(i, j, k)) * idyf);
+      const real tau_w = nu_xy(i - 1, j, k) *
+                         ((v(i, j, k) - v(i - 1, j, k)) * idx + (u(i - 1, j + 1, k) - u(i - 1, j, k)) * idyf);
+      const real tau_t = nu_yz(i, j, k) * ((v(i, j, k + 1) - v(i, j, k)) * idz + (w(i, j + 1, k) - w(i, j, k)) * idyf);
+      const real tau_b = nu_yz(i, j, k - 1) *
+                         ((v(i, j, k) - v(i, j, k - 1)) * idz + (w(i, j + 1, k - 1) - w(i, j, k - 1)) * idyf);
+      // The normal stress 2 nu dv/dy; with implicit diffusion one nu dv/dy of it is implicit.
+      const real yy = (ImplicitY ? real(1) : real(2)) * (nu_hi * dvdy_hi - nu_lo * dvdy_lo) * idyf;
+      real h = -advection + (tau_e - tau_w) * idx + yy + (tau_t - tau_b) * idz + body.y;
+      if constexpr (Source) h += source.v(i, j, k);
+      const real implicit_part = ImplicitY ? (nu_hi * dvdy_hi - nu_lo * dvdy_lo) * idyf : real(0);
+      combine(previous.v, delta.v, i, j, k, h, implicit_part);
+    }
+  }
+};
+
+template <bool ImplicitY, bool Subgrid, bool Source>
+void run_momentum_stage(const MomentumStage<ImplicitY, Subgrid, Source>& stage) {
+  Kokkos::parallel_for("fluid::momentum_rhs", interior_cells(stage.g), stage);
+}
+
+// u += delta on the interior unknowns (v: faces 1..ny-1).
+inline void add_increment(const Velocity& vel, const Velocity& delta, const GridViews& g) {
+  const auto u = vel.u, v = vel.v, w = vel.w, du = delta.u, dv = delta.v, dw = delta.w;
+  const int ny = g.ny;
+  Kokkos::parallel_for(
+      "fluid::add_increment", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        u(i, j, k) += du(i, j, k);
+        w(i, j, k) += dw(i, j, k);
+        if (j < ny) v(i, j, k) += dv(i, j, k);
+      });
+}
+
+}  // namespace barchan::kernels::fluid

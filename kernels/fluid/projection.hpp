@@ -1,0 +1,56 @@
+// Pressure projection on the staggered grid: the cell divergence of the face velocities, and the
+// correction u -= c grad(phi) with the face-centred gradient. Divergence and gradient are adjoint in
+// the volume-weighted inner product (sum over cells of p div u = - sum over faces of V_face u grad p),
+// so the projection is orthogonal and removes no kinetic energy but the divergent part.
+#pragma once
+
+#include "kernels/fluid/grid.hpp"
+
+namespace barchan::kernels::fluid {
+
+KOKKOS_INLINE_FUNCTION real cell_divergence(const Velocity& vel, const GridViews& g, int i, int j,
+                                            int k) {
+  return (vel.u(i, j, k) - vel.u(i - 1, j, k)) * g.inv_dx +
+         (vel.v(i, j, k) - vel.v(i, j - 1, k)) * g.inv_dy_cell(j) +
+         (vel.w(i, j, k) - vel.w(i, j, k - 1)) * g.inv_dz;
+}
+
+// out = scale * div(u) in every interior cell, 1/s times scale.
+inline void divergence(const Velocity& vel, const GridViews& g, real scale, const View3D<real>& out) {
+  Kokkos::parallel_for(
+      "fluid::divergence", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        out(i, j, k) = scale * cell_divergence(vel, g, i, j, k);
+      });
+}
+
+// max |div u| over the interior cells, 1/s.
+inline real max_abs_divergence(const Velocity& vel, const GridViews& g) {
+  real largest = 0;
+  Kokkos::parallel_reduce(
+      "fluid::max_divergence", interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& most) {
+        const real d = compat::math::fabs(cell_divergence(vel, g, i, j, k));
+        if (d > most) most = d;
+      },
+      Kokkos::Max<real>(largest));
+  return largest;
+}
+
+// u -= factor grad(phi) on the interior unknowns, and u += u_shift (a uniform streamwise velocity,
+// divergence free: the flow-rate forcing). phi's ghosts must be filled.
+inline void subtract_gradient(const Velocity& vel, const View3D<real>& phi, const GridViews& g,
+                              real factor, real u_shift) {
+  const auto u = vel.u, v = vel.v, w = vel.w;
+  const auto inv_dy_face = g.inv_dy_face;
+  const real fx = factor * g.inv_dx, fz = factor * g.inv_dz;
+  const int ny = g.ny;
+  Kokkos::parallel_for(
+      "fluid::projection", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        const real p = phi(i, j, k);
+        u(i, j, k) += u_shift - fx * (phi(i + 1, j, k) - p);
+        w(i, j, k) -= fz * (phi(i, j, k + 1) - p);
+        if (j < ny) v(i, j, k) -= factor * inv_dy_face(j) * (phi(i, j + 1, k) - p);
+      });
+}
+
+}  // namespace barchan::kernels::fluid

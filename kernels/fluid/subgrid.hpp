@@ -1,0 +1,94 @@
+// Subgrid-scale eddy viscosity at cell centres from the resolved velocity gradient g_ij = du_i/dx_j
+// (second-order differences of the staggered field, ghosts filled).
+//   WALE (Nicoud & Ducros 1999, Flow Turb. Combust. 62, 183):
+//     nu_sgs = (C_w D)^2 (Sd:Sd)^(3/2) / ((S:S)^(5/2) + (Sd:Sd)^(5/4)),
+//     Sd_ij = (g_ik g_kj + g_jk g_ki)/2 - delta_ij g_kl g_lk / 3.
+//   Smagorinsky (1963) with van Driest (1956) damping:
+//     nu_sgs = (C_s D (1 - exp(-y+/A+)))^2 sqrt(2 S:S), y+ = distance to the nearest no-slip wall
+//     times u_tau / nu.
+// D = (dx dy dz)^(1/3), the cube root of the cell volume.
+#pragma once
+
+#include "kernels/fluid/grid.hpp"
+
+namespace barchan::kernels::fluid {
+
+enum class SubgridModel { none, wale, smagorinsky };
+
+struct SubgridParameters {
+  SubgridModel model = SubgridModel::wale;
+  real wale_constant = 0.325;
+  real smagorinsky_constant = 0.1;
+  real van_driest_a_plus = 26;
+  real nu = 1e-6;      // molecular viscosity, for y+
+  real u_tau = 0;      // friction velocity for the van Driest damping, m/s
+};
+
+// The 3x3 velocity gradient at the centre of cell (i, j, k): g[a][b] = du_a/dx_b.
+KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const GridViews& g, int i,
+                                                   int j, int k, real (&grad)[3][3]) {
+  const auto& u = vel.u;
+  const auto& v = vel.v;
+  const auto& w = vel.w;
+  const real idx = g.inv_dx, idz = g.inv_dz;
+  const real idy_centres = 1 / (g.y_centre(j + 1) - g.y_centre(j - 1));
+  grad[0][0] = (u(i, j, k) - u(i - 1, j, k)) * idx;
+  grad[0][1] = real(0.5) * ((u(i, j + 1, k) + u(i - 1, j + 1, k)) - (u(i, j - 1, k) + u(i - 1, j - 1, k))) * idy_centres;
+  grad[0][2] = real(0.25) * ((u(i, j, k + 1) + u(i - 1, j, k + 1)) - (u(i, j, k - 1) + u(i - 1, j, k - 1))) * idz;
+  grad[1][0] = real(0.25) * ((v(i + 1, j, k) + v(i + 1, j - 1, k)) - (v(i - 1, j, k) + v(i - 1, j - 1, k))) * idx;
+  grad[1][1] = (v(i, j, k) - v(i, j - 1, k)) * g.inv_dy_cell(j);
+  grad[1][2] = real(0.25) * ((v(i, j, k + 1) + v(i, j - 1, k + 1)) - (v(i, j, k - 1) + v(i, j - 1, k - 1))) * idz;
+  grad[2][0] = real(0.25) * ((w(i + 1, j, k) + w(i + 1, j, k - 1)) - (w(i - 1, j, k) + w(i - 1, j, k - 1))) * idx;
+  grad[2][1] = real(0.5) * ((w(i, j + 1, k) + w(i, j + 1, k - 1)) - (w(i, j - 1, k) + w(i, j - 1, k - 1))) * idy_centres;
+  grad[2][2] = (w(i, j, k) - w(i, j, k - 1)) * idz;
+}
+
+// Fills nu_sgs on the interior cells (ghosts are the caller's: fill_viscosity_ghosts).
+inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const SubgridParameters& p,
+                              const View3D<real>& nu_sgs) {
+  const real dx = g.dx, dz = g.dz, ly = g.ly;
+  const auto dy_cell = g.dy_cell, y_centre = g.y_centre;
+  const bool top_wall = g.top == WallType::no_slip, bottom_wall = g.bottom == WallType::no_slip;
+  Kokkos::parallel_for(
+      "fluid::subgrid_viscosity", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        real grad[3][3];
+        cell_velocity_gradient(vel, g, i, j, k, grad);
+        const real delta = compat::math::cbrt(dx * dy_cell(j) * dz);
+        real ss = 0;  // S:S
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) {
+            const real s = real(0.5) * (grad[a][b] + grad[b][a]);
+            ss += s * s;
+          }
+        real result = 0;
+        if (p.model == SubgridModel::wale) {
+          real g2[3][3];
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) {
+              g2[a][b] = 0;
+              for (int c = 0; c < 3; ++c) g2[a][b] += grad[a][c] * grad[c][b];
+            }
+          const real trace = (g2[0][0] + g2[1][1] + g2[2][2]) / 3;
+          real sdsd = 0;
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) {
+              const real sd = real(0.5) * (g2[a][b] + g2[b][a]) - (a == b ? trace : real(0));
+              sdsd += sd * sd;
+            }
+          const real denominator = compat::math::pow(ss, real(2.5)) + compat::math::pow(sdsd, real(1.25));
+          const real cd = p.wale_constant * delta;
+          result = denominator > 0 ? cd * cd * compat::math::pow(sdsd, real(1.5)) / denominator : real(0);
+        } else if (p.model == SubgridModel::smagorinsky) {
+          real wall_distance = ly;  // no wall at all: no damping
+          if (bottom_wall) wall_distance = y_centre(j);
+          if (top_wall) wall_distance = compat::math::fmin(wall_distance, ly - y_centre(j));
+          const real y_plus = wall_distance * p.u_tau / p.nu;
+          const real damping = (bottom_wall || top_wall) ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus) : real(1);
+          const real length = p.smagorinsky_constant * delta * damping;
+          result = length * length * compat::math::sqrt(2 * ss);
+        }
+        nu_sgs(i, j, k) = result;
+      });
+}
+
+}  // namespace barchan::kernels::fluid

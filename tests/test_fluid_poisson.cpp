@@ -1,0 +1,175 @@
+// The pressure Poisson solver (core/poisson_solver.hpp): against a direct sparse LU solve (Eigen) of
+// the same discrete system on stretched grids, and second-order convergence to a manufactured
+// solution.
+#include <catch2/catch.hpp>
+
+#include "core/poisson_solver.hpp"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseLU>
+
+#include <cmath>
+#include <random>
+
+using namespace barchan;
+using kernels::fluid::WallType;
+
+namespace {
+
+FluidGridSpec grid_spec(int nx, int ny, int nz, double stretching, WallType top) {
+  FluidGridSpec s;
+  s.nx = nx;
+  s.ny = ny;
+  s.nz = nz;
+  s.lx = 0.4;
+  s.ly = 0.025;
+  s.lz = 0.1;
+  s.stretching = stretching;
+  s.top = top;
+  return s;
+}
+
+int cell_index(const FluidGridSpec& s, int i, int j, int k) {  // 0-based interior indices
+  return (i * s.ny + j) * s.nz + k;
+}
+
+// The staggered Laplacian div(grad) of the interior cells as a sparse matrix (periodic x and z,
+// zero flux through the walls), row 0 replaced by phi_0 = 0.
+Eigen::SparseMatrix<double> laplacian_matrix(const FluidGrid& grid) {
+  const auto& s = grid.spec();
+  const auto& dy = grid.dy_cell();
+  const auto& yc = grid.y_centre();
+  const double dx = s.lx / s.nx, dz = s.lz / s.nz;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < s.nx; ++i)
+    for (int j = 0; j < s.ny; ++j)
+      for (int k = 0; k < s.nz; ++k) {
+        const int row = cell_index(s, i, j, k);
+        if (row == 0) {
+          t.emplace_back(0, 0, 1.0);
+          continue;
+        }
+        auto add = [&](int ii, int jj, int kk, double c) {
+          t.emplace_back(row, cell_index(s, (ii + s.nx) % s.nx, jj, (kk + s.nz) % s.nz), c);
+          t.emplace_back(row, row, -c);
+        };
+        add(i + 1, j, k, 1 / (dx * dx));
+        add(i - 1, j, k, 1 / (dx * dx));
+        add(i, j, k + 1, 1 / (dz * dz));
+        add(i, j, k - 1, 1 / (dz * dz));
+        const int jg = j + 1;  // the grid's 1-based row
+        if (j + 1 < s.ny) add(i, j + 1, k, 1 / (dy[jg] * (yc[jg + 1] - yc[jg])));
+        if (j > 0) add(i, j - 1, k, 1 / (dy[jg] * (yc[jg] - yc[jg - 1])));
+      }
+  const int n = s.nx * s.ny * s.nz;
+  Eigen::SparseMatrix<double> a(n, n);
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
+// Solves with the FFT solver: rhs(i, j, k) given on 0-based interior indices.
+std::vector<double> fft_solve(const FluidGrid& grid, const std::vector<double>& rhs) {
+  const auto& s = grid.spec();
+  View3D<real> r("rhs", s.nx + 2, s.ny + 2, s.nz + 2), phi("phi", s.nx + 2, s.ny + 2, s.nz + 2);
+  auto rh = Kokkos::create_mirror_view(r);
+  for (int i = 0; i < s.nx; ++i)
+    for (int j = 0; j < s.ny; ++j)
+      for (int k = 0; k < s.nz; ++k) rh(i + 1, j + 1, k + 1) = rhs[cell_index(s, i, j, k)];
+  Kokkos::deep_copy(r, rh);
+  make_poisson_solver(grid)->solve(r, phi);
+  auto ph = Kokkos::create_mirror_view(phi);
+  Kokkos::deep_copy(ph, phi);
+  std::vector<double> out(rhs.size());
+  for (int i = 0; i < s.nx; ++i)
+    for (int j = 0; j < s.ny; ++j)
+      for (int k = 0; k < s.nz; ++k) out[cell_index(s, i, j, k)] = ph(i + 1, j + 1, k + 1);
+  return out;
+}
+
+void remove_mean(std::vector<double>& f) {
+  double mean = 0;
+  for (double x : f) mean += x;
+  mean /= static_cast<double>(f.size());
+  for (double& x : f) x -= mean;
+}
+
+}  // namespace
+
+TEST_CASE("the FFT Poisson solve equals a direct sparse solve of the same system", "[fluid]") {
+  for (const WallType top : {WallType::free_slip, WallType::no_slip}) {
+    const FluidGrid grid(grid_spec(8, 12, 6, 2.2, top));
+    const auto& s = grid.spec();
+    const auto& dy = grid.dy_cell();
+    // A random right-hand side with zero volume integral (as every divergence has).
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> uniform(-1, 1);
+    std::vector<double> rhs(s.nx * s.ny * s.nz);
+    double integral = 0, volume = 0;
+    for (int i = 0; i < s.nx; ++i)
+      for (int j = 0; j < s.ny; ++j)
+        for (int k = 0; k < s.nz; ++k) {
+          double& r = rhs[cell_index(s, i, j, k)];
+          r = 1e4 * uniform(rng);
+          integral += r * dy[j + 1];
+          volume += dy[j + 1];
+        }
+    for (int i = 0; i < s.nx; ++i)
+      for (int j = 0; j < s.ny; ++j)
+        for (int k = 0; k < s.nz; ++k) rhs[cell_index(s, i, j, k)] -= integral / volume;
+
+    std::vector<double> fft = fft_solve(grid, rhs);
+    Eigen::SparseMatrix<double> a = laplacian_matrix(grid);
+    Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(rhs.data(), rhs.size());
+    b(0) = 0;
+    Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+    lu.compute(a);
+    REQUIRE(lu.info() == Eigen::Success);
+    Eigen::VectorXd x = lu.solve(b);
+    std::vector<double> direct(x.data(), x.data() + x.size());
+    remove_mean(fft);
+    remove_mean(direct);
+    double largest = 0, difference = 0;
+    for (std::size_t n = 0; n < fft.size(); ++n) {
+      largest = std::max(largest, std::abs(direct[n]));
+      difference = std::max(difference, std::abs(fft[n] - direct[n]));
+    }
+    CAPTURE(static_cast<int>(top), largest, difference);
+    CHECK(largest > 0);
+    CHECK(difference < 1e-11 * largest);
+  }
+}
+
+TEST_CASE("the Poisson solve converges at second order to a manufactured solution on a stretched grid",
+          "[fluid]") {
+  // phi = cos(2 pi x / lx) cos(2 pi z / lz) cos(pi y / ly): periodic, zero normal gradient at both walls.
+  double previous_error = 0;
+  for (const int n : {16, 32, 64}) {
+    const FluidGrid grid(grid_spec(n, n, n / 2, 2.0, WallType::no_slip));
+    const auto& s = grid.spec();
+    const auto& yc = grid.y_centre();
+    const double pi = std::acos(-1.0), ax = 2 * pi / s.lx, az = 2 * pi / s.lz, ay = pi / s.ly;
+    auto exact = [&](int i, int j, int k) {
+      return std::cos(ax * (i + 0.5) * s.lx / s.nx) * std::cos(az * (k + 0.5) * s.lz / s.nz) *
+             std::cos(ay * yc[j + 1]);
+    };
+    std::vector<double> rhs(s.nx * s.ny * s.nz);
+    for (int i = 0; i < s.nx; ++i)
+      for (int j = 0; j < s.ny; ++j)
+        for (int k = 0; k < s.nz; ++k)
+          rhs[cell_index(s, i, j, k)] = -(ax * ax + ay * ay + az * az) * exact(i, j, k);
+    const std::vector<double> phi = fft_solve(grid, rhs);
+    double error = 0;
+    for (int i = 0; i < s.nx; ++i)
+      for (int j = 0; j < s.ny; ++j)
+        for (int k = 0; k < s.nz; ++k)
+          error = std::max(error, std::abs(phi[cell_index(s, i, j, k)] - exact(i, j, k)));
+    CAPTURE(n, error);
+    CHECK(error < 0.05);
+    if (previous_error > 0) {
+      const double order = std::log2(previous_error / error);
+      CAPTURE(order);
+      CHECK(order > 1.8);
+    }
+    previous_error = error;
+  }
+}

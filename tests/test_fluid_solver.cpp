@@ -1,0 +1,282 @@
+// The fluid solver (core/fluid_solver.hpp) against exact solutions: Taylor-Green decay (second order
+// in space), laminar Couette (exact) and Poiseuille (second order) on stretched grids, a flow driven
+// by a prescribed momentum source, kinetic-energy conservation of the inviscid scheme, divergence at
+// round-off after every projection, the wall conditions, and the subgrid models in pure shear.
+#include <catch2/catch.hpp>
+
+#include "core/errors.hpp"
+#include "core/fluid_solver.hpp"
+
+#include <cmath>
+
+using namespace barchan;
+using namespace barchan::kernels::fluid;
+
+namespace {
+
+const double pi = std::acos(-1.0);
+
+FluidSettings laminar_settings(int ny, double stretching, WallType top) {
+  FluidSettings s;
+  s.grid.nx = 2;
+  s.grid.ny = ny;
+  s.grid.nz = 2;
+  s.grid.lx = 4;
+  s.grid.ly = 1;
+  s.grid.lz = 4;
+  s.grid.stretching = stretching;
+  s.grid.top = top;
+  s.viscosity = 1;
+  s.density = 1;
+  s.subgrid.model = SubgridModel::none;
+  s.forcing = FluidForcing::none;
+  s.divergence_every = 1;
+  s.divergence_limit = 1e-10;
+  return s;
+}
+
+struct HostVelocity {
+  Velocity h;
+  explicit HostVelocity(const FluidSolver& f)
+      : h{Kokkos::create_mirror_view(f.velocity().u), Kokkos::create_mirror_view(f.velocity().v),
+          Kokkos::create_mirror_view(f.velocity().w)} {
+    Kokkos::deep_copy(h.u, f.velocity().u);
+    Kokkos::deep_copy(h.v, f.velocity().v);
+    Kokkos::deep_copy(h.w, f.velocity().w);
+  }
+};
+
+void run_until(FluidSolver& f, double end_time, double dt) {
+  while (f.time() < end_time * (1 - 1e-12)) f.step(std::min(dt, end_time - f.time()));
+}
+
+// Largest |u(y_centre) - exact(y)| / max|exact| over the cells of column (1, ., 1).
+template <class Exact>
+double profile_error(const FluidSolver& f, Exact exact) {
+  const HostVelocity v(f);
+  const auto& yc = f.grid().y_centre();
+  double error = 0, scale = 0;
+  for (int j = 1; j <= f.grid().spec().ny; ++j) {
+    error = std::max(error, std::abs(v.h.u(1, j, 1) - exact(yc[j])));
+    scale = std::max(scale, std::abs(exact(yc[j])));
+  }
+  return error / scale;
+}
+
+}  // namespace
+
+TEST_CASE("a Taylor-Green vortex decays as the exact solution, second order in space", "[fluid]") {
+  // u = U sin(x) cos(z), w = -U cos(x) sin(z) in the periodic x-z plane, free-slip walls in y:
+  // exact decay exp(-2 nu t).
+  double previous = 0;
+  for (const int n : {16, 32, 64}) {
+    FluidSettings s = laminar_settings(2, 0, WallType::free_slip);
+    s.grid.bottom = WallType::free_slip;
+    s.grid.nx = s.grid.nz = n;
+    s.grid.lx = s.grid.lz = 2 * pi;
+    s.viscosity = 0.05;
+    FluidSolver f(s);
+    HostVelocity init(f);
+    const double dx = 2 * pi / n;
+    for (int i = 0; i <= n + 1; ++i)
+      for (int j = 0; j <= 3; ++j)
+        for (int k = 0; k <= n + 1; ++k) {
+          init.h.u(i, j, k) = std::sin(i * dx) * std::cos((k - 0.5) * dx);
+          init.h.w(i, j, k) = -std::cos((i - 0.5) * dx) * std::sin(k * dx);
+          init.h.v(i, j, k) = 0;
+        }
+    f.set_velocity(init.h);
+    const double end = 2.0;
+    run_until(f, end, 0.2 * dx);
+    const HostVelocity v(f);
+    const double decay = std::exp(-2 * s.viscosity * end);
+    double error = 0;
+    for (int i = 1; i <= n; ++i)
+      for (int k = 1; k <= n; ++k)
+        error = std::max({error, std::abs(v.h.u(i, 1, k) - decay * std::sin(i * dx) * std::cos((k - 0.5) * dx)),
+                          std::abs(v.h.w(i, 2, k) + decay * std::cos((i - 0.5) * dx) * std::sin(k * dx))});
+    error /= decay;
+    CAPTURE(n, error);
+    CHECK(error < 0.02);
+    if (previous > 0) {
+      CAPTURE(std::log2(previous / error));
+      CHECK(std::log2(previous / error) > 1.8);
+    }
+    previous = error;
+  }
+}
+
+TEST_CASE("laminar Couette flow is exact on a stretched grid", "[fluid]") {
+  // Closed channel, top wall moving at U: u = U y / ly, the linear profile every second-order
+  // scheme holds exactly. From rest the explicit scheme must converge there (the slowest mode
+  // decays as exp(-pi^2 nu t / ly^2)); the implicit one must keep it as its steady state (from rest
+  // it converges too, but Crank-Nicolson damps the stiffest near-wall modes slowly at large
+  // nu dt / dy^2, so "from rest" would test the time step, not the profile).
+  const auto exact = [](double y) { return 0.5 * y; };
+  for (const bool implicit : {false, true}) {
+    FluidSettings s = laminar_settings(24, 2.0, WallType::no_slip);
+    s.grid.top_velocity = 0.5;
+    s.implicit_diffusion = implicit;
+    FluidSolver f(s);
+    if (implicit) {
+      HostVelocity init(f);
+      const auto& yc = f.grid().y_centre();
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j <= 25; ++j)
+          for (int k = 0; k < 4; ++k) init.h.u(i, j, k) = exact(yc[j]);
+      f.set_velocity(init.h);
+    }
+    run_until(f, implicit ? 1.0 : 4.0, f.stable_dt(0.02));
+    const double error = profile_error(f, exact);
+    CAPTURE(implicit, error);
+    CHECK(error < 1e-12);
+  }
+}
+
+TEST_CASE("laminar Poiseuille flow in the half and closed channels converges at second order",
+          "[fluid]") {
+  for (const WallType top : {WallType::free_slip, WallType::no_slip}) {
+    double previous = 0;
+    for (const int ny : {16, 32, 64}) {
+      FluidSettings s = laminar_settings(ny, 2.0, top);
+      s.forcing = FluidForcing::pressure_gradient;
+      s.pressure_gradient = 2.0;  // G = -dP/dx / rho
+      FluidSolver f(s);
+      run_until(f, 12.0, 0.05);
+      const double G = 2.0, ly = 1.0;
+      const double error = profile_error(f, [&](double y) {
+        // Half channel: u = G/nu (ly y - y^2/2); closed: u = G/(2 nu) y (ly - y).
+        return top == WallType::free_slip ? G * (ly * y - 0.5 * y * y) : 0.5 * G * y * (ly - y);
+      });
+      CAPTURE(static_cast<int>(top), ny, error);
+      // The claim is the order; the bound only catches a gross error (measured at 64 cells with
+      // gamma = 2: 1.05e-3 half channel, whose top cells are 14x the wall cell, less when closed).
+      if (ny == 64) CHECK(error < 2e-3);
+      if (previous > 0) {
+        CAPTURE(std::log2(previous / error));
+        CHECK(std::log2(previous / error) > 1.8);
+      }
+      previous = error;
+    }
+  }
+}
+
+TEST_CASE("a prescribed momentum source drives the flow it should", "[fluid]") {
+  // f_x = G cos(a y), a = pi / (2 ly), in the half channel: nu u'' = -f with u(0) = 0, u'(ly) = 0
+  // gives u = G / (nu a^2) (cos(a y) - 1) + G / (nu a) y.
+  FluidSettings s = laminar_settings(48, 2.0, WallType::free_slip);
+  s.momentum_source = true;
+  FluidSolver f(s);
+  const double G = 3.0, a = pi / 2;
+  auto src = Kokkos::create_mirror_view(f.source().u);
+  const auto& yc = f.grid().y_centre();
+  for (int i = 0; i < 4; ++i)
+    for (int j = 1; j <= 48; ++j)
+      for (int k = 0; k < 4; ++k) src(i, j, k) = G * std::cos(a * yc[j]);
+  Kokkos::deep_copy(f.source().u, src);
+  run_until(f, 12.0, 0.05);
+  const double error =
+      profile_error(f, [&](double y) { return G / a / a * (std::cos(a * y) - 1) + G / a * y; });
+  CAPTURE(error);
+  CHECK(error < 1e-3);
+}
+
+TEST_CASE("the inviscid scheme conserves kinetic energy up to the time-stepping error", "[fluid]") {
+  // A perturbed closed-channel flow with nu = 0: advection is skew-symmetric and the projection
+  // orthogonal, so only RK3's own damping changes the energy: |R(i w dt)|^2 = 1 - (w dt)^4 / 12 per
+  // step, O(dt^3) per unit time, so halving dt must divide the change by about 8.
+  double previous = 0;
+  for (const double cfl : {0.4, 0.2}) {
+    FluidSettings s;
+    s.grid = FluidGridSpec{16, 16, 16, 1.0, 1.0, 1.0, 1.5, WallType::no_slip, WallType::no_slip, 0};
+    s.viscosity = 0;
+    s.subgrid.model = SubgridModel::none;
+    s.forcing = FluidForcing::none;
+    s.bulk_velocity = 1;
+    s.cfl = cfl;
+    s.implicit_diffusion = false;
+    FluidSolver f(s);
+    f.set_laminar_perturbed(0.5, 11);
+    const double e0 = f.kinetic_energy();
+    const double dt = f.stable_dt(1.0);
+    run_until(f, 0.5, dt);
+    const double change = std::abs(f.kinetic_energy() - e0) / e0;
+    CAPTURE(cfl, dt, change);
+    CHECK(change < 1e-3);
+    if (previous > 0) {
+      CAPTURE(previous / change);
+      CHECK(previous / change > 6.5);  // order > 2.7
+    }
+    previous = change;
+  }
+}
+
+TEST_CASE("every projection leaves the field divergence free and the wall conditions hold", "[fluid]") {
+  for (const WallType top : {WallType::free_slip, WallType::no_slip}) {
+    for (const SubgridModel model : {SubgridModel::wale, SubgridModel::smagorinsky}) {
+      FluidSettings s;
+      s.grid = FluidGridSpec{16, 12, 8, 0.4, 0.025, 0.1, 2.0, WallType::no_slip, top, 0};
+      s.subgrid.model = model;
+      s.divergence_every = 1;
+      s.divergence_limit = 1e-12;
+      FluidSolver f(s);
+      f.set_laminar_perturbed(0.3, 3);
+      for (int n = 0; n < 10; ++n) REQUIRE_NOTHROW(f.step(f.stable_dt(1.0)));
+      CHECK(f.last_divergence() >= 0);
+      CHECK(f.last_divergence() < 1e-12);
+      CHECK(std::abs(f.bulk_velocity() - s.bulk_velocity) < 1e-12);
+      const HostVelocity v(f);
+      const int ny = s.grid.ny;
+      double worst = 0;
+      for (int i = 0; i <= s.grid.nx + 1; ++i)
+        for (int k = 0; k <= s.grid.nz + 1; ++k) {
+          worst = std::max({worst, std::abs(v.h.v(i, 0, k)), std::abs(v.h.v(i, ny, k)),
+                            std::abs(v.h.u(i, 0, k) + v.h.u(i, 1, k)),
+                            std::abs(v.h.w(i, 0, k) + v.h.w(i, 1, k))});
+          const double top_sign = top == WallType::no_slip ? -1 : 1;
+          worst = std::max({worst, std::abs(v.h.u(i, ny + 1, k) - top_sign * v.h.u(i, ny, k)),
+                            std::abs(v.h.w(i, ny + 1, k) - top_sign * v.h.w(i, ny, k))});
+        }
+      CHECK(worst == 0);
+    }
+  }
+}
+
+TEST_CASE("a divergence past the limit stops the run with a clear error", "[fluid]") {
+  FluidSettings s;
+  s.grid = FluidGridSpec{8, 8, 8, 0.4, 0.025, 0.1, 2.0, WallType::no_slip, WallType::free_slip, 0};
+  s.divergence_every = 1;
+  s.divergence_limit = 0;  // nothing passes a zero limit: round-off is never exactly zero
+  FluidSolver f(s);
+  f.set_laminar_perturbed(0.3, 3);
+  CHECK_THROWS_WITH(f.step(1e-3), Catch::Contains("fluid.divergence_limit"));
+}
+
+TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D f)^2 |S|", "[fluid]") {
+  for (const SubgridModel model : {SubgridModel::wale, SubgridModel::smagorinsky}) {
+    FluidSettings s;
+    s.grid = FluidGridSpec{4, 16, 4, 1.0, 1.0, 1.0, 0, WallType::no_slip, WallType::free_slip, 0};
+    s.viscosity = 1e-3;
+    s.subgrid.model = model;
+    FluidSolver f(s);
+    HostVelocity init(f);
+    const auto& yc = f.grid().y_centre();
+    const double shear = 2.0;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 18; ++j)
+        for (int k = 0; k < 6; ++k) init.h.u(i, j, k) = shear * yc[j];
+    f.set_velocity(init.h);
+    auto nu = Kokkos::create_mirror_view(f.subgrid_viscosity());
+    Kokkos::deep_copy(nu, f.subgrid_viscosity());
+    const double delta = std::cbrt(0.25 * (1.0 / 16) * 0.25), u_tau = std::sqrt(1e-3 * shear);
+    for (int j = 2; j <= 15; ++j) {
+      CAPTURE(j, nu(2, j, 2));
+      if (model == SubgridModel::wale) {
+        CHECK(std::abs(nu(2, j, 2)) < 1e-15);
+      } else {
+        const double damping = 1 - std::exp(-yc[j] * u_tau / 1e-3 / 26);
+        CHECK(nu(2, j, 2) == Approx(std::pow(0.1 * delta * damping, 2) * shear).epsilon(1e-10));
+      }
+    }
+  }
+}
