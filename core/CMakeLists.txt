@@ -25,9 +25,12 @@ target_link_libraries(barchan_core_host
 
 add_library(barchan_core
   build_info.cpp
+  channel_statistics.cpp
   contact_model.cpp
   dem_engine.cpp
+  fluid_field.cpp
   fluid_grid.cpp
+  fluid_scene.cpp
   fluid_solver.cpp
   grain_insertion.cpp
   grain_scene.cpp

@@ -44,7 +44,7 @@ class FftwPoissonSolver final : public PoissonSolver {
   FftwPoissonSolver(const FftwPoissonSolver&) = delete;
   FftwPoissonSolver& operator=(const FftwPoissonSolver&) = delete;
 
-  std::string name() const override { return std::string("fftw ") + fftw_version + " + thomas"; }
+  std::string name() const override { return std::string(fftw_version) + " + thomas"; }
 
   void solve(const View3D<real>& rhs, const View3D<real>& phi) override {
     const HostReal3D host(real_, ny_, nx_, nz_);

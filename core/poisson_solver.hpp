@@ -24,7 +24,7 @@ class PoissonSolver {
   virtual ~PoissonSolver() = default;
   // phi = lap_h^-1 rhs on the interior cells (ghosts of phi untouched; rhs is left unchanged).
   virtual void solve(const View3D<real>& rhs, const View3D<real>& phi) = 0;
-  virtual std::string name() const = 0;  // e.g. "fftw 3.3.10 + thomas"
+  virtual std::string name() const = 0;  // e.g. "fftw-3.3.10-sse2-avx + thomas"
 };
 
 // The solver this build provides for `grid` (throws std::runtime_error when it has no FFT library).

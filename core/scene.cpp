@@ -378,12 +378,27 @@ class SceneBuilder {
     }
   }
 
+  void check_fluid_relations() const {
+    const auto text_of = [&](const char* k) { return std::get<std::string>(scene_.values_.at(k).value); };
+    const auto real_of = [&](const char* k) { return std::get<double>(scene_.values_.at(k).value); };
+    if (real_of("fluid.top_velocity") != 0 && text_of("fluid.top") != "no_slip")
+      throw InputError(fmt::format("{}: fluid.top_velocity moves the top wall, which needs fluid.top = "
+                                   "\"no_slip\" (it is \"{}\")",
+                                   scene_.values_.at("fluid.top_velocity").origin, text_of("fluid.top")));
+    if (real_of("fluid.stretching") > 0 && text_of("fluid.top") != "no_slip" &&
+        text_of("fluid.bottom") != "no_slip")
+      throw InputError(fmt::format("{}: fluid.stretching clusters cells at the no-slip walls, but both "
+                                   "fluid.bottom and fluid.top are free_slip (set stretching = 0)",
+                                   scene_.values_.at("fluid.stretching").origin));
+  }
+
   void check_relations() const {
     if (scene_.instances("insert") > 0 && !scene_.enabled("grains"))
       throw InputError(
           fmt::format("{}: [[insert]] places grains but [grains] is {}",
                       scene_.section_origins_.at(Scene::instance("insert", 1)),
                       scene_.present_sections_.count("grains") ? "disabled" : "absent"));
+    if (scene_.enabled("fluid")) check_fluid_relations();
     if (!scene_.enabled("grains")) return;
     if (scene_.enabled("fluid") &&
         std::get<std::string>(scene_.values_.at("grains.still_water").value) != "none")

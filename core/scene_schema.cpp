@@ -48,6 +48,12 @@ KeySpec enabled_key(const std::string& section) {
                  "construct this module (a section that is absent counts as enabled = false)"};
 }
 
+KeySpec boolean_key(std::string section, std::string name, bool def, std::string doc) {
+  return KeySpec{
+      std::move(section), std::move(name), ValueType::boolean, SceneValue{def}, false, {}, {}, "",
+      std::move(doc)};
+}
+
 KeySpec path_key(std::string section, std::string name, std::string doc) {
   return KeySpec{
       std::move(section), std::move(name), ValueType::path, std::nullopt, true, {}, {}, "",
@@ -113,8 +119,56 @@ SceneSchema build_schema() {
   k.push_back(
       real_key("fluid", "viscosity", 1.0e-6, positive(), "m^2/s", "kinematic viscosity nu"));
   k.push_back(path_key("fluid", "initial_field",
-                       "stored field to start from (relative to the scene file); "
-                       "absent: laminar profile plus perturbations"));
+                       "stored field (fluid_final.field of an earlier run, relative to the scene "
+                       "file) to start from, interpolated when the grid differs; absent: laminar "
+                       "profile plus perturbations"));
+  // The paper-size wall-resolved grid (PHYSICS.md section 3): dx+ 31, dz+ 14, first cell y+ 0.6.
+  k.push_back(integer_key("fluid", "nx", 208, at_least(1), "cells", "cells along x (uniform)"));
+  k.push_back(integer_key("fluid", "ny", 48, at_least(2), "cells",
+                          "cells along y (stretched towards the no-slip walls)"));
+  k.push_back(integer_key("fluid", "nz", 112, at_least(1), "cells", "cells along z (uniform)"));
+  k.push_back(real_key("fluid", "stretching", 2.5, at_least(0.0), "",
+                       "tanh stretching gamma of the y grid towards the no-slip walls (0: uniform)"));
+  k.push_back(choice_key("fluid", "bottom", "no_slip", {"no_slip", "free_slip"},
+                         "bottom boundary (y = 0)"));
+  k.push_back(choice_key("fluid", "top", "free_slip", {"free_slip", "no_slip"},
+                         "top boundary (y = ly): free_slip for the paper's half channel, no_slip "
+                         "for a closed channel"));
+  k.push_back(real_key("fluid", "top_velocity", 0.0, Range{-inf, inf, false, false}, "m/s",
+                       "streamwise velocity of a no-slip top wall (Couette flow)"));
+  k.push_back(choice_key("fluid", "subgrid_model", "wale", {"wale", "smagorinsky", "none"},
+                         "subgrid viscosity: WALE, Smagorinsky with van Driest damping, or none (DNS)"));
+  k.push_back(real_key("fluid", "wale_constant", 0.325, positive(), "", "WALE constant C_w"));
+  k.push_back(real_key("fluid", "smagorinsky_constant", 0.1, positive(), "",
+                       "Smagorinsky constant C_s"));
+  k.push_back(real_key("fluid", "van_driest_a_plus", 26.0, positive(), "",
+                       "van Driest damping length A+ of the Smagorinsky model"));
+  k.push_back(choice_key("fluid", "forcing", "flow_rate", {"flow_rate", "pressure_gradient", "none"},
+                         "what drives the mean flow: a fixed bulk velocity, a fixed mean pressure "
+                         "gradient, or nothing"));
+  k.push_back(real_key("fluid", "bulk_velocity", 0.28, positive(), "m/s",
+                       "bulk velocity U_b held by flow_rate forcing (Re_b = 14000 in the paper); "
+                       "also the laminar start's bulk velocity"));
+  k.push_back(real_key("fluid", "pressure_gradient", 10.24, positive(), "Pa/m",
+                       "-dP/dx of pressure_gradient forcing (rho u*^2 / delta for Re_tau = 400)"));
+  k.push_back(real_key("fluid", "cfl", 0.5, Range{0.0, 1.5, false, true}, "",
+                       "CFL number of the adaptive step, dt max(|u|/dx + |v|/dy + |w|/dz)"));
+  k.push_back(real_key("fluid", "diffusion_number", 0.5, Range{0.0, 0.6, false, true}, "",
+                       "viscous limit of the step, dt nu_eff sum(1/dx^2) over the explicit axes"));
+  k.push_back(boolean_key("fluid", "implicit_diffusion", true,
+                          "wall-normal diffusion implicit (Crank-Nicolson), so the near-wall cells "
+                          "do not limit dt"));
+  k.push_back(integer_key("fluid", "divergence_every", 10, at_least(0), "steps",
+                          "steps between divergence checks (0: never)"));
+  k.push_back(real_key("fluid", "divergence_limit", 1e-8, positive(), "",
+                       "the run stops when dt max|div u| exceeds this after a projection"));
+  k.push_back(real_key("fluid", "perturbation", 0.2, at_least(0.0), "",
+                       "amplitude of the laminar start's perturbations relative to bulk_velocity"));
+  k.push_back(integer_key("fluid", "seed", 1, at_least(0), "", "seed of the laminar start's noise"));
+  k.push_back(real_key("fluid", "statistics_from", 0.0, at_least(0.0), "s",
+                       "simulated time from which plane-and-time averages accumulate"));
+  k.push_back(integer_key("fluid", "statistics_every", 10, at_least(1), "steps",
+                          "steps between statistics samples"));
 
   // [grains]
   k.push_back(enabled_key("grains"));

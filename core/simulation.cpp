@@ -2,6 +2,8 @@
 #include "core/simulation.hpp"
 
 #include "core/errors.hpp"
+#include "core/fluid_field.hpp"
+#include "core/fluid_scene.hpp"
 #include "core/grain_scene.hpp"
 #include "core/pile_shape.hpp"
 #include "kernels/dem/integrate.hpp"
@@ -15,7 +17,7 @@ namespace barchan {
 
 namespace {
 // Modules whose physics later issues add; enabling one in this build is an input error.
-constexpr const char* modules_not_yet_built[] = {"fluid", "coupling"};
+constexpr const char* modules_not_yet_built[] = {"coupling"};
 }  // namespace
 
 Simulation::Simulation(const Scene& scene)
@@ -38,6 +40,24 @@ Simulation::Simulation(const Scene& scene)
     settled_speed_ = scene.real("grains.settled_speed");
     settled_window_ = scene.real("grains.settled_window");
   }
+  if (scene.enabled("fluid")) {
+    fluid_ = fluid_solver_from_scene(scene);
+    statistics_ = std::make_unique<ChannelStatistics>(fluid_->grid());
+    statistics_from_ = scene.real("fluid.statistics_from");
+    statistics_every_ = scene.integer("fluid.statistics_every");
+  }
+}
+
+double Simulation::next_dt() const {
+  const double remaining = end_time_ - time_;
+  if (!fluid_) return std::min(dt_, remaining);
+  // The fluid's adaptive step, capped by run.dt; with grains, a whole number of DEM steps.
+  double dt = fluid_->stable_dt(std::min(dt_, remaining));
+  if (dem_) {
+    const double dem_dt = dem_->settings().dt;
+    dt = dt >= remaining ? remaining : std::max(1.0, std::floor(dt / dem_dt)) * dem_dt;
+  }
+  return dt;
 }
 
 bool Simulation::finished() const {
@@ -46,10 +66,21 @@ bool Simulation::finished() const {
 }
 
 void Simulation::step(PhaseTimer& timer) {
-  last_dt_ = std::min(dt_, end_time_ - time_);
+  last_dt_ = next_dt();
+  if (fluid_) {
+    {
+      auto phase = timer.scope("fluid");
+      fluid_->step(last_dt_);
+    }
+    cell_steps_ += fluid_->grid().cells();
+    if (time_ + last_dt_ >= statistics_from_ && (steps_ + 1) % statistics_every_ == 0) {
+      auto phase = timer.scope("statistics");
+      statistics_->sample(*fluid_);
+    }
+  }
   if (dem_) {
     auto phase = timer.scope("grains");
-    // A shortened last step takes proportionally fewer DEM steps (at least one).
+    // A step shorter than run.dt takes proportionally fewer DEM steps (at least one).
     const int substeps =
         last_dt_ == dt_
             ? dem_substeps_
@@ -60,8 +91,12 @@ void Simulation::step(PhaseTimer& timer) {
     }
   }
   ++steps_;
-  // Exact time from the step count while the step is uniform, so no error accumulates.
-  time_ = last_dt_ == dt_ ? static_cast<double>(steps_) * dt_ : end_time_;
+  // Exact time from the step count while the step is run.dt, so no error accumulates; the sum of
+  // the steps with the fluid's adaptive step.
+  if (fluid_)
+    time_ = last_dt_ >= end_time_ - time_ ? end_time_ : time_ + last_dt_;
+  else
+    time_ = last_dt_ == dt_ ? static_cast<double>(steps_) * dt_ : end_time_;
   if (dem_ && settled_speed_ > 0) {
     if (kernels::dem::max_speed(dem_->grains()) >= settled_speed_)
       slow_since_ = -1;
@@ -77,6 +112,10 @@ std::vector<std::string> Simulation::timeseries_columns() const {
     for (const char* c : {"grains", "grains_removed", "grain_kinetic_energy", "max_grain_speed",
                           "max_overlap_ratio", "neighbour_rebuilds"})
       columns.emplace_back(c);
+  if (fluid_)
+    for (const char* c : {"fluid_cfl", "bulk_velocity", "mean_pressure_gradient", "friction_velocity",
+                          "fluid_kinetic_energy", "divergence"})
+      columns.emplace_back(c);
   return columns;
 }
 
@@ -89,6 +128,14 @@ std::vector<double> Simulation::timeseries_row() const {
     row.push_back(kernels::dem::max_speed(dem_->grains()));
     row.push_back(dem_->max_overlap_ratio());
     row.push_back(static_cast<double>(dem_->rebuilds()));
+  }
+  if (fluid_) {
+    row.push_back(fluid_->cfl(last_dt_));
+    row.push_back(fluid_->bulk_velocity());
+    row.push_back(fluid_->mean_pressure_gradient());
+    row.push_back(fluid_->friction_velocity());
+    row.push_back(fluid_->kinetic_energy());
+    row.push_back(fluid_->last_divergence());
   }
   return row;
 }
@@ -118,12 +165,38 @@ nlohmann::ordered_json Simulation::results() const {
                                       {"radius_m", p.radius},
                                       {"height_m", p.height}});
   }
+  if (fluid_) {
+    modules.push_back("fluid");
+    const FluidSettings& fs = fluid_->settings();
+    const double nu = fs.viscosity, ut = statistics_->friction_velocity(nu);
+    // The channel half height delta: the whole height under a free surface, half of it when closed.
+    const double delta = fs.grid.top == kernels::fluid::WallType::no_slip ? 0.5 * fs.grid.ly : fs.grid.ly;
+    r["fluid"] = {{"grid", {fs.grid.nx, fs.grid.ny, fs.grid.nz}},
+                  {"cells", fluid_->grid().cells()},
+                  {"steps", fluid_->steps()},
+                  {"last_dt_s", last_dt_},
+                  {"first_cell_y_plus", fluid_->grid().y_face()[1] * ut / nu},
+                  {"bulk_velocity_m_s", fluid_->bulk_velocity()},
+                  {"mean_pressure_gradient_pa_m", fluid_->mean_pressure_gradient()},
+                  {"friction_velocity_now_m_s", fluid_->friction_velocity()},
+                  {"statistics_samples", statistics_->samples()},
+                  {"friction_velocity_mean_m_s", ut},
+                  {"re_tau", ut * delta / nu},
+                  {"re_bulk", fluid_->bulk_velocity() * 2 * delta / nu},
+                  {"last_divergence", fluid_->last_divergence()},
+                  {"poisson", fluid_->poisson_name()}};
+  }
   r["modules"] = modules;
   return r;
 }
 
 void Simulation::write_final_state(const std::string& dir) const {
   if (dem_) write_grain_state(dir + "/grains_final.csv", dem_->host_grains());
+  if (fluid_) {
+    write_fluid_field(dir + "/fluid_final.field", *fluid_);
+    if (statistics_->samples() > 0)
+      statistics_->write_csv(dir + "/fluid_statistics.csv", fluid_->settings().viscosity);
+  }
 }
 
 }  // namespace barchan

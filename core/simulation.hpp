@@ -4,7 +4,9 @@
 // never silently skipped.
 #pragma once
 
+#include "core/channel_statistics.hpp"
 #include "core/dem_engine.hpp"
+#include "core/fluid_solver.hpp"
 #include "core/phase_timer.hpp"
 #include "core/scene.hpp"
 
@@ -36,15 +38,23 @@ class Simulation {
   std::vector<double> timeseries_row() const;
 
   long long particle_steps() const { return particle_steps_; }  // grains x DEM steps so far
-  long long cell_steps() const { return 0; }
+  long long cell_steps() const { return cell_steps_; }  // fluid cells x fluid steps so far
   nlohmann::ordered_json results() const;  // the scene's key results for summary.json
 
-  // Files written at the end of a run into `dir` (grains_final.csv with grains).
+  // Files written at the end of a run into `dir`: grains_final.csv with grains; fluid_final.field
+  // and fluid_statistics.csv (when it has samples) with the fluid.
   void write_final_state(const std::string& dir) const;
 
  private:
+  double next_dt() const;  // the step to take now (adaptive with the fluid)
+
   std::unique_ptr<DemEngine> dem_;  // the grains, when [grains] is enabled
   int dem_substeps_ = 0;
+  std::unique_ptr<FluidSolver> fluid_;  // the water, when [fluid] is enabled
+  std::unique_ptr<ChannelStatistics> statistics_;
+  double statistics_from_ = 0;
+  long long statistics_every_ = 1;
+  long long cell_steps_ = 0;
   long long particle_steps_ = 0;
   double end_time_;
   double dt_;

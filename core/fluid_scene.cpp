@@ -1,0 +1,64 @@
+// Scene -> FluidSettings and the initial fluid field (see fluid_scene.hpp).
+#include "core/fluid_scene.hpp"
+
+#include "core/errors.hpp"
+#include "core/fluid_field.hpp"
+
+namespace barchan {
+
+using kernels::fluid::SubgridModel;
+using kernels::fluid::WallType;
+
+namespace {
+WallType wall_type(const std::string& name) {
+  return name == "no_slip" ? WallType::no_slip : WallType::free_slip;
+}
+}  // namespace
+
+FluidSettings fluid_settings_from_scene(const Scene& scene) {
+  FluidSettings s;
+  s.grid.nx = static_cast<int>(scene.integer("fluid.nx"));
+  s.grid.ny = static_cast<int>(scene.integer("fluid.ny"));
+  s.grid.nz = static_cast<int>(scene.integer("fluid.nz"));
+  s.grid.lx = scene.real("domain.lx");
+  s.grid.ly = scene.real("domain.ly");
+  s.grid.lz = scene.real("domain.lz");
+  s.grid.stretching = scene.real("fluid.stretching");
+  s.grid.bottom = wall_type(scene.text("fluid.bottom"));
+  s.grid.top = wall_type(scene.text("fluid.top"));
+  s.grid.top_velocity = scene.real("fluid.top_velocity");
+  s.viscosity = scene.real("fluid.viscosity");
+  s.density = scene.real("fluid.density");
+  const std::string& model = scene.text("fluid.subgrid_model");
+  s.subgrid.model = model == "wale"          ? SubgridModel::wale
+                    : model == "smagorinsky" ? SubgridModel::smagorinsky
+                                             : SubgridModel::none;
+  s.subgrid.wale_constant = scene.real("fluid.wale_constant");
+  s.subgrid.smagorinsky_constant = scene.real("fluid.smagorinsky_constant");
+  s.subgrid.van_driest_a_plus = scene.real("fluid.van_driest_a_plus");
+  s.subgrid.nu = s.viscosity;
+  const std::string& forcing = scene.text("fluid.forcing");
+  s.forcing = forcing == "flow_rate"           ? FluidForcing::flow_rate
+              : forcing == "pressure_gradient" ? FluidForcing::pressure_gradient
+                                               : FluidForcing::none;
+  s.bulk_velocity = scene.real("fluid.bulk_velocity");
+  s.pressure_gradient = scene.real("fluid.pressure_gradient");
+  s.cfl = scene.real("fluid.cfl");
+  s.diffusion_number = scene.real("fluid.diffusion_number");
+  s.implicit_diffusion = scene.boolean("fluid.implicit_diffusion");
+  s.divergence_every = static_cast<int>(scene.integer("fluid.divergence_every"));
+  s.divergence_limit = scene.real("fluid.divergence_limit");
+  return s;
+}
+
+std::unique_ptr<FluidSolver> fluid_solver_from_scene(const Scene& scene) {
+  auto solver = std::make_unique<FluidSolver>(fluid_settings_from_scene(scene));
+  if (const auto file = scene.path("fluid.initial_field"))
+    load_fluid_field(*file, *solver);
+  else
+    solver->set_laminar_perturbed(scene.real("fluid.perturbation"),
+                                  static_cast<unsigned>(scene.integer("fluid.seed")));
+  return solver;
+}
+
+}  // namespace barchan
