@@ -74,6 +74,9 @@ FluidGrid::FluidGrid(const FluidGridSpec& spec) : spec_(spec) {
     dy_face[j] = y_centre_[j + 1] - y_centre_[j];
     inv_dy_face[j] = 1 / dy_face[j];
   }
+  std::vector<double> inv_dy_centres(ny + 2, 0);
+  for (int j = 1; j <= ny; ++j) inv_dy_centres[j] = 1 / (y_centre_[j + 1] - y_centre_[j - 1]);
+  v.inv_dy_centres = to_device("fluid::inv_dy_centres", inv_dy_centres);
   v.y_centre = to_device("fluid::y_centre", y_centre_);
   v.dy_cell = to_device("fluid::dy_cell", dy_cell_);
   v.inv_dy_cell = to_device("fluid::inv_dy_cell", inv_dy);

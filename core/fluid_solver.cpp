@@ -29,6 +29,7 @@ FluidSolver::FluidSolver(const FluidSettings& settings)
   phi_ = make_field("fluid::pressure", g);
   rhs_ = make_field("fluid::poisson_rhs", g);
   nu_sgs_ = make_field("fluid::nu_sgs", g);
+  subgrid_length2_ = View1D<real>("fluid::subgrid_length2", g.ny + 2);
   if (settings.implicit_diffusion) scratch_ = make_field("fluid::thomas_scratch", g);
   if (settings.grid.top_velocity != 0 && settings.grid.top != WallType::no_slip)
     throw std::invalid_argument("a top wall velocity needs a no-slip top");
@@ -36,8 +37,15 @@ FluidSolver::FluidSolver(const FluidSettings& settings)
 
 void FluidSolver::project(double factor, double u_shift) {
   const GridViews& g = grid_.views();
-  divergence(velocity_, g, 1 / factor, rhs_);
-  poisson_->solve(rhs_, phi_);
+  {
+    auto phase = timer_.scope("projection");
+    divergence(velocity_, g, 1 / factor, rhs_);
+  }
+  {
+    auto phase = timer_.scope("poisson");
+    poisson_->solve(rhs_, phi_);
+  }
+  auto phase = timer_.scope("projection");
   fill_scalar_ghosts(phi_, g);
   subtract_gradient(velocity_, phi_, g, factor, u_shift);
   fill_velocity_ghosts(velocity_, g);
@@ -100,11 +108,12 @@ void FluidSolver::set_laminar_perturbed(double amplitude, unsigned seed) {
 
 void FluidSolver::update_subgrid_viscosity() {
   if (settings_.subgrid.model == SubgridModel::none) return;
+  auto phase = timer_.scope("subgrid");
   const GridViews& g = grid_.views();
   SubgridParameters p = settings_.subgrid;
   p.nu = settings_.viscosity;
   if (p.model == SubgridModel::smagorinsky) p.u_tau = friction_velocity();
-  kernels::fluid::subgrid_viscosity(velocity_, g, p, nu_sgs_);
+  kernels::fluid::subgrid_viscosity(velocity_, g, p, subgrid_length2_, nu_sgs_);
   fill_viscosity_ghosts(nu_sgs_, g);
 }
 
@@ -117,18 +126,27 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
   MomentumStage<ImplicitY, Subgrid, Source> stage{g,    velocity_, nu_sgs_, source_,
                                                  previous_, delta_, settings_.viscosity,
                                                  body, rk,       dt};
-  run_momentum_stage(stage);
+  {
+    auto phase = timer_.scope("momentum");
+    run_momentum_stage(stage);
+  }
   if constexpr (ImplicitY) {
+    auto phase = timer_.scope("implicit_diffusion");
     const WallMirror bottom = tangential_mirror(g.bottom, 0), top = tangential_mirror(g.top, 0);
     ImplicitDiffusion<Subgrid> solve{g,  nu_sgs_, delta_, scratch_, settings_.viscosity, rk.beta * dt,
                                      bottom.sign, top.sign};
     run_implicit_diffusion(solve);
   }
-  add_increment(velocity_, delta_, g);
-  fill_velocity_ghosts(velocity_, g);
   double shift = 0;
-  if (settings_.forcing == FluidForcing::flow_rate)
+  {
+    auto phase = timer_.scope("momentum");
+    add_increment(velocity_, delta_, g);
+    fill_velocity_ghosts(velocity_, g);
+  }
+  if (settings_.forcing == FluidForcing::flow_rate) {
+    auto phase = timer_.scope("forcing");
     shift = settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
+  }
   step_shift_ += shift;
   project((rk.alpha + rk.beta) * dt, shift);
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "core/fluid_grid.hpp"
+#include "core/phase_timer.hpp"
 #include "core/poisson_solver.hpp"
 #include "kernels/fluid/momentum.hpp"
 #include "kernels/fluid/subgrid.hpp"
@@ -67,6 +68,8 @@ class FluidSolver {
   double last_divergence() const { return last_divergence_; }  // dt max|div u| at the last check (-1: none yet)
   double max_divergence_now() const;   // max|div u| now, 1/s
   const std::string& poisson_name() const { return poisson_name_; }
+  // Seconds per part of the step: subgrid, momentum, implicit_diffusion, forcing, poisson, projection.
+  const PhaseTimer& timer() const { return timer_; }
 
  private:
   void project(double factor, double u_shift);
@@ -84,11 +87,13 @@ class FluidSolver {
   std::string poisson_name_;
   kernels::fluid::Velocity velocity_, previous_, delta_, source_;
   View3D<real> phi_, rhs_, nu_sgs_, scratch_;
+  View1D<real> subgrid_length2_;
   double time_ = 0;
   long long steps_ = 0;
   double mean_pressure_gradient_ = 0;
   double step_shift_ = 0;  // sum of the flow-rate corrections within the current step, m/s
   double last_divergence_ = -1;
+  PhaseTimer timer_;
 };
 
 }  // namespace barchan

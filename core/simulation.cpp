@@ -184,7 +184,9 @@ nlohmann::ordered_json Simulation::results() const {
                   {"re_tau", ut * delta / nu},
                   {"re_bulk", fluid_->bulk_velocity() * 2 * delta / nu},
                   {"last_divergence", fluid_->last_divergence()},
-                  {"poisson", fluid_->poisson_name()}};
+                  {"poisson", fluid_->poisson_name()},
+                  {"phase_seconds", nlohmann::ordered_json::object()}};
+    for (const auto& [name, t] : fluid_->timer().phases()) r["fluid"]["phase_seconds"][name] = t.seconds;
   }
   r["modules"] = modules;
   return r;

@@ -23,6 +23,7 @@ struct GridViews {
   real lx = 0, ly = 0, lz = 0;
   // Indexed 0..ny+1 (ghost cells mirror the first and last cell about the wall):
   View1D<real> y_centre, dy_cell, inv_dy_cell;
+  View1D<real> inv_dy_centres;  // 1 / (y_centre(j+1) - y_centre(j-1)) for j = 1..ny (0 at the ghosts)
   // Indexed 0..ny: y_face(j) is the upper face of cell j; dy_face(j) = y_centre(j+1) - y_centre(j)
   // is the distance between the centres either side of that face (the v control volume's height).
   View1D<real> y_face, dy_face, inv_dy_face;
@@ -54,6 +55,23 @@ inline Policy3D interior_cells(const GridViews& g) {
 }
 inline Policy3D interior_v_faces(const GridViews& g) {
   return Policy3D({1, 1, 1}, {g.nx + 1, g.ny, g.nz + 1});
+}
+
+// Runs f(i, j, k) over the interior cells. On host backends one work item is an (i, j) row with
+// the contiguous k loop inside, which the compiler can vectorise and which avoids the tile
+// bookkeeping of a 3D MDRange; on devices a 3D MDRange gives every cell its own thread.
+template <class Functor>
+void for_each_cell(const char* label, const GridViews& g, const Functor& f) {
+  if constexpr (Kokkos::SpaceAccessibility<HostSpace, MemSpace>::accessible) {
+    const int ny = g.ny, nz = g.nz;
+    Kokkos::parallel_for(
+        label, RangePolicy(0, g.nx * ny), KOKKOS_LAMBDA(const int row) {
+          const int i = row / ny + 1, j = row % ny + 1;
+          for (int k = 1; k <= nz; ++k) f(i, j, k);
+        });
+  } else {
+    Kokkos::parallel_for(label, interior_cells(g), f);
+  }
 }
 
 }  // namespace barchan::kernels::fluid

@@ -23,66 +23,86 @@ struct ImplicitDiffusion {
     else return 0;
   }
 
-  // Solves one column of a tridiagonal system a x(j-1) + b x(j) + c x(j+1) = r(j), j = first..last,
-  // in place in `x`, given the coefficient functor coef(j, a, b, c).
-  template <class Coefficients>
-  KOKKOS_INLINE_FUNCTION void thomas(const View3D<real>& x, int i, int k, int first, int last,
-                                     const Coefficients& coef) const {
-    real a, b, c;
-    coef(first, a, b, c);
-    real inv = 1 / b;
-    scratch(i, first, k) = c * inv;
-    x(i, first, k) *= inv;
-    for (int j = first + 1; j <= last; ++j) {
-      coef(j, a, b, c);
-      inv = 1 / (b - a * scratch(i, j - 1, k));
-      scratch(i, j, k) = c * inv;
-      x(i, j, k) = (x(i, j, k) - a * x(i, j - 1, k)) * inv;
-    }
-    for (int j = last - 1; j >= first; --j) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
+  // Coefficients of row j of (I - beta dt L): a x(j-1) + b x(j) + c x(j+1) for each component at
+  // (i, k), the wall conditions folded into the first and last rows.
+  struct UCoefficients {};
+  struct VCoefficients {};
+  struct WCoefficients {};
+  KOKKOS_INLINE_FUNCTION void coefficients(UCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
+    const real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) + nus(i + 1, j, k));
+    const real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) + nus(i + 1, j + 1, k));
+    tangential(j, nu_s, nu_n, a, b, c);
+  }
+  KOKKOS_INLINE_FUNCTION void coefficients(WCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
+    const real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) + nus(i, j, k + 1));
+    const real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) + nus(i, j + 1, k + 1));
+    tangential(j, nu_s, nu_n, a, b, c);
+  }
+  // v: faces 1..ny-1, v = 0 on the walls (faces 0 and ny).
+  KOKKOS_INLINE_FUNCTION void coefficients(VCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
+    const real lower = -beta_dt * (nu + nus(i, j, k)) * g.inv_dy_cell(j) * g.inv_dy_face(j);
+    const real upper = -beta_dt * (nu + nus(i, j + 1, k)) * g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
+    b = 1 - lower - upper;
+    a = j == 1 ? real(0) : lower;
+    c = j == g.ny - 1 ? real(0) : upper;
+  }
+  KOKKOS_INLINE_FUNCTION void tangential(int j, real nu_s, real nu_n, real& a, real& b, real& c) const {
+    a = -beta_dt * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
+    c = -beta_dt * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
+    b = 1 - a - c;
+    if (j == 1) { b += a * bottom_sign; a = 0; }
+    if (j == g.ny) { b += c * top_sign; c = 0; }
   }
 
+  // One row j of the Thomas forward sweep at (i, k) (first row: no previous).
+  template <class Component>
+  KOKKOS_INLINE_FUNCTION void forward(Component which, const View3D<real>& x, int i, int j, int k,
+                                      bool first) const {
+    real a, b, c;
+    coefficients(which, i, j, k, a, b, c);
+    const real inv = first ? 1 / b : 1 / (b - a * scratch(i, j - 1, k));
+    scratch(i, j, k) = c * inv;
+    x(i, j, k) = first ? x(i, j, k) * inv : (x(i, j, k) - a * x(i, j - 1, k)) * inv;
+  }
+
+  // Device: one thread per (i, k) column.
+  template <class Component>
+  KOKKOS_INLINE_FUNCTION void column(Component which, const View3D<real>& x, int i, int k, int last) const {
+    for (int j = 1; j <= last; ++j) forward(which, x, i, j, k, j == 1);
+    for (int j = last - 1; j >= 1; --j) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
+  }
   KOKKOS_INLINE_FUNCTION void operator()(const int i, const int k) const {
-    const int ny = g.ny;
-    const real bd = beta_dt;
-    // u: edges (i, j) between cells i, i+1 and j, j+1.
-    auto u_coef = [&](int j, real& a, real& b, real& c) {
-      const real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) + nus(i + 1, j, k));
-      const real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) + nus(i + 1, j + 1, k));
-      a = -bd * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
-      c = -bd * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
-      b = 1 - a - c;
-      if (j == 1) { b += a * bottom_sign; a = 0; }
-      if (j == ny) { b += c * top_sign; c = 0; }
-    };
-    auto w_coef = [&](int j, real& a, real& b, real& c) {
-      const real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) + nus(i, j, k + 1));
-      const real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) + nus(i, j + 1, k + 1));
-      a = -bd * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
-      c = -bd * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
-      b = 1 - a - c;
-      if (j == 1) { b += a * bottom_sign; a = 0; }
-      if (j == ny) { b += c * top_sign; c = 0; }
-    };
-    // v: faces 1..ny-1, v = 0 on the walls (faces 0 and ny).
-    auto v_coef = [&](int j, real& a, real& b, real& c) {
-      a = -bd * (nu + nus(i, j, k)) * g.inv_dy_cell(j) * g.inv_dy_face(j);
-      c = -bd * (nu + nus(i, j + 1, k)) * g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
-      b = 1 - a - c;
-      if (j == 1) a = 0;
-      if (j == ny - 1) c = 0;
-    };
-    thomas(delta.u, i, k, 1, ny, u_coef);
-    thomas(delta.w, i, k, 1, ny, w_coef);
-    if (ny > 1) thomas(delta.v, i, k, 1, ny - 1, v_coef);
+    column(UCoefficients{}, delta.u, i, k, g.ny);
+    column(WCoefficients{}, delta.w, i, k, g.ny);
+    if (g.ny > 1) column(VCoefficients{}, delta.v, i, k, g.ny - 1);
+  }
+
+  // Host: one work item per x plane, the sweeps row by row with the independent k columns in the
+  // inner (vectorisable) loop.
+  template <class Component>
+  void plane(Component which, const View3D<real>& x, int i, int last) const {
+    const int nz = g.nz;
+    for (int j = 1; j <= last; ++j)
+      for (int k = 1; k <= nz; ++k) forward(which, x, i, j, k, j == 1);
+    for (int j = last - 1; j >= 1; --j)
+      for (int k = 1; k <= nz; ++k) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
+  }
+  void operator()(const int i) const {
+    plane(UCoefficients{}, delta.u, i, g.ny);
+    plane(WCoefficients{}, delta.w, i, g.ny);
+    if (g.ny > 1) plane(VCoefficients{}, delta.v, i, g.ny - 1);
   }
 };
 
 template <bool Subgrid>
 void run_implicit_diffusion(const ImplicitDiffusion<Subgrid>& solve) {
-  using Policy2D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>;
-  Kokkos::parallel_for("fluid::implicit_diffusion_y",
-                       Policy2D({1, 1}, {solve.g.nx + 1, solve.g.nz + 1}), solve);
+  if constexpr (Kokkos::SpaceAccessibility<HostSpace, MemSpace>::accessible) {
+    Kokkos::parallel_for("fluid::implicit_diffusion_y", RangePolicy(1, solve.g.nx + 1), solve);
+  } else {
+    using Policy2D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>;
+    Kokkos::parallel_for("fluid::implicit_diffusion_y",
+                         Policy2D({1, 1}, {solve.g.nx + 1, solve.g.nz + 1}), solve);
+  }
 }
 
 }  // namespace barchan::kernels::fluid

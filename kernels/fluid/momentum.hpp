@@ -181,15 +181,15 @@ struct MomentumStage {
 
 template <bool ImplicitY, bool Subgrid, bool Source>
 void run_momentum_stage(const MomentumStage<ImplicitY, Subgrid, Source>& stage) {
-  Kokkos::parallel_for("fluid::momentum_rhs", interior_cells(stage.g), stage);
+  for_each_cell("fluid::momentum_rhs", stage.g, stage);
 }
 
 // u += delta on the interior unknowns (v: faces 1..ny-1).
 inline void add_increment(const Velocity& vel, const Velocity& delta, const GridViews& g) {
   const auto u = vel.u, v = vel.v, w = vel.w, du = delta.u, dv = delta.v, dw = delta.w;
   const int ny = g.ny;
-  Kokkos::parallel_for(
-      "fluid::add_increment", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+  for_each_cell(
+      "fluid::add_increment", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         u(i, j, k) += du(i, j, k);
         w(i, j, k) += dw(i, j, k);
         if (j < ny) v(i, j, k) += dv(i, j, k);

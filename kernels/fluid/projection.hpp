@@ -17,8 +17,8 @@ KOKKOS_INLINE_FUNCTION real cell_divergence(const Velocity& vel, const GridViews
 
 // out = scale * div(u) in every interior cell, 1/s times scale.
 inline void divergence(const Velocity& vel, const GridViews& g, real scale, const View3D<real>& out) {
-  Kokkos::parallel_for(
-      "fluid::divergence", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+  for_each_cell(
+      "fluid::divergence", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         out(i, j, k) = scale * cell_divergence(vel, g, i, j, k);
       });
 }
@@ -44,8 +44,8 @@ inline void subtract_gradient(const Velocity& vel, const View3D<real>& phi, cons
   const auto inv_dy_face = g.inv_dy_face;
   const real fx = factor * g.inv_dx, fz = factor * g.inv_dz;
   const int ny = g.ny;
-  Kokkos::parallel_for(
-      "fluid::projection", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+  for_each_cell(
+      "fluid::projection", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         const real p = phi(i, j, k);
         u(i, j, k) += u_shift - fx * (phi(i + 1, j, k) - p);
         w(i, j, k) -= fz * (phi(i, j, k + 1) - p);

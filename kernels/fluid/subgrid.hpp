@@ -31,7 +31,7 @@ KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const Gr
   const auto& v = vel.v;
   const auto& w = vel.w;
   const real idx = g.inv_dx, idz = g.inv_dz;
-  const real idy_centres = 1 / (g.y_centre(j + 1) - g.y_centre(j - 1));
+  const real idy_centres = g.inv_dy_centres(j);
   grad[0][0] = (u(i, j, k) - u(i - 1, j, k)) * idx;
   grad[0][1] = real(0.5) * ((u(i, j + 1, k) + u(i - 1, j + 1, k)) - (u(i, j - 1, k) + u(i - 1, j - 1, k))) * idy_centres;
   grad[0][2] = real(0.25) * ((u(i, j, k + 1) + u(i - 1, j, k + 1)) - (u(i, j, k - 1) + u(i - 1, j, k - 1))) * idz;
@@ -43,17 +43,34 @@ KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const Gr
   grad[2][2] = (w(i, j, k) - w(i, j, k - 1)) * idz;
 }
 
-// Fills nu_sgs on the interior cells (ghosts are the caller's: fill_viscosity_ghosts).
+// Fills nu_sgs on the interior cells (ghosts are the caller's: fill_viscosity_ghosts). `length2`
+// (ny + 2 values) is scratch for the squared model length (C D f)^2 of each y row.
 inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const SubgridParameters& p,
-                              const View3D<real>& nu_sgs) {
+                              const View1D<real>& length2, const View3D<real>& nu_sgs) {
   const real dx = g.dx, dz = g.dz, ly = g.ly;
   const auto dy_cell = g.dy_cell, y_centre = g.y_centre;
   const bool top_wall = g.top == WallType::no_slip, bottom_wall = g.bottom == WallType::no_slip;
   Kokkos::parallel_for(
-      "fluid::subgrid_viscosity", interior_cells(g), KOKKOS_LAMBDA(const int i, const int j, const int k) {
+      "fluid::subgrid_length", RangePolicy(1, g.ny + 1), KOKKOS_LAMBDA(const int j) {
+        const real delta = compat::math::cbrt(dx * dy_cell(j) * dz);
+        real length = 0;
+        if (p.model == SubgridModel::wale) {
+          length = p.wale_constant * delta;
+        } else if (p.model == SubgridModel::smagorinsky) {
+          real wall_distance = ly;  // no wall at all: no damping
+          if (bottom_wall) wall_distance = y_centre(j);
+          if (top_wall) wall_distance = compat::math::fmin(wall_distance, ly - y_centre(j));
+          const real y_plus = wall_distance * p.u_tau / p.nu;
+          const real damping = (bottom_wall || top_wall) ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus) : real(1);
+          length = p.smagorinsky_constant * delta * damping;
+        }
+        length2(j) = length * length;
+      });
+  const bool wale = p.model == SubgridModel::wale;
+  for_each_cell(
+      "fluid::subgrid_viscosity", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         real grad[3][3];
         cell_velocity_gradient(vel, g, i, j, k, grad);
-        const real delta = compat::math::cbrt(dx * dy_cell(j) * dz);
         real ss = 0;  // S:S
         for (int a = 0; a < 3; ++a)
           for (int b = 0; b < 3; ++b) {
@@ -61,7 +78,7 @@ inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const Sub
             ss += s * s;
           }
         real result = 0;
-        if (p.model == SubgridModel::wale) {
+        if (wale) {
           real g2[3][3];
           for (int a = 0; a < 3; ++a)
             for (int b = 0; b < 3; ++b) {
@@ -75,17 +92,13 @@ inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const Sub
               const real sd = real(0.5) * (g2[a][b] + g2[b][a]) - (a == b ? trace : real(0));
               sdsd += sd * sd;
             }
-          const real denominator = compat::math::pow(ss, real(2.5)) + compat::math::pow(sdsd, real(1.25));
-          const real cd = p.wale_constant * delta;
-          result = denominator > 0 ? cd * cd * compat::math::pow(sdsd, real(1.5)) / denominator : real(0);
-        } else if (p.model == SubgridModel::smagorinsky) {
-          real wall_distance = ly;  // no wall at all: no damping
-          if (bottom_wall) wall_distance = y_centre(j);
-          if (top_wall) wall_distance = compat::math::fmin(wall_distance, ly - y_centre(j));
-          const real y_plus = wall_distance * p.u_tau / p.nu;
-          const real damping = (bottom_wall || top_wall) ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus) : real(1);
-          const real length = p.smagorinsky_constant * delta * damping;
-          result = length * length * compat::math::sqrt(2 * ss);
+          // The fractional powers from square roots: x^(3/2) = x sqrt(x), x^(5/2) = x^2 sqrt(x),
+          // x^(5/4) = x sqrt(sqrt(x)) (pow costs several times as much).
+          const real root_ss = compat::math::sqrt(ss), root_sdsd = compat::math::sqrt(sdsd);
+          const real denominator = ss * ss * root_ss + sdsd * compat::math::sqrt(root_sdsd);
+          result = denominator > 0 ? length2(j) * sdsd * root_sdsd / denominator : real(0);
+        } else {
+          result = length2(j) * compat::math::sqrt(2 * ss);
         }
         nu_sgs(i, j, k) = result;
       });
