@@ -169,8 +169,10 @@ void FluidSolver::substep_subgrid(const RK3Coefficients& rk, double dt) {
 
 void FluidSolver::step(double dt) {
   step_shift_ = 0;
+  // The eddy viscosity is updated once per step and held over its three substeps, as OpenFOAM
+  // corrects its turbulence model once per time step.
+  update_subgrid_viscosity();
   for (const RK3Coefficients& rk : rk3_substeps) {
-    update_subgrid_viscosity();
     if (settings_.implicit_diffusion)
       substep_subgrid<true>(rk, dt);
     else

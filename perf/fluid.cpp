@@ -21,18 +21,19 @@ using namespace barchan;
 
 namespace {
 
-// Array sweeps (8-byte values per cell, reads + writes) of one RK3 substep as the kernels are
-// written, counting each array once per kernel that touches it (ideal caching within a kernel):
+// Array sweeps (8-byte values per cell, reads + writes) of one RK3 step as the kernels are written,
+// counting each array once per kernel that touches it (ideal caching within a kernel). Once per step:
 //   subgrid        u v w -> nu_sgs                                   4
+// Per substep:
 //   momentum       u v w nu_sgs H_prev -> H_prev delta               13
 //   implicit y     delta nu_sgs scratch -> delta scratch             10
 //   add increment  u v w delta -> u v w                              9
 //   bulk velocity  u                                                 1
 //   divergence     u v w -> rhs                                      4
-//   poisson        pack 2, r2c 2 (+ spectrum), thomas 4, c2r 2, unpack 2   12
+//   poisson        pack 2, r2c 2, thomas 4 (spectrum + factors), c2r 2, unpack 2   12
 //   projection     u v w phi -> u v w                                7
-constexpr double sweeps_per_substep = 4 + 13 + 10 + 9 + 1 + 4 + 12 + 7;
-constexpr double bytes_per_cell_step = 3 * sweeps_per_substep * sizeof(real);
+constexpr double sweeps_per_substep = 13 + 10 + 9 + 1 + 4 + 12 + 7;
+constexpr double bytes_per_cell_step = (4 + 3 * sweeps_per_substep) * sizeof(real);
 
 }  // namespace
 

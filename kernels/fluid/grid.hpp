@@ -67,7 +67,10 @@ void for_each_cell(const char* label, const GridViews& g, const Functor& f) {
     Kokkos::parallel_for(
         label, RangePolicy(0, g.nx * ny), KOKKOS_LAMBDA(const int row) {
           const int i = row / ny + 1, j = row % ny + 1;
-          for (int k = 1; k <= nz; ++k) f(i, j, k);
+          // A local copy: the stores of the loop cannot alias it, so its members stay in
+          // registers and the loop can vectorise.
+          const Functor local = f;
+          for (int k = 1; k <= nz; ++k) local(i, j, k);
         });
   } else {
     Kokkos::parallel_for(label, interior_cells(g), f);

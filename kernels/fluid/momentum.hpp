@@ -74,14 +74,15 @@ struct MomentumStage {
     else return nu;
   }
 
-  KOKKOS_INLINE_FUNCTION void combine(const View3D<real>& prev, const View3D<real>& out, int i, int j,
+  KOKKOS_FORCEINLINE_FUNCTION void combine(const View3D<real>& prev, const View3D<real>& out, int i, int j,
                                       int k, real h, real implicit_part) const {
     const real d = dt * (rk.gamma * h + rk.zeta * prev(i, j, k) + (rk.alpha + rk.beta) * implicit_part);
     prev(i, j, k) = h;
     out(i, j, k) = d;
   }
 
-  KOKKOS_INLINE_FUNCTION void operator()(const int i, const int j, const int k) const {
+  // Force-inlined so that the host row loop (grid.hpp for_each_cell) can vectorise over k.
+  KOKKOS_FORCEINLINE_FUNCTION void operator()(const int i, const int j, const int k) const {
     const auto& u = vel.u;
     const auto& v = vel.v;
     const auto& w = vel.w;
@@ -145,8 +146,11 @@ struct MomentumStage {
       combine(previous.w, delta.w, i, j, k, h, implicit_part);
     }
 
-    // ---- v on face (i, j, k), the upper face of the cell; faces ny (the top) is a wall ----------
-    if (j < g.ny) {
+    // ---- v on face (i, j, k), the upper face of the cell. Face ny is the top wall: computed all
+    // the same (its stencil stays inside the ghost layer) and masked to zero, so that the k loop
+    // has no branch and vectorises.
+    {
+      const real on_face = j < g.ny ? real(1) : real(0);
       const real dy_lo = g.dy_cell(j), dy_hi = g.dy_cell(j + 1);
       const real idyf = idyf_n;
       // Mass fluxes through the v control volume's x and z faces: area-weighted over the two cells.
@@ -174,7 +178,7 @@ struct MomentumStage {
       real h = -advection + (tau_e - tau_w) * idx + yy + (tau_t - tau_b) * idz + body.y;
       if constexpr (Source) h += source.v(i, j, k);
       const real implicit_part = ImplicitY ? (nu_hi * dvdy_hi - nu_lo * dvdy_lo) * idyf : real(0);
-      combine(previous.v, delta.v, i, j, k, h, implicit_part);
+      combine(previous.v, delta.v, i, j, k, on_face * h, on_face * implicit_part);
     }
   }
 };
