@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
       {"bytes_per_cell_step", bytes_per_cell_step},
       {"re_tau_now", fluid.friction_velocity() * s.grid.ly / s.viscosity},
       {"poisson", fluid.poisson_name()},
-      {"backend", build_info_json()["execution_space"]},
+      {"backend", build_info_json()["execution space"]},
   };
   std::cout << result.dump() << std::endl;
   return 0;
