@@ -159,11 +159,11 @@ TEST_CASE("an existing output directory is refused unless --overwrite", "[cli]")
 
 TEST_CASE("a module this build lacks is refused before anything is written", "[cli]") {
   const auto dir = scratch("module");
-  write(dir / "fluid.toml", std::string(tiny_scene) + "[fluid]\nviscosity = 1e-6\n");
-  const Result r = run(barchan() + " run fluid.toml", dir);
+  write(dir / "coupled.toml", std::string(tiny_scene) + "[coupling]\ndrag = \"di_felice\"\n");
+  const Result r = run(barchan() + " run coupled.toml", dir);
   CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, Contains("fluid.toml:4:"));
-  CHECK_THAT(r.err, Contains("[fluid] is enabled"));
+  CHECK_THAT(r.err, Contains("coupled.toml:4:"));
+  CHECK_THAT(r.err, Contains("[coupling] is enabled"));
   CHECK_FALSE(fs::exists(dir / "out"));
 }
 
@@ -249,6 +249,46 @@ TEST_CASE("a grains scene settles, reports its DEM figures and writes a state th
   REQUIRE(again.exit_code == 0);
   CHECK(nlohmann::json::parse(
             slurp(dir / "second" / "summary.json"))["results"]["grains"]["count"] == 300);
+}
+
+TEST_CASE("the channel precursor runs and its stored field starts a later scene on another grid",
+          "[cli]") {
+  const auto dir = scratch("precursor");
+  const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/channel_precursor.toml";
+  const Result r = run(barchan() + " run '" + scene +
+                           "' --out first --set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8 "
+                           "--set run.end_time=0.05 --set fluid.statistics_from=0.02 "
+                           "--set fluid.statistics_every=2",
+                       dir);
+  REQUIRE(r.exit_code == 0);
+  const auto summary = nlohmann::json::parse(slurp(dir / "first" / "summary.json"));
+  const auto& fluid = summary["results"]["fluid"];
+  CHECK(fluid["cells"] == 16 * 12 * 8);
+  CHECK(fluid["bulk_velocity_m_s"].get<double>() == Approx(0.28).epsilon(1e-12));
+  CHECK(fluid["re_bulk"].get<double>() == Approx(14000).epsilon(1e-9));
+  CHECK(fluid["last_divergence"].get<double>() < 1e-12);
+  CHECK(summary["cell_steps_per_s"].get<double>() > 0);
+  const std::string ts = slurp(dir / "first" / "timeseries.csv");
+  CHECK_THAT(ts, Contains("fluid_cfl,bulk_velocity,mean_pressure_gradient"));
+  const std::string stats = slurp(dir / "first" / "fluid_statistics.csv");
+  CHECK(count_lines(stats) == 2 + 12);
+  REQUIRE(fs::file_size(dir / "first" / "fluid_final.field") ==
+          16 + 8 * (3 + 4 + 13) + 8 * (16 * 12 * 8 * 2 + 16 * 13 * 8));
+
+  // A later scene on a finer grid starts from it (interpolated and projected).
+  write(dir / "later.toml", "[run]\nend_time = 0.005\ndt = 0.005\n[fluid]\nenabled = true\n"
+                            "nx = 24\nny = 16\nnz = 12\ninitial_field = \"first/fluid_final.field\"\n");
+  const Result later = run(barchan() + " run later.toml --out second", dir);
+  REQUIRE(later.exit_code == 0);
+  const auto second = nlohmann::json::parse(slurp(dir / "second" / "summary.json"));
+  CHECK(second["results"]["fluid"]["bulk_velocity_m_s"].get<double>() == Approx(0.28).epsilon(1e-12));
+
+  // A damaged field is an input error naming the file; nothing is written.
+  fs::resize_file(dir / "first" / "fluid_final.field", 1000);
+  const Result bad = run(barchan() + " run later.toml --out third", dir);
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.err, Contains("fluid_final.field: stored fluid field truncated"));
+  CHECK_FALSE(fs::exists(dir / "third"));
 }
 
 TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "[cli]") {

@@ -5,9 +5,11 @@
 #include <catch2/catch.hpp>
 
 #include "core/errors.hpp"
+#include "core/fluid_field.hpp"
 #include "core/fluid_solver.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 using namespace barchan;
 using namespace barchan::kernels::fluid;
@@ -279,4 +281,68 @@ TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D
       }
     }
   }
+}
+
+TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto another", "[fluid]") {
+  const std::string file = "fluid_solver_test.field";
+  FluidSettings s;
+  s.grid = FluidGridSpec{16, 12, 8, 0.4, 0.025, 0.1, 2.0, WallType::no_slip, WallType::free_slip, 0};
+  // A smooth divergence-free field: u(y) the laminar half-channel profile, w(x, y) a spanwise wave.
+  const double pi = std::acos(-1.0);
+  auto u_exact = [&](double y) { return 0.42 * (2 * y / 0.025 - y * y / (0.025 * 0.025)); };
+  auto w_exact = [&](double x, double y) { return 0.05 * std::sin(2 * pi * x / 0.4) * std::sin(pi * y / 0.05); };
+  FluidSolver first(s);
+  {
+    HostVelocity init(first);
+    const auto& yc = first.grid().y_centre();
+    const double dx = 0.4 / 16;
+    for (int i = 0; i < 18; ++i)
+      for (int j = 0; j < 14; ++j)
+        for (int k = 0; k < 10; ++k) {
+          init.h.u(i, j, k) = u_exact(yc[j]);
+          init.h.v(i, j, k) = 0;
+          init.h.w(i, j, k) = w_exact((i - 0.5) * dx, yc[j]);
+        }
+    first.set_velocity(init.h);
+  }
+  write_fluid_field(file, first);
+
+  FluidSolver same(s);
+  load_fluid_field(file, same);
+  const HostVelocity a(first), b(same);
+  for (int i = 1; i <= 16; ++i)
+    for (int j = 1; j <= 12; ++j)
+      for (int k = 1; k <= 8; ++k) {
+        REQUIRE(a.h.u(i, j, k) == b.h.u(i, j, k));
+        REQUIRE(a.h.v(i, j, k) == b.h.v(i, j, k));
+        REQUIRE(a.h.w(i, j, k) == b.h.w(i, j, k));
+      }
+
+  FluidSettings finer = s;
+  finer.grid.nx = 32;
+  finer.grid.ny = 20;
+  finer.grid.nz = 12;
+  finer.grid.stretching = 1.5;
+  FluidSolver other(finer);
+  load_fluid_field(file, other);
+  const HostVelocity c(other);
+  const auto& yc = other.grid().y_centre();
+  double error_u = 0, error_w = 0;
+  for (int i = 1; i <= 32; ++i)
+    for (int j = 2; j <= 19; ++j)  // inside the stored grid's first and last centres
+      for (int k = 1; k <= 12; ++k) {
+        error_u = std::max(error_u, std::abs(c.h.u(i, j, k) - u_exact(yc[j])));
+        error_w = std::max(error_w, std::abs(c.h.w(i, j, k) - w_exact((i - 0.5) * 0.4 / 32, yc[j])));
+      }
+  CAPTURE(error_u, error_w);
+  CHECK(error_u < 0.01 * 0.42);   // linear interpolation of a resolved profile: h^2 u'' / 8
+  CHECK(error_w < 0.03 * 0.05);
+  CHECK(other.max_divergence_now() * 1e-3 < 1e-12);  // projected on the new grid
+
+  // A field for another box is refused, naming the file.
+  FluidSettings wider = s;
+  wider.grid.lz = 0.2;
+  FluidSolver elsewhere(wider);
+  CHECK_THROWS_WITH(load_fluid_field(file, elsewhere), Catch::Contains(file) && Catch::Contains("box"));
+  std::remove(file.c_str());
 }
