@@ -64,3 +64,10 @@ set_tests_properties(bench_script_fluid PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\": \"fluid\", \"cells\": 384, \"steps\": 2, \"cell_steps_per_s\": [0-9]")
+add_test(NAME bench_script_channel
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench channel --grid closed=8x12x8 --grid open=8x12x8
+                 --turnovers 0.5 --out ${BARCHAN_TEST_SCRATCH}/bench_channel)
+set_tests_properties(bench_script_channel PROPERTIES
+  LABELS unit
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
+  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"channel\", \"runs\": \\[\\{\"case\": \"closed\", \"grid\": \"8x12x8\", \"cells\": 768")

@@ -1,0 +1,223 @@
+#!/usr/bin/python3
+"""scripts/bench channel: turbulent channel flow against the MKM DNS, run time against error.
+
+Two flows, each on several grids, run with the barchan executable to a statistically steady state:
+  closed  the closed channel at Re_tau = 395 (MKM's case) in wall units: delta = 1, u_tau = 1,
+          nu = 1/395, box 2 pi x 2 x pi, no-slip walls, fixed mean pressure gradient 1;
+  open    the paper's half channel (0.4 x 0.025 x 0.1 m, free-slip top) at Re_b = 14000 with the
+          flow-rate forcing (Re_tau about 400 follows).
+Each run starts from the laminar profile with perturbations and averages its statistics over the
+second half of its time (in eddy turnovers delta / u_tau). U+ and u_rms+ are compared with
+Moser, Kim & Mansour (1999) at y+ = 1, 5, 10, 20, 30, 50, 100, 200 (the closed channel folded about
+its centre plane); the open channel is compared there too (near-wall and log region). Writes
+OUT/channel.json, OUT/channel.png (run time against error; the profiles) and one JSON line last.
+"""
+import argparse
+import bisect
+import concurrent.futures
+import json
+import math
+import os
+import subprocess
+import sys
+
+Y_PLUS = [1, 5, 10, 20, 30, 50, 100, 200]
+# PHYSICS.md section 3: MKM's U+ at those y+ (used when the MKM files are not found).
+MKM_U_PLUS = [0.998, 4.820, 8.440, 12.007, 13.493, 14.856, 16.534, 18.553]
+
+parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+parser.add_argument("--build", required=True, help="barchan build directory (bin/barchan)")
+parser.add_argument("--out", required=True, help="output directory")
+parser.add_argument("--mkm", help="directory with chan395.means and chan395.reystress")
+parser.add_argument("--cases", nargs="+", default=["closed", "open"], choices=["closed", "open"])
+parser.add_argument("--grid", action="append", default=[],
+                    help="CASE=NXxNYxNZ (repeatable; default: two grids per case)")
+parser.add_argument("--turnovers", type=float, default=24.0,
+                    help="run length in eddy turnovers delta/u_tau (statistics over the second half)")
+parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
+args = parser.parse_args()
+
+DEFAULT_GRIDS = {"closed": ["32x48x32", "48x48x48"], "open": ["64x32x32", "96x40x48"]}
+grids = {c: [] for c in args.cases}
+for item in args.grid:
+    case, _, grid = item.partition("=")
+    if case not in grids or len(grid.split("x")) != 3:
+        sys.exit(f"bench channel: --grid wants CASE=NXxNYxNZ with CASE one of {args.cases} (got '{item}')")
+    grids[case].append(grid)
+for case in grids:
+    grids[case] = grids[case] or DEFAULT_GRIDS[case]
+
+
+def scene_text(case, grid):
+    nx, ny, nz = (int(n) for n in grid.split("x"))
+    if case == "closed":
+        turnover = 1.0  # delta / u_tau in wall units
+        body = f"""[domain]
+lx = {2 * math.pi!r}
+ly = 2.0
+lz = {math.pi!r}
+[fluid]
+enabled = true
+top = "no_slip"
+density = 1.0
+viscosity = {1 / 395!r}
+forcing = "pressure_gradient"
+pressure_gradient = 1.0
+bulk_velocity = 15.8
+"""
+        dt_max = 0.05
+    else:
+        turnover = 0.025 / 0.016
+        body = """[domain]
+lx = 0.4
+ly = 0.025
+lz = 0.1
+[fluid]
+enabled = true
+forcing = "flow_rate"
+bulk_velocity = 0.28
+"""
+        dt_max = 0.01
+    end = args.turnovers * turnover
+    return f"""# scripts/bench channel: {case} channel on {grid}
+[run]
+end_time = {end!r}
+dt = {dt_max!r}
+progress_interval = 60
+{body}nx = {nx}
+ny = {ny}
+nz = {nz}
+stretching = 2.5
+statistics_from = {0.5 * end!r}
+statistics_every = 5
+[output]
+timeseries_every = 100
+"""
+
+
+def run_one(case, grid):
+    directory = os.path.join(args.out, f"{case}_{grid}")
+    os.makedirs(args.out, exist_ok=True)
+    scene = os.path.join(args.out, f"{case}_{grid}.toml")
+    with open(scene, "w") as f:
+        f.write(scene_text(case, grid))
+    subprocess.run([os.path.join(args.build, "bin", "barchan"), "run", scene, "--out", directory,
+                    "--overwrite"], check=True, stdout=subprocess.DEVNULL)
+    return case, grid, directory
+
+
+def read_table(path):
+    rows = []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("#") or not line.strip():
+                continue
+            rows.append([float(x) for x in line.split()])
+    return rows
+
+
+def interpolate(xs, ys, x):
+    i = min(max(bisect.bisect_left(xs, x), 1), len(xs) - 1)
+    t = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+    return ys[i - 1] + t * (ys[i] - ys[i - 1])
+
+
+def mkm_reference():
+    directory = args.mkm
+    if directory and os.path.exists(os.path.join(directory, "chan395.means")):
+        means = read_table(os.path.join(directory, "chan395.means"))
+        stress = read_table(os.path.join(directory, "chan395.reystress"))
+        y_plus = [r[1] for r in means]
+        u_plus = [r[2] for r in means]
+        u_rms = [math.sqrt(max(r[2], 0)) for r in stress]
+        return {"y_plus": y_plus, "u_plus": u_plus, "u_rms_plus": u_rms,
+                "at": {"u_plus": [interpolate(y_plus, u_plus, y) for y in Y_PLUS],
+                       "u_rms_plus": [interpolate(y_plus, u_rms, y) for y in Y_PLUS]}}
+    print("bench channel: MKM files not found (--mkm); U+ from PHYSICS.md's table, no u_rms+", file=sys.stderr)
+    return {"y_plus": Y_PLUS, "u_plus": MKM_U_PLUS, "u_rms_plus": None,
+            "at": {"u_plus": MKM_U_PLUS, "u_rms_plus": None}}
+
+
+def profile(directory, case):
+    """(y+, U+, u_rms+) from fluid_statistics.csv, the closed channel folded about its centre."""
+    rows = []
+    with open(os.path.join(directory, "fluid_statistics.csv")) as f:
+        lines = [l for l in f if not l.startswith("#")]
+    header = lines[0].strip().split(",")
+    for line in lines[1:]:
+        rows.append(dict(zip(header, (float(x) for x in line.split(",")))))
+    summary = json.load(open(os.path.join(directory, "summary.json")))
+    fluid = summary["results"]["fluid"]
+    if case == "closed":
+        half = len(rows) // 2
+        folded = []
+        for j in range(half):
+            a, b = rows[j], rows[len(rows) - 1 - j]
+            folded.append({"y_plus": a["y_plus"], "U_plus": 0.5 * (a["U_plus"] + b["U_plus"]),
+                           "u_rms_plus": 0.5 * (a["u_rms_plus"] + b["u_rms_plus"])})
+        rows = folded
+    return ([r["y_plus"] for r in rows], [r["U_plus"] for r in rows], [r["u_rms_plus"] for r in rows],
+            summary, fluid)
+
+
+reference = mkm_reference()
+jobs = [(c, g) for c in args.cases for g in grids[c]]
+with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+    finished = list(pool.map(lambda job: run_one(*job), jobs))
+
+runs = []
+for case, grid, directory in finished:
+    y_plus, u_plus, u_rms, summary, fluid = profile(directory, case)
+    ours_u = [interpolate(y_plus, u_plus, y) if y <= y_plus[-1] else None for y in Y_PLUS]
+    ours_rms = [interpolate(y_plus, u_rms, y) if y <= y_plus[-1] else None for y in Y_PLUS]
+    err_u = [None if o is None else (o - r) / r for o, r in zip(ours_u, reference["at"]["u_plus"])]
+    err_rms = ([None if o is None else (o - r) / r for o, r in zip(ours_rms, reference["at"]["u_rms_plus"])]
+               if reference["at"]["u_rms_plus"] else [None] * len(Y_PLUS))
+    finite = [abs(e) for e in err_u if e is not None]
+    finite_rms = [abs(e) for e in err_rms if e is not None]
+    runs.append({"case": case, "grid": grid, "cells": fluid["cells"], "wall_s": summary["wall_s"],
+                 "sim_time": summary["sim_time"], "steps": summary["steps"],
+                 "cell_steps_per_s": summary["cell_steps_per_s"], "re_tau": fluid["re_tau"],
+                 "re_bulk": fluid["re_bulk"], "first_cell_y_plus": fluid["first_cell_y_plus"],
+                 "y_plus": Y_PLUS, "u_plus": ours_u, "u_rms_plus": ours_rms,
+                 "u_plus_error": err_u, "u_rms_plus_error": err_rms,
+                 "u_plus_max_abs_error": max(finite) if finite else None,
+                 "u_rms_plus_max_abs_error": max(finite_rms) if finite_rms else None,
+                 "profile": {"y_plus": y_plus, "u_plus": u_plus, "u_rms_plus": u_rms}})
+
+result = {"bench": "channel", "turnovers": args.turnovers, "reference": "Moser, Kim & Mansour 1999, Re_tau 392",
+          "mkm_u_plus": reference["at"]["u_plus"], "mkm_u_rms_plus": reference["at"]["u_rms_plus"],
+          "runs": runs}
+with open(os.path.join(args.out, "channel.json"), "w") as f:
+    json.dump(result, f, indent=1)
+
+try:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax_cost, ax_u, ax_rms) = plt.subplots(1, 3, figsize=(15, 4.5))
+    for case, marker in (("closed", "o"), ("open", "s")):
+        pts = [(r["wall_s"], 100 * r["u_plus_max_abs_error"]) for r in runs
+               if r["case"] == case and r["u_plus_max_abs_error"] is not None]
+        if pts:
+            ax_cost.plot(*zip(*sorted(pts)), marker=marker, label=f"{case}: max |U+ error|, y+ <= 200")
+        for r in runs:
+            if r["case"] == case:
+                ax_u.semilogx(r["profile"]["y_plus"], r["profile"]["u_plus"], label=f"{case} {r['grid']}")
+                ax_rms.plot(r["profile"]["y_plus"], r["profile"]["u_rms_plus"], label=f"{case} {r['grid']}")
+    ax_cost.axhline(3, color="grey", ls=":", label="goal 3 %")
+    ax_cost.set(xlabel="wall time [s] (one core)", ylabel="error [%]", xscale="log", title="run time against error")
+    ax_u.semilogx(reference["y_plus"][1:], reference["u_plus"][1:], "k--", label="MKM DNS")
+    ax_u.set(xlabel="y+", ylabel="U+", title="mean velocity")
+    if reference["u_rms_plus"]:
+        ax_rms.plot(reference["y_plus"], reference["u_rms_plus"], "k--", label="MKM DNS")
+    ax_rms.set(xlabel="y+", ylabel="u_rms+", xlim=(0, 200), title="streamwise rms")
+    for ax in (ax_cost, ax_u, ax_rms):
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(args.out, "channel.png"), dpi=120)
+except ImportError:
+    print("bench channel: matplotlib missing, no channel.png", file=sys.stderr)
+
+print(json.dumps({"bench": "channel", "runs": [{k: r[k] for k in ("case", "grid", "cells", "wall_s", "re_tau",
+                  "u_plus_max_abs_error", "u_rms_plus_max_abs_error")} for r in runs]}))
