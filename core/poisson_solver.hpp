@@ -3,7 +3,6 @@
 // div(grad) (projection.hpp's operators composed). Behind one interface so that the FFT library
 // (FFTW on the host, cuFFT on CUDA) is chosen once, when the solver is made, and callers never see it.
 //
-// Planned with FFTW_ESTIMATE: the same plan every run, so runs are reproducible bit for bit.
 // Method: real-to-complex FFT in x and z of every y plane; per wavenumber pair (kx, kz) a tridiagonal
 // system in y, solved with precomputed Thomas factors, whose diagonal holds the modified wavenumbers
 // -(2 - 2 cos(kx dx)) / dx^2 - (2 - 2 cos(kz dz)) / dz^2 (exact eigenvalues of the discrete
