@@ -47,6 +47,8 @@ class FluidSolver {
   // The momentum source per unit mass on the faces (m/s^2); only with settings.momentum_source.
   const kernels::fluid::Velocity& source() const { return source_; }
 
+  // A host copy of the velocity, ghosts included (host mirrors of the device fields).
+  kernels::fluid::Velocity host_velocity() const;
   // Sets the velocity (interior values of host arrays shaped like the device fields), fills the
   // ghosts and projects it onto the divergence-free fields.
   void set_velocity(const kernels::fluid::Velocity& host_velocity);

@@ -37,15 +37,10 @@ FluidSettings laminar_settings(int ny, double stretching, WallType top) {
   return s;
 }
 
+// The solver's velocity on the host, as `h` (so tests read v.h.u(i, j, k)).
 struct HostVelocity {
   Velocity h;
-  explicit HostVelocity(const FluidSolver& f)
-      : h{Kokkos::create_mirror_view(f.velocity().u), Kokkos::create_mirror_view(f.velocity().v),
-          Kokkos::create_mirror_view(f.velocity().w)} {
-    Kokkos::deep_copy(h.u, f.velocity().u);
-    Kokkos::deep_copy(h.v, f.velocity().v);
-    Kokkos::deep_copy(h.w, f.velocity().w);
-  }
+  explicit HostVelocity(const FluidSolver& f) : h(f.host_velocity()) {}
 };
 
 void run_until(FluidSolver& f, double end_time, double dt) {
