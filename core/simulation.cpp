@@ -172,6 +172,7 @@ nlohmann::ordered_json Simulation::results() const {
     // The channel half height delta: the whole height under a free surface, half of it when closed.
     const double delta = fs.grid.top == kernels::fluid::WallType::no_slip ? 0.5 * fs.grid.ly : fs.grid.ly;
     r["fluid"] = {{"grid", {fs.grid.nx, fs.grid.ny, fs.grid.nz}},
+                  {"top", fs.grid.top == kernels::fluid::WallType::no_slip ? "no_slip" : "free_slip"},
                   {"cells", fluid_->grid().cells()},
                   {"steps", fluid_->steps()},
                   {"last_dt_s", last_dt_},

@@ -10,16 +10,19 @@ Each run starts from the laminar profile with perturbations and averages its sta
 second half of its time (in eddy turnovers delta / u_tau). U+ and u_rms+ are compared with
 Moser, Kim & Mansour (1999) at y+ = 1, 5, 10, 20, 30, 50, 100, 200 (the closed channel folded about
 its centre plane); the open channel is compared there too (near-wall and log region). Writes
-OUT/channel.json, OUT/channel.png (run time against error; the profiles) and one JSON line last.
+OUT/channel.json, OUT/channel_cost.png (run time against error), OUT/channel_profiles.png and one
+JSON line last.
 """
 import argparse
-import bisect
 import concurrent.futures
 import json
 import math
 import os
 import subprocess
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import channel_profiles  # noqa: E402
 
 Y_PLUS = [1, 5, 10, 20, 30, 50, 100, 200]
 # PHYSICS.md section 3: MKM's U+ at those y+ (used when the MKM files are not found).
@@ -106,58 +109,20 @@ def run_one(case, grid):
     return case, grid, directory
 
 
-def read_table(path):
-    rows = []
-    with open(path) as f:
-        for line in f:
-            if line.startswith("#") or not line.strip():
-                continue
-            rows.append([float(x) for x in line.split()])
-    return rows
-
-
-def interpolate(xs, ys, x):
-    i = min(max(bisect.bisect_left(xs, x), 1), len(xs) - 1)
-    t = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
-    return ys[i - 1] + t * (ys[i] - ys[i - 1])
-
-
 def mkm_reference():
-    directory = args.mkm
-    if directory and os.path.exists(os.path.join(directory, "chan395.means")):
-        means = read_table(os.path.join(directory, "chan395.means"))
-        stress = read_table(os.path.join(directory, "chan395.reystress"))
-        y_plus = [r[1] for r in means]
-        u_plus = [r[2] for r in means]
-        u_rms = [math.sqrt(max(r[2], 0)) for r in stress]
-        return {"y_plus": y_plus, "u_plus": u_plus, "u_rms_plus": u_rms,
-                "at": {"u_plus": [interpolate(y_plus, u_plus, y) for y in Y_PLUS],
-                       "u_rms_plus": [interpolate(y_plus, u_rms, y) for y in Y_PLUS]}}
+    mkm = channel_profiles.read_mkm(args.mkm)
+    if mkm:
+        return {"profile": mkm,
+                "u_plus": [channel_profiles.interpolate(mkm["y_plus"], mkm["U_plus"], y) for y in Y_PLUS],
+                "u_rms_plus": [channel_profiles.interpolate(mkm["y_plus"], mkm["u_rms_plus"], y) for y in Y_PLUS]}
     print("bench channel: MKM files not found (--mkm); U+ from PHYSICS.md's table, no u_rms+", file=sys.stderr)
-    return {"y_plus": Y_PLUS, "u_plus": MKM_U_PLUS, "u_rms_plus": None,
-            "at": {"u_plus": MKM_U_PLUS, "u_rms_plus": None}}
+    return {"profile": None, "u_plus": MKM_U_PLUS, "u_rms_plus": None}
 
 
-def profile(directory, case):
-    """(y+, U+, u_rms+) from fluid_statistics.csv, the closed channel folded about its centre."""
-    rows = []
-    with open(os.path.join(directory, "fluid_statistics.csv")) as f:
-        lines = [l for l in f if not l.startswith("#")]
-    header = lines[0].strip().split(",")
-    for line in lines[1:]:
-        rows.append(dict(zip(header, (float(x) for x in line.split(",")))))
-    summary = json.load(open(os.path.join(directory, "summary.json")))
-    fluid = summary["results"]["fluid"]
-    if case == "closed":
-        half = len(rows) // 2
-        folded = []
-        for j in range(half):
-            a, b = rows[j], rows[len(rows) - 1 - j]
-            folded.append({"y_plus": a["y_plus"], "U_plus": 0.5 * (a["U_plus"] + b["U_plus"]),
-                           "u_rms_plus": 0.5 * (a["u_rms_plus"] + b["u_rms_plus"])})
-        rows = folded
-    return ([r["y_plus"] for r in rows], [r["U_plus"] for r in rows], [r["u_rms_plus"] for r in rows],
-            summary, fluid)
+def relative_errors(ours, reference):
+    if reference is None:
+        return [None] * len(ours)
+    return [None if o is None else (o - r) / r for o, r in zip(ours, reference)]
 
 
 reference = mkm_reference()
@@ -167,12 +132,12 @@ with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
 
 runs = []
 for case, grid, directory in finished:
-    y_plus, u_plus, u_rms, summary, fluid = profile(directory, case)
-    ours_u = [interpolate(y_plus, u_plus, y) if y <= y_plus[-1] else None for y in Y_PLUS]
-    ours_rms = [interpolate(y_plus, u_rms, y) if y <= y_plus[-1] else None for y in Y_PLUS]
-    err_u = [None if o is None else (o - r) / r for o, r in zip(ours_u, reference["at"]["u_plus"])]
-    err_rms = ([None if o is None else (o - r) / r for o, r in zip(ours_rms, reference["at"]["u_rms_plus"])]
-               if reference["at"]["u_rms_plus"] else [None] * len(Y_PLUS))
+    profile, summary = channel_profiles.read_run(directory, closed=case == "closed")
+    fluid = summary["results"]["fluid"]
+    ours_u = [channel_profiles.interpolate(profile["y_plus"], profile["U_plus"], y) for y in Y_PLUS]
+    ours_rms = [channel_profiles.interpolate(profile["y_plus"], profile["u_rms_plus"], y) for y in Y_PLUS]
+    err_u = relative_errors(ours_u, reference["u_plus"])
+    err_rms = relative_errors(ours_rms, reference["u_rms_plus"])
     finite = [abs(e) for e in err_u if e is not None]
     finite_rms = [abs(e) for e in err_rms if e is not None]
     runs.append({"case": case, "grid": grid, "cells": fluid["cells"], "wall_s": summary["wall_s"],
@@ -183,10 +148,10 @@ for case, grid, directory in finished:
                  "u_plus_error": err_u, "u_rms_plus_error": err_rms,
                  "u_plus_max_abs_error": max(finite) if finite else None,
                  "u_rms_plus_max_abs_error": max(finite_rms) if finite_rms else None,
-                 "profile": {"y_plus": y_plus, "u_plus": u_plus, "u_rms_plus": u_rms}})
+                 "profile": profile})
 
 result = {"bench": "channel", "turnovers": args.turnovers, "reference": "Moser, Kim & Mansour 1999, Re_tau 392",
-          "mkm_u_plus": reference["at"]["u_plus"], "mkm_u_rms_plus": reference["at"]["u_rms_plus"],
+          "mkm_u_plus": reference["u_plus"], "mkm_u_rms_plus": reference["u_rms_plus"],
           "runs": runs}
 with open(os.path.join(args.out, "channel.json"), "w") as f:
     json.dump(result, f, indent=1)
@@ -195,29 +160,22 @@ try:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (ax_cost, ax_u, ax_rms) = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, ax = plt.subplots(figsize=(6, 4.5))
     for case, marker in (("closed", "o"), ("open", "s")):
-        pts = [(r["wall_s"], 100 * r["u_plus_max_abs_error"]) for r in runs
-               if r["case"] == case and r["u_plus_max_abs_error"] is not None]
-        if pts:
-            ax_cost.plot(*zip(*sorted(pts)), marker=marker, label=f"{case}: max |U+ error|, y+ <= 200")
-        for r in runs:
-            if r["case"] == case:
-                ax_u.semilogx(r["profile"]["y_plus"], r["profile"]["u_plus"], label=f"{case} {r['grid']}")
-                ax_rms.plot(r["profile"]["y_plus"], r["profile"]["u_rms_plus"], label=f"{case} {r['grid']}")
-    ax_cost.axhline(3, color="grey", ls=":", label="goal 3 %")
-    ax_cost.set(xlabel="wall time [s] (one core)", ylabel="error [%]", xscale="log", title="run time against error")
-    ax_u.semilogx(reference["y_plus"][1:], reference["u_plus"][1:], "k--", label="MKM DNS")
-    ax_u.set(xlabel="y+", ylabel="U+", title="mean velocity")
-    if reference["u_rms_plus"]:
-        ax_rms.plot(reference["y_plus"], reference["u_rms_plus"], "k--", label="MKM DNS")
-    ax_rms.set(xlabel="y+", ylabel="u_rms+", xlim=(0, 200), title="streamwise rms")
-    for ax in (ax_cost, ax_u, ax_rms):
-        ax.legend(fontsize=7)
+        for key, style, what in (("u_plus_max_abs_error", "-", "U+"), ("u_rms_plus_max_abs_error", ":", "u_rms+")):
+            pts = sorted((r["wall_s"], 100 * r[key]) for r in runs if r["case"] == case and r[key] is not None)
+            if pts:
+                ax.plot(*zip(*pts), marker=marker, ls=style, label=f"{case}: max |{what} error|, y+ <= 200")
+    ax.axhline(3, color="grey", ls=":", label="goal for U+: 3 %")
+    ax.set(xlabel="wall time [s] (one core each)", ylabel="error against MKM [%]", xscale="log",
+           title="channel: run time against error")
+    ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(os.path.join(args.out, "channel.png"), dpi=120)
+    fig.savefig(os.path.join(args.out, "channel_cost.png"), dpi=120)
+    channel_profiles.plot([(f"{r['case']} {r['grid']}", r["profile"]) for r in runs], reference["profile"],
+                          os.path.join(args.out, "channel_profiles.png"))
 except ImportError:
-    print("bench channel: matplotlib missing, no channel.png", file=sys.stderr)
+    print("bench channel: matplotlib missing, no PNG", file=sys.stderr)
 
 print(json.dumps({"bench": "channel", "runs": [{k: r[k] for k in ("case", "grid", "cells", "wall_s", "re_tau",
                   "u_plus_max_abs_error", "u_rms_plus_max_abs_error")} for r in runs]}))
