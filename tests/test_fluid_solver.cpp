@@ -4,6 +4,7 @@
 // round-off after every projection, the wall conditions, and the subgrid models in pure shear.
 #include <catch2/catch.hpp>
 
+#include "core/channel_statistics.hpp"
 #include "core/errors.hpp"
 #include "core/fluid_field.hpp"
 #include "core/fluid_solver.hpp"
@@ -146,6 +147,12 @@ TEST_CASE("laminar Poiseuille flow in the half and closed channels converges at 
         return top == WallType::free_slip ? G * (ly * y - 0.5 * y * y) : 0.5 * G * y * (ly - y);
       });
       CAPTURE(static_cast<int>(top), ny, error);
+      // The wall shear balances the driving force: u_tau^2 = G delta (delta = ly under a free-slip
+      // top, ly / 2 in the closed channel, whose two walls the statistics average).
+      ChannelStatistics statistics(f.grid());
+      statistics.sample(f);
+      const double delta = top == WallType::free_slip ? 1.0 : 0.5;
+      CHECK(statistics.friction_velocity(1.0) == Approx(std::sqrt(G * delta)).epsilon(ny == 64 ? 2e-3 : 2e-2));
       // The claim is the order; the bound only catches a gross error (measured at 64 cells with
       // gamma = 2: 1.05e-3 half channel, whose top cells are 14x the wall cell, less when closed).
       if (ny == 64) CHECK(error < 2e-3);

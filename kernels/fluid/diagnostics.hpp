@@ -80,7 +80,7 @@ inline WallGradients mean_wall_gradients(const Velocity& vel, const GridViews& g
       KOKKOS_LAMBDA(const int i, const int k, real& s) { s += u(i, 1, k); }, bottom);
   Kokkos::parallel_reduce(
       "fluid::wall_gradient_top", Policy2D({1, 1}, {g.nx + 1, g.nz + 1}),
-      KOKKOS_LAMBDA(const int i, const int k, real& s) { s += u_top - u(i, ny, k); }, top);
+      KOKKOS_LAMBDA(const int i, const int k, real& s) { s += u(i, ny, k) - u_top; }, top);
   real first = 0, last = 0;
   {
     auto yc = Kokkos::create_mirror_view(g.y_centre);
