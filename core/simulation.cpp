@@ -5,6 +5,7 @@
 #include "core/fluid_field.hpp"
 #include "core/fluid_scene.hpp"
 #include "core/grain_scene.hpp"
+#include "core/parallel.hpp"
 #include "core/pile_shape.hpp"
 #include "kernels/dem/integrate.hpp"
 
@@ -41,6 +42,11 @@ Simulation::Simulation(const Scene& scene)
     settled_window_ = scene.real("grains.settled_window");
   }
   if (scene.enabled("fluid")) {
+    // The fluid is not decomposed yet: more ranks would each compute the whole channel.
+    if (parallel::size() > 1)
+      throw InputError(fmt::format("{}: [fluid] runs on one MPI rank in this build (no domain "
+                                   "decomposition yet); run it without mpiexec or with -n 1",
+                                   scene.origin("fluid.enabled")));
     fluid_ = fluid_solver_from_scene(scene);
     statistics_ = std::make_unique<ChannelStatistics>(fluid_->grid());
     statistics_from_ = scene.real("fluid.statistics_from");
@@ -169,6 +175,7 @@ nlohmann::ordered_json Simulation::results() const {
     modules.push_back("fluid");
     const FluidSettings& fs = fluid_->settings();
     const double nu = fs.viscosity, ut = statistics_->friction_velocity(nu);
+    const double ut_wall = statistics_->samples() > 0 ? ut : fluid_->friction_velocity();
     // The channel half height delta: the whole height under a free surface, half of it when closed.
     const double delta = fs.grid.top == kernels::fluid::WallType::no_slip ? 0.5 * fs.grid.ly : fs.grid.ly;
     r["fluid"] = {{"grid", {fs.grid.nx, fs.grid.ny, fs.grid.nz}},
@@ -176,7 +183,7 @@ nlohmann::ordered_json Simulation::results() const {
                   {"cells", fluid_->grid().cells()},
                   {"steps", fluid_->steps()},
                   {"last_dt_s", last_dt_},
-                  {"first_cell_y_plus", fluid_->grid().y_face()[1] * ut / nu},
+                  {"first_cell_y_plus", fluid_->grid().y_face()[1] * ut_wall / nu},
                   {"bulk_velocity_m_s", fluid_->bulk_velocity()},
                   {"mean_pressure_gradient_pa_m", fluid_->mean_pressure_gradient()},
                   {"friction_velocity_now_m_s", fluid_->friction_velocity()},
