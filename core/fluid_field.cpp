@@ -19,7 +19,7 @@ namespace {
 constexpr char magic[] = "BARCHAN-FLUID-1\n";
 constexpr std::size_t magic_size = sizeof(magic) - 1;
 
-using kernels::fluid::Velocity;
+using kernels::fluid::HostVelocity;
 
 struct StoredField {
   std::int64_t nx = 0, ny = 0, nz = 0;
@@ -97,7 +97,7 @@ Bracket sorted_bracket(double y, const std::vector<double>& ys) {
 void write_fluid_field(const std::string& path, const FluidSolver& solver) {
   const FluidGrid& grid = solver.grid();
   const auto& s = grid.spec();
-  const Velocity h = solver.host_velocity();
+  const HostVelocity h = solver.host_velocity();
   std::string bytes;
   auto put = [&](const void* p, std::size_t n) { bytes.append(static_cast<const char*>(p), n); };
   put(magic, magic_size);
@@ -129,7 +129,7 @@ void load_fluid_field(const std::string& path, FluidSolver& solver) {
     throw InputError(fmt::format("{}: stored fluid field is for a {:g} x {:g} x {:g} m box, the scene's "
                                  "domain is {:g} x {:g} x {:g} m",
                                  path, f.lx, f.ly, f.lz, s.lx, s.ly, s.lz));
-  Velocity h = solver.host_velocity();
+  HostVelocity h = solver.host_velocity();
   bool same_grid = f.nx == s.nx && f.ny == s.ny && f.nz == s.nz;
   for (std::size_t j = 0; same_grid && j < f.y_face.size(); ++j)
     same_grid = std::abs(f.y_face[j] - grid.y_face()[j]) <= 1e-12 * s.ly;

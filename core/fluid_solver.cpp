@@ -51,8 +51,8 @@ void FluidSolver::project(double factor, double u_shift) {
   fill_velocity_ghosts(velocity_, g);
 }
 
-Velocity FluidSolver::host_velocity() const {
-  Velocity h{Kokkos::create_mirror(velocity_.u), Kokkos::create_mirror(velocity_.v),
+HostVelocity FluidSolver::host_velocity() const {
+  HostVelocity h{Kokkos::create_mirror(velocity_.u), Kokkos::create_mirror(velocity_.v),
              Kokkos::create_mirror(velocity_.w)};
   Kokkos::deep_copy(h.u, velocity_.u);
   Kokkos::deep_copy(h.v, velocity_.v);
@@ -60,7 +60,7 @@ Velocity FluidSolver::host_velocity() const {
   return h;
 }
 
-void FluidSolver::set_velocity(const Velocity& host) {
+void FluidSolver::set_velocity(const HostVelocity& host) {
   const GridViews& g = grid_.views();
   Kokkos::deep_copy(velocity_.u, host.u);
   Kokkos::deep_copy(velocity_.v, host.v);
@@ -76,7 +76,7 @@ void FluidSolver::set_laminar_perturbed(double amplitude, unsigned seed) {
   const auto& spec = grid_.spec();
   const bool closed = spec.top == WallType::no_slip && spec.bottom == WallType::no_slip;
   const double ub = settings_.bulk_velocity, ly = spec.ly, pi = std::acos(-1.0);
-  Velocity h = host_velocity();
+  HostVelocity h = host_velocity();
   Kokkos::deep_copy(h.u, 0.0);
   Kokkos::deep_copy(h.v, 0.0);
   Kokkos::deep_copy(h.w, 0.0);

@@ -48,10 +48,10 @@ class FluidSolver {
   const kernels::fluid::Velocity& source() const { return source_; }
 
   // A host copy of the velocity, ghosts included (host mirrors of the device fields).
-  kernels::fluid::Velocity host_velocity() const;
+  kernels::fluid::HostVelocity host_velocity() const;
   // Sets the velocity (interior values of host arrays shaped like the device fields), fills the
   // ghosts and projects it onto the divergence-free fields.
-  void set_velocity(const kernels::fluid::Velocity& host_velocity);
+  void set_velocity(const kernels::fluid::HostVelocity& host_velocity);
   // Laminar profile of settings.bulk_velocity plus divergence-free perturbations of relative
   // amplitude `amplitude` (streamwise rolls and random noise, seeded), projected.
   void set_laminar_perturbed(double amplitude, unsigned seed);

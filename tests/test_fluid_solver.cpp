@@ -39,9 +39,9 @@ FluidSettings laminar_settings(int ny, double stretching, WallType top) {
 }
 
 // The solver's velocity on the host, as `h` (so tests read v.h.u(i, j, k)).
-struct HostVelocity {
-  Velocity h;
-  explicit HostVelocity(const FluidSolver& f) : h(f.host_velocity()) {}
+struct HostCopy {
+  HostVelocity h;
+  explicit HostCopy(const FluidSolver& f) : h(f.host_velocity()) {}
 };
 
 void run_until(FluidSolver& f, double end_time, double dt) {
@@ -51,7 +51,7 @@ void run_until(FluidSolver& f, double end_time, double dt) {
 // Largest |u(y_centre) - exact(y)| / max|exact| over the cells of column (1, ., 1).
 template <class Exact>
 double profile_error(const FluidSolver& f, Exact exact) {
-  const HostVelocity v(f);
+  const HostCopy v(f);
   const auto& yc = f.grid().y_centre();
   double error = 0, scale = 0;
   for (int j = 1; j <= f.grid().spec().ny; ++j) {
@@ -74,7 +74,7 @@ TEST_CASE("a Taylor-Green vortex decays as the exact solution, second order in s
     s.grid.lx = s.grid.lz = 2 * pi;
     s.viscosity = 0.05;
     FluidSolver f(s);
-    HostVelocity init(f);
+    HostCopy init(f);
     const double dx = 2 * pi / n;
     for (int i = 0; i <= n + 1; ++i)
       for (int j = 0; j <= 3; ++j)
@@ -86,7 +86,7 @@ TEST_CASE("a Taylor-Green vortex decays as the exact solution, second order in s
     f.set_velocity(init.h);
     const double end = 2.0;
     run_until(f, end, 0.2 * dx);
-    const HostVelocity v(f);
+    const HostCopy v(f);
     const double decay = std::exp(-2 * s.viscosity * end);
     double error = 0;
     for (int i = 1; i <= n; ++i)
@@ -117,7 +117,7 @@ TEST_CASE("laminar Couette flow is exact on a stretched grid", "[fluid]") {
     s.implicit_diffusion = implicit;
     FluidSolver f(s);
     if (implicit) {
-      HostVelocity init(f);
+      HostCopy init(f);
       const auto& yc = f.grid().y_centre();
       for (int i = 0; i < 4; ++i)
         for (int j = 0; j <= 25; ++j)
@@ -229,7 +229,7 @@ TEST_CASE("every projection leaves the field divergence free and the wall condit
       CHECK(f.last_divergence() >= 0);
       CHECK(f.last_divergence() < 1e-12);
       CHECK(std::abs(f.bulk_velocity() - s.bulk_velocity) < 1e-12);
-      const HostVelocity v(f);
+      const HostCopy v(f);
       const int ny = s.grid.ny;
       double worst = 0;
       for (int i = 0; i <= s.grid.nx + 1; ++i)
@@ -263,7 +263,7 @@ TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D
     s.viscosity = 1e-3;
     s.subgrid.model = model;
     FluidSolver f(s);
-    HostVelocity init(f);
+    HostCopy init(f);
     const auto& yc = f.grid().y_centre();
     const double shear = 2.0;
     for (int i = 0; i < 6; ++i)
@@ -295,7 +295,7 @@ TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto
   auto w_exact = [&](double x, double y) { return 0.05 * std::sin(2 * pi * x / 0.4) * std::sin(pi * y / 0.05); };
   FluidSolver first(s);
   {
-    HostVelocity init(first);
+    HostCopy init(first);
     const auto& yc = first.grid().y_centre();
     const double dx = 0.4 / 16;
     for (int i = 0; i < 18; ++i)
@@ -311,7 +311,7 @@ TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto
 
   FluidSolver same(s);
   load_fluid_field(file, same);
-  const HostVelocity a(first), b(same);
+  const HostCopy a(first), b(same);
   for (int i = 1; i <= 16; ++i)
     for (int j = 1; j <= 12; ++j)
       for (int k = 1; k <= 8; ++k) {
@@ -327,7 +327,7 @@ TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto
   finer.grid.stretching = 1.5;
   FluidSolver other(finer);
   load_fluid_field(file, other);
-  const HostVelocity c(other);
+  const HostCopy c(other);
   const auto& yc = other.grid().y_centre();
   double error_u = 0, error_w = 0;
   for (int i = 1; i <= 32; ++i)

@@ -33,10 +33,14 @@ struct GridViews {
   long long cells() const { return static_cast<long long>(nx) * ny * nz; }
 };
 
-// The velocity field: one View3D per component, each with the ghost layer.
-struct Velocity {
-  View3D<real> u, v, w;
+// The velocity field: one View3D per component, each with the ghost layer; HostVelocity is its
+// host copy (the same Views where the fields live on the host).
+template <class FieldView>
+struct VelocityFields {
+  FieldView u, v, w;
 };
+using Velocity = VelocityFields<View3D<real>>;
+using HostVelocity = VelocityFields<View3D<real>::HostMirror>;
 
 inline View3D<real> make_field(const std::string& label, const GridViews& g) {
   return View3D<real>(label, g.nx + 2, g.ny + 2, g.nz + 2);
