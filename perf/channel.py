@@ -35,7 +35,7 @@ parser.add_argument("--mkm", help="directory with chan395.means and chan395.reys
 parser.add_argument("--cases", nargs="+", default=["closed", "open"], choices=["closed", "open"])
 parser.add_argument("--grid", action="append", default=[],
                     help="CASE=NXxNYxNZ (repeatable; default: two grids per case)")
-parser.add_argument("--turnovers", type=float, default=24.0,
+parser.add_argument("--turnovers", type=float, default=30.0,
                     help="run length in eddy turnovers delta/u_tau (statistics over the second half)")
 parser.add_argument("--jobs", type=int, default=2, help="runs at once (one core each)")
 args = parser.parse_args()
