@@ -134,6 +134,40 @@ class SpectralPoissonSolver final : public PoissonSolver {
         KOKKOS_LAMBDA(const int i, const int j, const int k) { phi(i + 1, j + 1, k + 1) = scale * packed(j, i, k); });
   }
 
+  // The tridiagonal solve of every mode along y, in place on the interleaved complex spectrum
+  // (index 2 (j modes + mode) + {0, 1}). Public only because nvcc requires the function around a
+  // device lambda to be.
+  void solve_modes() {
+    const std::size_t modes = modes_;
+    const int ny = ny_;
+    double* const s = fft_.spectrum();
+    const auto lower = lower_, cp = c_prime_, inv = inv_denominator_;
+    Kokkos::parallel_for(
+        "poisson::tridiagonal", Kokkos::RangePolicy<FftExec>(0, modes), KOKKOS_LAMBDA(const std::size_t mode) {
+          const std::size_t base = mode * ny;
+          auto at = [=](int j) { return s + 2 * (static_cast<std::size_t>(j) * modes + mode); };
+          double* x = at(0);
+          if (mode == 0) x[0] = x[1] = 0;
+          double re = x[0] * inv(base), im = x[1] * inv(base);
+          x[0] = re;
+          x[1] = im;
+          for (int j = 1; j < ny; ++j) {
+            x = at(j);
+            re = (x[0] - lower(j) * re) * inv(base + j);
+            im = (x[1] - lower(j) * im) * inv(base + j);
+            x[0] = re;
+            x[1] = im;
+          }
+          for (int j = ny - 2; j >= 0; --j) {
+            x = at(j);
+            const double* above = at(j + 1);
+            x[0] -= cp(base + j) * above[0];
+            x[1] -= cp(base + j) * above[1];
+          }
+        });
+    Kokkos::fence();
+  }
+
  private:
   // Thomas factors per mode of a(j) x(j-1) + b(j) x(j) + c(j) x(j+1) = r(j); a and c depend on j only,
   // b on the mode through the modified wavenumbers.
@@ -173,39 +207,6 @@ class SpectralPoissonSolver final : public PoissonSolver {
     Kokkos::deep_copy(lower_, lower_h);
     Kokkos::deep_copy(c_prime_, cp_h);
     Kokkos::deep_copy(inv_denominator_, inv_h);
-  }
-
-  // The tridiagonal solve of every mode along y, in place on the interleaved complex spectrum
-  // (index 2 (j modes + mode) + {0, 1}).
-  void solve_modes() {
-    const std::size_t modes = modes_;
-    const int ny = ny_;
-    double* const s = fft_.spectrum();
-    const auto lower = lower_, cp = c_prime_, inv = inv_denominator_;
-    Kokkos::parallel_for(
-        "poisson::tridiagonal", Kokkos::RangePolicy<FftExec>(0, modes), KOKKOS_LAMBDA(const std::size_t mode) {
-          const std::size_t base = mode * ny;
-          auto at = [=](int j) { return s + 2 * (static_cast<std::size_t>(j) * modes + mode); };
-          double* x = at(0);
-          if (mode == 0) x[0] = x[1] = 0;
-          double re = x[0] * inv(base), im = x[1] * inv(base);
-          x[0] = re;
-          x[1] = im;
-          for (int j = 1; j < ny; ++j) {
-            x = at(j);
-            re = (x[0] - lower(j) * re) * inv(base + j);
-            im = (x[1] - lower(j) * im) * inv(base + j);
-            x[0] = re;
-            x[1] = im;
-          }
-          for (int j = ny - 2; j >= 0; --j) {
-            x = at(j);
-            const double* above = at(j + 1);
-            x[0] -= cp(base + j) * above[0];
-            x[1] -= cp(base + j) * above[1];
-          }
-        });
-    Kokkos::fence();
   }
 
   int nx_, ny_, nz_;

@@ -152,9 +152,9 @@ TEST_CASE("a full Verlet list holds every pair from both sides and gives the hal
   DemSettings full_settings = s, half_settings = s;
   full_settings.list_kind = NeighbourListKind::full;
   half_settings.list_kind = NeighbourListKind::half;
-  DemEngine full(full_settings, g), half(half_settings, g);
+  DemEngine full(full_settings, g), half_list(half_settings, g);
   REQUIRE(full.full_list());
-  REQUIRE_FALSE(half.full_list());
+  REQUIRE_FALSE(half_list.full_list());
   const auto both_orders = [](const PairSet& pairs) {
     PairSet out;
     for (const auto& [a, b] : pairs) out.emplace(a, b), out.emplace(b, a);
@@ -168,9 +168,9 @@ TEST_CASE("a full Verlet list holds every pair from both sides and gives the hal
   // forces (each pair of the full list is computed from both sides, antisymmetrically).
   for (int step = 0; step < 200; ++step) {
     full.step();
-    half.step();
+    half_list.step();
   }
-  CHECK(relative_force_difference(full, half) <= 1e-9);
+  CHECK(relative_force_difference(full, half_list) <= 1e-9);
 }
 
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {

@@ -5,6 +5,8 @@
 
 #include "core/poisson_solver.hpp"
 
+// Eigen serves the host reference only: under nvcc it must not mark its functions for the device.
+#define EIGEN_NO_CUDA
 #include <Eigen/Sparse>
 #include <Eigen/SparseLU>
 

@@ -85,6 +85,9 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
   Kokkos::parallel_reduce(
       "dem::pair_forces", RangePolicy(0, g.count),
       KOKKOS_LAMBDA(const int i, typename Loc::value_type& most) {
+        // nvcc refuses a lambda whose first capture of a variable is inside `if constexpr`.
+        (void)force;
+        (void)torque;
         const Vec3 xi = load3(x, i), vi = load3(v, i), wi = load3(omega, i);
         const real ri = radius(i), inv_mi = inv_mass(i);
         const int listed = count(i) < capacity ? count(i) : capacity;
