@@ -50,15 +50,12 @@ inline Velocity make_velocity(const std::string& label, const GridViews& g) {
   return {make_field(label + "_u", g), make_field(label + "_v", g), make_field(label + "_w", g)};
 }
 
-// Interior iteration ranges (one ghost layer): cells 1..n on each axis; v's unknowns are faces
-// 1..ny-1 (faces 0 and ny are the walls).
+// The interior cells (one ghost layer): 1..n on each axis. v's unknowns are faces 1..ny-1 (faces
+// 0 and ny are the walls); kernels over cells mask or skip face ny.
 using Policy3D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3, Kokkos::Iterate::Right,
                                                                Kokkos::Iterate::Right>>;
 inline Policy3D interior_cells(const GridViews& g) {
   return Policy3D({1, 1, 1}, {g.nx + 1, g.ny + 1, g.nz + 1});
-}
-inline Policy3D interior_v_faces(const GridViews& g) {
-  return Policy3D({1, 1, 1}, {g.nx + 1, g.ny, g.nz + 1});
 }
 
 // Runs f(i, j, k) over the interior cells. On host backends one work item is an (i, j) row with
