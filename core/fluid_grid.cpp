@@ -61,6 +61,8 @@ FluidGrid::FluidGrid(const FluidGridSpec& spec) : spec_(spec) {
   v.bottom = spec.bottom;
   v.top = spec.top;
   v.top_velocity = spec.top_velocity;
+  v.first_centre_height = y_centre_[1];
+  v.last_centre_depth = spec.ly - y_centre_[ny];
   auto to_device = [](const std::string& label, const std::vector<double>& host) {
     View1D<real> d(label, host.size());
     auto m = Kokkos::create_mirror_view(d);

@@ -256,6 +256,55 @@ TEST_CASE("a divergence past the limit stops the run with a clear error", "[flui
   CHECK_THROWS_WITH(f.step(1e-3), Catch::Contains("fluid.divergence_limit"));
 }
 
+TEST_CASE("WALE's eddy viscosity of a linear velocity field equals its formula", "[fluid]") {
+  // u_a = G_ab x_b with a traceless G that is neither pure shear nor pure rotation: the staggered
+  // differences of a linear field are exact, so every cell must give the closed form of
+  // nu_sgs = (C_w D)^2 (Sd:Sd)^(3/2) / ((S:S)^(5/2) + (Sd:Sd)^(5/4)) for that G.
+  const double G[3][3] = {{0.3, 1.2, -0.4}, {0.5, -0.1, 0.7}, {-0.6, 0.2, -0.2}};
+  const int n = 6;
+  const FluidGrid grid(FluidGridSpec{n, n, n, 1.0, 1.0, 1.0, 0, WallType::no_slip, WallType::no_slip, 0});
+  const double h = 1.0 / n;
+  Velocity vel = make_velocity("linear", grid.views());
+  HostVelocity host{Kokkos::create_mirror_view(vel.u), Kokkos::create_mirror_view(vel.v),
+                    Kokkos::create_mirror_view(vel.w)};
+  auto linear = [&](int a, double x, double y, double z) { return G[a][0] * x + G[a][1] * y + G[a][2] * z; };
+  for (int i = 0; i <= n + 1; ++i)
+    for (int j = 0; j <= n + 1; ++j)
+      for (int k = 0; k <= n + 1; ++k) {
+        const double xc = (i - 0.5) * h, yc = (j - 0.5) * h, zc = (k - 0.5) * h;
+        host.u(i, j, k) = linear(0, i * h, yc, zc);
+        host.v(i, j, k) = linear(1, xc, j * h, zc);
+        host.w(i, j, k) = linear(2, xc, yc, k * h);
+      }
+  Kokkos::deep_copy(vel.u, host.u);
+  Kokkos::deep_copy(vel.v, host.v);
+  Kokkos::deep_copy(vel.w, host.w);
+  SubgridParameters p;
+  p.model = SubgridModel::wale;
+  View1D<real> length2("length2", n + 2);
+  View3D<real> nu = make_field("nu_sgs", grid.views());
+  kernels::fluid::subgrid_viscosity(vel, grid.views(), p, length2, nu);
+  auto result = Kokkos::create_mirror_view(nu);
+  Kokkos::deep_copy(result, nu);
+
+  double ss = 0, sdsd = 0, g2[3][3] = {};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      for (int c = 0; c < 3; ++c) g2[a][b] += G[a][c] * G[c][b];
+  const double trace = (g2[0][0] + g2[1][1] + g2[2][2]) / 3;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      ss += std::pow(0.5 * (G[a][b] + G[b][a]), 2);
+      sdsd += std::pow(0.5 * (g2[a][b] + g2[b][a]) - (a == b ? trace : 0), 2);
+    }
+  const double cd = 0.325 * h;  // D = cube root of the cell volume
+  const double expected = cd * cd * std::pow(sdsd, 1.5) / (std::pow(ss, 2.5) + std::pow(sdsd, 1.25));
+  REQUIRE(expected > 0);
+  for (int i = 1; i <= n; ++i)
+    for (int j = 1; j <= n; ++j)
+      for (int k = 1; k <= n; ++k) REQUIRE(result(i, j, k) == Approx(expected).epsilon(1e-10));
+}
+
 TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D f)^2 |S|", "[fluid]") {
   for (const SubgridModel model : {SubgridModel::wale, SubgridModel::smagorinsky}) {
     FluidSettings s;

@@ -81,15 +81,9 @@ inline WallGradients mean_wall_gradients(const Velocity& vel, const GridViews& g
   Kokkos::parallel_reduce(
       "fluid::wall_gradient_top", Policy2D({1, 1}, {g.nx + 1, g.nz + 1}),
       KOKKOS_LAMBDA(const int i, const int k, real& s) { s += u(i, ny, k) - u_top; }, top);
-  real first = 0, last = 0;
-  {
-    auto yc = Kokkos::create_mirror_view(g.y_centre);
-    Kokkos::deep_copy(yc, g.y_centre);
-    first = yc(1);
-    last = g.ly - yc(ny);
-  }
   const real n = static_cast<real>(g.nx) * g.nz;
-  return {bottom / n / first, g.top == WallType::no_slip ? top / n / last : real(0)};
+  return {bottom / n / g.first_centre_height,
+          g.top == WallType::no_slip ? top / n / g.last_centre_depth : real(0)};
 }
 
 // Per-plane sums over (i, k) of the cell-centred u, v, w, u^2, v^2, w^2 and u v, added to

@@ -27,6 +27,7 @@ struct GridViews {
   // Indexed 0..ny: y_face(j) is the upper face of cell j; dy_face(j) = y_centre(j+1) - y_centre(j)
   // is the distance between the centres either side of that face (the v control volume's height).
   View1D<real> y_face, dy_face, inv_dy_face;
+  real first_centre_height = 0, last_centre_depth = 0;  // y_centre(1) and ly - y_centre(ny)
   WallType bottom = WallType::no_slip, top = WallType::free_slip;
   real top_velocity = 0;  // x velocity of a no-slip top wall (Couette), m/s
 

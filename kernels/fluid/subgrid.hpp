@@ -43,30 +43,11 @@ KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const Gr
   grad[2][2] = (w(i, j, k) - w(i, j, k - 1)) * idz;
 }
 
-// Fills nu_sgs on the interior cells (ghosts are the caller's: fill_viscosity_ghosts). `length2`
-// (ny + 2 values) is scratch for the squared model length (C D f)^2 of each y row.
-inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const SubgridParameters& p,
-                              const View1D<real>& length2, const View3D<real>& nu_sgs) {
-  const real dx = g.dx, dz = g.dz, ly = g.ly;
-  const auto dy_cell = g.dy_cell, y_centre = g.y_centre;
-  const bool top_wall = g.top == WallType::no_slip, bottom_wall = g.bottom == WallType::no_slip;
-  Kokkos::parallel_for(
-      "fluid::subgrid_length", RangePolicy(1, g.ny + 1), KOKKOS_LAMBDA(const int j) {
-        const real delta = compat::math::cbrt(dx * dy_cell(j) * dz);
-        real length = 0;
-        if (p.model == SubgridModel::wale) {
-          length = p.wale_constant * delta;
-        } else if (p.model == SubgridModel::smagorinsky) {
-          real wall_distance = ly;  // no wall at all: no damping
-          if (bottom_wall) wall_distance = y_centre(j);
-          if (top_wall) wall_distance = compat::math::fmin(wall_distance, ly - y_centre(j));
-          const real y_plus = wall_distance * p.u_tau / p.nu;
-          const real damping = (bottom_wall || top_wall) ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus) : real(1);
-          length = p.smagorinsky_constant * delta * damping;
-        }
-        length2(j) = length * length;
-      });
-  const bool wale = p.model == SubgridModel::wale;
+// nu_sgs = length2(j) times the model's invariant of the cell's velocity gradient; the model is a
+// template parameter so that the cell loop does not test it.
+template <SubgridModel Model>
+void subgrid_viscosity_cells(const Velocity& vel, const GridViews& g, const View1D<real>& length2,
+                             const View3D<real>& nu_sgs) {
   for_each_cell(
       "fluid::subgrid_viscosity", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         real grad[3][3];
@@ -78,7 +59,7 @@ inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const Sub
             ss += s * s;
           }
         real result = 0;
-        if (wale) {
+        if constexpr (Model == SubgridModel::wale) {
           real g2[3][3];
           for (int a = 0; a < 3; ++a)
             for (int b = 0; b < 3; ++b) {
@@ -102,6 +83,35 @@ inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const Sub
         }
         nu_sgs(i, j, k) = result;
       });
+}
+
+// Fills nu_sgs on the interior cells (ghosts are the caller's: fill_viscosity_ghosts). `length2`
+// (ny + 2 values) is scratch for the squared model length (C D f)^2 of each y row.
+inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const SubgridParameters& p,
+                              const View1D<real>& length2, const View3D<real>& nu_sgs) {
+  const real dx = g.dx, dz = g.dz, ly = g.ly;
+  const auto dy_cell = g.dy_cell, y_centre = g.y_centre;
+  const bool top_wall = g.top == WallType::no_slip, bottom_wall = g.bottom == WallType::no_slip;
+  Kokkos::parallel_for(
+      "fluid::subgrid_length", RangePolicy(1, g.ny + 1), KOKKOS_LAMBDA(const int j) {
+        const real delta = compat::math::cbrt(dx * dy_cell(j) * dz);
+        real length = 0;
+        if (p.model == SubgridModel::wale) {
+          length = p.wale_constant * delta;
+        } else if (p.model == SubgridModel::smagorinsky) {
+          real wall_distance = ly;  // no wall at all: no damping
+          if (bottom_wall) wall_distance = y_centre(j);
+          if (top_wall) wall_distance = compat::math::fmin(wall_distance, ly - y_centre(j));
+          const real y_plus = wall_distance * p.u_tau / p.nu;
+          const real damping = (bottom_wall || top_wall) ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus) : real(1);
+          length = p.smagorinsky_constant * delta * damping;
+        }
+        length2(j) = length * length;
+      });
+  if (p.model == SubgridModel::wale)
+    subgrid_viscosity_cells<SubgridModel::wale>(vel, g, length2, nu_sgs);
+  else if (p.model == SubgridModel::smagorinsky)
+    subgrid_viscosity_cells<SubgridModel::smagorinsky>(vel, g, length2, nu_sgs);
 }
 
 }  // namespace barchan::kernels::fluid
