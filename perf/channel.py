@@ -24,9 +24,6 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import channel_profiles  # noqa: E402
 
-Y_PLUS = [1, 5, 10, 20, 30, 50, 100, 200]
-# PHYSICS.md section 3: MKM's U+ at those y+ (used when the MKM files are not found).
-MKM_U_PLUS = [0.998, 4.820, 8.440, 12.007, 13.493, 14.856, 16.534, 18.553]
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--build", required=True, help="barchan build directory (bin/barchan)")
@@ -109,49 +106,19 @@ def run_one(case, grid):
     return case, grid, directory
 
 
-def mkm_reference():
-    mkm = channel_profiles.read_mkm(args.mkm)
-    if mkm:
-        return {"profile": mkm,
-                "u_plus": [channel_profiles.interpolate(mkm["y_plus"], mkm["U_plus"], y) for y in Y_PLUS],
-                "u_rms_plus": [channel_profiles.interpolate(mkm["y_plus"], mkm["u_rms_plus"], y) for y in Y_PLUS]}
+reference = channel_profiles.read_mkm(args.mkm)
+if reference is None:
     print("bench channel: MKM files not found (--mkm); U+ from PHYSICS.md's table, no u_rms+", file=sys.stderr)
-    return {"profile": None, "u_plus": MKM_U_PLUS, "u_rms_plus": None}
-
-
-def relative_errors(ours, reference):
-    if reference is None:
-        return [None] * len(ours)
-    return [None if o is None else (o - r) / r for o, r in zip(ours, reference)]
-
-
-reference = mkm_reference()
 jobs = [(c, g) for c in args.cases for g in grids[c]]
 with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
     finished = list(pool.map(lambda job: run_one(*job), jobs))
 
 runs = []
 for case, grid, directory in finished:
-    profile, summary = channel_profiles.read_run(directory, closed=case == "closed")
-    fluid = summary["results"]["fluid"]
-    ours_u = [channel_profiles.interpolate(profile["y_plus"], profile["U_plus"], y) for y in Y_PLUS]
-    ours_rms = [channel_profiles.interpolate(profile["y_plus"], profile["u_rms_plus"], y) for y in Y_PLUS]
-    err_u = relative_errors(ours_u, reference["u_plus"])
-    err_rms = relative_errors(ours_rms, reference["u_rms_plus"])
-    finite = [abs(e) for e in err_u if e is not None]
-    finite_rms = [abs(e) for e in err_rms if e is not None]
-    runs.append({"case": case, "grid": grid, "cells": fluid["cells"], "wall_s": summary["wall_s"],
-                 "sim_time": summary["sim_time"], "steps": summary["steps"],
-                 "cell_steps_per_s": summary["cell_steps_per_s"], "re_tau": fluid["re_tau"],
-                 "re_bulk": fluid["re_bulk"], "first_cell_y_plus": fluid["first_cell_y_plus"],
-                 "y_plus": Y_PLUS, "u_plus": ours_u, "u_rms_plus": ours_rms,
-                 "u_plus_error": err_u, "u_rms_plus_error": err_rms,
-                 "u_plus_max_abs_error": max(finite) if finite else None,
-                 "u_rms_plus_max_abs_error": max(finite_rms) if finite_rms else None,
-                 "profile": profile})
+    figures, profile = channel_profiles.evaluate(directory, reference, closed=case == "closed")
+    runs.append({"case": case, **figures, "profile": profile})
 
 result = {"bench": "channel", "turnovers": args.turnovers, "reference": "Moser, Kim & Mansour 1999, Re_tau 392",
-          "mkm_u_plus": reference["u_plus"], "mkm_u_rms_plus": reference["u_rms_plus"],
           "runs": runs}
 with open(os.path.join(args.out, "channel.json"), "w") as f:
     json.dump(result, f, indent=1)
@@ -172,10 +139,10 @@ try:
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(os.path.join(args.out, "channel_cost.png"), dpi=120)
-    channel_profiles.plot([(f"{r['case']} {r['grid']}", r["profile"]) for r in runs], reference["profile"],
+    channel_profiles.plot([(f"{r['case']} {r['grid']}", r["profile"]) for r in runs], reference,
                           os.path.join(args.out, "channel_profiles.png"))
 except ImportError:
     print("bench channel: matplotlib missing, no PNG", file=sys.stderr)
 
 print(json.dumps({"bench": "channel", "runs": [{k: r[k] for k in ("case", "grid", "cells", "wall_s", "re_tau",
-                  "u_plus_max_abs_error", "u_rms_plus_max_abs_error")} for r in runs]}))
+                  "u_plus_max_abs_error", "u_rms_plus_max_abs_error", "u_rms_plus_peak_error")} for r in runs]}))

@@ -1,16 +1,22 @@
 #!/usr/bin/python3
 """Channel-flow profiles of barchan runs against the MKM DNS (Re_tau 392), in wall units.
 
-As a command: perf/channel_profiles.py RUN_DIR [RUN_DIR ...] --out PNG [--mkm DIR] plots U+ (log y+)
-and the rms velocities of each run's fluid_statistics.csv beside MKM's. As a module (perf/channel.py)
-it reads runs and the reference. A closed channel (summary.json: results.fluid.top = no_slip) is
-folded about its centre plane.
+As a command: perf/channel_profiles.py RUN_DIR [RUN_DIR ...] [--out PNG] [--mkm DIR] prints one JSON
+line per run with its errors against MKM (evaluate) and plots U+ (log y+) and the rms velocities of
+each run's fluid_statistics.csv beside MKM's. As a module (perf/channel.py) it reads runs, the
+reference and the errors. A closed channel (summary.json: results.fluid.top = no_slip) is folded
+about its centre plane.
 """
 import argparse
 import bisect
 import json
 import math
 import os
+import tomllib
+
+Y_PLUS = [1, 5, 10, 20, 30, 50, 100, 200]  # where the errors are taken
+MKM_U_PLUS = [0.998, 4.820, 8.440, 12.007, 13.493, 14.856, 16.534, 18.553]  # PHYSICS.md section 3
+MKM_U_RMS_PEAK = (14.2, 2.74)  # y+ and u_rms+ of MKM's peak (PHYSICS.md section 3)
 
 
 def read_table(path):
@@ -64,6 +70,41 @@ def read_run(directory, closed=None):
     return {k: [r[k] for r in rows] for k in keys}, summary
 
 
+def evaluate(directory, mkm, closed=None):
+    """A run's figures against MKM (mkm from read_mkm, or None: U+ from PHYSICS.md, no rms):
+    grid spacing in wall units, relative errors of U+ and u_rms+ at Y_PLUS, their largest
+    magnitudes, and the error of u_rms+ at MKM's peak. Also returns the profile."""
+    profile, summary = read_run(directory, closed)
+    fluid = summary["results"]["fluid"]
+    with open(os.path.join(directory, "scene.toml"), "rb") as f:
+        scene = tomllib.load(f)
+    nu = scene["fluid"]["viscosity"]
+    ut = fluid["friction_velocity_mean_m_s"]
+    nx, _, nz = fluid["grid"]
+
+    def at(key, y):
+        return interpolate(profile["y_plus"], profile[key], y)
+
+    ref_u = [interpolate(mkm["y_plus"], mkm["U_plus"], y) for y in Y_PLUS] if mkm else MKM_U_PLUS
+    ref_rms = [interpolate(mkm["y_plus"], mkm["u_rms_plus"], y) for y in Y_PLUS] if mkm else None
+    err_u = [None if at("U_plus", y) is None else (at("U_plus", y) - r) / r for y, r in zip(Y_PLUS, ref_u)]
+    err_rms = ([None if at("u_rms_plus", y) is None else (at("u_rms_plus", y) - r) / r
+                for y, r in zip(Y_PLUS, ref_rms)] if ref_rms else [None] * len(Y_PLUS))
+    finite_u = [abs(e) for e in err_u if e is not None]
+    finite_rms = [abs(e) for e in err_rms if e is not None]
+    peak = at("u_rms_plus", MKM_U_RMS_PEAK[0])
+    return {"grid": f"{nx}x{fluid['grid'][1]}x{nz}", "cells": fluid["cells"], "wall_s": summary["wall_s"],
+            "sim_time": summary["sim_time"], "steps": summary["steps"],
+            "cell_steps_per_s": summary["cell_steps_per_s"], "re_tau": fluid["re_tau"],
+            "re_bulk": fluid["re_bulk"], "dx_plus": scene["domain"]["lx"] / nx * ut / nu,
+            "dz_plus": scene["domain"]["lz"] / nz * ut / nu, "first_cell_y_plus": fluid["first_cell_y_plus"],
+            "y_plus": Y_PLUS, "u_plus_error": err_u, "u_rms_plus_error": err_rms,
+            "u_plus_max_abs_error": max(finite_u) if finite_u else None,
+            "u_rms_plus_max_abs_error": max(finite_rms) if finite_rms else None,
+            "u_rms_plus_peak_error": None if peak is None else (peak - MKM_U_RMS_PEAK[1]) / MKM_U_RMS_PEAK[1]
+            }, profile
+
+
 def plot(runs, mkm, path):
     """runs: list of (label, profile); writes a PNG of U+ and the rms velocities."""
     import matplotlib
@@ -93,8 +134,15 @@ def plot(runs, mkm, path):
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="run output directories")
-    parser.add_argument("--out", required=True, help="PNG to write")
+    parser.add_argument("--out", help="PNG to write")
     here = os.path.dirname(os.path.abspath(__file__))
     parser.add_argument("--mkm", default=os.path.join(here, "..", "..", "shared", "reference", "mkm_chan395"))
     a = parser.parse_args()
-    plot([(os.path.basename(os.path.normpath(d)), read_run(d)[0]) for d in a.runs], read_mkm(a.mkm), a.out)
+    reference = read_mkm(a.mkm)
+    runs = []
+    for d in a.runs:
+        figures, profile = evaluate(d, reference)
+        print(json.dumps({"run": d, **figures}))
+        runs.append((os.path.basename(os.path.normpath(d)), profile))
+    if a.out:
+        plot(runs, reference, a.out)

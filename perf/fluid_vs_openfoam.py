@@ -80,7 +80,7 @@ ours = last_json([os.path.join(args.build, "bin", "bench_fluid"), "--grid", args
 stream = last_json([os.path.join(args.build, "bin", "bench_stream")])
 result = {"bench": "fluid", "cells": ours["cells"], "steps": args.steps,
           "cell_steps_per_s": ours["cell_steps_per_s"]}
-if args.no_peer or shutil.which("pimpleFoam") is None and not os.path.exists("/usr/bin/pimpleFoam"):
+if args.no_peer or shutil.which("pimpleFoam") is None:
     if not args.no_peer:
         print("bench fluid: pimpleFoam not found (apt-get install openfoam openfoam-examples)", file=sys.stderr)
     result.update(peer=None, peer_cell_steps_per_s=None, ratio=None)
