@@ -1,7 +1,8 @@
 // The fluid solver (core/fluid_solver.hpp) against exact solutions: Taylor-Green decay (second order
 // in space), laminar Couette (exact) and Poiseuille (second order) on stretched grids, a flow driven
 // by a prescribed momentum source, kinetic-energy conservation of the inviscid scheme, divergence at
-// round-off after every projection, the wall conditions, and the subgrid models in pure shear.
+// round-off after every projection, the wall conditions, the subgrid models, stored fields and the
+// channel statistics.
 #include <catch2/catch.hpp>
 
 #include "core/channel_statistics.hpp"
@@ -11,6 +12,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 using namespace barchan;
 using namespace barchan::kernels::fluid;
@@ -395,5 +400,52 @@ TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto
   wider.grid.lz = 0.2;
   FluidSolver elsewhere(wider);
   CHECK_THROWS_WITH(load_fluid_field(file, elsewhere), Catch::Contains(file) && Catch::Contains("box"));
+  std::remove(file.c_str());
+}
+
+TEST_CASE("channel statistics give the plane means and rms of a known field", "[fluid]") {
+  // u = U(y) + A cos(2 pi z / lz), w = B cos(2 pi x / lx), v = 0 (divergence free, so the
+  // projection keeps it): U is the plane mean, u_rms = A / sqrt(2), w_rms = B / sqrt(2), v_rms = 0.
+  FluidSettings s;
+  s.grid = FluidGridSpec{8, 6, 8, 1.0, 1.0, 1.0, 1.5, WallType::no_slip, WallType::free_slip, 0};
+  s.viscosity = 1e-3;
+  FluidSolver f(s);
+  const double A = 0.3, B = 0.2, pi = std::acos(-1.0);
+  HostCopy init(f);
+  const auto& yc = f.grid().y_centre();
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 8; ++j)
+      for (int k = 0; k < 10; ++k) {
+        init.h.u(i, j, k) = yc[j] + A * std::cos(2 * pi * (k - 0.5) / 8);
+        init.h.v(i, j, k) = 0;
+        init.h.w(i, j, k) = B * std::cos(2 * pi * (i - 0.5) / 8);
+      }
+  f.set_velocity(init.h);
+  ChannelStatistics statistics(f.grid());
+  statistics.sample(f);
+  statistics.sample(f);
+  const std::string file = "channel_statistics_test.csv";
+  statistics.write_csv(file, s.viscosity);
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);  // comment
+  std::getline(in, line);  // header
+  CHECK(line == "y,y_plus,U,u_rms,v_rms,w_rms,uv,U_plus,u_rms_plus,v_rms_plus,w_rms_plus,uv_plus");
+  int rows = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    std::vector<double> c;
+    std::stringstream fields(line);
+    for (std::string x; std::getline(fields, x, ',');) c.push_back(std::stod(x));
+    REQUIRE(c.size() == 12);
+    CAPTURE(rows);
+    CHECK(c[0] == Approx(yc[rows]).epsilon(1e-7));
+    CHECK(c[2] == Approx(yc[rows]).epsilon(1e-7));                 // U
+    CHECK(c[3] == Approx(A / std::sqrt(2.0)).epsilon(1e-6));      // u_rms
+    CHECK(std::abs(c[4]) < 1e-6);                                  // v_rms
+    CHECK(c[5] == Approx(B / std::sqrt(2.0)).epsilon(1e-6));      // w_rms
+    CHECK(std::abs(c[6]) < 1e-9);                                  // uv
+  }
+  CHECK(rows == 6);
   std::remove(file.c_str());
 }
