@@ -58,6 +58,8 @@ void subgrid_viscosity_cells(const Velocity& vel, const GridViews& g, const View
             const real s = real(0.5) * (grad[a][b] + grad[b][a]);
             ss += s * s;
           }
+        // Read before the `if constexpr`: nvcc refuses a first capture inside one.
+        const real length_squared = length2(j);
         real result = 0;
         if constexpr (Model == SubgridModel::wale) {
           real g2[3][3];
@@ -77,9 +79,9 @@ void subgrid_viscosity_cells(const Velocity& vel, const GridViews& g, const View
           // x^(5/4) = x sqrt(sqrt(x)) (pow costs several times as much).
           const real root_ss = compat::math::sqrt(ss), root_sdsd = compat::math::sqrt(sdsd);
           const real denominator = ss * ss * root_ss + sdsd * compat::math::sqrt(root_sdsd);
-          result = denominator > 0 ? length2(j) * sdsd * root_sdsd / denominator : real(0);
+          result = denominator > 0 ? length_squared * sdsd * root_sdsd / denominator : real(0);
         } else {
-          result = length2(j) * compat::math::sqrt(2 * ss);
+          result = length_squared * compat::math::sqrt(2 * ss);
         }
         nu_sgs(i, j, k) = result;
       });
