@@ -29,6 +29,7 @@ add_library(barchan_core
   contact_model.cpp
   coupling.cpp
   dem_engine.cpp
+  dune_morphology.cpp
   fluid_field.cpp
   fluid_grid.cpp
   fluid_scene.cpp

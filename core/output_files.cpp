@@ -88,4 +88,23 @@ void TimeSeriesWriter::flush() {
   if (!file_) throw RunError("cannot write timeseries.csv (disk full?)");
 }
 
+void CsvFile::open(const std::string& path, const std::string& header) {
+  path_ = path;
+  file_.open(path, std::ios::out | std::ios::trunc);
+  if (!file_) throw RunError(fmt::format("cannot create '{}'", path));
+  append(header);
+}
+
+void CsvFile::append(const std::string& rows) {
+  if (!file_.is_open()) return;
+  file_ << rows;
+  if (!file_) throw RunError(fmt::format("cannot write '{}' (disk full?)", path_));
+}
+
+void CsvFile::flush() {
+  if (!file_.is_open()) return;
+  file_.flush();
+  if (!file_) throw RunError(fmt::format("cannot write '{}' (disk full?)", path_));
+}
+
 }  // namespace barchan

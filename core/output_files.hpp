@@ -28,4 +28,16 @@ class TimeSeriesWriter {
   std::vector<std::string> columns_;
 };
 
+// A CSV file of text rows (dunes.csv): the header when opened, rows appended as they come.
+class CsvFile {
+ public:
+  void open(const std::string& path, const std::string& header);  // throws RunError
+  void append(const std::string& rows);  // whole lines; throws RunError on a full disk
+  void flush();
+
+ private:
+  std::ofstream file_;
+  std::string path_;
+};
+
 }  // namespace barchan

@@ -53,6 +53,7 @@ int run_scene(const Scene& scene, const RunOptions& options) {
   RunLog log;
   PhaseTimer timer;
   TimeSeriesWriter timeseries;
+  CsvFile dunes;
   std::string status = "ok", error_message;
   int exit_code = 0;
 
@@ -65,7 +66,10 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     if (parallel::is_root()) {
       write_file_atomically((fs::path(dir) / "scene.toml").string(), scene.resolved_toml());
       timeseries.open((fs::path(dir) / "timeseries.csv").string(), simulation.timeseries_columns());
+      if (simulation.tracks_dunes())
+        dunes.open((fs::path(dir) / "dunes.csv").string(), DuneTracker::csv_header());
     }
+    dunes.append(simulation.dune_rows_due());  // the initial piles
     const long long every = scene.integer("output.timeseries_every");
     Progress progress(simulation.end_time(), scene.real("run.progress_interval"), log);
     while (!simulation.finished()) {
@@ -75,10 +79,15 @@ int run_scene(const Scene& scene, const RunOptions& options) {
         auto phase = timer.scope("output");
         timeseries.row(simulation.timeseries_row());
       }
+      if (simulation.tracks_dunes()) {
+        auto phase = timer.scope("dunes");
+        dunes.append(simulation.dune_rows_due());
+      }
       progress.update(simulation.steps(), simulation.time());
     }
     progress.finish();
     timeseries.flush();
+    dunes.flush();
     if (simulation.settled_since() >= 0)
       log.line(
           fmt::format("grains settled: every grain slower than grains.settled_speed since "

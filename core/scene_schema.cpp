@@ -83,6 +83,8 @@ SceneSchema build_schema() {
       {"insert", "an insertion region of [grains]: `count` grains placed without overlap", false,
        false, true},
       {"coupling", "momentum exchange between water and grains", true, false},
+      {"dunes", "in-situ dune morphology: dunes found from the grains, tracked, written to dunes.csv",
+       true, false},
       {"output", "what the run writes and how often", false, false},
   };
 
@@ -315,6 +317,20 @@ SceneSchema build_schema() {
   k.push_back(real_key("coupling", "filter_half_width", 2.0, positive(), "grain diameters",
                        "half width of the grain-to-grid filter (a cosine bell integrated over "
                        "each cell)"));
+
+  // [dunes]
+  k.push_back(enabled_key("dunes"));
+  k.push_back(real_key("dunes", "every", 0.5, positive(), "s",
+                       "simulated time between two rows of dunes.csv (also at the start and the "
+                       "end)"));
+  k.push_back(real_key("dunes", "cell", 2.0, positive(), "grain diameters",
+                       "edge of the square cells of the top-view height map (mean diameter of "
+                       "the free grains)"));
+  k.push_back(real_key("dunes", "min_height", 1.5, positive(), "grain diameters",
+                       "a cell is part of a dune where its highest grain top stands this high "
+                       "above the floor (1.5: more than one layer of grains)"));
+  k.push_back(integer_key("dunes", "min_grains", 100, at_least(1), "",
+                          "a connected patch of dune cells with fewer grains is not a dune"));
 
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",

@@ -17,6 +17,36 @@
 
 namespace barchan {
 
+namespace {
+
+// The dune map of a scene: cell and height in mean diameters of the free grains, the DEM's box.
+DuneMapSettings dune_map_settings(const Scene& scene, const DemSettings& dem, const HostGrains& g) {
+  double diameters = 0;
+  long long free_grains = 0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (!g.fixed[i]) {
+      diameters += 2 * g.radius[i];
+      ++free_grains;
+    }
+  if (free_grains == 0)
+    throw InputError(fmt::format("{}: [dunes] needs free grains, and the scene has none",
+                                 scene.origin("dunes.enabled")));
+  const double d = diameters / static_cast<double>(free_grains);
+  DuneMapSettings s;
+  s.cell = scene.real("dunes.cell") * d;
+  s.min_height = scene.real("dunes.min_height") * d;
+  s.min_grains = scene.integer("dunes.min_grains");
+  s.floor = dem.box_lo[1];
+  s.box_lo = dem.box_lo;
+  s.box_hi = dem.box_hi;
+  s.periodic_x = dem.boundary[0] == GrainBoundary::periodic;
+  s.periodic_z = dem.boundary[2] == GrainBoundary::periodic;
+  s.density = dem.material.density;
+  return s;
+}
+
+}  // namespace
+
 Simulation::Simulation(const Scene& scene)
     : end_time_(scene.real("run.end_time")),
       dt_(scene.real("run.dt")),
@@ -47,6 +77,12 @@ Simulation::Simulation(const Scene& scene)
       throw InputError(fmt::format("{}: [coupling] needs both [grains] and [fluid] enabled",
                                    scene.origin("coupling.enabled")));
     coupling_ = std::make_unique<Coupling>(coupling_settings_from_scene(scene), *fluid_, *dem_);
+  }
+  if (scene.enabled("dunes")) {
+    if (!dem_)
+      throw InputError(fmt::format("{}: [dunes] needs [grains] enabled", scene.origin("dunes.enabled")));
+    dunes_ = std::make_unique<DuneTracker>(dune_map_settings(scene, dem_->settings(), dem_->host_grains()));
+    dunes_every_ = scene.real("dunes.every");
   }
 }
 
@@ -216,6 +252,26 @@ nlohmann::ordered_json Simulation::results() const {
     modules.push_back("coupling");
     r["coupling"] = coupling_results();
   }
+  if (dunes_) {
+    modules.push_back("dunes");
+    nlohmann::ordered_json dunes = nlohmann::ordered_json::array();
+    for (const DuneMeasure& m : last_dunes_) {
+      auto length = [&](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nullptr; };
+      dunes.push_back({{"dune", m.name},
+                       {"pile_tag", m.pile_tag},
+                       {"grains", m.grains},
+                       {"mass_kg", m.mass},
+                       {"displacement_x_m", length(m.displacement_x)},
+                       {"displacement_z_m", length(m.displacement_z)},
+                       {"length_m", length(m.length)},
+                       {"width_m", length(m.width)},
+                       {"height_m", length(m.height)},
+                       {"received_from_other_piles", m.received_from_other_piles},
+                       {"lost_to_other_dunes", m.lost_to_other_dunes},
+                       {"lost_at_outlet", m.lost_at_outlet}});
+    }
+    r["dunes"] = dunes;
+  }
   r["modules"] = modules;
   return r;
 }
@@ -271,6 +327,15 @@ nlohmann::ordered_json Simulation::coupling_results() const {
             {"forces", seconds(ct, "forces")},
             {"balance_check", seconds(ct, "balance")}}},
           {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+}
+
+std::string Simulation::dune_rows_due() {
+  if (!dunes_) return "";
+  if (time_ < dunes_next_ * (1 - 1e-12) && !finished()) return "";
+  last_dunes_ = dunes_->measure(dem_->host_grains());
+  // The next multiple of dunes.every after now: rows stay on the cadence's grid.
+  dunes_next_ = (std::floor(time_ / dunes_every_ + 1e-9) + 1) * dunes_every_;
+  return DuneTracker::csv_rows(time_, last_dunes_);
 }
 
 void Simulation::write_final_state(const std::string& dir) const {

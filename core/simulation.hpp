@@ -7,6 +7,7 @@
 #include "core/channel_statistics.hpp"
 #include "core/coupling.hpp"
 #include "core/dem_engine.hpp"
+#include "core/dune_morphology.hpp"
 #include "core/fluid_solver.hpp"
 #include "core/phase_timer.hpp"
 #include "core/scene.hpp"
@@ -42,6 +43,11 @@ class Simulation {
   long long cell_steps() const { return cell_steps_; }  // fluid cells x fluid steps so far
   nlohmann::ordered_json results() const;  // the scene's key results for summary.json
 
+  // The dunes (when [dunes] is enabled): dunes.csv rows of the dunes now when dunes.every has come
+  // due since the last rows (and at the start and the end of the run), "" otherwise.
+  bool tracks_dunes() const { return dunes_ != nullptr; }
+  std::string dune_rows_due();
+
   // Files written at the end of a run into `dir`: grains_final.csv with grains; fluid_final.field
   // and fluid_statistics.csv (when it has samples) with the fluid.
   void write_final_state(const std::string& dir) const;
@@ -55,6 +61,10 @@ class Simulation {
   std::unique_ptr<FluidSolver> fluid_;  // the water, when [fluid] is enabled
   std::unique_ptr<ChannelStatistics> statistics_;
   std::unique_ptr<Coupling> coupling_;  // the momentum exchange, when [coupling] is enabled
+  std::unique_ptr<DuneTracker> dunes_;  // the dune morphology, when [dunes] is enabled
+  double dunes_every_ = 0;
+  double dunes_next_ = 0;  // simulated time of the next dunes.csv rows
+  std::vector<DuneMeasure> last_dunes_;
   double statistics_from_ = 0;
   long long statistics_every_ = 1;
   long long cell_steps_ = 0;
