@@ -8,7 +8,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -165,13 +167,15 @@ HostGrains read_grain_state(const std::string& path) {
     std::string field;
     std::vector<double> values;
     while (std::getline(fields, field, ',')) {
-      try {
-        std::size_t used = 0;
-        values.push_back(std::stod(field, &used));
-        if (used != field.size()) throw std::invalid_argument(field);
-      } catch (const std::exception&) {
+      // strtod, not stod: a subnormal value (a velocity decayed to 1e-316) is a number, which
+      // strtod returns exactly while flagging ERANGE; only an overflow is refused.
+      errno = 0;
+      char* end = nullptr;
+      const double value = std::strtod(field.c_str(), &end);
+      if (field.empty() || end != field.c_str() + field.size() ||
+          (errno == ERANGE && std::abs(value) > 1))
         throw InputError(fmt::format("{}:{}: '{}' is not a number", path, number, field));
-      }
+      values.push_back(value);
     }
     if (values.size() != 13)
       throw InputError(fmt::format("{}:{}: expected 13 values ({}), got {}", path, number,

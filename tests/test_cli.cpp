@@ -253,7 +253,16 @@ TEST_CASE("a grains scene settles, reports its DEM figures and writes a state th
   CHECK(count_lines(state) == 301);
   CHECK_THAT(slurp(dir / "first" / "timeseries.csv"), Contains("grain_kinetic_energy"));
 
-  // The final state starts a second scene (no insertion): same grains.
+  // The final state starts a second scene (no insertion): same grains. A velocity decayed to a
+  // subnormal number (as settled grains' do) must read back.
+  const std::size_t second_row = state.find('\n', state.find('\n') + 1) + 1;
+  const std::size_t vx_field = [&] {
+    std::size_t at = second_row;
+    for (int comma = 0; comma < 5; ++comma) at = state.find(',', at) + 1;
+    return at;
+  }();
+  write(dir / "first" / "grains_final.csv",
+        state.substr(0, vx_field) + "1.2868391e-316" + state.substr(state.find(',', vx_field)));
   write(dir / "again.toml", std::string("[run]\nend_time = 1e-4\ndt = 1e-4\n[domain]\nlx = 4e-3\n"
                                         "ly = 6e-3\nlz = 4e-3\n[grains]\nboundary_x = \"wall\"\n"
                                         "initial_state = \"first/grains_final.csv\"\n"));
@@ -355,6 +364,12 @@ TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "
   const Result bad = run(barchan() + " run badstate.toml", dir);
   CHECK(bad.exit_code == 2);
   CHECK_THAT(bad.err, Contains("bad.csv:2: 'abc' is not a number"));
+  write(dir / "huge.csv",
+        "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed\n0,0,1,2,3,1e999,0,0,0,0,0,1e-4,0\n");
+  write(dir / "huge.toml", std::string(tiny_scene) + "[grains]\ninitial_state = \"huge.csv\"\n");
+  const Result huge = run(barchan() + " run huge.toml", dir);
+  CHECK(huge.exit_code == 2);
+  CHECK_THAT(huge.err, Contains("huge.csv:2: '1e999' is not a number"));
 }
 
 // The reduced pile scenes (2 x 2000 grains): each builds two settled piles where its header says,
