@@ -156,10 +156,19 @@ DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component&
   m.name = names_[static_cast<std::size_t>(dune)];
   m.pile_tag = pile_tag_[static_cast<std::size_t>(dune)];
   m.grains = static_cast<long long>(c.members.size());
-  // Positions relative to the first member, moved to the nearest image: a dune that straddles a
-  // periodic boundary stays whole.
-  const std::size_t ref = c.members.front();
-  const double ref_x = g.x[ref][0], ref_z = g.x[ref][2];
+  // Positions relative to the members' circular mean on a periodic axis, moved to the nearest
+  // image: a dune that straddles the boundary stays whole (as long as it is narrower than the box).
+  auto reference = [&](int axis, double period, bool periodic) {
+    if (!periodic) return 0.0;
+    double cos_sum = 0, sin_sum = 0;
+    for (const std::size_t i : c.members) {
+      const double angle = 2 * pi * g.x[i][axis] / period;
+      cos_sum += std::cos(angle);
+      sin_sum += std::sin(angle);
+    }
+    return std::atan2(sin_sum, cos_sum) / (2 * pi) * period;
+  };
+  const double ref_x = reference(0, lx, s.periodic_x), ref_z = reference(2, lz, s.periodic_z);
   double sx = 0, sz = 0, lo_x = INFINITY, hi_x = -INFINITY, lo_z = INFINITY, hi_z = -INFINITY;
   double top = -INFINITY;
   for (const std::size_t i : c.members) {

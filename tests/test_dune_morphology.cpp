@@ -135,6 +135,13 @@ TEST_CASE("A dune across the periodic spanwise boundary stays whole", "[dunes]")
   // The centroid is on the boundary: z = 0 or z = lz.
   const double to_boundary = std::min(m[0].centroid_z, s.box_hi[2] - m[0].centroid_z);
   CHECK(to_boundary < 1e-12);
+
+  // Wider than half the span, away from the boundary: 60 grains (12 mm of the 20 mm span).
+  HostGrains wide;
+  add_block(wide, 0.010, 0.002, 10, 3, 60, 0);
+  const auto w = DuneTracker(s).measure(wide);
+  CHECK(w[0].width == Approx(60 * d).epsilon(1e-9));
+  CHECK(w[0].centroid_z == Approx(0.002 + 30 * d).epsilon(1e-9));
 }
 
 TEST_CASE("Single layers and small patches are not dunes; a vanished dune is absent", "[dunes]") {
