@@ -323,7 +323,7 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
               dir)
               .exit_code == 0);
   REQUIRE(run(barchan() + " run '" + cases + "pile_single.toml' --out pile --set insert[1].count=300 "
-                  "--set insert[1].radius=3e-3 --set insert[1].height=3e-3",
+                  "--set insert[1].radius=1.5e-3 --set insert[1].height=3e-3",
               dir)
               .exit_code == 0);
   const Result r = run(barchan() + " run '" + cases + "single_barchan.toml' --out coupled" + grid +
@@ -335,8 +335,13 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "coupled" / "summary.json"));
   const auto& results = summary["results"];
-  CHECK(results["modules"] == nlohmann::json::array({"grains", "fluid", "coupling"}));
+  CHECK(results["modules"] == nlohmann::json::array({"grains", "fluid", "coupling", "dunes"}));
   CHECK(results["grains"]["count"] == 300);
+  // dunes.csv: the pile at the start and at the end (dunes.every = 1 s is longer than the run).
+  const std::string dunes = slurp(dir / "coupled" / "dunes.csv");
+  CHECK(count_lines(dunes) == 3);
+  CHECK_THAT(dunes, Contains("\n0,dune,0,") && Contains("\n0.003,dune,0,"));
+  CHECK(results["dunes"][0]["grains"].get<long long>() > 100);
   const auto& coupling = results["coupling"];
   CHECK(coupling["worst_momentum_balance_error"].get<double>() < 1e-12);
   CHECK(coupling["fluid_force_on_grains_n"][0].get<double>() > 0);  // the flow drags the pile
@@ -344,6 +349,31 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
     CHECK(coupling["cost_split_s"][part].get<double>() > 0);
   CHECK_THAT(slurp(dir / "coupled" / "timeseries.csv"),
              Contains("sediment_flux_m2_s,fluid_force_on_grains_x"));
+}
+
+TEST_CASE("quickstart runs from its settled pile and scripts/plot draws its figures", "[cli]") {
+  const auto dir = scratch("quickstart");
+  const std::string source = std::string(BARCHAN_SOURCE_DIR);
+  REQUIRE(run(barchan() + " run '" + source + "/cases/quickstart_pile.toml' --out pile"
+                  " --set insert[1].count=400 --set insert[1].radius=4e-3 --set run.end_time=0.02",
+              dir)
+              .exit_code == 0);
+  const Result r = run(barchan() + " run '" + source + "/cases/quickstart.toml' --out quick"
+                           " --set grains.initial_state=pile/grains_final.csv --set run.end_time=0.01"
+                           " --set dunes.every=0.005",
+                       dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto summary = nlohmann::json::parse(slurp(dir / "quick" / "summary.json"));
+  CHECK(summary["results"]["modules"] ==
+        nlohmann::json::array({"grains", "fluid", "coupling", "dunes"}));
+  CHECK(count_lines(slurp(dir / "quick" / "dunes.csv")) == 4);  // t = 0, 0.005, 0.01
+  const Result plot = run(source + "/scripts/plot quick", dir);
+  INFO(plot.err);
+  REQUIRE(plot.exit_code == 0);
+  for (const char* png : {"dune_morphology.png", "top_views.png", "flux.png"})
+    CHECK(fs::file_size(dir / "quick" / "plots" / png) > 10000);
+  CHECK(run(source + "/scripts/plot nowhere", dir).exit_code == 1);
 }
 
 TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "[cli]") {
