@@ -97,7 +97,7 @@ void CsvFile::open(const std::string& path, const std::string& header) {
 
 void CsvFile::append(const std::string& rows) {
   if (!file_.is_open()) return;
-  file_ << rows;
+  file_ << rows << std::flush;  // rows are rare (dunes.csv): readable while the run goes on
   if (!file_) throw RunError(fmt::format("cannot write '{}' (disk full?)", path_));
 }
 

@@ -28,7 +28,8 @@ class TimeSeriesWriter {
   std::vector<std::string> columns_;
 };
 
-// A CSV file of text rows (dunes.csv): the header when opened, rows appended as they come.
+// A CSV file of text rows (dunes.csv): the header when opened, rows appended and flushed as they
+// come, so the file can be read during the run.
 class CsvFile {
  public:
   void open(const std::string& path, const std::string& header);  // throws RunError
