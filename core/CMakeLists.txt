@@ -11,6 +11,7 @@ add_custom_target(barchan_git_hash
   COMMENT "Recording the git hash")
 
 add_library(barchan_core_host
+  hdf5_file.cpp
   output_files.cpp
   parallel.cpp
   progress.cpp
@@ -21,7 +22,7 @@ add_library(barchan_core_host
 target_include_directories(barchan_core_host PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(barchan_core_host
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt-header-only
-  PRIVATE barchan_toml barchan_mpi barchan_warnings)
+  PRIVATE barchan_toml barchan_mpi barchan_hdf5 barchan_warnings)
 
 add_library(barchan_core
   build_info.cpp
@@ -40,6 +41,7 @@ add_library(barchan_core
   poisson_solver.cpp
   run.cpp
   simulation.cpp
+  snapshots.cpp
   weighted_poisson.cpp)
 add_library(barchan::core ALIAS barchan_core)
 add_dependencies(barchan_core barchan_git_hash)

@@ -162,6 +162,12 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
 
 Coupling::~Coupling() { dem_.set_external_forces(nullptr); }
 
+View3D<real> Coupling::current_solid_fraction() const {
+  const View3D<real> solid = fluid::make_field("coupling::current_solid_fraction", filter_.g);
+  add_solid_fraction(dem_.grains(), filter_, solid);
+  return solid;
+}
+
 void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
   if (grains.count == 0 || !settings_.two_way) return;
   const Vec3 sum = grain_sum(state_.exchanged, grains.count);

@@ -63,6 +63,9 @@ class Coupling final : public ExternalGrainForces {
   const CouplingSettings& settings() const { return settings_; }
   // Solid volume fraction at the cell centres (filled by sample_fluid when the voidage is used).
   const View3D<real>& solid_fraction() const { return solid_; }
+  // The solid volume fraction of the grains where they are now (the same filter, with or without
+  // the voidage), in a new field at the cell centres: what snapshots write.
+  View3D<real> current_solid_fraction() const;
   // The momentum exchange of the last feed_fluid(): the mean force the grains received from the
   // fluid (N) and the force the fluid's source adds (rho_f sum of source x face volume, N); they
   // are equal and opposite to round-off.

@@ -54,14 +54,20 @@ void write_file_atomically(const std::string& path, const std::string& content) 
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
     out << content;
     out.flush();
-    if (!out)
+    if (!out) {
+      std::error_code ignored;
+      fs::remove(temporary, ignored);  // no torn file is left behind
       throw RunError(
           fmt::format("cannot write '{}' (disk full or directory not writable?)", temporary));
+    }
   }
   std::error_code ec;
   fs::rename(temporary, path, ec);
-  if (ec)
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
     throw RunError(fmt::format("cannot rename '{}' to '{}': {}", temporary, path, ec.message()));
+  }
 }
 
 void TimeSeriesWriter::open(const std::string& path, std::vector<std::string> columns) {

@@ -13,7 +13,8 @@ namespace barchan {
 // ever deleted. Throws InputError.
 void prepare_output_directory(const std::string& dir, bool overwrite);
 
-// Writes `content` to `path` through `path`.tmp and a rename. Throws RunError.
+// Writes `content` to `path` through `path`.tmp and a rename (the temporary is removed when
+// either fails). Throws RunError.
 void write_file_atomically(const std::string& path, const std::string& content);
 
 // timeseries.csv: a header of column names, then one row per call of `row`.

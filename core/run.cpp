@@ -11,6 +11,7 @@
 #include "core/scene.hpp"
 #include "core/signals.hpp"
 #include "core/simulation.hpp"
+#include "core/snapshots.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -48,6 +49,7 @@ nlohmann::ordered_json rate(long long item_steps, double seconds) {
 int run_scene(const Scene& scene, const RunOptions& options) {
   Simulation simulation(scene);
   const std::string dir = options.out_dir.value_or((fs::path("out") / scene.name()).string());
+  Snapshots snapshots(scene, dir);
   prepare_on_root(dir, options.overwrite);
 
   RunLog log;
@@ -68,6 +70,7 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     }
     const long long every = scene.integer("output.timeseries_every");
     Progress progress(simulation.end_time(), scene.real("run.progress_interval"), log);
+    snapshots.after_step(simulation, timer);  // t = 0
     while (!simulation.finished()) {
       if (parallel::any(signals::stop_signal() != 0)) break;
       simulation.step(timer);
@@ -75,10 +78,15 @@ int run_scene(const Scene& scene, const RunOptions& options) {
         auto phase = timer.scope("output");
         timeseries.row(simulation.timeseries_row());
       }
+      snapshots.after_step(simulation, timer);
       progress.update(simulation.steps(), simulation.time());
     }
     progress.finish();
     timeseries.flush();
+    snapshots.at_end(simulation, timer);
+    if (snapshots.written() > 0)
+      log.line(fmt::format("{} snapshots in {}/snapshots (its .xmf files open the series in ParaView)",
+                           snapshots.written(), dir));
     if (simulation.settled_since() >= 0)
       log.line(
           fmt::format("grains settled: every grain slower than grains.settled_speed since "

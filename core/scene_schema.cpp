@@ -319,6 +319,10 @@ SceneSchema build_schema() {
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",
                           "write a row of timeseries.csv every this many steps"));
+  k.push_back(real_key("output", "snapshot_every", 0.0, at_least(0.0), "s",
+                       "simulated time between HDF5 snapshots of the grains and the fluid in "
+                       "DIR/snapshots/ (with grains.xmf and fluid.xmf for ParaView): the first at "
+                       "t = 0, the last at the end (0: none)"));
   return s;
 }
 

@@ -42,6 +42,11 @@ class Simulation {
   long long cell_steps() const { return cell_steps_; }  // fluid cells x fluid steps so far
   nlohmann::ordered_json results() const;  // the scene's key results for summary.json
 
+  // The modules, for output: null where the scene does not enable them.
+  const DemEngine* dem() const { return dem_.get(); }
+  const FluidSolver* fluid() const { return fluid_.get(); }
+  const Coupling* coupling() const { return coupling_.get(); }
+
   // Files written at the end of a run into `dir`: grains_final.csv with grains; fluid_final.field
   // and fluid_statistics.csv (when it has samples) with the fluid.
   void write_final_state(const std::string& dir) const;

@@ -1,0 +1,262 @@
+// Snapshot files and their XDMF series (see snapshots.hpp).
+#include "core/snapshots.hpp"
+
+#include "core/coupling.hpp"
+#include "core/errors.hpp"
+#include "core/hdf5_file.hpp"
+#include "core/output_files.hpp"
+#include "core/parallel.hpp"
+#include "core/simulation.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <filesystem>
+#include <system_error>
+
+namespace fs = std::filesystem;
+
+namespace barchan {
+
+namespace {
+
+std::string file_name(const char* kind, int index) { return fmt::format("{}_{:06d}.h5", kind, index); }
+
+void write_grains(const std::string& path, const DemEngine& dem, double time, long long step,
+                  int index) {
+  const HostGrains g = dem.host_grains();
+  const std::size_t n = g.size();
+  auto rows = [&](const std::vector<std::array<double, 3>>& v) {
+    std::vector<double> flat;
+    flat.reserve(3 * n);
+    for (const auto& r : v) flat.insert(flat.end(), r.begin(), r.end());
+    return flat;
+  };
+  std::vector<std::int64_t> vertices(n);
+  for (std::size_t i = 0; i < n; ++i) vertices[i] = static_cast<std::int64_t>(i);
+  const std::vector<std::int32_t> tag(g.tag.begin(), g.tag.end());
+
+  Hdf5File file(path);
+  file.attribute("format", std::string("barchan grains snapshot 1"));
+  file.attribute("time", time);
+  file.attribute("time_unit", std::string("s"));
+  file.attribute("step", static_cast<std::int64_t>(step));
+  file.attribute("snapshot", static_cast<std::int64_t>(index));
+  const DemSettings& s = dem.settings();
+  file.attribute("box_lo", std::vector<double>(s.box_lo.begin(), s.box_lo.end()));
+  file.attribute("box_hi", std::vector<double>(s.box_hi.begin(), s.box_hi.end()));
+  file.write("position", rows(g.x), {n, 3}, "m", "grain centre (x, y, z)");
+  file.write("velocity", rows(g.v), {n, 3}, "m/s", "grain velocity");
+  file.write("angular_velocity", rows(g.omega), {n, 3}, "rad/s", "grain angular velocity");
+  file.write("force", rows(g.force), {n, 3}, "N",
+             "total force on the grain at the last DEM step: gravity, contacts and, when coupled, "
+             "the fluid");
+  file.write("radius", g.radius, {n}, "m", "grain radius");
+  file.write("id", g.id, {n}, "", "global grain id, never reused");
+  file.write("tag", tag, {n}, "",
+             "origin tag: the insertion region (or initial_state tag) the grain came from");
+  file.write("fixed", g.fixed, {n}, "", "1: an immovable grain");
+  file.write("vertices", vertices, {n}, "", "0..N-1: the point indices of XDMF's Polyvertex topology");
+  file.commit();
+}
+
+void write_fluid(const std::string& path, const FluidSolver& fluid, const Coupling* coupling,
+                 double time, long long step, int index) {
+  const FluidGrid& grid = fluid.grid();
+  const auto& s = grid.spec();
+  const int nx = s.nx, ny = s.ny, nz = s.nz;
+  const kernels::fluid::HostVelocity h = fluid.host_velocity();
+  const auto phi = Kokkos::create_mirror_view_and_copy(HostSpace(), fluid.pressure());
+  const auto nu_sgs = Kokkos::create_mirror_view_and_copy(HostSpace(), fluid.subgrid_viscosity());
+  View3D<real>::HostMirror solid;
+  if (coupling)
+    solid = Kokkos::create_mirror_view_and_copy(HostSpace(), coupling->current_solid_fraction());
+
+  const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
+  std::vector<double> u(cells), v(cells), w(cells), p(cells), fraction(cells, 1.0), nu(cells);
+  const double density = fluid.settings().density;
+  std::size_t c = 0;
+  // Cell (i, j, k) has u on its faces i - 1 and i (periodic: face 0 is face nx), v on y faces
+  // j - 1 and j (walls at 0 and ny), w on z faces k - 1 and k (periodic); x runs fastest.
+  for (int k = 1; k <= nz; ++k)
+    for (int j = 1; j <= ny; ++j)
+      for (int i = 1; i <= nx; ++i, ++c) {
+        const int i_lower = i == 1 ? nx : i - 1, k_lower = k == 1 ? nz : k - 1;
+        u[c] = 0.5 * (h.u(i_lower, j, k) + h.u(i, j, k));
+        v[c] = 0.5 * (h.v(i, j - 1, k) + h.v(i, j, k));
+        w[c] = 0.5 * (h.w(i, j, k_lower) + h.w(i, j, k));
+        p[c] = density * phi(i, j, k);
+        nu[c] = nu_sgs(i, j, k);
+        if (coupling) fraction[c] = 1 - solid(i, j, k);
+      }
+  std::vector<double> x_nodes(nx + 1), z_nodes(nz + 1);
+  for (int i = 0; i <= nx; ++i) x_nodes[i] = s.lx * i / nx;
+  for (int k = 0; k <= nz; ++k) z_nodes[k] = s.lz * k / nz;
+
+  Hdf5File file(path);
+  file.attribute("format", std::string("barchan fluid snapshot 1"));
+  file.attribute("time", time);
+  file.attribute("time_unit", std::string("s"));
+  file.attribute("step", static_cast<std::int64_t>(step));
+  file.attribute("snapshot", static_cast<std::int64_t>(index));
+  file.attribute("layout", std::string("cell arrays are [k][j][i] = (z, y, x), x fastest, as "
+                                       "XDMF's 3DRectMesh reads them; nodes are the cell faces"));
+  file.attribute("density", density);
+  file.attribute("viscosity", fluid.settings().viscosity);
+  file.attribute("mean_pressure_gradient", fluid.mean_pressure_gradient());
+  const std::vector<std::size_t> shape{static_cast<std::size_t>(nz), static_cast<std::size_t>(ny),
+                                       static_cast<std::size_t>(nx)};
+  file.write("x_nodes", x_nodes, {x_nodes.size()}, "m", "cell faces along x (uniform)");
+  file.write("y_nodes", grid.y_face(), {grid.y_face().size()}, "m",
+             "cell faces along y (stretched towards the no-slip walls)");
+  file.write("z_nodes", z_nodes, {z_nodes.size()}, "m", "cell faces along z (uniform)");
+  file.write("u", u, shape, "m/s", "streamwise velocity at the cell centre (mean of its two x faces)");
+  file.write("v", v, shape, "m/s", "wall-normal velocity at the cell centre (mean of its two y faces)");
+  file.write("w", w, shape, "m/s", "spanwise velocity at the cell centre (mean of its two z faces)");
+  file.write("p", p, shape, "Pa",
+             "pressure (rho_f times the kinematic pressure of the last projection, defined up to a "
+             "constant; 0 before the first step), without the mean driving gradient "
+             "(attribute mean_pressure_gradient, -dP/dx in Pa/m)");
+  file.write("fluid_fraction", fraction, shape, "1",
+             coupling ? "fluid volume fraction 1 - phi_s, phi_s the grains' solid fraction through "
+                        "the coupling's filter (coupling.filter_half_width)"
+                      : "fluid volume fraction: 1, the scene has no coupling (no grains in the "
+                        "water)");
+  file.write("nu_sgs", nu, shape, "m^2/s", "subgrid eddy viscosity (0 without a subgrid model)");
+  file.commit();
+}
+
+// One XDMF DataItem naming an HDF5 dataset.
+std::string data_item(const std::string& dims, const char* number_type, int precision,
+                      const std::string& file, const char* dataset) {
+  return fmt::format(
+      "          <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" Format=\"HDF\">"
+      "{}:/{}</DataItem>\n",
+      dims, number_type, precision, file, dataset);
+}
+
+std::string attribute(const char* name, const char* type, const char* centre, const std::string& item) {
+  return fmt::format(
+      "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n{}        </Attribute>\n",
+      name, type, centre, item);
+}
+
+std::string xdmf_series(const char* name, const std::string& grids) {
+  return fmt::format(
+      "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"3.0\">\n"
+      "  <Domain>\n    <Grid Name=\"{}\" GridType=\"Collection\" CollectionType=\"Temporal\">\n"
+      "{}    </Grid>\n  </Domain>\n</Xdmf>\n",
+      name, grids);
+}
+
+std::string grains_grid(int index, double time, long long n) {
+  const std::string file = file_name("grains", index), rows = fmt::format("{} 3", n),
+                    column = fmt::format("{}", n);
+  std::string grid = fmt::format(
+      "      <Grid Name=\"grains_{:06d}\" GridType=\"Uniform\">\n        <Time Value=\"{}\"/>\n"
+      "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\" NodesPerElement=\"1\">\n"
+      "{}        </Topology>\n"
+      "        <Geometry GeometryType=\"XYZ\">\n{}        </Geometry>\n",
+      index, time, n, data_item(column, "Int", 8, file, "vertices"),
+      data_item(rows, "Float", 8, file, "position"));
+  for (const char* vector : {"velocity", "angular_velocity", "force"})
+    grid += attribute(vector, "Vector", "Node", data_item(rows, "Float", 8, file, vector));
+  grid += attribute("radius", "Scalar", "Node", data_item(column, "Float", 8, file, "radius"));
+  grid += attribute("id", "Scalar", "Node", data_item(column, "Int", 8, file, "id"));
+  grid += attribute("tag", "Scalar", "Node", data_item(column, "Int", 4, file, "tag"));
+  grid += attribute("fixed", "Scalar", "Node", data_item(column, "UChar", 1, file, "fixed"));
+  return grid + "      </Grid>\n";
+}
+
+std::string fluid_grid(int index, double time, const std::vector<int>& n) {
+  const std::string file = file_name("fluid", index);
+  const std::string cells = fmt::format("{} {} {}", n[2], n[1], n[0]);
+  std::string grid = fmt::format(
+      "      <Grid Name=\"fluid_{:06d}\" GridType=\"Uniform\">\n        <Time Value=\"{}\"/>\n"
+      "        <Topology TopologyType=\"3DRectMesh\" Dimensions=\"{} {} {}\"/>\n"
+      "        <Geometry GeometryType=\"VXVYVZ\">\n{}{}{}        </Geometry>\n",
+      index, time, n[2] + 1, n[1] + 1, n[0] + 1,
+      data_item(fmt::format("{}", n[0] + 1), "Float", 8, file, "x_nodes"),
+      data_item(fmt::format("{}", n[1] + 1), "Float", 8, file, "y_nodes"),
+      data_item(fmt::format("{}", n[2] + 1), "Float", 8, file, "z_nodes"));
+  for (const char* field : {"u", "v", "w", "p", "fluid_fraction", "nu_sgs"})
+    grid += attribute(field, "Scalar", "Cell", data_item(cells, "Float", 8, file, field));
+  return grid + "      </Grid>\n";
+}
+
+}  // namespace
+
+Snapshots::Snapshots(const Scene& scene, std::string dir)
+    : directory_((fs::path(dir) / "snapshots").string()), every_(scene.real("output.snapshot_every")) {
+  if (every_ > 0 && !hdf5_available())
+    throw InputError(fmt::format(
+        "{}: output.snapshot_every asks for HDF5 snapshots, but this build has no HDF5 "
+        "(configured with BARCHAN_ENABLE_HDF5=OFF): set it to 0 or rebuild with HDF5",
+        scene.origin("output.snapshot_every")));
+}
+
+void Snapshots::after_step(const Simulation& simulation, PhaseTimer& timer) {
+  if (every_ <= 0) return;
+  // Relative slack so that a time of n * every computed by rounding still counts as reaching it.
+  if (simulation.time() < next_mark_ * every_ * (1 - 1e-12)) return;
+  write(simulation, timer);
+  next_mark_ = std::max(next_mark_ + 1,
+                        static_cast<long long>(std::floor(simulation.time() / every_ + 1e-9)) + 1);
+}
+
+void Snapshots::at_end(const Simulation& simulation, PhaseTimer& timer) {
+  if (every_ > 0 && simulation.steps() != last_step_) write(simulation, timer);
+}
+
+void Snapshots::write(const Simulation& simulation, PhaseTimer& timer) {
+  auto phase = timer.scope("snapshots");
+  std::string failure;
+  if (parallel::is_root()) {
+    try {
+      write_on_root(simulation);
+    } catch (const RunError& e) {
+      failure = e.what();
+    }
+  }
+  if (parallel::any(!failure.empty()))
+    throw RunError(failure.empty() ? "writing a snapshot failed on rank 0" : failure);
+  last_step_ = simulation.steps();
+}
+
+void Snapshots::write_on_root(const Simulation& simulation) {
+  const int index = written();
+  if (index == 0) {
+    std::error_code ec;
+    fs::create_directories(directory_, ec);
+    if (ec)
+      throw RunError(fmt::format("cannot create the snapshot directory '{}': {}", directory_,
+                                 ec.message()));
+  }
+  const double time = simulation.time();
+  const long long step = simulation.steps();
+  const fs::path dir(directory_);
+  long long grains = -1;
+  if (const DemEngine* dem = simulation.dem()) {
+    write_grains((dir / file_name("grains", index)).string(), *dem, time, step, index);
+    grains = dem->grains().count;
+  }
+  if (const FluidSolver* fluid = simulation.fluid()) {
+    write_fluid((dir / file_name("fluid", index)).string(), *fluid, simulation.coupling(), time,
+                step, index);
+    const auto& s = fluid->grid().spec();
+    fluid_shape_ = {s.nx, s.ny, s.nz};
+  }
+  series_.push_back({index, time, grains});
+
+  std::string grains_grids, fluid_grids;
+  for (const Entry& e : series_) {
+    if (e.grains >= 0) grains_grids += grains_grid(e.index, e.time, e.grains);
+    if (!fluid_shape_.empty()) fluid_grids += fluid_grid(e.index, e.time, fluid_shape_);
+  }
+  if (grains >= 0)
+    write_file_atomically((dir / "grains.xmf").string(), xdmf_series("grains", grains_grids));
+  if (!fluid_shape_.empty())
+    write_file_atomically((dir / "fluid.xmf").string(), xdmf_series("fluid", fluid_grids));
+}
+
+}  // namespace barchan
