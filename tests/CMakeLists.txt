@@ -13,6 +13,9 @@ target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch
 barchan_kokkos_sources(barchan_unit_tests)
 
 set(BARCHAN_TEST_SCRATCH ${CMAKE_BINARY_DIR}/test_scratch)
+# Debian's python3-h5py and python3-numpy belong to /usr/bin/python3 (scripts/setup installs them).
+set(BARCHAN_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH
+    "the Python with h5py and numpy that independently checks output files")
 add_executable(barchan_cli_tests cli_main.cpp test_cli.cpp)
 target_link_libraries(barchan_cli_tests PRIVATE nlohmann_json::nlohmann_json Catch2::Catch2
                                                 barchan_warnings)
@@ -20,7 +23,8 @@ target_compile_definitions(barchan_cli_tests PRIVATE
   BARCHAN_EXE="$<TARGET_FILE:barchan>"
   BARCHAN_BENCH_STREAM="$<TARGET_FILE:bench_stream>"
   BARCHAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  BARCHAN_TEST_SCRATCH="${BARCHAN_TEST_SCRATCH}")
+  BARCHAN_TEST_SCRATCH="${BARCHAN_TEST_SCRATCH}"
+  BARCHAN_TEST_PYTHON="${BARCHAN_TEST_PYTHON}")
 add_dependencies(barchan_cli_tests barchan bench_stream)
 
 barchan_catch_test(NAME unit_kokkos TARGET barchan_unit_tests TAGS "[kokkos]" LABELS unit)
@@ -34,6 +38,7 @@ barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABE
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
                    RANKS 1 2)
 barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)
+barchan_catch_test(NAME cli_snapshots TARGET barchan_cli_tests TAGS "[snapshots]" LABELS scene)
 barchan_catch_test(NAME scene_piles TARGET barchan_cli_tests TAGS "[piles]" LABELS scene slow)
 barchan_check_every_test_registered(barchan_unit_tests)
 barchan_check_every_test_registered(barchan_cli_tests)

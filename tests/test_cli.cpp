@@ -396,3 +396,85 @@ TEST_CASE("the reduced pile scenes build two settled piles each, placed as state
                  << piles[1]["height_m"] << " m");
   }
 }
+
+namespace {
+
+// A small two-way coupled scene: 40 grains settling through a slow flow in a 4 x 4 x 5 mm box on
+// an 8 x 6 x 5 grid (no axis the same length, so that a mixed-up axis order cannot pass).
+const char* small_coupled_scene =
+    "[run]\nend_time = 2e-3\ndt = 1e-4\n[domain]\nlx = 4e-3\nly = 4e-3\nlz = 5e-3\n"
+    "[fluid]\nnx = 8\nny = 6\nnz = 5\nbulk_velocity = 0.02\n"
+    "[grains]\n[[insert]]\ncount = 40\nhi_x = 4e-3\nlo_y = 1e-3\nhi_y = 3e-3\nhi_z = 5e-3\n"
+    "[coupling]\ndrag = \"di_felice\"\n"
+    "[output]\ntimeseries_every = 1\nsnapshot_every = 7e-4\n";
+
+bool build_has_hdf5(const fs::path& dir) {
+  const Result info = run(barchan() + " info --json", dir);
+  REQUIRE(info.exit_code == 0);
+  return nlohmann::json::parse(info.out)["hdf5"].get<std::string>().rfind("none", 0) != 0;
+}
+
+}  // namespace
+
+TEST_CASE("snapshots of a grains, a fluid and a coupled scene pass an independent h5py and XDMF "
+          "check",
+          "[snapshots]") {
+  const auto dir = scratch("snapshots");
+  write(dir / "coupled.toml", small_coupled_scene);
+  if (!build_has_hdf5(dir)) {  // a build without HDF5 refuses before writing anything
+    const Result refused = run(barchan() + " run coupled.toml --out coupled", dir);
+    CHECK(refused.exit_code == 2);
+    CHECK(count_lines(refused.err) == 1);
+    CHECK_THAT(refused.err, Contains("coupled.toml:24: output.snapshot_every") &&
+                                Contains("BARCHAN_ENABLE_HDF5=OFF"));
+    CHECK_FALSE(fs::exists(dir / "coupled"));
+    return;
+  }
+  const std::string cases = std::string(BARCHAN_SOURCE_DIR) + "/cases/";
+  REQUIRE(run(barchan() + " run '" + cases + "dem_settle.toml' --out grains --set insert[1].count=300 "
+                  "--set run.end_time=2e-3 --set output.snapshot_every=5e-4 "
+                  "--set output.timeseries_every=1",
+              dir)
+              .exit_code == 0);
+  // 0.015 s is no multiple of the 0.01 s step: snapshots at the first step past each multiple.
+  REQUIRE(run(barchan() + " run '" + cases + "channel_precursor.toml' --out fluid --set fluid.nx=16 "
+                  "--set fluid.ny=12 --set fluid.nz=8 --set run.end_time=0.05 "
+                  "--set output.snapshot_every=0.015 --set output.timeseries_every=1",
+              dir)
+              .exit_code == 0);
+  REQUIRE(run(barchan() + " run coupled.toml --out coupled", dir).exit_code == 0);
+
+  const Result check = run(std::string("'") + BARCHAN_TEST_PYTHON + "' '" + BARCHAN_SOURCE_DIR +
+                               "/tests/check_snapshots.py' grains fluid coupled",
+                           dir);
+  INFO(check.out << check.err);
+  CHECK(check.exit_code == 0);
+  CHECK_THAT(check.out, Contains("grains: ok: 5 grains snapshots"));
+  CHECK_THAT(check.out, Contains("fluid: ok: 4 fluid snapshots at t = [0.0, 0.02, 0.03, 0.05]"));
+  CHECK_THAT(check.out, Contains("coupled: ok: 4 grains, 4 fluid snapshots"));
+  const auto summary = nlohmann::json::parse(slurp(dir / "coupled" / "summary.json"));
+  CHECK(summary["phases"]["snapshots"]["calls"] == 4);
+  CHECK_FALSE(fs::exists(dir / "grains" / "snapshots" / "fluid.xmf"));  // only what the scene has
+  CHECK_FALSE(fs::exists(dir / "fluid" / "snapshots" / "grains.xmf"));
+}
+
+TEST_CASE("a snapshot that cannot be written ends the run with one error line and no partial file",
+          "[snapshots]") {
+  const auto dir = scratch("snapshots_full");
+  if (!build_has_hdf5(dir)) return;  // refused up front: the case above checks it
+  // A full disk, as the process sees it: a 40 KiB file-size limit (SIGXFSZ ignored, so writes fail
+  // with EFBIG) lets the log, scene and summary through but not the 90 KB fluid snapshot. Open
+  // MPI's PMIx keeps its shared-memory store in files, which the limit would break: hash instead.
+  const Result r = run("PMIX_MCA_gds=hash bash -c \"trap '' XFSZ; ulimit -f 40; exec " + barchan() +
+                           " run '" + BARCHAN_SOURCE_DIR + "/cases/channel_precursor.toml' --out full "
+                           "--set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8 "
+                           "--set run.end_time=0.05 --set output.snapshot_every=0.01\"",
+                       dir);
+  CHECK(r.exit_code == 1);
+  CHECK(count_lines(r.err) == 1);
+  CHECK_THAT(r.err, Contains("cannot write 'full/snapshots/fluid_000000.h5.tmp' (disk full"));
+  CHECK(fs::is_empty(dir / "full" / "snapshots"));  // neither the .h5 nor its temporary
+  const auto summary = nlohmann::json::parse(slurp(dir / "full" / "summary.json"));
+  CHECK(summary["status"] == "error");
+  CHECK_THAT(summary["error"].get<std::string>(), Contains("fluid_000000.h5"));
+}

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/errors.hpp"
+#include "core/hdf5_file.hpp"
 #include "core/output_files.hpp"
 
 #include <filesystem>
@@ -55,6 +56,43 @@ TEST_CASE("write_file_atomically replaces whole files and reports failure", "[fi
   CHECK(slurp(dir / "a.json") == "second");
   CHECK_FALSE(fs::exists(dir / "a.json.tmp"));
   CHECK_THROWS_AS(write_file_atomically((dir / "missing" / "a.json").string(), "x"), RunError);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("an HDF5 file appears whole at commit or not at all, and its failures are one-line "
+          "RunErrors",
+          "[files]") {
+  const fs::path dir = fresh_dir("hdf5");
+  fs::create_directories(dir);
+  const std::string path = (dir / "a.h5").string();
+  if (!hdf5_available()) {
+    CHECK_THROWS_WITH(Hdf5File(path), Catch::Contains("BARCHAN_ENABLE_HDF5=OFF"));
+    return;
+  }
+  {
+    Hdf5File file(path);
+    file.write("x", std::vector<double>{1, 2, 3, 4, 5, 6}, {2, 3}, "m", "a 2 x 3 array");
+    file.attribute("time", 0.5);
+    CHECK_THROWS_AS(file.write("y", std::vector<double>{1, 2}, {3}, "m", "too few values"),
+                    std::logic_error);
+    // A second dataset of the same name: HDF5's own reason, on one line, naming the file.
+    try {
+      file.write("x", std::vector<std::int64_t>{1}, {1}, "", "a duplicate");
+      FAIL("a duplicate dataset was accepted");
+    } catch (const RunError& e) {
+      const std::string message = e.what();
+      CHECK_THAT(message, Catch::Contains("dataset 'x' of '" + path + "' (HDF5: "));
+      CHECK(message.find('\n') == std::string::npos);
+    }
+    CHECK_FALSE(fs::exists(path));  // nothing on disk before commit
+    file.commit();
+  }
+  CHECK(slurp(path).rfind("\x89HDF\r\n\x1a\n", 0) == 0);  // HDF5's signature
+  CHECK_FALSE(fs::exists(path + ".tmp"));
+  { Hdf5File abandoned((dir / "b.h5").string()); }  // never committed: never written
+  CHECK_FALSE(fs::exists(dir / "b.h5"));
+  Hdf5File lost((dir / "missing" / "c.h5").string());
+  CHECK_THROWS_WITH(lost.commit(), Catch::Contains("missing/c.h5.tmp"));
   fs::remove_all(dir);
 }
 
