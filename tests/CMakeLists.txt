@@ -16,6 +16,12 @@ set(BARCHAN_TEST_SCRATCH ${CMAKE_BINARY_DIR}/test_scratch)
 # Debian's python3-h5py and python3-numpy belong to /usr/bin/python3 (scripts/setup installs them).
 set(BARCHAN_TEST_PYTHON /usr/bin/python3 CACHE FILEPATH
     "the Python with h5py and numpy that independently checks output files")
+# How the command-line tests start a run on several ranks (empty without MPI).
+set(BARCHAN_MPIEXEC_COMMAND "")
+if(BARCHAN_ENABLE_MPI)
+  list(JOIN BARCHAN_MPIEXEC_FLAGS " " _mpiexec_flags)
+  set(BARCHAN_MPIEXEC_COMMAND "${BARCHAN_MPIEXEC} ${_mpiexec_flags}")
+endif()
 add_executable(barchan_cli_tests cli_main.cpp test_cli.cpp)
 target_link_libraries(barchan_cli_tests PRIVATE nlohmann_json::nlohmann_json Catch2::Catch2
                                                 barchan_warnings)
@@ -24,7 +30,8 @@ target_compile_definitions(barchan_cli_tests PRIVATE
   BARCHAN_BENCH_STREAM="$<TARGET_FILE:bench_stream>"
   BARCHAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BARCHAN_TEST_SCRATCH="${BARCHAN_TEST_SCRATCH}"
-  BARCHAN_TEST_PYTHON="${BARCHAN_TEST_PYTHON}")
+  BARCHAN_TEST_PYTHON="${BARCHAN_TEST_PYTHON}"
+  BARCHAN_MPIEXEC_COMMAND="${BARCHAN_MPIEXEC_COMMAND}")
 add_dependencies(barchan_cli_tests barchan bench_stream)
 
 barchan_catch_test(NAME unit_kokkos TARGET barchan_unit_tests TAGS "[kokkos]" LABELS unit)

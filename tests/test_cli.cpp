@@ -478,3 +478,23 @@ TEST_CASE("a snapshot that cannot be written ends the run with one error line an
   CHECK(summary["status"] == "error");
   CHECK_THAT(summary["error"].get<std::string>(), Contains("fluid_000000.h5"));
 }
+
+TEST_CASE("on two MPI ranks (the DEM replicated) rank 0 alone writes the snapshots", "[snapshots]") {
+  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
+  const auto dir = scratch("snapshots_mpi");
+  if (mpiexec.empty() || !build_has_hdf5(dir)) return;  // a single-process build
+  const Result r = run(mpiexec + " -n 2 " + barchan() + " run '" + BARCHAN_SOURCE_DIR +
+                           "/cases/dem_settle.toml' --out grains --set insert[1].count=300 "
+                           "--set run.end_time=1e-3 --set output.snapshot_every=5e-4 "
+                           "--set output.timeseries_every=1",
+                       dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(nlohmann::json::parse(slurp(dir / "grains" / "summary.json"))["ranks"] == 2);
+  const Result check = run(std::string("'") + BARCHAN_TEST_PYTHON + "' '" + BARCHAN_SOURCE_DIR +
+                               "/tests/check_snapshots.py' grains",
+                           dir);
+  INFO(check.out);
+  CHECK(check.exit_code == 0);
+  CHECK_THAT(check.out, Contains("grains: ok: 3 grains snapshots"));
+}
