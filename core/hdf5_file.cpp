@@ -6,7 +6,6 @@
 
 #include <fmt/format.h>
 
-
 #if defined(BARCHAN_HAVE_HDF5)
 #include <hdf5.h>
 #endif

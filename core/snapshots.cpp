@@ -22,6 +22,15 @@ namespace {
 
 std::string file_name(const char* kind, int index) { return fmt::format("{}_{:06d}.h5", kind, index); }
 
+// The attributes every snapshot file carries.
+void write_header(Hdf5File& file, const char* format, double time, long long step, int index) {
+  file.attribute("format", std::string(format));
+  file.attribute("time", time);
+  file.attribute("time_unit", std::string("s"));
+  file.attribute("step", static_cast<std::int64_t>(step));
+  file.attribute("snapshot", static_cast<std::int64_t>(index));
+}
+
 void write_grains(const std::string& path, const DemEngine& dem, double time, long long step,
                   int index) {
   const HostGrains g = dem.host_grains();
@@ -37,11 +46,7 @@ void write_grains(const std::string& path, const DemEngine& dem, double time, lo
   const std::vector<std::int32_t> tag(g.tag.begin(), g.tag.end());
 
   Hdf5File file(path);
-  file.attribute("format", std::string("barchan grains snapshot 1"));
-  file.attribute("time", time);
-  file.attribute("time_unit", std::string("s"));
-  file.attribute("step", static_cast<std::int64_t>(step));
-  file.attribute("snapshot", static_cast<std::int64_t>(index));
+  write_header(file, "barchan grains snapshot 1", time, step, index);
   const DemSettings& s = dem.settings();
   file.attribute("box_lo", std::vector<double>(s.box_lo.begin(), s.box_lo.end()));
   file.attribute("box_hi", std::vector<double>(s.box_hi.begin(), s.box_hi.end()));
@@ -54,7 +59,7 @@ void write_grains(const std::string& path, const DemEngine& dem, double time, lo
   file.write("radius", g.radius, {n}, "m", "grain radius");
   file.write("id", g.id, {n}, "", "global grain id, never reused");
   file.write("tag", tag, {n}, "",
-             "origin tag: the insertion region (or initial_state tag) the grain came from");
+             "origin tag: the insertion region (or the initial_state's tag) the grain came from");
   file.write("fixed", g.fixed, {n}, "", "1: an immovable grain");
   file.write("vertices", vertices, {n}, "", "0..N-1: the point indices of XDMF's Polyvertex topology");
   file.commit();
@@ -94,11 +99,7 @@ void write_fluid(const std::string& path, const FluidSolver& fluid, const Coupli
   for (int k = 0; k <= nz; ++k) z_nodes[k] = s.lz * k / nz;
 
   Hdf5File file(path);
-  file.attribute("format", std::string("barchan fluid snapshot 1"));
-  file.attribute("time", time);
-  file.attribute("time_unit", std::string("s"));
-  file.attribute("step", static_cast<std::int64_t>(step));
-  file.attribute("snapshot", static_cast<std::int64_t>(index));
+  write_header(file, "barchan fluid snapshot 1", time, step, index);
   file.attribute("layout", std::string("cell arrays are [k][j][i] = (z, y, x), x fastest, as "
                                        "XDMF's 3DRectMesh reads them; nodes are the cell faces"));
   file.attribute("density", density);
@@ -221,10 +222,11 @@ void Snapshots::write(const Simulation& simulation, PhaseTimer& timer) {
   if (parallel::any(!failure.empty()))
     throw RunError(failure.empty() ? "writing a snapshot failed on rank 0" : failure);
   last_step_ = simulation.steps();
+  ++written_;
 }
 
 void Snapshots::write_on_root(const Simulation& simulation) {
-  const int index = written();
+  const int index = written_;
   if (index == 0) {
     std::error_code ec;
     fs::create_directories(directory_, ec);

@@ -36,7 +36,7 @@ class Snapshots {
   // The final state, unless the last snapshot already is of it.
   void at_end(const Simulation& simulation, PhaseTimer& timer);
 
-  int written() const { return static_cast<int>(series_.size()); }
+  int written() const { return written_; }
 
  private:
   void write(const Simulation& simulation, PhaseTimer& timer);
@@ -52,7 +52,8 @@ class Snapshots {
   double every_ = 0;       // s (0: off)
   long long next_mark_ = 0;  // the next multiple of every_ that is due
   long long last_step_ = -1;  // the step of the last snapshot
-  std::vector<Entry> series_;
+  int written_ = 0;
+  std::vector<Entry> series_;  // on rank 0
   std::vector<int> fluid_shape_;  // nx, ny, nz of the fluid files (empty: no fluid)
 };
 
