@@ -1,5 +1,5 @@
-// The run directory rules: results are never overwritten by accident, atomic writes leave either
-// the old or the new file, and write failures are errors, not silent losses.
+// The run directory rules: results are never overwritten by accident, atomic writes (text and
+// HDF5) leave either the old or the new file, and write failures are errors, not silent losses.
 #include <catch2/catch.hpp>
 
 #include "core/errors.hpp"
@@ -67,6 +67,7 @@ TEST_CASE("an HDF5 file appears whole at commit or not at all, and its failures 
   const std::string path = (dir / "a.h5").string();
   if (!hdf5_available()) {
     CHECK_THROWS_WITH(Hdf5File(path), Catch::Contains("BARCHAN_ENABLE_HDF5=OFF"));
+    fs::remove_all(dir);
     return;
   }
   {
