@@ -64,7 +64,9 @@ struct Types<std::uint8_t> {
 
 }  // namespace
 
-bool hdf5_available() { return true; }
+bool hdf5_available() {
+  return true;
+}
 
 Hdf5File::Hdf5File(std::string path) : path_(std::move(path)) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // failures are reported as RunError, not printed
@@ -90,8 +92,8 @@ bool string_attribute(hid_t object, const std::string& name, const std::string& 
       H5Tset_strpad(type.id, H5T_STR_NULLPAD) < 0)
     return false;
   const Handle space{H5Screate(H5S_SCALAR), H5Sclose};
-  const Handle attribute{H5Acreate2(object, name.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT),
-                         H5Aclose};
+  const Handle attribute{
+      H5Acreate2(object, name.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
   return attribute.id >= 0 && H5Awrite(attribute.id, type.id, value.c_str()) >= 0;
 }
 
@@ -121,20 +123,21 @@ void Hdf5File::write(const std::string& name, const std::vector<T>& data,
   std::size_t size = 1;
   for (const std::size_t n : shape) size *= n;
   if (size != data.size())
-    throw std::logic_error(fmt::format("HDF5 dataset '{}': {} values for a shape of {}", name,
-                                       data.size(), size));
-  const Handle space{H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose};
+    throw std::logic_error(
+        fmt::format("HDF5 dataset '{}': {} values for a shape of {}", name, data.size(), size));
+  const Handle space{H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+                     H5Sclose};
   const Handle dataset{H5Dcreate2(file_, name.c_str(), Types<T>::file(), space.id, H5P_DEFAULT,
                                   H5P_DEFAULT, H5P_DEFAULT),
                        H5Dclose};
-  const bool ok = dataset.id >= 0 &&
-                  H5Dwrite(dataset.id, Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                           data.data()) >= 0 &&
-                  string_attribute(dataset.id, "unit", unit) &&
-                  string_attribute(dataset.id, "description", description);
+  const bool ok =
+      dataset.id >= 0 &&
+      H5Dwrite(dataset.id, Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) >= 0 &&
+      string_attribute(dataset.id, "unit", unit) &&
+      string_attribute(dataset.id, "description", description);
   if (!ok)
-    throw RunError(fmt::format("cannot write dataset '{}' of '{}' (HDF5: {})", name, path_,
-                               hdf5_reason()));
+    throw RunError(
+        fmt::format("cannot write dataset '{}' of '{}' (HDF5: {})", name, path_, hdf5_reason()));
 }
 
 void Hdf5File::attribute(const std::string& name, double value) {
@@ -173,17 +176,18 @@ void Hdf5File::commit() {
 
 #else  // no HDF5 in this build
 
-bool hdf5_available() { return false; }
+bool hdf5_available() {
+  return false;
+}
 
 Hdf5File::Hdf5File(std::string path) : path_(std::move(path)) {
-  throw RunError(fmt::format("cannot write '{}': this build has no HDF5 (BARCHAN_ENABLE_HDF5=OFF)",
-                             path_));
+  throw RunError(
+      fmt::format("cannot write '{}': this build has no HDF5 (BARCHAN_ENABLE_HDF5=OFF)", path_));
 }
 Hdf5File::~Hdf5File() = default;
 template <class T>
-void Hdf5File::write(const std::string&, const std::vector<T>&,
-                     const std::vector<std::size_t>&, const std::string&,
-                     const std::string&) {}
+void Hdf5File::write(const std::string&, const std::vector<T>&, const std::vector<std::size_t>&,
+                     const std::string&, const std::string&) {}
 void Hdf5File::attribute(const std::string&, double) {}
 void Hdf5File::attribute(const std::string&, std::int64_t) {}
 void Hdf5File::attribute(const std::string&, const std::vector<double>&) {}

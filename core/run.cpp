@@ -85,8 +85,9 @@ int run_scene(const Scene& scene, const RunOptions& options) {
     timeseries.flush();
     snapshots.at_end(simulation, timer);
     if (snapshots.written() > 0)
-      log.line(fmt::format("{} snapshots in {}/snapshots (its .xmf files open the series in ParaView)",
-                           snapshots.written(), dir));
+      log.line(
+          fmt::format("{} snapshots in {}/snapshots (its .xmf files open the series in ParaView)",
+                      snapshots.written(), dir));
     if (simulation.settled_since() >= 0)
       log.line(
           fmt::format("grains settled: every grain slower than grains.settled_speed since "

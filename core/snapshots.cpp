@@ -20,7 +20,9 @@ namespace barchan {
 
 namespace {
 
-std::string file_name(const char* kind, int index) { return fmt::format("{}_{:06d}.h5", kind, index); }
+std::string file_name(const char* kind, int index) {
+  return fmt::format("{}_{:06d}.h5", kind, index);
+}
 
 // The attributes every snapshot file carries.
 void write_header(Hdf5File& file, const char* format, double time, long long step, int index) {
@@ -61,7 +63,8 @@ void write_grains(const std::string& path, const DemEngine& dem, double time, lo
   file.write("tag", tag, {n}, "",
              "origin tag: the insertion region (or the initial_state's tag) the grain came from");
   file.write("fixed", g.fixed, {n}, "", "1: an immovable grain");
-  file.write("vertices", vertices, {n}, "", "0..N-1: the point indices of XDMF's Polyvertex topology");
+  file.write("vertices", vertices, {n}, "",
+             "0..N-1: the point indices of XDMF's Polyvertex topology");
   file.commit();
 }
 
@@ -111,9 +114,12 @@ void write_fluid(const std::string& path, const FluidSolver& fluid, const Coupli
   file.write("y_nodes", grid.y_face(), {grid.y_face().size()}, "m",
              "cell faces along y (stretched towards the no-slip walls)");
   file.write("z_nodes", z_nodes, {z_nodes.size()}, "m", "cell faces along z (uniform)");
-  file.write("u", u, shape, "m/s", "streamwise velocity at the cell centre (mean of its two x faces)");
-  file.write("v", v, shape, "m/s", "wall-normal velocity at the cell centre (mean of its two y faces)");
-  file.write("w", w, shape, "m/s", "spanwise velocity at the cell centre (mean of its two z faces)");
+  file.write("u", u, shape, "m/s",
+             "streamwise velocity at the cell centre (mean of its two x faces)");
+  file.write("v", v, shape, "m/s",
+             "wall-normal velocity at the cell centre (mean of its two y faces)");
+  file.write("w", w, shape, "m/s",
+             "spanwise velocity at the cell centre (mean of its two z faces)");
   file.write("p", p, shape, "Pa",
              "pressure (rho_f times the kinematic pressure of the last projection, defined up to a "
              "constant; 0 before the first step), without the mean driving gradient "
@@ -136,9 +142,11 @@ std::string data_item(const std::string& dims, const char* number_type, int prec
       dims, number_type, precision, file, dataset);
 }
 
-std::string attribute(const char* name, const char* type, const char* centre, const std::string& item) {
+std::string attribute(const char* name, const char* type, const char* centre,
+                      const std::string& item) {
   return fmt::format(
-      "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n{}        </Attribute>\n",
+      "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n{}        "
+      "</Attribute>\n",
       name, type, centre, item);
 }
 
@@ -155,7 +163,8 @@ std::string grains_grid(int index, double time, long long n) {
                     column = fmt::format("{}", n);
   std::string grid = fmt::format(
       "      <Grid Name=\"grains_{:06d}\" GridType=\"Uniform\">\n        <Time Value=\"{}\"/>\n"
-      "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\" NodesPerElement=\"1\">\n"
+      "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\" "
+      "NodesPerElement=\"1\">\n"
       "{}        </Topology>\n"
       "        <Geometry GeometryType=\"XYZ\">\n{}        </Geometry>\n",
       index, time, n, data_item(column, "Int", 8, file, "vertices"),
@@ -188,12 +197,13 @@ std::string fluid_grid(int index, double time, const std::vector<int>& n) {
 }  // namespace
 
 Snapshots::Snapshots(const Scene& scene, std::string dir)
-    : directory_((fs::path(dir) / "snapshots").string()), every_(scene.real("output.snapshot_every")) {
+    : directory_((fs::path(dir) / "snapshots").string()),
+      every_(scene.real("output.snapshot_every")) {
   if (every_ > 0 && !hdf5_available())
-    throw InputError(fmt::format(
-        "{}: output.snapshot_every asks for HDF5 snapshots, but this build has no HDF5 "
-        "(configured with BARCHAN_ENABLE_HDF5=OFF): set it to 0 or rebuild with HDF5",
-        scene.origin("output.snapshot_every")));
+    throw InputError(
+        fmt::format("{}: output.snapshot_every asks for HDF5 snapshots, but this build has no HDF5 "
+                    "(configured with BARCHAN_ENABLE_HDF5=OFF): set it to 0 or rebuild with HDF5",
+                    scene.origin("output.snapshot_every")));
 }
 
 void Snapshots::after_step(const Simulation& simulation, PhaseTimer& timer) {
@@ -231,8 +241,8 @@ void Snapshots::write_on_root(const Simulation& simulation) {
     std::error_code ec;
     fs::create_directories(directory_, ec);
     if (ec)
-      throw RunError(fmt::format("cannot create the snapshot directory '{}': {}", directory_,
-                                 ec.message()));
+      throw RunError(
+          fmt::format("cannot create the snapshot directory '{}': {}", directory_, ec.message()));
   }
   const double time = simulation.time();
   const long long step = simulation.steps();

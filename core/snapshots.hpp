@@ -48,12 +48,12 @@ class Snapshots {
     long long grains;  // grains in that snapshot (-1: no grains file)
   };
 
-  std::string directory_;  // DIR/snapshots
-  double every_ = 0;       // s (0: off)
-  long long next_mark_ = 0;  // the next multiple of every_ that is due
+  std::string directory_;     // DIR/snapshots
+  double every_ = 0;          // s (0: off)
+  long long next_mark_ = 0;   // the next multiple of every_ that is due
   long long last_step_ = -1;  // the step of the last snapshot
   int written_ = 0;
-  std::vector<Entry> series_;  // on rank 0
+  std::vector<Entry> series_;     // on rank 0
   std::vector<int> fluid_shape_;  // nx, ny, nz of the fluid files (empty: no fluid)
 };
 

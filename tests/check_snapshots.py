@@ -120,7 +120,8 @@ def check_xdmf(path, kind):
                 dims = shapes[attribute.get("Name")]
                 require(attribute.get("Center") == "Node" and dims[0] == n and
                         (len(dims) == 2) == (attribute.get("AttributeType") == "Vector"),
-                        f"{path}: {name}: attribute {attribute.get('Name')} does not fit the points")
+                        f"{path}: {name}: attribute {attribute.get('Name')} does not fit "
+                        "the points")
         else:
             nodes = tuple(int(d) for d in topology.get("Dimensions").split())
             require(topology.get("TopologyType") == "3DRectMesh" and len(nodes) == 3,
@@ -128,12 +129,14 @@ def check_xdmf(path, kind):
             require(geometry.get("GeometryType") == "VXVYVZ", f"{path}: {name}: not VXVYVZ")
             axes = [shapes[a][0] for a in ("x_nodes", "y_nodes", "z_nodes")]
             require(nodes == (axes[2], axes[1], axes[0]),
-                    f"{path}: {name}: topology {nodes} against VX, VY, VZ of {axes} (slowest first)")
+                    f"{path}: {name}: topology {nodes} against VX, VY, VZ of {axes} "
+                    "(slowest first)")
             cells = tuple(d - 1 for d in nodes)
             for attribute in grid.findall("Attribute"):
                 require(attribute.get("Center") == "Cell" and
                         shapes[attribute.get("Name")] == cells,
-                        f"{path}: {name}: attribute {attribute.get('Name')} is not on the {cells} cells")
+                        f"{path}: {name}: attribute {attribute.get('Name')} is not on the "
+                        f"{cells} cells")
         series.append((int(name.split("_")[1]), time, next(iter(files))))
     times = [t for _, t, _ in series]
     require(all(a < b for a, b in zip(times, times[1:])), f"{path}: times do not increase: {times}")
@@ -143,7 +146,8 @@ def check_xdmf(path, kind):
 
 def check_units(h5, name, unit):
     require(text_attribute(h5[name], "unit") == unit,
-            f"{h5.filename}: {name} has unit '{text_attribute(h5[name], 'unit')}', expected '{unit}'")
+            f"{h5.filename}: {name} has unit '{text_attribute(h5[name], 'unit')}', "
+            f"expected '{unit}'")
     require(text_attribute(h5[name], "description"), f"{h5.filename}: {name} has no description")
 
 
@@ -172,12 +176,14 @@ def check_grains(run, scene, series, steps):
             require(len(np.unique(ids)) == n, f"{path}: grain ids are not unique")
             require(np.all((r >= r_min) & (r <= r_max)),
                     f"{path}: radii {r.min()}..{r.max()} outside [{r_min}, {r_max}]")
-            require(np.all((x >= 0) & (x <= box)), f"{path}: a grain centre is outside the box {box}")
+            require(np.all((x >= 0) & (x <= box)),
+                    f"{path}: a grain centre is outside the box {box}")
             require(np.all(np.isfinite(h5["force"][()])), f"{path}: non-finite forces")
             step = int(h5.attrs["step"])
             if step > 0:
                 require(int(float(steps[step]["grains"])) == n,
-                        f"{path}: {n} grains, timeseries.csv says {steps[step]['grains']} at step {step}")
+                        f"{path}: {n} grains, timeseries.csv says {steps[step]['grains']} "
+                        f"at step {step}")
             volumes.append(float(np.sum(4 / 3 * np.pi * r**3)))
     final = read_grains_final(run)
     with h5py.File(series[-1][2], "r") as h5:
@@ -225,23 +231,26 @@ def check_fluid(run, scene, series, steps, grain_volumes):
                     f"{path}: x_nodes")
             require(np.allclose(h5["z_nodes"][()], np.linspace(0, lz, nz + 1), rtol=0, atol=1e-15),
                     f"{path}: z_nodes")
-            require(np.array_equal(h5["y_nodes"][()], y_faces), f"{path}: y_nodes differ from the field's")
+            require(np.array_equal(h5["y_nodes"][()], y_faces),
+                    f"{path}: y_nodes differ from the field's")
             for name in ("x_nodes", "y_nodes", "z_nodes"):
                 check_units(h5, name, "m")
             for name, unit in FLUID_FIELDS.items():
                 require(h5[name].shape == (nz, ny, nx) and h5[name].dtype == np.float64,
-                        f"{path}: {name} is {h5[name].shape} {h5[name].dtype}, not ({nz}, {ny}, {nx}) float64")
+                        f"{path}: {name} is {h5[name].shape} {h5[name].dtype}, "
+                        f"not ({nz}, {ny}, {nx}) float64")
                 require(np.all(np.isfinite(h5[name][()])), f"{path}: {name} is not finite")
                 check_units(h5, name, unit)
             require(np.all(h5["nu_sgs"][()] >= 0), f"{path}: negative subgrid viscosity")
             step = int(h5.attrs["step"])
-            # The volume mean of u: the bulk velocity (the centres average the faces, periodic in x).
+            # The volume mean of u is the bulk velocity (centres average the faces, periodic in x).
             u = h5["u"][()]
             bulk = float(np.sum(u * cell_volume) / (lx * ly * lz))
             if step > 0:
                 expected = float(steps[step]["bulk_velocity"])
                 require(abs(bulk - expected) <= 1e-12 * abs(expected),
-                        f"{path}: volume-mean u {bulk} against timeseries' bulk velocity {expected}")
+                        f"{path}: volume-mean u {bulk} against timeseries' bulk velocity "
+                        f"{expected}")
             fraction = h5["fluid_fraction"][()]
             if not coupled:
                 require(np.all(fraction == 1), f"{path}: fluid_fraction is not 1 without coupling")

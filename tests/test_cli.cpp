@@ -416,9 +416,10 @@ bool build_has_hdf5(const fs::path& dir) {
 
 }  // namespace
 
-TEST_CASE("snapshots of a grains, a fluid and a coupled scene pass an independent h5py and XDMF "
-          "check",
-          "[snapshots]") {
+TEST_CASE(
+    "snapshots of a grains, a fluid and a coupled scene pass an independent h5py and XDMF "
+    "check",
+    "[snapshots]") {
   const auto dir = scratch("snapshots");
   write(dir / "coupled.toml", small_coupled_scene);
   if (!build_has_hdf5(dir)) {  // a build without HDF5 refuses before writing anything
@@ -431,13 +432,15 @@ TEST_CASE("snapshots of a grains, a fluid and a coupled scene pass an independen
     return;
   }
   const std::string cases = std::string(BARCHAN_SOURCE_DIR) + "/cases/";
-  REQUIRE(run(barchan() + " run '" + cases + "dem_settle.toml' --out grains --set insert[1].count=300 "
+  REQUIRE(run(barchan() + " run '" + cases +
+                  "dem_settle.toml' --out grains --set insert[1].count=300 "
                   "--set run.end_time=2e-3 --set output.snapshot_every=5e-4 "
                   "--set output.timeseries_every=1",
               dir)
               .exit_code == 0);
   // 0.015 s is no multiple of the 0.01 s step: snapshots at the first step past each multiple.
-  REQUIRE(run(barchan() + " run '" + cases + "channel_precursor.toml' --out fluid --set fluid.nx=16 "
+  REQUIRE(run(barchan() + " run '" + cases +
+                  "channel_precursor.toml' --out fluid --set fluid.nx=16 "
                   "--set fluid.ny=12 --set fluid.nz=8 --set run.end_time=0.05 "
                   "--set output.snapshot_every=0.015 --set output.timeseries_every=1",
               dir)
@@ -466,7 +469,8 @@ TEST_CASE("a snapshot that cannot be written ends the run with one error line an
   // with EFBIG) lets the log, scene and summary through but not the 90 KB fluid snapshot. Open
   // MPI's PMIx keeps its shared-memory store in files, which the limit would break: hash instead.
   const Result r = run("PMIX_MCA_gds=hash bash -c \"trap '' XFSZ; ulimit -f 40; exec " + barchan() +
-                           " run '" + BARCHAN_SOURCE_DIR + "/cases/channel_precursor.toml' --out full "
+                           " run '" + BARCHAN_SOURCE_DIR +
+                           "/cases/channel_precursor.toml' --out full "
                            "--set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8 "
                            "--set run.end_time=0.05 --set output.snapshot_every=0.01\"",
                        dir);
@@ -479,7 +483,8 @@ TEST_CASE("a snapshot that cannot be written ends the run with one error line an
   CHECK_THAT(summary["error"].get<std::string>(), Contains("fluid_000000.h5"));
 }
 
-TEST_CASE("on two MPI ranks (the DEM replicated) rank 0 alone writes the snapshots", "[snapshots]") {
+TEST_CASE("on two MPI ranks (the DEM replicated) rank 0 alone writes the snapshots",
+          "[snapshots]") {
   const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
   const auto dir = scratch("snapshots_mpi");
   if (mpiexec.empty() || !build_has_hdf5(dir)) return;  // a single-process build

@@ -59,9 +59,10 @@ TEST_CASE("write_file_atomically replaces whole files and reports failure", "[fi
   fs::remove_all(dir);
 }
 
-TEST_CASE("an HDF5 file appears whole at commit or not at all, and its failures are one-line "
-          "RunErrors",
-          "[files]") {
+TEST_CASE(
+    "an HDF5 file appears whole at commit or not at all, and its failures are one-line "
+    "RunErrors",
+    "[files]") {
   const fs::path dir = fresh_dir("hdf5");
   fs::create_directories(dir);
   const std::string path = (dir / "a.h5").string();
