@@ -43,6 +43,11 @@ class Simulation {
   long long cell_steps() const { return cell_steps_; }  // fluid cells x fluid steps so far
   nlohmann::ordered_json results() const;  // the scene's key results for summary.json
 
+  // The modules, for output: null where the scene does not enable them.
+  const DemEngine* dem() const { return dem_.get(); }
+  const FluidSolver* fluid() const { return fluid_.get(); }
+  const Coupling* coupling() const { return coupling_.get(); }
+
   // The dunes (when [dunes] is enabled): dunes.csv rows of the dunes now when dunes.every has come
   // due since the last rows (and at the start and the end of the run), "" otherwise.
   bool tracks_dunes() const { return dunes_ != nullptr; }
