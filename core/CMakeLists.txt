@@ -26,6 +26,7 @@ target_link_libraries(barchan_core_host
 add_library(barchan_core
   build_info.cpp
   channel_statistics.cpp
+  checkpoint.cpp
   contact_model.cpp
   coupling.cpp
   dem_engine.cpp

@@ -82,6 +82,13 @@ std::vector<std::pair<std::string, std::string>> build_info() {
   };
 }
 
+std::string checkpoint_build_identity() {
+  return fmt::format("{}; {} build by {}; Kokkos {} on {}; {} precision; FFT {}",
+                     version_string(), BARCHAN_BUILD_TYPE, BARCHAN_CXX_COMPILER,
+                     compat::kokkos_version_string(), ExecSpace::name(), precision_name,
+                     fft_description());
+}
+
 nlohmann::ordered_json build_info_json() {
   nlohmann::ordered_json j = nlohmann::ordered_json::object();
   for (const auto& [label, value] : build_info()) j[label] = value;

@@ -14,5 +14,8 @@ namespace barchan {
 std::vector<std::pair<std::string, std::string>> build_info();
 nlohmann::ordered_json build_info_json();
 std::string version_string();  // "barchan 0.1.0 (git abc123)"
+// What must be equal for a checkpoint to resume bit for bit: version and git hash, build type,
+// compiler, Kokkos version and execution space, precision and FFT library (one line).
+std::string checkpoint_build_identity();
 
 }  // namespace barchan

@@ -9,6 +9,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 class ChannelStatistics {
  public:
   explicit ChannelStatistics(const FluidGrid& grid);
@@ -21,6 +24,10 @@ class ChannelStatistics {
   // Columns: y, y_plus, U, u_rms, v_rms, w_rms, uv, then U_plus, u_rms_plus, v_rms_plus,
   // w_rms_plus, uv_plus (uv = <u'v'>, negative where momentum flows to the wall). Atomic write.
   void write_csv(const std::string& path, double nu) const;
+
+  // Checkpoint (checkpoint.hpp): the sums and the sample count.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);
 
  private:
   const FluidGrid& grid_;

@@ -1,6 +1,7 @@
 // Coupling (see coupling.hpp).
 #include "core/coupling.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "kernels/coupling/sampling.hpp"
 #include "kernels/fluid/momentum.hpp"
@@ -313,6 +314,77 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
 double Coupling::stable_dt() const {
   return settings_.two_way && !settings_.implicit_drag && fluid_drag_rate_ > 0 ? 0.5 / fluid_drag_rate_
                                                    : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+// The per-grain Views of `state` (some unallocated: the switches that need them are off), named,
+// to `each(name, view, same_shape)`; they follow the grain count, so their shape may change.
+template <class State, class Each>
+void grain_state_views(State& state, Each&& each) {
+  each("coupling.u_fluid", state.u_fluid, false);
+  each("coupling.fixed", state.fixed, false);
+  each("coupling.voidage", state.voidage, false);
+  each("coupling.drag_root", state.drag_root, false);
+  each("coupling.drag_scale", state.drag_scale, false);
+  each("coupling.exchanged", state.exchanged, false);
+  each("coupling.drag_coefficient_sum", state.drag_coefficient_sum, false);
+}
+}  // namespace
+
+void Coupling::save(CheckpointWriter& out) const {
+  const auto put = [&](const std::string& name, const auto& view, bool) { out.view(name, view); };
+  grain_state_views(state_, put);
+  const auto put_velocity = [&](const std::string& name, const fluid::Velocity& f) {
+    put(name + ".u", f.u, true);
+    put(name + ".v", f.v, true);
+    put(name + ".w", f.w, true);
+  };
+  put_velocity("coupling.stress", stress_);
+  put_velocity("coupling.acceleration", acceleration_);
+  put_velocity("coupling.advection", scratch_);
+  put_velocity("coupling.previous_velocity", previous_velocity_);
+  put("coupling.solid_fraction", solid_, true);
+  out.value("coupling.have_previous_velocity", have_previous_velocity_);
+  out.value("coupling.solid_current", solid_current_);
+  out.value("coupling.substeps", substeps_);
+  out.value("coupling.pending_grain_force", pending_grain_force_);
+  out.value("coupling.grain_force", grain_force_);
+  out.value("coupling.fluid_force", fluid_force_);
+  out.value("coupling.worst_balance", worst_balance_);
+  out.value("coupling.implicit_force", implicit_force_);
+  out.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
+  out.value("coupling.shortest_drag_time", shortest_drag_time_);
+  out.value("coupling.fluid_drag_rate", fluid_drag_rate_);
+  out.value("coupling.smallest_voidage", smallest_voidage_);
+}
+
+void Coupling::restore(CheckpointReader& in) {
+  const auto get = [&](const std::string& name, auto& view, bool same_shape) {
+    in.view(name, view, same_shape);
+  };
+  grain_state_views(state_, get);
+  const auto get_velocity = [&](const std::string& name, fluid::Velocity& f) {
+    get(name + ".u", f.u, true);
+    get(name + ".v", f.v, true);
+    get(name + ".w", f.w, true);
+  };
+  get_velocity("coupling.stress", stress_);
+  get_velocity("coupling.acceleration", acceleration_);
+  get_velocity("coupling.advection", scratch_);
+  get_velocity("coupling.previous_velocity", previous_velocity_);
+  get("coupling.solid_fraction", solid_, true);
+  have_previous_velocity_ = in.value<bool>("coupling.have_previous_velocity");
+  solid_current_ = in.value<bool>("coupling.solid_current");
+  substeps_ = in.value<int>("coupling.substeps");
+  pending_grain_force_ = in.value<std::array<double, 3>>("coupling.pending_grain_force");
+  grain_force_ = in.value<std::array<double, 3>>("coupling.grain_force");
+  fluid_force_ = in.value<std::array<double, 3>>("coupling.fluid_force");
+  worst_balance_ = in.value<double>("coupling.worst_balance");
+  implicit_force_ = in.value<std::array<double, 3>>("coupling.implicit_force");
+  worst_implicit_ratio_ = in.value<double>("coupling.worst_implicit_ratio");
+  shortest_drag_time_ = in.value<double>("coupling.shortest_drag_time");
+  fluid_drag_rate_ = in.value<double>("coupling.fluid_drag_rate");
+  smallest_voidage_ = in.value<double>("coupling.smallest_voidage");
 }
 
 void Coupling::add_forces(const kernels::dem::GrainViews& grains) {

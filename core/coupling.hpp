@@ -22,6 +22,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 enum class DragLaw { di_felice, schiller_naumann };
 
 struct CouplingSettings {
@@ -85,6 +88,12 @@ class Coupling final : public ExternalGrainForces {
   double stable_dt() const;
   // Seconds per part: projection, interpolation, forces, balance.
   const PhaseTimer& timer() const { return timer_; }
+
+  // Checkpoint (checkpoint.hpp): the per-grain sums and samples, the fields it keeps between
+  // fluid steps (solid fraction, stress divergence, Du/Dt and the velocity it differences) and the
+  // exchange's counters and extremes. Restore after the DemEngine's (the grain rows must match).
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);
 
  private:
   // Projects the per-grain sums into the fluid's fields (and the solid fraction when asked).

@@ -1,6 +1,7 @@
 // The DEM step and its bookkeeping (see dem_engine.hpp).
 #include "core/dem_engine.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
@@ -274,6 +275,70 @@ void DemEngine::step() {
     throw RunError(fmt::format("grains: at step {} grain {} has a non-finite position or velocity",
                                steps_, bad_id));
   }
+}
+
+void DemEngine::save(CheckpointWriter& out) const {
+  out.value("dem.count", grains_.count);
+  out.view("dem.x", grains_.x);
+  out.view("dem.v", grains_.v);
+  out.view("dem.omega", grains_.omega);
+  out.view("dem.force", grains_.force);
+  out.view("dem.torque", grains_.torque);
+  out.view("dem.radius", grains_.radius);
+  out.view("dem.mass", grains_.mass);
+  out.view("dem.inv_mass", grains_.inv_mass);  // with the added mass of the coupling
+  out.view("dem.inv_inertia", grains_.inv_inertia);
+  out.view("dem.id", grains_.id);
+  out.view("dem.tag", grains_.tag);
+  out.value("dem.list_capacity", list_.capacity);
+  out.view("dem.list_partner", list_.partner);
+  out.view("dem.list_count", list_.count);
+  out.view("dem.x_at_build", x_at_build_);
+  out.view("dem.history_partner_id", history_.partner_id);
+  out.view("dem.history_shear", history_.shear);
+  out.view("dem.history_roll", history_.roll);
+  out.view("dem.wall_shear", wall_history_.shear);
+  out.view("dem.wall_roll", wall_history_.roll);
+  out.value("dem.steps", steps_);
+  out.value("dem.rebuilds", rebuilds_);
+  out.value("dem.removed_grains", removed_grains_);
+  out.value("dem.removed_mass", removed_mass_);
+  out.value("dem.last_overlap_ratio", last_overlap_ratio_);
+}
+
+void DemEngine::restore(CheckpointReader& in) {
+  grains_.count = in.value<int>("dem.count");
+  in.view("dem.x", grains_.x);
+  in.view("dem.v", grains_.v);
+  in.view("dem.omega", grains_.omega);
+  in.view("dem.force", grains_.force);
+  in.view("dem.torque", grains_.torque);
+  in.view("dem.radius", grains_.radius);
+  in.view("dem.mass", grains_.mass);
+  in.view("dem.inv_mass", grains_.inv_mass);
+  in.view("dem.inv_inertia", grains_.inv_inertia);
+  in.view("dem.id", grains_.id);
+  in.view("dem.tag", grains_.tag);
+  list_.capacity = in.value<int>("dem.list_capacity");
+  in.view("dem.list_partner", list_.partner);
+  in.view("dem.list_count", list_.count);
+  in.view("dem.x_at_build", x_at_build_);
+  in.view("dem.history_partner_id", history_.partner_id);
+  in.view("dem.history_shear", history_.shear);
+  in.view("dem.history_roll", history_.roll);
+  in.view("dem.wall_shear", wall_history_.shear);
+  in.view("dem.wall_roll", wall_history_.roll);
+  if (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
+      static_cast<int>(wall_history_.shear.extent(1)) != walls_.count)
+    throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
+                                 "scene's {} walls",
+                                 in.path(), grains_.count, wall_history_.shear.extent(1),
+                                 walls_.count));
+  steps_ = in.value<long long>("dem.steps");
+  rebuilds_ = in.value<long long>("dem.rebuilds");
+  removed_grains_ = in.value<long long>("dem.removed_grains");
+  removed_mass_ = in.value<double>("dem.removed_mass");
+  last_overlap_ratio_ = in.value<double>("dem.last_overlap_ratio");
 }
 
 double DemEngine::bytes_per_grain() const {

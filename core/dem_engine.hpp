@@ -17,6 +17,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 enum class GrainBoundary { periodic, wall, open };
 // Forces from outside the DEM (the fluid coupling), added by every step after the contacts, and
 // told before and after the DEM reorders or removes grains (rows of per-grain data change).
@@ -70,6 +73,12 @@ class DemEngine {
   // implicitly); fixed grains stay fixed. Gravity and contacts keep the grain's own mass.
   void set_added_mass(double coefficient, double fluid_density);
   void rebuild(bool reorder);  // neighbour list now (and a reorder), history kept
+
+  // Checkpoint (checkpoint.hpp): every piece of state a step reads, saved whole: the grains in
+  // their current order, the Verlet list and the positions it was built from, the contact and wall
+  // history slots, the counters. A restored engine steps bit for bit as the saved one would.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);  // throws InputError when it does not fit
 
   const kernels::dem::GrainViews& grains() const { return grains_; }
   HostGrains host_grains() const { return copy_to_host(grains_); }

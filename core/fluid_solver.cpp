@@ -1,6 +1,7 @@
 // FluidSolver (see fluid_solver.hpp).
 #include "core/fluid_solver.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "kernels/fluid/boundaries.hpp"
 #include "kernels/fluid/diagnostics.hpp"
@@ -222,6 +223,49 @@ void FluidSolver::step(double dt) {
           "fluid.divergence_limit = {:.3g}",
           steps_, time_, last_divergence_, settings_.divergence_limit));
   }
+}
+
+namespace {
+template <class Sink, class Fields>
+void velocity_fields(Sink&& each, const std::string& name, Fields& f) {
+  each(name + ".u", f.u);
+  each(name + ".v", f.v);
+  each(name + ".w", f.w);
+}
+}  // namespace
+
+void FluidSolver::save(CheckpointWriter& out) const {
+  const auto put = [&](const std::string& name, const View3D<real>& field) { out.view(name, field); };
+  velocity_fields(put, "fluid.velocity", velocity_);
+  velocity_fields(put, "fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) velocity_fields(put, "fluid.source", source_);
+  if (settings_.implicit_source) {
+    velocity_fields(put, "fluid.step_start", step_start_);
+    put("fluid.source_coefficient", source_coefficient_);
+  }
+  put("fluid.pressure", phi_);
+  put("fluid.nu_sgs", nu_sgs_);
+  out.value("fluid.time", time_);
+  out.value("fluid.steps", steps_);
+  out.value("fluid.mean_pressure_gradient", mean_pressure_gradient_);
+  out.value("fluid.last_divergence", last_divergence_);
+}
+
+void FluidSolver::restore(CheckpointReader& in) {
+  const auto get = [&](const std::string& name, View3D<real>& field) { in.view(name, field, true); };
+  velocity_fields(get, "fluid.velocity", velocity_);
+  velocity_fields(get, "fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) velocity_fields(get, "fluid.source", source_);
+  if (settings_.implicit_source) {
+    velocity_fields(get, "fluid.step_start", step_start_);
+    get("fluid.source_coefficient", source_coefficient_);
+  }
+  get("fluid.pressure", phi_);
+  get("fluid.nu_sgs", nu_sgs_);
+  time_ = in.value<double>("fluid.time");
+  steps_ = in.value<long long>("fluid.steps");
+  mean_pressure_gradient_ = in.value<double>("fluid.mean_pressure_gradient");
+  last_divergence_ = in.value<double>("fluid.last_divergence");
 }
 
 double FluidSolver::stable_dt(double dt_max) const {

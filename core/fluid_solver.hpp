@@ -15,6 +15,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 // How the mean flow is driven: a bulk velocity held fixed (the mean pressure gradient follows), a
 // fixed mean pressure gradient, or nothing (decaying flows, tests).
 enum class FluidForcing { none, flow_rate, pressure_gradient };
@@ -66,6 +69,13 @@ class FluidSolver {
   // The largest stable step: min of the CFL and viscous limits (and `dt_max`).
   double stable_dt(double dt_max) const;
   void step(double dt);  // one RK3 step; throws RunError when a check fails
+
+  // Checkpoint (checkpoint.hpp): the fields a step reads (velocity, pressure, subgrid viscosity,
+  // the RK3 term of the last substep, the momentum source and its implicit part) and the scalars
+  // (time, steps, mean pressure gradient, last divergence). The work arrays a step overwrites
+  // before reading (increment, Poisson right-hand side, Thomas scratch) are not saved.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);  // throws InputError for another grid
 
   double time() const { return time_; }
   long long steps() const { return steps_; }

@@ -5,9 +5,15 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -39,29 +45,78 @@ void prepare_output_directory(const std::string& dir, bool overwrite) {
   fs::create_directories(dir, ec);
   if (ec)
     throw InputError(fmt::format("cannot create output directory '{}': {}", dir, ec.message()));
+  check_writable(dir);
+}
+
+void check_writable(const std::string& dir) {
   // Probe writability now rather than after the first hour of a run.
   const fs::path probe = fs::path(dir) / ".barchan_write_probe";
   {
     std::ofstream out(probe);
     if (!out) throw InputError(fmt::format("output directory '{}' is not writable", dir));
   }
+  std::error_code ec;
   fs::remove(probe, ec);
 }
 
-void write_file_atomically(const std::string& path, const std::string& content) {
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out << content;
-    out.flush();
-    if (!out)
-      throw RunError(
-          fmt::format("cannot write '{}' (disk full or directory not writable?)", temporary));
+AtomicFile::AtomicFile(const std::string& path) : path_(path), temporary_(path + ".tmp") {
+  fd_ = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0)
+    throw RunError(fmt::format("cannot create '{}': {}", temporary_, std::strerror(errno)));
+}
+
+AtomicFile::~AtomicFile() {
+  if (fd_ < 0) return;
+  ::close(fd_);
+  ::unlink(temporary_.c_str());
+}
+
+void AtomicFile::write(const void* data, std::size_t bytes) {
+  const char* p = static_cast<const char*>(data);
+  while (bytes > 0) {
+    const ssize_t written = ::write(fd_, p, bytes);
+    if (written < 0 && errno == EINTR) continue;
+    if (written <= 0)
+      throw RunError(fmt::format("cannot write '{}': {}", temporary_,
+                                 written < 0 ? std::strerror(errno) : "no space written"));
+    p += written;
+    bytes -= static_cast<std::size_t>(written);
+  }
+}
+
+void AtomicFile::commit(const std::string& previous) {
+  if (::fsync(fd_) != 0)
+    throw RunError(fmt::format("cannot flush '{}' to the disk: {}", temporary_, std::strerror(errno)));
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) {
+    ::unlink(temporary_.c_str());
+    throw RunError(fmt::format("cannot close '{}': {}", temporary_, std::strerror(errno)));
   }
   std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec)
-    throw RunError(fmt::format("cannot rename '{}' to '{}': {}", temporary, path, ec.message()));
+  if (!previous.empty() && fs::exists(path_, ec) && std::rename(path_.c_str(), previous.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    ::unlink(temporary_.c_str());
+    throw RunError(fmt::format("cannot rename '{}' to '{}': {}", path_, previous, reason));
+  }
+  if (std::rename(temporary_.c_str(), path_.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    ::unlink(temporary_.c_str());
+    throw RunError(fmt::format("cannot rename '{}' to '{}': {}", temporary_, path_, reason));
+  }
+  // The rename itself is durable once the directory is synced.
+  const std::string dir = fs::path(path_).parent_path().string();
+  const int dir_fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir_fd >= 0) {
+    ::fsync(dir_fd);
+    ::close(dir_fd);
+  }
+}
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  AtomicFile file(path);
+  file.write(content.data(), content.size());
+  file.commit();
 }
 
 void TimeSeriesWriter::open(const std::string& path, std::vector<std::string> columns) {
@@ -70,6 +125,39 @@ void TimeSeriesWriter::open(const std::string& path, std::vector<std::string> co
   if (!file_) throw RunError(fmt::format("cannot create '{}'", path));
   for (std::size_t i = 0; i < columns_.size(); ++i) file_ << (i ? "," : "") << columns_[i];
   file_ << '\n';
+}
+
+long long TimeSeriesWriter::open_after_step(const std::string& path,
+                                            std::vector<std::string> columns, long long step) {
+  std::ifstream in(path);
+  if (!in) {
+    open(path, std::move(columns));
+    return 0;
+  }
+  std::string header, line, kept;
+  std::getline(in, header);
+  std::string expected;
+  for (std::size_t i = 0; i < columns.size(); ++i) expected += (i ? "," : "") + columns[i];
+  if (header != expected)
+    throw InputError(fmt::format("'{}' has the columns '{}', this run writes '{}'", path, header,
+                                 expected));
+  long long dropped = 0;
+  while (std::getline(in, line)) {
+    // The first column is the step; a torn last row (no newline, cut short) is dropped too.
+    const bool whole = !in.eof();
+    char* end = nullptr;
+    const double row_step = std::strtod(line.c_str(), &end);
+    if (whole && end != line.c_str() && *end == ',' && row_step <= static_cast<double>(step))
+      kept += line + "\n";
+    else
+      ++dropped;
+  }
+  in.close();
+  if (dropped > 0) write_file_atomically(path, header + "\n" + kept);
+  columns_ = std::move(columns);
+  file_.open(path, std::ios::out | std::ios::app);
+  if (!file_) throw RunError(fmt::format("cannot append to '{}'", path));
+  return dropped;
 }
 
 void TimeSeriesWriter::row(const std::vector<double>& values) {

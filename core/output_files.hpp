@@ -1,7 +1,9 @@
 // The run directory and the files in it: preparing DIR (refusing to overwrite results), writing a
-// file atomically (temporary + rename, so a crash never leaves a torn file), and timeseries.csv.
+// file atomically (temporary + fsync + rename, so a crash never leaves a torn file), and
+// timeseries.csv.
 #pragma once
 
+#include <cstddef>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -13,13 +15,42 @@ namespace barchan {
 // ever deleted. Throws InputError.
 void prepare_output_directory(const std::string& dir, bool overwrite);
 
-// Writes `content` to `path` through `path`.tmp and a rename. Throws RunError.
+// A file written in pieces that appears at `path` whole or not at all: the bytes go to `path`.tmp,
+// commit() flushes them to the disk (fsync), renames the temporary over `path` and syncs the
+// directory. Destroyed without commit(), the temporary is removed and `path` is untouched. Every
+// failing write, fsync or rename (disk full, directory not writable) throws RunError naming the file.
+class AtomicFile {
+ public:
+  explicit AtomicFile(const std::string& path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+
+  void write(const void* data, std::size_t bytes);
+  // With `previous`, the file `path` held so far (if any) is renamed to `previous` first.
+  void commit(const std::string& previous = "");
+
+ private:
+  std::string path_, temporary_;
+  int fd_ = -1;
+};
+
+// Throws InputError when no file can be created in the existing directory `dir`.
+void check_writable(const std::string& dir);
+
+// Writes `content` to `path` through an AtomicFile. Throws RunError.
 void write_file_atomically(const std::string& path, const std::string& content);
 
 // timeseries.csv: a header of column names, then one row per call of `row`.
 class TimeSeriesWriter {
  public:
   void open(const std::string& path, std::vector<std::string> columns);
+  // Continues the series in `path` after `step` (a resumed run): the rows of later steps, which
+  // the resumed run writes again, are dropped (the file is rewritten atomically), then rows are
+  // appended. A missing file starts afresh; a header other than `columns` throws InputError.
+  // Returns how many rows were dropped.
+  long long open_after_step(const std::string& path, std::vector<std::string> columns,
+                            long long step);
   void row(const std::vector<double>& values);
   void flush();  // at the end of a run and at checkpoints; throws RunError on a full disk
 

@@ -20,9 +20,12 @@ std::string clock_text(double seconds) {
 }
 }  // namespace
 
-Progress::Progress(double end_time, double interval_s, RunLog& log)
+Progress::Progress(double end_time, double interval_s, RunLog& log, long long start_step,
+                   double start_time)
     : end_time_(end_time),
       interval_s_(interval_s),
+      start_step_(start_step),
+      start_time_(start_time),
       log_(log),
       terminal_(parallel::is_root() && isatty(fileno(stderr))),
       start_(std::chrono::steady_clock::now()),
@@ -30,10 +33,11 @@ Progress::Progress(double end_time, double interval_s, RunLog& log)
 
 std::string Progress::describe(long long step, double time, double wall_s) const {
   const double fraction = end_time_ > 0 ? time / end_time_ : 0;
-  const double eta = fraction > 0 ? wall_s * (1 - fraction) / fraction : -1;
+  const double done = time - start_time_;  // simulated in this process
+  const double eta = done > 0 ? wall_s * (end_time_ - time) / done : -1;
   return fmt::format("t = {:.4e} / {:.4e} s ({:5.1f} %), step {}, {:.3g} steps/s, ETA {}", time,
-                     end_time_, 100 * fraction, step, wall_s > 0 ? step / wall_s : 0.0,
-                     clock_text(eta));
+                     end_time_, 100 * fraction, step,
+                     wall_s > 0 ? (step - start_step_) / wall_s : 0.0, clock_text(eta));
 }
 
 void Progress::update(long long step, double time) {

@@ -10,7 +10,9 @@ namespace barchan {
 
 class Progress {
  public:
-  Progress(double end_time, double interval_s, RunLog& log);
+  // A resumed run starts at (start_step, start_time): rates and the ETA count from there.
+  Progress(double end_time, double interval_s, RunLog& log, long long start_step = 0,
+           double start_time = 0);
   void update(long long step, double time);
   void finish();  // ends the terminal line
 
@@ -19,6 +21,8 @@ class Progress {
 
   double end_time_;
   double interval_s_;
+  long long start_step_;
+  double start_time_;
   RunLog& log_;
   bool terminal_;
   bool line_pending_ = false;

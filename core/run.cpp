@@ -1,7 +1,9 @@
-// The run driver of run.hpp: the time loop with its diagnostics, progress and final summary.
+// The run driver of run.hpp: the time loop with its diagnostics, progress, checkpoints and final
+// summary, for a fresh and for a resumed run.
 #include "core/run.hpp"
 
 #include "core/build_info.hpp"
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "core/output_files.hpp"
 #include "core/parallel.hpp"
@@ -17,6 +19,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 
 namespace fs = std::filesystem;
 
@@ -43,31 +46,75 @@ nlohmann::ordered_json rate(long long item_steps, double seconds) {
   return static_cast<double>(item_steps) / seconds;
 }
 
-}  // namespace
+// Where the loop starts: step 0 of a new run, or a checkpoint.
+struct Start {
+  std::string checkpoint;       // the file resumed from (empty: a new run)
+  bool same_directory = false;  // continuing in the checkpoint's own directory
+  long long step = 0;
+  double time = 0;
+  double wall_s_before = 0;  // the wall seconds of the run before the checkpoint
+  bool resumed() const { return !checkpoint.empty(); }
+};
 
-int run_scene(const Scene& scene, const RunOptions& options) {
-  Simulation simulation(scene);
-  const std::string dir = options.out_dir.value_or((fs::path("out") / scene.name()).string());
-  prepare_on_root(dir, options.overwrite);
+// DIR/checkpoint.bin, the one it replaces kept as DIR/checkpoint.previous.bin. Root only.
+void write_checkpoint(const std::string& dir, const Scene& scene, const Simulation& simulation,
+                      double wall_s) {
+  CheckpointWriter out((fs::path(dir) / checkpoint_file).string());
+  out.text("scene.source", scene.source());
+  out.text("scene", scene.resolved_toml());
+  out.value("run.wall_s", wall_s);
+  simulation.save(out);
+  out.commit((fs::path(dir) / previous_checkpoint_file).string());
+}
 
+int run_loop(const Scene& scene, Simulation& simulation, const std::string& dir,
+             const Start& start) {
   RunLog log;
   PhaseTimer timer;
   TimeSeriesWriter timeseries;
   std::string status = "ok", error_message;
   int exit_code = 0;
 
+  const long long particle_steps_at_start = simulation.particle_steps();
+  const long long cell_steps_at_start = simulation.cell_steps();
   signals::install_stop_handlers();
   try {
-    log.open((fs::path(dir) / "log.txt").string());
+    log.open((fs::path(dir) / "log.txt").string(), start.same_directory);
     log.line(version_string());
     log.line(fmt::format("scene '{}' from {}, output in {}", scene.name(), scene.source(), dir));
+    if (start.resumed())
+      log.line(fmt::format("resumed from {} at step {}, t = {:g} s", start.checkpoint, start.step,
+                           start.time));
     for (const auto& [label, value] : build_info()) log.line(fmt::format("  {}: {}", label, value));
     if (parallel::is_root()) {
-      write_file_atomically((fs::path(dir) / "scene.toml").string(), scene.resolved_toml());
-      timeseries.open((fs::path(dir) / "timeseries.csv").string(), simulation.timeseries_columns());
+      const std::string series = (fs::path(dir) / "timeseries.csv").string();
+      if (start.same_directory) {
+        const long long dropped =
+            timeseries.open_after_step(series, simulation.timeseries_columns(), start.step);
+        if (dropped > 0)
+          log.line(fmt::format("timeseries.csv: {} rows after step {} dropped (they are computed "
+                               "again)",
+                               dropped, start.step));
+      } else {
+        write_file_atomically((fs::path(dir) / "scene.toml").string(), scene.resolved_toml());
+        timeseries.open(series, simulation.timeseries_columns());
+      }
     }
     const long long every = scene.integer("output.timeseries_every");
-    Progress progress(simulation.end_time(), scene.real("run.progress_interval"), log);
+    const double checkpoint_every_s = scene.real("output.checkpoint_every");
+    const long long checkpoint_every_steps = scene.integer("output.checkpoint_every_steps");
+    long long checkpoint_step = start.resumed() ? start.step : -1;  // of the latest checkpoint
+    double checkpoint_wall_s = 0;
+    const auto checkpoint = [&] {
+      auto phase = timer.scope("checkpoint");
+      timeseries.flush();  // every row up to the checkpoint is on the disk with it
+      if (parallel::is_root())
+        write_checkpoint(dir, scene, simulation, start.wall_s_before + log.elapsed_s());
+      checkpoint_step = simulation.steps();
+      checkpoint_wall_s = log.elapsed_s();
+    };
+    Progress progress(simulation.end_time(), scene.real("run.progress_interval"), log, start.step,
+                      start.time);
     while (!simulation.finished()) {
       if (parallel::any(signals::stop_signal() != 0)) break;
       simulation.step(timer);
@@ -75,10 +122,16 @@ int run_scene(const Scene& scene, const RunOptions& options) {
         auto phase = timer.scope("output");
         timeseries.row(simulation.timeseries_row());
       }
+      const bool due =
+          (checkpoint_every_steps > 0 && simulation.steps() % checkpoint_every_steps == 0) ||
+          (checkpoint_every_s > 0 && log.elapsed_s() - checkpoint_wall_s >= checkpoint_every_s);
+      if (due && !simulation.finished()) checkpoint();  // the end writes its own below
       progress.update(simulation.steps(), simulation.time());
     }
     progress.finish();
     timeseries.flush();
+    // The end, interrupted or not: a finished run's checkpoint is where a longer run would go on.
+    if (checkpoint_step != simulation.steps()) checkpoint();
     if (simulation.settled_since() >= 0)
       log.line(
           fmt::format("grains settled: every grain slower than grains.settled_speed since "
@@ -112,12 +165,19 @@ int run_scene(const Scene& scene, const RunOptions& options) {
       {"sim_time", simulation.time()},
       {"wall_s", wall_s},
       {"phases", timer.to_json(wall_s)},
-      {"particle_steps_per_s", rate(simulation.particle_steps(), wall_s)},
-      {"cell_steps_per_s", rate(simulation.cell_steps(), wall_s)},
+      {"particle_steps_per_s", rate(simulation.particle_steps() - particle_steps_at_start, wall_s)},
+      {"cell_steps_per_s", rate(simulation.cell_steps() - cell_steps_at_start, wall_s)},
       {"ranks", parallel::size()},
       {"results", simulation.results()},
       {"build", build_info_json()},
   };
+  // The whole run's steps and time above; the wall time and rates are this process's.
+  if (start.resumed())
+    summary["resumed"] = {{"checkpoint", start.checkpoint},
+                          {"at_step", start.step},
+                          {"at_sim_time", start.time},
+                          {"wall_s_before", start.wall_s_before},
+                          {"wall_s_total", start.wall_s_before + wall_s}};
   if (!error_message.empty()) summary["error"] = error_message;
   if (parallel::is_root()) {
     try {
@@ -131,6 +191,72 @@ int run_scene(const Scene& scene, const RunOptions& options) {
                            simulation.time(), wall_s));
   }
   return exit_code;
+}
+
+// The status in DIR/summary.json, empty when there is none.
+std::string summary_status(const fs::path& dir) {
+  std::ifstream in(dir / "summary.json");
+  if (!in) return "";
+  const auto summary = nlohmann::json::parse(in, nullptr, false);
+  return summary.is_object() ? summary.value("status", std::string("unreadable")) : "unreadable";
+}
+
+std::string slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+int run_scene(const Scene& scene, const RunOptions& options) {
+  Simulation simulation(scene);
+  const std::string dir = options.out_dir.value_or((fs::path("out") / scene.name()).string());
+  prepare_on_root(dir, options.overwrite);
+  return run_loop(scene, simulation, dir, Start{});
+}
+
+int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir) {
+  CheckpointReader in(checkpoint);
+  const std::string source = in.text("scene.source"), scene_text = in.text("scene");
+  std::optional<Scene> scene;
+  try {
+    scene = Scene::parse(scene_text, source, fs::path(source).parent_path().string());
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("checkpoint '{}': its scene does not load in this build: {}",
+                                 checkpoint, e.what()));
+  }
+  Start start;
+  start.checkpoint = fs::absolute(checkpoint).string();
+  start.wall_s_before = in.value<double>("run.wall_s");
+  Simulation simulation(*scene);
+  simulation.restore(in);
+  in.finish();
+  start.step = simulation.steps();
+  start.time = simulation.time();
+  if (simulation.finished())
+    throw InputError(fmt::format("checkpoint '{}' is of a run that ended at step {}, t = {:g} s: "
+                                 "nothing to resume",
+                                 checkpoint, start.step, start.time));
+
+  const fs::path own = fs::absolute(checkpoint).parent_path();
+  std::error_code ec;
+  start.same_directory = !out_dir || fs::equivalent(*out_dir, own, ec);
+  if (!start.same_directory) {
+    prepare_on_root(*out_dir, false);
+    return run_loop(*scene, simulation, *out_dir, start);
+  }
+  // Continuing the checkpoint's own run: never over a finished run or another scene's files.
+  if (summary_status(own) == "ok")
+    throw InputError(fmt::format("'{}' holds a finished run (summary.json: status ok) that "
+                                 "continued past this checkpoint; resume into a new directory "
+                                 "with --out",
+                                 own.string()));
+  if (fs::exists(own / "scene.toml", ec) && slurp(own / "scene.toml") != scene_text)
+    throw InputError(fmt::format("'{}' holds the output of another scene than checkpoint '{}' "
+                                 "(scene.toml differs); resume into a new directory with --out",
+                                 own.string(), checkpoint));
+  check_writable(own.string());
+  return run_loop(*scene, simulation, own.string(), start);
 }
 
 }  // namespace barchan

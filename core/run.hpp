@@ -1,5 +1,7 @@
-// `barchan run`: scene -> checked Simulation -> output directory -> the time loop -> summary.json.
-// Everything that can be checked is checked before the output directory is touched.
+// `barchan run`: scene -> checked Simulation -> output directory -> the time loop -> summary.json,
+// with checkpoints (checkpoint.hpp) at the scene's cadence, at the end and on SIGINT/SIGTERM; and
+// `barchan resume`: a checkpoint -> the same loop, continued. Everything that can be checked is
+// checked before the output directory is touched.
 #pragma once
 
 #include <optional>
@@ -21,5 +23,18 @@ struct RunOptions {
 // code: 0 ok, 1 run error, 128 + signal when interrupted. Input errors (a module that cannot be
 // built, the output directory) are thrown as InputError before anything is written.
 int run_scene(const Scene& scene, const RunOptions& options);
+
+// The latest checkpoint of a run in DIR, and the one before it.
+inline constexpr const char* checkpoint_file = "checkpoint.bin";
+inline constexpr const char* previous_checkpoint_file = "checkpoint.previous.bin";
+
+// Continues the run saved in `checkpoint`, bit for bit as if it had not stopped. Without
+// `out_dir` (or with the checkpoint's own directory) into the checkpoint's directory: log.txt is
+// appended to, timeseries.csv continues after the checkpoint's step, summary.json then describes
+// the whole run; a directory whose run has finished is refused. With another `out_dir`: a new
+// directory, as `barchan run` makes one, with the rows from the checkpoint's step on. Returns the
+// exit code as run_scene; a checkpoint that cannot apply throws InputError before anything is
+// written.
+int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir);
 
 }  // namespace barchan

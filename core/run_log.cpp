@@ -10,9 +10,9 @@
 
 namespace barchan {
 
-void RunLog::open(const std::string& path) {
+void RunLog::open(const std::string& path, bool append) {
   if (!parallel::is_root()) return;
-  file_.open(path, std::ios::out | std::ios::trunc);
+  file_.open(path, std::ios::out | (append ? std::ios::app : std::ios::trunc));
   if (!file_) throw RunError(fmt::format("cannot create log file '{}'", path));
 }
 

@@ -12,7 +12,9 @@ namespace barchan {
 class RunLog {
  public:
   RunLog() = default;
-  void open(const std::string& path);  // throws RunError when the file cannot be created
+  // Starts `path` afresh, or continues it with `append` (a resumed run). Throws RunError when the
+  // file cannot be created.
+  void open(const std::string& path, bool append = false);
   void line(const std::string& text);
   double elapsed_s() const;
 

@@ -319,6 +319,12 @@ SceneSchema build_schema() {
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",
                           "write a row of timeseries.csv every this many steps"));
+  k.push_back(real_key("output", "checkpoint_every", 3600.0, at_least(0), "s (wall)",
+                       "write DIR/checkpoint.bin every this many wall seconds, keeping the one "
+                       "before as checkpoint.previous.bin (0: only at the end and on "
+                       "SIGINT/SIGTERM, which always write one); `barchan resume` continues it"));
+  k.push_back(integer_key("output", "checkpoint_every_steps", 0, at_least(0), "steps",
+                          "also write a checkpoint every this many steps (0: none by step count)"));
   return s;
 }
 

@@ -1,6 +1,7 @@
 // Simulation construction and stepping (see simulation.hpp).
 #include "core/simulation.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/coupling.hpp"
 #include "core/errors.hpp"
 #include "core/fluid_field.hpp"
@@ -271,6 +272,52 @@ nlohmann::ordered_json Simulation::coupling_results() const {
             {"forces", seconds(ct, "forces")},
             {"balance_check", seconds(ct, "balance")}}},
           {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+}
+
+std::string Simulation::module_names() const {
+  std::string names;
+  for (const auto& [built, name] : {std::pair{dem_ != nullptr, "grains"},
+                                    std::pair{fluid_ != nullptr, "fluid"},
+                                    std::pair{coupling_ != nullptr, "coupling"}})
+    if (built) names += (names.empty() ? "" : ",") + std::string(name);
+  return names;
+}
+
+void Simulation::save(CheckpointWriter& out) const {
+  out.text("simulation.modules", module_names());
+  out.value("simulation.time", time_);
+  out.value("simulation.steps", steps_);
+  out.value("simulation.last_dt", last_dt_);
+  out.value("simulation.cell_steps", cell_steps_);
+  out.value("simulation.particle_steps", particle_steps_);
+  out.value("simulation.slow_since", slow_since_);
+  out.value("simulation.settled", settled_);
+  if (dem_) dem_->save(out);
+  if (fluid_) {
+    fluid_->save(out);
+    statistics_->save(out);
+  }
+  if (coupling_) coupling_->save(out);
+}
+
+void Simulation::restore(CheckpointReader& in) {
+  const std::string modules = in.text("simulation.modules");
+  if (modules != module_names())
+    throw InputError(fmt::format("checkpoint '{}' holds the modules '{}', this scene builds '{}'",
+                                 in.path(), modules, module_names()));
+  time_ = in.value<double>("simulation.time");
+  steps_ = in.value<long long>("simulation.steps");
+  last_dt_ = in.value<double>("simulation.last_dt");
+  cell_steps_ = in.value<long long>("simulation.cell_steps");
+  particle_steps_ = in.value<long long>("simulation.particle_steps");
+  slow_since_ = in.value<double>("simulation.slow_since");
+  settled_ = in.value<bool>("simulation.settled");
+  if (dem_) dem_->restore(in);
+  if (fluid_) {
+    fluid_->restore(in);
+    statistics_->restore(in);
+  }
+  if (coupling_) coupling_->restore(in);
 }
 
 void Simulation::write_final_state(const std::string& dir) const {

@@ -19,6 +19,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 class Simulation {
  public:
   explicit Simulation(const Scene& scene);  // throws InputError
@@ -38,9 +41,18 @@ class Simulation {
   std::vector<std::string> timeseries_columns() const;
   std::vector<double> timeseries_row() const;
 
+  const DemEngine* grains() const { return dem_.get(); }    // nullptr without [grains]
+  const FluidSolver* fluid() const { return fluid_.get(); }  // nullptr without [fluid]
+
   long long particle_steps() const { return particle_steps_; }  // grains x DEM steps so far
   long long cell_steps() const { return cell_steps_; }  // fluid cells x fluid steps so far
   nlohmann::ordered_json results() const;  // the scene's key results for summary.json
+
+  // Checkpoint (checkpoint.hpp): the loop's time, step and counters and every module's state.
+  // restore() applies one to a Simulation built from the same scene and continues bit for bit;
+  // it throws InputError when the checkpoint's modules or shapes are not this scene's.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);
 
   // Files written at the end of a run into `dir`: grains_final.csv with grains; fluid_final.field
   // and fluid_statistics.csv (when it has samples) with the fluid.
@@ -48,6 +60,7 @@ class Simulation {
 
  private:
   double next_dt() const;  // the step to take now (adaptive with the fluid)
+  std::string module_names() const;  // "grains,fluid,coupling", those built
   nlohmann::ordered_json coupling_results() const;
 
   std::unique_ptr<DemEngine> dem_;  // the grains, when [grains] is enabled

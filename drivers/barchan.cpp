@@ -92,12 +92,6 @@ int main(int argc, char** argv) {
       std::cout << barchan::schema_reference_markdown(barchan::scene_schema());
     return 0;
   }
-  if (app.got_subcommand("resume")) {
-    error_line("checkpoints are not supported yet: 'barchan resume " + checkpoint +
-               "' cannot continue a run");
-    return barchan::exit_input_error;
-  }
-
   // A scene is checked before anything starts, Kokkos included.
   std::optional<barchan::Scene> scene;
   if (app.got_subcommand("run")) {
@@ -118,6 +112,7 @@ int main(int argc, char** argv) {
   }
   if (!out_dir.empty()) run_options.out_dir = out_dir;
   try {
+    if (app.got_subcommand("resume")) return barchan::resume_run(checkpoint, run_options.out_dir);
     return barchan::run_scene(*scene, run_options);
   } catch (const barchan::InputError& e) {
     error_line(e.what());

@@ -7,7 +7,7 @@ include(BarchanTesting)
 add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp test_dem_repose.cpp test_still_water.cpp
                                   test_fluid_poisson.cpp test_fluid_solver.cpp
                                   test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
-                                  test_parallel.cpp test_scene.cpp test_coupling.cpp)
+                                  test_parallel.cpp test_scene.cpp test_coupling.cpp test_checkpoint.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2 Eigen3::Eigen
                                                  barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
@@ -31,6 +31,7 @@ barchan_catch_test(NAME unit_coupling TARGET barchan_unit_tests TAGS "[coupling]
 barchan_catch_test(NAME unit_repose TARGET barchan_unit_tests TAGS "[repose]" LABELS unit slow)
 barchan_catch_test(NAME unit_insertion TARGET barchan_unit_tests TAGS "[insertion]" LABELS unit)
 barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABELS unit)
+barchan_catch_test(NAME unit_checkpoint TARGET barchan_unit_tests TAGS "[checkpoint]" LABELS unit)
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
                    RANKS 1 2)
 barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)

@@ -1,0 +1,267 @@
+// Checkpoint and restart at the Simulation level: N steps equal N/2 steps, a checkpoint, a restore
+// into a fresh Simulation and N/2 steps, bit for bit (every grain's x, v, omega, force; the
+// fluid's u, v, w, p), for a DEM-only, a fluid-only and a coupled scene; and the refusals of a
+// checkpoint that cannot apply (torn, corrupt, another build, another scene or grid) and of a
+// write that fails.
+#include <catch2/catch.hpp>
+
+#include "core/build_info.hpp"
+#include "core/checkpoint.hpp"
+#include "core/errors.hpp"
+#include "core/scene.hpp"
+#include "core/simulation.hpp"
+
+#include <sys/resource.h>
+
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <functional>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+using namespace barchan;
+using Catch::Matchers::Contains;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("barchan_test_checkpoint_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// Grains falling onto the floor of a walled box: contacts with the floor and between grains, and
+// neighbour rebuilds all along.
+const std::string dem_scene =
+    "[run]\nend_time = 1.0\ndt = 1e-4\nmax_steps = 24\n"
+    "[domain]\nlx = 2e-3\nly = 3e-3\nlz = 2e-3\n"
+    "[grains]\nboundary_x = \"wall\"\nboundary_y = \"wall\"\nboundary_z = \"periodic\"\n"
+    "[[insert]]\ncount = 150\nhi_x = 2e-3\nhi_y = 1.2e-3\nhi_z = 2e-3\nvelocity_y = -0.2\n";
+
+// A perturbed channel with the WALE model: its step adapts to the CFL limit, the statistics sample.
+const std::string fluid_scene =
+    "[run]\nend_time = 1.0\ndt = 0.05\nmax_steps = 12\n"
+    "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
+    "[fluid]\nnx = 8\nny = 8\nnz = 8\nperturbation = 0.3\nbulk_velocity = 0.1\n"
+    "statistics_every = 2\ndivergence_every = 3\n";
+
+// Grains on the floor of a sheared channel, two-way coupled with the implicit drag and every force.
+const std::string coupled_scene =
+    "[run]\nend_time = 1.0\ndt = 2e-4\nmax_steps = 8\n"
+    "[domain]\nlx = 4e-3\nly = 3e-3\nlz = 2e-3\n"
+    "[grains]\nboundary_x = \"periodic\"\nboundary_y = \"wall\"\ntop_wall = false\n"
+    "boundary_z = \"periodic\"\n"
+    "[[insert]]\ncount = 80\nhi_x = 4e-3\nhi_y = 0.8e-3\nhi_z = 2e-3\n"
+    "[fluid]\nnx = 8\nny = 8\nnz = 4\nstretching = 0.0\nbulk_velocity = 0.05\nperturbation = 0.3\n"
+    "[coupling]\nimplicit_drag = true\n";
+
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+template <class View>
+bool same_bits_view(const View& a, const View& b) {
+  const auto ha = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), a);
+  const auto hb = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), b);
+  return ha.span() == hb.span() &&
+         std::memcmp(ha.data(), hb.data(), ha.span() * sizeof(typename View::value_type)) == 0;
+}
+
+void advance(Simulation& s, long long steps) {
+  PhaseTimer timer;
+  for (long long k = 0; k < steps && !s.finished(); ++k) s.step(timer);
+}
+
+void save(const Simulation& s, const fs::path& path) {
+  CheckpointWriter out(path.string());
+  s.save(out);
+  out.commit();
+}
+
+void check_same_state(const Simulation& a, const Simulation& b) {
+  REQUIRE(a.steps() == b.steps());
+  const double ta = a.time(), tb = b.time();
+  CHECK(std::memcmp(&ta, &tb, sizeof(double)) == 0);
+  CHECK(a.timeseries_row() == b.timeseries_row());
+  if (a.grains()) {
+    const HostGrains ga = a.grains()->host_grains(), gb = b.grains()->host_grains();
+    CHECK(same_bits(ga.id, gb.id));
+    CHECK(same_bits(ga.x, gb.x));
+    CHECK(same_bits(ga.v, gb.v));
+    CHECK(same_bits(ga.omega, gb.omega));
+    CHECK(same_bits(ga.force, gb.force));
+    CHECK(same_bits(ga.torque, gb.torque));
+    CHECK(a.grains()->rebuilds() == b.grains()->rebuilds());
+  }
+  if (a.fluid()) {
+    const auto& va = a.fluid()->velocity();
+    const auto& vb = b.fluid()->velocity();
+    CHECK(same_bits_view(va.u, vb.u));
+    CHECK(same_bits_view(va.v, vb.v));
+    CHECK(same_bits_view(va.w, vb.w));
+    CHECK(same_bits_view(a.fluid()->pressure(), b.fluid()->pressure()));
+  }
+}
+
+// Runs `text` for N steps in one go, and for N/2 + checkpoint + restore + N/2, and checks that
+// both end in the same bits; `between(at_checkpoint, at_end)` then checks what the second half did.
+void check_restart_is_exact(const std::string& text, const std::string& name, long long n,
+                            const std::function<void(const Simulation&, const Simulation&)>& between) {
+  const Scene scene = Scene::parse(text, name + ".toml", ".");
+  Simulation whole(scene);
+  advance(whole, n);
+  REQUIRE(whole.steps() == n);
+
+  const fs::path path = fresh_dir(name) / "checkpoint.bin";
+  {
+    Simulation first_half(scene);
+    advance(first_half, n / 2);
+    save(first_half, path);
+  }
+  Simulation resumed(scene);
+  CheckpointReader in(path.string());
+  resumed.restore(in);
+  in.finish();
+  REQUIRE(resumed.steps() == n / 2);
+  Simulation at_checkpoint(scene);  // for `between`
+  CheckpointReader again(path.string());
+  at_checkpoint.restore(again);
+  advance(resumed, n - n / 2);
+  check_same_state(whole, resumed);
+  between(at_checkpoint, resumed);
+}
+
+}  // namespace
+
+TEST_CASE("a DEM scene restarts bit for bit, through contacts and neighbour rebuilds",
+          "[checkpoint]") {
+  check_restart_is_exact(dem_scene, "dem", 24, [](const Simulation& at_checkpoint,
+                                                  const Simulation& at_end) {
+    // The second half rebuilt the list and the grains touch: the history and the list mattered.
+    CHECK(at_end.grains()->rebuilds() > at_checkpoint.grains()->rebuilds());
+    CHECK(at_checkpoint.grains()->max_overlap_ratio() > 0);
+    CHECK(at_end.grains()->max_overlap_ratio() > 0);
+  });
+}
+
+TEST_CASE("a perturbed channel restarts bit for bit with its adaptive step", "[checkpoint]") {
+  check_restart_is_exact(fluid_scene, "fluid", 12, [](const Simulation& at_checkpoint,
+                                                      const Simulation& at_end) {
+    // The CFL limit, not run.dt, set the steps, and they changed along the run.
+    const double dt_half = at_checkpoint.timeseries_row()[2], dt_end = at_end.timeseries_row()[2];
+    CHECK(dt_half < 0.05);
+    CHECK(dt_end < 0.05);
+    CHECK(dt_half != dt_end);
+  });
+}
+
+TEST_CASE("a coupled scene restarts bit for bit", "[checkpoint]") {
+  check_restart_is_exact(coupled_scene, "coupled", 8, [](const Simulation&, const Simulation& end) {
+    CHECK(end.grains()->max_overlap_ratio() > 0);  // a bed, in contact
+  });
+}
+
+TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one clear line",
+          "[checkpoint]") {
+  const Scene scene = Scene::parse(dem_scene, "dem.toml", ".");
+  Simulation simulation(scene);
+  advance(simulation, 2);
+  const fs::path dir = fresh_dir("refusals");
+  const fs::path good = dir / "checkpoint.bin";
+  save(simulation, good);
+  std::string bytes;
+  {
+    std::ifstream in(good, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    bytes = s.str();
+  }
+  const auto refusal = [&](const std::string& content) {
+    const fs::path bad = dir / "bad.bin";
+    std::ofstream(bad, std::ios::binary) << content;
+    try {
+      CheckpointReader in(bad.string());
+      Simulation other(scene);
+      other.restore(in);
+      in.finish();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  CHECK(refusal(bytes) == "accepted");
+  CHECK_THAT(refusal(bytes.substr(0, bytes.size() / 2)), Contains("truncated or torn"));
+  CHECK_THAT(refusal(bytes.substr(0, 10)), Contains("not a barchan checkpoint"));
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x10;
+  CHECK_THAT(refusal(flipped), Contains("is corrupt (its payload checksum does not match)"));
+  std::string magic = bytes;
+  magic[0] = 'X';
+  CHECK_THAT(refusal(magic), Contains("wrong magic"));
+  std::string version = bytes;
+  version[8] = 99;
+  CHECK_THAT(refusal(version), Contains("has format version 99"));
+  // Another build: the same checkpoint with a different git hash in its header.
+  const std::string identity = checkpoint_build_identity();
+  const std::size_t at = bytes.find(identity);
+  REQUIRE(at == 16);
+  std::string foreign = bytes;
+  const std::size_t git = identity.find("(git ") + 5;
+  foreign[at + git] = foreign[at + git] == '0' ? '1' : '0';
+  CHECK_THAT(refusal(foreign), Contains("was written by another build") &&
+                                   Contains("resumes bit for bit only on the build that wrote it"));
+
+  // Another scene: the DEM checkpoint into a fluid Simulation, and a fluid one on another grid.
+  {
+    Simulation fluid(Scene::parse(fluid_scene, "fluid.toml", "."));
+    CheckpointReader in(good.string());
+    CHECK_THROWS_WITH(fluid.restore(in), Contains("holds the modules 'grains', this scene builds "
+                                                  "'fluid'"));
+  }
+  {
+    Simulation fluid(Scene::parse(fluid_scene, "fluid.toml", "."));
+    save(fluid, dir / "fluid.bin");
+    Simulation finer(Scene::parse(fluid_scene, "fluid.toml", ".", {"fluid.nx=10"}));
+    CheckpointReader in((dir / "fluid.bin").string());
+    CHECK_THROWS_WITH(finer.restore(in), Contains("holds 'fluid.velocity.u' of 10 x 10 x 10, this "
+                                                  "scene has 12 x 10 x 10 (a different grid"));
+  }
+}
+
+TEST_CASE("a checkpoint that cannot be written is a RunError and leaves the previous one whole",
+          "[checkpoint]") {
+  const Scene scene = Scene::parse(fluid_scene, "fluid.toml", ".");
+  Simulation simulation(scene);
+  const fs::path dir = fresh_dir("unwritable");
+  CHECK_THROWS_WITH(save(simulation, dir / "missing" / "checkpoint.bin"),
+                    Contains("cannot create '") && Contains("checkpoint.bin.tmp'"));
+
+  // A full disk, as the file-size limit makes it: the write fails, the earlier file stays.
+  const fs::path path = dir / "checkpoint.bin";
+  save(simulation, path);
+  const auto size = fs::file_size(path);
+  rlimit old{};
+  getrlimit(RLIMIT_FSIZE, &old);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = size / 2;
+  setrlimit(RLIMIT_FSIZE, &small);
+  std::string message;
+  try {
+    save(simulation, path);
+  } catch (const RunError& e) {
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  CHECK_THAT(message, Contains("cannot write '") && Contains("checkpoint.bin.tmp'"));
+  CHECK_FALSE(fs::exists(dir / "checkpoint.bin.tmp"));
+  CHECK(fs::file_size(path) == size);
+  CheckpointReader in(path.string());  // still whole
+  Simulation again(scene);
+  again.restore(in);
+  in.finish();
+}
