@@ -60,7 +60,7 @@ struct Start {
 void write_checkpoint(const std::string& dir, const Scene& scene, const Simulation& simulation,
                       double wall_s) {
   CheckpointWriter out((fs::path(dir) / checkpoint_file).string());
-  out.text("scene.source", scene.source());
+  out.text("scene.source", fs::absolute(scene.source()).string());
   out.text("scene", scene.resolved_toml());
   out.value("run.wall_s", wall_s);
   simulation.save(out);

@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
+#include <vector>
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
@@ -218,11 +220,140 @@ TEST_CASE("params prints the schema, and docs/params.md is that output", "[cli]"
   CHECK(r.out == slurp(fs::path(BARCHAN_SOURCE_DIR) / "docs" / "params.md"));
 }
 
-TEST_CASE("resume says checkpoints are not supported yet and fails", "[cli]") {
+namespace {
+// Small scenes whose runs take a fraction of a second: grains falling onto the floor of a box, and
+// a perturbed channel on the adaptive step.
+const std::string falling_grains =
+    "[run]\nend_time = 1.0\ndt = 1e-4\nmax_steps = 20\n"
+    "[domain]\nlx = 2e-3\nly = 3e-3\nlz = 2e-3\n"
+    "[grains]\nboundary_x = \"wall\"\nboundary_y = \"wall\"\nboundary_z = \"periodic\"\n"
+    "[[insert]]\ncount = 60\nhi_x = 2e-3\nhi_y = 1.2e-3\nhi_z = 2e-3\nvelocity_y = -0.2\n";
+const std::string small_channel =
+    "[run]\nend_time = 1.0\ndt = 0.05\nmax_steps = 20\n"
+    "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
+    "[fluid]\nnx = 8\nny = 8\nnz = 8\nperturbation = 0.3\nbulk_velocity = 0.1\n";
+
+std::vector<std::string> lines_from_step(const std::string& csv, long long first_step) {
+  std::vector<std::string> rows;
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);  // the header
+  while (std::getline(in, line))
+    if (std::stoll(line.substr(0, line.find(','))) >= first_step) rows.push_back(line);
+  return rows;
+}
+}  // namespace
+
+TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/2 steps equal N",
+          "[cli]") {
   const auto dir = scratch("resume");
-  const Result r = run(barchan() + " resume x.chk", dir);
-  CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, Contains("checkpoints are not supported yet"));
+  for (const auto& [name, text, final_file] :
+       {std::tuple{"grains", falling_grains, "grains_final.csv"},
+        std::tuple{"channel", small_channel, "fluid_final.field"}}) {
+    INFO(name);
+    // Checkpoints at step 10 and at the end (20): checkpoint.previous.bin is the one of step 10.
+    write(dir / (std::string(name) + ".toml"), text + "[output]\ncheckpoint_every_steps = 10\n");
+    const std::string whole = std::string(name) + "_whole", half = std::string(name) + "_half";
+    REQUIRE(run(barchan() + " run " + name + ".toml --out " + whole, dir).exit_code == 0);
+    const Result r =
+        run(barchan() + " resume " + whole + "/checkpoint.previous.bin --out " + half, dir);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(slurp(dir / half / final_file) == slurp(dir / whole / final_file));
+    CHECK(lines_from_step(slurp(dir / half / "timeseries.csv"), 0) ==
+          lines_from_step(slurp(dir / whole / "timeseries.csv"), 11));
+    const auto summary = nlohmann::json::parse(slurp(dir / half / "summary.json"));
+    CHECK(summary["status"] == "ok");
+    CHECK(summary["steps"] == 20);  // the whole run's
+    CHECK(summary["sim_time"] ==
+          nlohmann::json::parse(slurp(dir / whole / "summary.json"))["sim_time"]);
+    CHECK(summary["resumed"]["at_step"] == 10);
+    CHECK_THAT(summary["resumed"]["checkpoint"].get<std::string>(),
+               Contains(whole + "/checkpoint.previous.bin"));
+    CHECK_THAT(slurp(dir / half / "log.txt"), Contains("resumed from "));
+
+    // The finished run is not resumed again, nor continued over in its own directory.
+    const Result finished = run(barchan() + " resume " + whole + "/checkpoint.bin", dir);
+    CHECK(finished.exit_code == 2);
+    CHECK_THAT(finished.err, Contains("is of a run that ended at step 20") &&
+                                 Contains("nothing to resume"));
+    const Result over = run(barchan() + " resume " + whole + "/checkpoint.previous.bin", dir);
+    CHECK(over.exit_code == 2);
+    CHECK_THAT(over.err, Contains("holds a finished run (summary.json: status ok)"));
+    CHECK(slurp(dir / whole / "summary.json").find("resumed") == std::string::npos);
+  }
+}
+
+TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninterrupted run", "[cli]") {
+  const auto dir = scratch("resume_sigterm");
+  // Long enough to outlast the signal (about a second of stepping on one core); the signal is sent
+  // once the time loop has begun (timeseries.csv exists).
+  write(dir / "long.toml", falling_grains + "[output]\ntimeseries_every = 10\n");
+  const std::string steps = " --set run.max_steps=3000";
+  REQUIRE(run(barchan() + " run long.toml --out whole" + steps, dir).exit_code == 0);
+  const Result cut = run("( " + barchan() + " run long.toml --out cut" + steps +
+                             " & pid=$!; while [ ! -e cut/timeseries.csv ]; do sleep 0.02; done; "
+                             "sleep 0.2; kill -TERM $pid; wait $pid )",
+                         dir);
+  REQUIRE(cut.exit_code == 128 + 15);
+  REQUIRE(fs::exists(dir / "cut" / "checkpoint.bin"));
+  const auto interrupted = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
+  REQUIRE(interrupted["status"] == "interrupted");
+  const long long at = interrupted["steps"];
+  CHECK(at < 3000);
+
+  const Result r = run(barchan() + " resume cut/checkpoint.bin", dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto summary = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
+  CHECK(summary["status"] == "ok");
+  CHECK(summary["steps"] == 3000);
+  CHECK(summary["resumed"]["at_step"] == at);
+  CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
+  // In place: the same timeseries.csv and final state as the run that was never stopped, and one
+  // log with both parts.
+  CHECK(slurp(dir / "cut" / "grains_final.csv") == slurp(dir / "whole" / "grains_final.csv"));
+  CHECK(slurp(dir / "cut" / "timeseries.csv") == slurp(dir / "whole" / "timeseries.csv"));
+  const std::string log = slurp(dir / "cut" / "log.txt");
+  CHECK_THAT(log, Contains("interrupted by signal 15") && Contains("resumed from") &&
+                      Contains("done: 3000 steps"));
+}
+
+TEST_CASE("resume refuses a torn or corrupt checkpoint and a bad output directory, writing nothing",
+          "[cli]") {
+  const auto dir = scratch("resume_refusals");
+  write(dir / "grains.toml", falling_grains + "[output]\ncheckpoint_every_steps = 10\n");
+  REQUIRE(run(barchan() + " run grains.toml --out first", dir).exit_code == 0);
+  const std::string good = slurp(dir / "first" / "checkpoint.previous.bin");
+  const auto refused = [&](const std::string& content, const std::string& args) {
+    fs::create_directories(dir / "copy");
+    std::ofstream(dir / "copy" / "checkpoint.bin", std::ios::binary) << content;
+    return run(barchan() + " resume copy/checkpoint.bin " + args, dir);
+  };
+  std::string flipped = good;
+  flipped[good.size() / 3] ^= 1;
+  for (const auto& [content, message] :
+       {std::pair{good.substr(0, good.size() - 5), "is truncated or torn"},
+        std::pair{flipped, "is corrupt (its payload checksum does not match)"},
+        std::pair{std::string("not a checkpoint at all"), "is not a barchan checkpoint"}}) {
+    const Result r = refused(content, "--out second");
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("barchan: error: checkpoint 'copy/checkpoint.bin' ") &&
+                          Contains(message));
+    CHECK(count_lines(r.err) == 1);
+    CHECK_FALSE(fs::exists(dir / "second"));
+  }
+  const Result missing = run(barchan() + " resume nowhere.bin", dir);
+  CHECK(missing.exit_code == 2);
+  CHECK_THAT(missing.err, Contains("checkpoint 'nowhere.bin' cannot be opened"));
+  // An output path that cannot be a directory, and one that already holds results.
+  write(dir / "a_file", "x");
+  const Result not_dir = refused(good, "--out a_file");
+  CHECK(not_dir.exit_code == 2);
+  CHECK_THAT(not_dir.err, Contains("output path 'a_file' exists and is not a directory"));
+  const Result taken = refused(good, "--out first");
+  CHECK(taken.exit_code == 2);
+  CHECK_THAT(taken.err, Contains("output directory 'first' exists and is not empty"));
 }
 
 TEST_CASE("the stream benchmark prints a JSON line with its bandwidth last", "[cli][bench]") {
