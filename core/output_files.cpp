@@ -129,31 +129,35 @@ void TimeSeriesWriter::open(const std::string& path, std::vector<std::string> co
 
 long long TimeSeriesWriter::open_after_step(const std::string& path,
                                             std::vector<std::string> columns, long long step) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) {
     open(path, std::move(columns));
     return 0;
   }
-  std::string header, line, kept;
+  std::string header, line;
   std::getline(in, header);
   std::string expected;
   for (std::size_t i = 0; i < columns.size(); ++i) expected += (i ? "," : "") + columns[i];
   if (header != expected)
     throw InputError(fmt::format("'{}' has the columns '{}', this run writes '{}'", path, header,
                                  expected));
+  // The rows are in step order: keep the prefix up to `step`, drop the rest (a torn last row, cut
+  // short without its newline, included).
+  std::uintmax_t keep = header.size() + 1;
   long long dropped = 0;
   while (std::getline(in, line)) {
-    // The first column is the step; a torn last row (no newline, cut short) is dropped too.
-    const bool whole = !in.eof();
     char* end = nullptr;
     const double row_step = std::strtod(line.c_str(), &end);
-    if (whole && end != line.c_str() && *end == ',' && row_step <= static_cast<double>(step))
-      kept += line + "\n";
+    const bool whole = !in.eof() && end != line.c_str() && *end == ',';
+    if (dropped == 0 && whole && row_step <= static_cast<double>(step))
+      keep += line.size() + 1;
     else
       ++dropped;
   }
   in.close();
-  if (dropped > 0) write_file_atomically(path, header + "\n" + kept);
+  std::error_code ec;
+  if (dropped > 0) fs::resize_file(path, keep, ec);  // one metadata update: old or new length
+  if (ec) throw RunError(fmt::format("cannot shorten '{}': {}", path, ec.message()));
   columns_ = std::move(columns);
   file_.open(path, std::ios::out | std::ios::app);
   if (!file_) throw RunError(fmt::format("cannot append to '{}'", path));

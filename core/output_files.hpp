@@ -46,9 +46,9 @@ class TimeSeriesWriter {
  public:
   void open(const std::string& path, std::vector<std::string> columns);
   // Continues the series in `path` after `step` (a resumed run): the rows of later steps, which
-  // the resumed run writes again, are dropped (the file is rewritten atomically), then rows are
-  // appended. A missing file starts afresh; a header other than `columns` throws InputError.
-  // Returns how many rows were dropped.
+  // the resumed run writes again, are cut off (the file is shortened to its rows up to `step`),
+  // then rows are appended. A missing file starts afresh; a header other than `columns` throws
+  // InputError. Returns how many rows were dropped.
   long long open_after_step(const std::string& path, std::vector<std::string> columns,
                             long long step);
   void row(const std::vector<double>& values);

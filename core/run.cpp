@@ -108,8 +108,14 @@ int run_loop(const Scene& scene, Simulation& simulation, const std::string& dir,
     const auto checkpoint = [&] {
       auto phase = timer.scope("checkpoint");
       timeseries.flush();  // every row up to the checkpoint is on the disk with it
-      if (parallel::is_root())
-        write_checkpoint(dir, scene, simulation, start.wall_s_before + log.elapsed_s());
+      const double began = log.elapsed_s();
+      if (parallel::is_root()) {
+        write_checkpoint(dir, scene, simulation, start.wall_s_before + began);
+        log.line(fmt::format("checkpoint at step {}, t = {:g} s: {} ({:.1f} MB, {:.2f} s)",
+                             simulation.steps(), simulation.time(), checkpoint_file,
+                             fs::file_size(fs::path(dir) / checkpoint_file) / 1e6,
+                             log.elapsed_s() - began));
+      }
       checkpoint_step = simulation.steps();
       checkpoint_wall_s = log.elapsed_s();
     };
@@ -130,7 +136,7 @@ int run_loop(const Scene& scene, Simulation& simulation, const std::string& dir,
     }
     progress.finish();
     timeseries.flush();
-    // The end, interrupted or not: a finished run's checkpoint is where a longer run would go on.
+    // At the end too, interrupted or not: the latest checkpoint is the run's last state.
     if (checkpoint_step != simulation.steps()) checkpoint();
     if (simulation.settled_since() >= 0)
       log.line(

@@ -1,6 +1,6 @@
 // The driver as a user meets it: exit codes, one-line errors naming file:line and the key, nothing
-// written on bad input, refuse-to-overwrite, --set, `info`, `params`, and the benchmark's JSON
-// line.
+// written on bad input, refuse-to-overwrite, --set, `info`, `params`, checkpoints and `resume`,
+// and the benchmark's JSON line.
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>

@@ -72,3 +72,45 @@ TEST_CASE("timeseries rows match the header", "[files]") {
   CHECK(slurp(dir / "t.csv") == "step,time\n1,0.5\n2,1e-07\n");
   fs::remove_all(dir);
 }
+
+TEST_CASE("AtomicFile appears whole or not at all, and keeps the file it replaces on request",
+          "[files]") {
+  const fs::path dir = fresh_dir("atomic_file");
+  fs::create_directories(dir);
+  const std::string path = (dir / "c.bin").string();
+  write_file_atomically(path, "old");
+  {
+    AtomicFile file(path);
+    file.write("new", 3);
+  }  // not committed: as if the run had crashed while writing
+  CHECK(slurp(path) == "old");
+  CHECK_FALSE(fs::exists(path + ".tmp"));
+  AtomicFile file(path);
+  file.write("ne", 2);
+  file.write("w", 1);
+  file.commit((dir / "c.previous.bin").string());
+  CHECK(slurp(path) == "new");
+  CHECK(slurp(dir / "c.previous.bin") == "old");
+  fs::remove_all(dir);
+}
+
+TEST_CASE("a resumed timeseries keeps its rows up to the checkpoint's step and appends after them",
+          "[files]") {
+  const fs::path dir = fresh_dir("series");
+  fs::create_directories(dir);
+  const std::string path = (dir / "timeseries.csv").string();
+  std::ofstream(path) << "step,time\n1,0.1\n2,0.2\n3,0.3\n4,0.4\n5,0";  // a torn last row
+  TimeSeriesWriter series;
+  CHECK(series.open_after_step(path, {"step", "time"}, 3) == 2);
+  series.row({4, 0.4});
+  series.flush();
+  CHECK(slurp(path) == "step,time\n1,0.1\n2,0.2\n3,0.3\n4,0.4\n");
+  TimeSeriesWriter other;
+  CHECK_THROWS_WITH(other.open_after_step(path, {"step", "dt"}, 3),
+                    Catch::Contains("has the columns 'step,time', this run writes 'step,dt'"));
+  TimeSeriesWriter fresh;
+  CHECK(fresh.open_after_step((dir / "none.csv").string(), {"step"}, 3) == 0);
+  fresh.flush();
+  CHECK(slurp(dir / "none.csv") == "step\n");
+  fs::remove_all(dir);
+}
