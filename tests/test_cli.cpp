@@ -451,11 +451,21 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
   const Result r = run(barchan() + " run '" + cases + "single_barchan.toml' --out coupled" + grid +
                            " --set grains.initial_state=pile/grains_final.csv"
                            " --set fluid.initial_field=precursor/fluid_final.field"
-                           " --set run.end_time=3e-3 --set output.timeseries_every=1",
+                           " --set run.end_time=3e-3 --set output.timeseries_every=1"
+                           " --set output.checkpoint_every_steps=1",
                        dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "coupled" / "summary.json"));
+  // Resumed from the step before the last, from another working directory: the same final state.
+  fs::create_directories(dir / "elsewhere");
+  const Result resumed =
+      run(barchan() + " resume ../coupled/checkpoint.previous.bin --out ../resumed", dir / "elsewhere");
+  INFO(resumed.err);
+  REQUIRE(resumed.exit_code == 0);
+  CHECK(slurp(dir / "resumed" / "grains_final.csv") == slurp(dir / "coupled" / "grains_final.csv"));
+  CHECK(slurp(dir / "resumed" / "fluid_final.field") == slurp(dir / "coupled" / "fluid_final.field"));
+  CHECK(nlohmann::json::parse(slurp(dir / "resumed" / "summary.json"))["steps"] == summary["steps"]);
   const auto& results = summary["results"];
   CHECK(results["modules"] == nlohmann::json::array({"grains", "fluid", "coupling"}));
   CHECK(results["grains"]["count"] == 300);
