@@ -226,6 +226,7 @@ void FluidSolver::step(double dt) {
 }
 
 namespace {
+// The three components of a velocity field to `each(name.u | .v | .w, component)`.
 template <class Sink, class Fields>
 void velocity_fields(Sink&& each, const std::string& name, Fields& f) {
   each(name + ".u", f.u);

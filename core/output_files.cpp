@@ -94,10 +94,18 @@ void AtomicFile::commit(const std::string& previous) {
     throw RunError(fmt::format("cannot close '{}': {}", temporary_, std::strerror(errno)));
   }
   std::error_code ec;
-  if (!previous.empty() && fs::exists(path_, ec) && std::rename(path_.c_str(), previous.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
-    ::unlink(temporary_.c_str());
-    throw RunError(fmt::format("cannot rename '{}' to '{}': {}", path_, previous, reason));
+  if (!previous.empty() && fs::exists(path_, ec)) {
+    // A second name for the current file, so that `path` exists at every moment; where the file
+    // system has no hard links the file moves, and a crash before the rename below leaves it
+    // under `previous` only.
+    const std::string staged = previous + ".tmp";
+    ::unlink(staged.c_str());
+    const bool linked = ::link(path_.c_str(), staged.c_str()) == 0;
+    if (std::rename(linked ? staged.c_str() : path_.c_str(), previous.c_str()) != 0) {
+      const std::string reason = std::strerror(errno);
+      ::unlink(temporary_.c_str());
+      throw RunError(fmt::format("cannot keep '{}' as '{}': {}", path_, previous, reason));
+    }
   }
   if (std::rename(temporary_.c_str(), path_.c_str()) != 0) {
     const std::string reason = std::strerror(errno);

@@ -48,6 +48,9 @@ nlohmann::ordered_json rate(long long item_steps, double seconds) {
 
 // Where the loop starts: step 0 of a new run, or a checkpoint.
 struct Start {
+  // The resolved scene as the run first wrote it (re-resolving a parsed resolved scene would lose
+  // where each value came from).
+  std::string scene_text;
   std::string checkpoint;       // the file resumed from (empty: a new run)
   bool same_directory = false;  // continuing in the checkpoint's own directory
   long long step = 0;
@@ -57,11 +60,11 @@ struct Start {
 };
 
 // DIR/checkpoint.bin, the one it replaces kept as DIR/checkpoint.previous.bin. Root only.
-void write_checkpoint(const std::string& dir, const Scene& scene, const Simulation& simulation,
-                      double wall_s) {
+void write_checkpoint(const std::string& dir, const Scene& scene, const std::string& scene_text,
+                      const Simulation& simulation, double wall_s) {
   CheckpointWriter out((fs::path(dir) / checkpoint_file).string());
   out.text("scene.source", fs::absolute(scene.source()).string());
-  out.text("scene", scene.resolved_toml());
+  out.text("scene", scene_text);
   out.value("run.wall_s", wall_s);
   simulation.save(out);
   out.commit((fs::path(dir) / previous_checkpoint_file).string());
@@ -96,7 +99,7 @@ int run_loop(const Scene& scene, Simulation& simulation, const std::string& dir,
                                "again)",
                                dropped, start.step));
       } else {
-        write_file_atomically((fs::path(dir) / "scene.toml").string(), scene.resolved_toml());
+        write_file_atomically((fs::path(dir) / "scene.toml").string(), start.scene_text);
         timeseries.open(series, simulation.timeseries_columns());
       }
     }
@@ -110,7 +113,7 @@ int run_loop(const Scene& scene, Simulation& simulation, const std::string& dir,
       timeseries.flush();  // every row up to the checkpoint is on the disk with it
       const double began = log.elapsed_s();
       if (parallel::is_root()) {
-        write_checkpoint(dir, scene, simulation, start.wall_s_before + began);
+        write_checkpoint(dir, scene, start.scene_text, simulation, start.wall_s_before + began);
         log.line(fmt::format("checkpoint at step {}, t = {:g} s: {} ({:.1f} MB, {:.2f} s)",
                              simulation.steps(), simulation.time(), checkpoint_file,
                              fs::file_size(fs::path(dir) / checkpoint_file) / 1e6,
@@ -218,7 +221,9 @@ int run_scene(const Scene& scene, const RunOptions& options) {
   Simulation simulation(scene);
   const std::string dir = options.out_dir.value_or((fs::path("out") / scene.name()).string());
   prepare_on_root(dir, options.overwrite);
-  return run_loop(scene, simulation, dir, Start{});
+  Start start;
+  start.scene_text = scene.resolved_toml();
+  return run_loop(scene, simulation, dir, start);
 }
 
 int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir) {
@@ -232,6 +237,7 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
                                  checkpoint, e.what()));
   }
   Start start;
+  start.scene_text = scene_text;
   start.checkpoint = fs::absolute(checkpoint).string();
   start.wall_s_before = in.value<double>("run.wall_s");
   Simulation simulation(*scene);

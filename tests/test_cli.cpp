@@ -260,6 +260,7 @@ TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
     CHECK(slurp(dir / half / final_file) == slurp(dir / whole / final_file));
+    CHECK(slurp(dir / half / "scene.toml") == slurp(dir / whole / "scene.toml"));
     CHECK(lines_from_step(slurp(dir / half / "timeseries.csv"), 0) ==
           lines_from_step(slurp(dir / whole / "timeseries.csv"), 11));
     const auto summary = nlohmann::json::parse(slurp(dir / half / "summary.json"));
