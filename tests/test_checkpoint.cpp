@@ -19,6 +19,8 @@
 #include <functional>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 using namespace barchan;
@@ -81,39 +83,54 @@ void save(const Simulation& s, const fs::path& path) {
   out.commit();
 }
 
-void check_same_state(const Simulation& a, const Simulation& b) {
-  REQUIRE(a.steps() == b.steps());
+// The parts of the state in which `a` and `b` differ in any bit (empty: the same state).
+std::vector<std::string> differences(const Simulation& a, const Simulation& b) {
+  std::vector<std::string> differ;
+  const auto compare = [&](bool same, const char* what) {
+    if (!same) differ.emplace_back(what);
+  };
   const double ta = a.time(), tb = b.time();
-  CHECK(std::memcmp(&ta, &tb, sizeof(double)) == 0);
-  CHECK(a.timeseries_row() == b.timeseries_row());
+  compare(a.steps() == b.steps(), "steps");
+  compare(std::memcmp(&ta, &tb, sizeof(double)) == 0, "time");
+  compare(a.timeseries_row() == b.timeseries_row(), "timeseries row");
   if (a.grains()) {
     const HostGrains ga = a.grains()->host_grains(), gb = b.grains()->host_grains();
-    CHECK(same_bits(ga.id, gb.id));
-    CHECK(same_bits(ga.x, gb.x));
-    CHECK(same_bits(ga.v, gb.v));
-    CHECK(same_bits(ga.omega, gb.omega));
-    CHECK(same_bits(ga.force, gb.force));
-    CHECK(same_bits(ga.torque, gb.torque));
-    CHECK(a.grains()->rebuilds() == b.grains()->rebuilds());
+    compare(same_bits(ga.id, gb.id), "grain ids");
+    compare(same_bits(ga.x, gb.x), "grain x");
+    compare(same_bits(ga.v, gb.v), "grain v");
+    compare(same_bits(ga.omega, gb.omega), "grain omega");
+    compare(same_bits(ga.force, gb.force), "grain force");
+    compare(same_bits(ga.torque, gb.torque), "grain torque");
+    compare(a.grains()->rebuilds() == b.grains()->rebuilds(), "neighbour rebuilds");
   }
   if (a.fluid()) {
     const auto& va = a.fluid()->velocity();
     const auto& vb = b.fluid()->velocity();
-    CHECK(same_bits_view(va.u, vb.u));
-    CHECK(same_bits_view(va.v, vb.v));
-    CHECK(same_bits_view(va.w, vb.w));
-    CHECK(same_bits_view(a.fluid()->pressure(), b.fluid()->pressure()));
+    compare(same_bits_view(va.u, vb.u), "fluid u");
+    compare(same_bits_view(va.v, vb.v), "fluid v");
+    compare(same_bits_view(va.w, vb.w), "fluid w");
+    compare(same_bits_view(a.fluid()->pressure(), b.fluid()->pressure()), "fluid p");
   }
+  return differ;
 }
 
 // Runs `text` for N steps in one go, and for N/2 + checkpoint + restore + N/2, and checks that
 // both end in the same bits; `between(at_checkpoint, at_end)` then checks what the second half did.
+// A restart can be exact only where two uninterrupted runs are: on parallel backends (OpenMP with
+// several threads, CUDA) the grains are binned and their forces summed with atomics, in an order
+// that varies from run to run, so there the test says so and compares nothing.
 void check_restart_is_exact(const std::string& text, const std::string& name, long long n,
                             const std::function<void(const Simulation&, const Simulation&)>& between) {
   const Scene scene = Scene::parse(text, name + ".toml", ".");
-  Simulation whole(scene);
+  Simulation whole(scene), again(scene);
   advance(whole, n);
+  advance(again, n);
   REQUIRE(whole.steps() == n);
+  if (!differences(whole, again).empty()) {
+    WARN("two uninterrupted runs of the " << name << " scene differ on this backend ("
+                                          << ExecSpace::name() << "); no restart is bit for bit");
+    return;
+  }
 
   const fs::path path = fresh_dir(name) / "checkpoint.bin";
   {
@@ -127,10 +144,10 @@ void check_restart_is_exact(const std::string& text, const std::string& name, lo
   in.finish();
   REQUIRE(resumed.steps() == n / 2);
   Simulation at_checkpoint(scene);  // for `between`
-  CheckpointReader again(path.string());
-  at_checkpoint.restore(again);
+  CheckpointReader copy(path.string());
+  at_checkpoint.restore(copy);
   advance(resumed, n - n / 2);
-  check_same_state(whole, resumed);
+  CHECK(differences(whole, resumed) == std::vector<std::string>{});
   between(at_checkpoint, resumed);
 }
 

@@ -233,6 +233,30 @@ const std::string small_channel =
     "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
     "[fluid]\nnx = 8\nny = 8\nnz = 8\nperturbation = 0.3\nbulk_velocity = 0.1\n";
 
+// Whether two runs of a grains scene end in the same bits on this build. Parallel backends (OpenMP
+// with several threads, CUDA) bin the grains and sum their forces with atomics in an order that
+// varies from run to run (see test_checkpoint.cpp): there a resumed run cannot equal the
+// uninterrupted one bit for bit, and same_output() warns instead of comparing.
+bool runs_repeat_bit_for_bit() {
+  static const bool repeat = [] {
+    const auto dir = scratch("repeat_probe");
+    write(dir / "grains.toml", falling_grains);
+    for (const char* out : {"a", "b"})
+      REQUIRE(run(barchan() + " run grains.toml --out " + out, dir).exit_code == 0);
+    return slurp(dir / "a" / "grains_final.csv") == slurp(dir / "b" / "grains_final.csv");
+  }();
+  return repeat;
+}
+
+template <class T>
+void same_output(const T& resumed, const T& uninterrupted, const std::string& what) {
+  INFO(what);
+  if (runs_repeat_bit_for_bit())
+    CHECK(resumed == uninterrupted);
+  else
+    WARN(what << ": not compared, two uninterrupted runs differ on this backend");
+}
+
 std::vector<std::string> lines_from_step(const std::string& csv, long long first_step) {
   std::vector<std::string> rows;
   std::istringstream in(csv);
@@ -259,15 +283,15 @@ TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/
         run(barchan() + " resume " + whole + "/checkpoint.previous.bin --out " + half, dir);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    CHECK(slurp(dir / half / final_file) == slurp(dir / whole / final_file));
+    same_output(slurp(dir / half / final_file), slurp(dir / whole / final_file), final_file);
     CHECK(slurp(dir / half / "scene.toml") == slurp(dir / whole / "scene.toml"));
-    CHECK(lines_from_step(slurp(dir / half / "timeseries.csv"), 0) ==
-          lines_from_step(slurp(dir / whole / "timeseries.csv"), 11));
+    same_output(lines_from_step(slurp(dir / half / "timeseries.csv"), 0),
+                lines_from_step(slurp(dir / whole / "timeseries.csv"), 11), "timeseries rows");
     const auto summary = nlohmann::json::parse(slurp(dir / half / "summary.json"));
     CHECK(summary["status"] == "ok");
     CHECK(summary["steps"] == 20);  // the whole run's
-    CHECK(summary["sim_time"] ==
-          nlohmann::json::parse(slurp(dir / whole / "summary.json"))["sim_time"]);
+    same_output(summary["sim_time"],
+                nlohmann::json::parse(slurp(dir / whole / "summary.json"))["sim_time"], "sim_time");
     CHECK(summary["resumed"]["at_step"] == 10);
     CHECK_THAT(summary["resumed"]["checkpoint"].get<std::string>(),
                Contains(whole + "/checkpoint.previous.bin"));
@@ -313,8 +337,10 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
   // In place: the same timeseries.csv and final state as the run that was never stopped, and one
   // log with both parts.
-  CHECK(slurp(dir / "cut" / "grains_final.csv") == slurp(dir / "whole" / "grains_final.csv"));
-  CHECK(slurp(dir / "cut" / "timeseries.csv") == slurp(dir / "whole" / "timeseries.csv"));
+  same_output(slurp(dir / "cut" / "grains_final.csv"), slurp(dir / "whole" / "grains_final.csv"),
+              "grains_final.csv");
+  same_output(slurp(dir / "cut" / "timeseries.csv"), slurp(dir / "whole" / "timeseries.csv"),
+              "timeseries.csv");
   const std::string log = slurp(dir / "cut" / "log.txt");
   CHECK_THAT(log, Contains("interrupted by signal 15") && Contains("resumed from") &&
                       Contains("done: 3000 steps"));
@@ -464,8 +490,10 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
       run(barchan() + " resume ../coupled/checkpoint.previous.bin --out ../resumed", dir / "elsewhere");
   INFO(resumed.err);
   REQUIRE(resumed.exit_code == 0);
-  CHECK(slurp(dir / "resumed" / "grains_final.csv") == slurp(dir / "coupled" / "grains_final.csv"));
-  CHECK(slurp(dir / "resumed" / "fluid_final.field") == slurp(dir / "coupled" / "fluid_final.field"));
+  same_output(slurp(dir / "resumed" / "grains_final.csv"), slurp(dir / "coupled" / "grains_final.csv"),
+              "grains_final.csv");
+  same_output(slurp(dir / "resumed" / "fluid_final.field"),
+              slurp(dir / "coupled" / "fluid_final.field"), "fluid_final.field");
   CHECK(nlohmann::json::parse(slurp(dir / "resumed" / "summary.json"))["steps"] == summary["steps"]);
   const auto& results = summary["results"];
   CHECK(results["modules"] == nlohmann::json::array({"grains", "fluid", "coupling"}));
