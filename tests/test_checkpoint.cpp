@@ -282,3 +282,36 @@ TEST_CASE("a checkpoint that cannot be written is a RunError and leaves the prev
   again.restore(in);
   in.finish();
 }
+
+TEST_CASE("a View comes back with its saved extents and bits, reallocated where they differ",
+          "[checkpoint]") {
+  const fs::path path = fresh_dir("views") / "views.bin";
+  Kokkos::View<double** [3], MemSpace> springs("springs", 5, 4);
+  Kokkos::View<std::int64_t*, MemSpace> ids("ids", 7);
+  const auto host = Kokkos::create_mirror_view(springs);
+  for (int i = 0; i < 5; ++i)
+    for (int s = 0; s < 4; ++s)
+      for (int c = 0; c < 3; ++c) host(i, s, c) = 1.0 / (1 + i + 10 * s + 100 * c);
+  Kokkos::deep_copy(springs, host);
+  Kokkos::deep_copy(ids, -3);
+  {
+    CheckpointWriter out(path.string());
+    out.view("springs", springs);
+    out.view("ids", ids);
+    out.value("count", 42);
+    out.commit();
+  }
+  CheckpointReader in(path.string());
+  Kokkos::View<double** [3], MemSpace> restored("restored", 2, 9);  // another shape
+  in.view("springs", restored);
+  CHECK(restored.extent(0) == 5);
+  CHECK(restored.extent(1) == 4);
+  CHECK(restored.label() == "restored");
+  CHECK(same_bits_view(restored, springs));
+  Kokkos::View<std::int64_t*, MemSpace> grid_ids("grid_ids", 8);
+  CHECK_THROWS_WITH(in.view("ids", grid_ids, true),
+                    Contains("holds 'ids' of 7, this scene has 8 (a different grid or scene)"));
+  CheckpointReader again(path.string());
+  CHECK_THROWS_WITH(again.value<int>("springs"),
+                    Contains("holds 'springs' as 5 x 4 x 3 of 8-byte values, expected rank 0"));
+}
