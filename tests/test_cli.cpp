@@ -381,6 +381,13 @@ TEST_CASE("resume refuses a torn or corrupt checkpoint and a bad output director
   const Result taken = refused(good, "--out first");
   CHECK(taken.exit_code == 2);
   CHECK_THAT(taken.err, Contains("output directory 'first' exists and is not empty"));
+  // In place, next to another scene's output.
+  write(dir / "copy" / "scene.toml", "# another scene\n");
+  const Result foreign = refused(good, "");
+  CHECK(foreign.exit_code == 2);
+  CHECK_THAT(foreign.err, Contains("holds the output of another scene than checkpoint"));
+  CHECK(slurp(dir / "copy" / "scene.toml") == "# another scene\n");
+  CHECK_FALSE(fs::exists(dir / "copy" / "log.txt"));
 }
 
 TEST_CASE("the stream benchmark prints a JSON line with its bandwidth last", "[cli][bench]") {
