@@ -317,33 +317,27 @@ double Coupling::stable_dt() const {
 }
 
 namespace {
-// The per-grain Views of `state` (some unallocated: the switches that need them are off), named,
-// to `each(name, view, same_shape)`; they follow the grain count, so their shape may change.
+// The per-grain Views of `state` (some unallocated: the switches that need them are off) to
+// `each(name, view)`; they follow the grain count, so their shape may change.
 template <class State, class Each>
 void grain_state_views(State& state, Each&& each) {
-  each("coupling.u_fluid", state.u_fluid, false);
-  each("coupling.fixed", state.fixed, false);
-  each("coupling.voidage", state.voidage, false);
-  each("coupling.drag_root", state.drag_root, false);
-  each("coupling.drag_scale", state.drag_scale, false);
-  each("coupling.exchanged", state.exchanged, false);
-  each("coupling.drag_coefficient_sum", state.drag_coefficient_sum, false);
+  each("coupling.u_fluid", state.u_fluid);
+  each("coupling.fixed", state.fixed);
+  each("coupling.voidage", state.voidage);
+  each("coupling.drag_root", state.drag_root);
+  each("coupling.drag_scale", state.drag_scale);
+  each("coupling.exchanged", state.exchanged);
+  each("coupling.drag_coefficient_sum", state.drag_coefficient_sum);
 }
 }  // namespace
 
 void Coupling::save(CheckpointWriter& out) const {
-  const auto put = [&](const std::string& name, const auto& view, bool) { out.view(name, view); };
-  grain_state_views(state_, put);
-  const auto put_velocity = [&](const std::string& name, const fluid::Velocity& f) {
-    put(name + ".u", f.u, true);
-    put(name + ".v", f.v, true);
-    put(name + ".w", f.w, true);
-  };
-  put_velocity("coupling.stress", stress_);
-  put_velocity("coupling.acceleration", acceleration_);
-  put_velocity("coupling.advection", scratch_);
-  put_velocity("coupling.previous_velocity", previous_velocity_);
-  put("coupling.solid_fraction", solid_, true);
+  grain_state_views(state_, [&](const std::string& name, const auto& view) { out.view(name, view); });
+  save_velocity(out, "coupling.stress", stress_);
+  save_velocity(out, "coupling.acceleration", acceleration_);
+  save_velocity(out, "coupling.advection", scratch_);
+  save_velocity(out, "coupling.previous_velocity", previous_velocity_);
+  out.view("coupling.solid_fraction", solid_);
   out.value("coupling.have_previous_velocity", have_previous_velocity_);
   out.value("coupling.solid_current", solid_current_);
   out.value("coupling.substeps", substeps_);
@@ -359,20 +353,12 @@ void Coupling::save(CheckpointWriter& out) const {
 }
 
 void Coupling::restore(CheckpointReader& in) {
-  const auto get = [&](const std::string& name, auto& view, bool same_shape) {
-    in.view(name, view, same_shape);
-  };
-  grain_state_views(state_, get);
-  const auto get_velocity = [&](const std::string& name, fluid::Velocity& f) {
-    get(name + ".u", f.u, true);
-    get(name + ".v", f.v, true);
-    get(name + ".w", f.w, true);
-  };
-  get_velocity("coupling.stress", stress_);
-  get_velocity("coupling.acceleration", acceleration_);
-  get_velocity("coupling.advection", scratch_);
-  get_velocity("coupling.previous_velocity", previous_velocity_);
-  get("coupling.solid_fraction", solid_, true);
+  grain_state_views(state_, [&](const std::string& name, auto& view) { in.view(name, view); });
+  restore_velocity(in, "coupling.stress", stress_);
+  restore_velocity(in, "coupling.acceleration", acceleration_);
+  restore_velocity(in, "coupling.advection", scratch_);
+  restore_velocity(in, "coupling.previous_velocity", previous_velocity_);
+  in.view("coupling.solid_fraction", solid_, true);
   have_previous_velocity_ = in.value<bool>("coupling.have_previous_velocity");
   solid_current_ = in.value<bool>("coupling.solid_current");
   substeps_ = in.value<int>("coupling.substeps");

@@ -225,27 +225,16 @@ void FluidSolver::step(double dt) {
   }
 }
 
-namespace {
-// The three components of a velocity field to `each(name.u | .v | .w, component)`.
-template <class Sink, class Fields>
-void velocity_fields(Sink&& each, const std::string& name, Fields& f) {
-  each(name + ".u", f.u);
-  each(name + ".v", f.v);
-  each(name + ".w", f.w);
-}
-}  // namespace
-
 void FluidSolver::save(CheckpointWriter& out) const {
-  const auto put = [&](const std::string& name, const View3D<real>& field) { out.view(name, field); };
-  velocity_fields(put, "fluid.velocity", velocity_);
-  velocity_fields(put, "fluid.rhs_previous", previous_);
-  if (settings_.momentum_source) velocity_fields(put, "fluid.source", source_);
+  save_velocity(out, "fluid.velocity", velocity_);
+  save_velocity(out, "fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) save_velocity(out, "fluid.source", source_);
   if (settings_.implicit_source) {
-    velocity_fields(put, "fluid.step_start", step_start_);
-    put("fluid.source_coefficient", source_coefficient_);
+    save_velocity(out, "fluid.step_start", step_start_);
+    out.view("fluid.source_coefficient", source_coefficient_);
   }
-  put("fluid.pressure", phi_);
-  put("fluid.nu_sgs", nu_sgs_);
+  out.view("fluid.pressure", phi_);
+  out.view("fluid.nu_sgs", nu_sgs_);
   out.value("fluid.time", time_);
   out.value("fluid.steps", steps_);
   out.value("fluid.mean_pressure_gradient", mean_pressure_gradient_);
@@ -253,16 +242,15 @@ void FluidSolver::save(CheckpointWriter& out) const {
 }
 
 void FluidSolver::restore(CheckpointReader& in) {
-  const auto get = [&](const std::string& name, View3D<real>& field) { in.view(name, field, true); };
-  velocity_fields(get, "fluid.velocity", velocity_);
-  velocity_fields(get, "fluid.rhs_previous", previous_);
-  if (settings_.momentum_source) velocity_fields(get, "fluid.source", source_);
+  restore_velocity(in, "fluid.velocity", velocity_);
+  restore_velocity(in, "fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) restore_velocity(in, "fluid.source", source_);
   if (settings_.implicit_source) {
-    velocity_fields(get, "fluid.step_start", step_start_);
-    get("fluid.source_coefficient", source_coefficient_);
+    restore_velocity(in, "fluid.step_start", step_start_);
+    in.view("fluid.source_coefficient", source_coefficient_, true);
   }
-  get("fluid.pressure", phi_);
-  get("fluid.nu_sgs", nu_sgs_);
+  in.view("fluid.pressure", phi_, true);
+  in.view("fluid.nu_sgs", nu_sgs_, true);
   time_ = in.value<double>("fluid.time");
   steps_ = in.value<long long>("fluid.steps");
   mean_pressure_gradient_ = in.value<double>("fluid.mean_pressure_gradient");
