@@ -227,25 +227,28 @@ int run_scene(const Scene& scene, const RunOptions& options) {
 }
 
 int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir) {
-  CheckpointReader in(checkpoint);
-  const std::string source = in.text("scene.source"), scene_text = in.text("scene");
-  std::optional<Scene> scene;
-  try {
-    scene = Scene::parse(scene_text, source, fs::path(source).parent_path().string());
-  } catch (const InputError& e) {
-    throw InputError(fmt::format("checkpoint '{}': its scene does not load in this build: {}",
-                                 checkpoint, e.what()));
-  }
   Start start;
-  start.scene_text = scene_text;
-  start.checkpoint = fs::absolute(checkpoint).string();
-  start.wall_s_before = in.value<double>("run.wall_s");
-  Simulation simulation(*scene);
-  simulation.restore(in);
-  in.finish();
-  start.step = simulation.steps();
-  start.time = simulation.time();
-  if (simulation.finished())
+  std::optional<Scene> scene;
+  std::optional<Simulation> simulation;
+  {  // the file's bytes are held only while they are read
+    CheckpointReader in(checkpoint);
+    const std::string source = in.text("scene.source");
+    start.scene_text = in.text("scene");
+    try {
+      scene = Scene::parse(start.scene_text, source, fs::path(source).parent_path().string());
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("checkpoint '{}': its scene does not load in this build: {}",
+                                   checkpoint, e.what()));
+    }
+    start.checkpoint = fs::absolute(checkpoint).string();
+    start.wall_s_before = in.value<double>("run.wall_s");
+    simulation.emplace(*scene);
+    simulation->restore(in);
+    in.finish();
+  }
+  start.step = simulation->steps();
+  start.time = simulation->time();
+  if (simulation->finished())
     throw InputError(fmt::format("checkpoint '{}' is of a run that ended at step {}, t = {:g} s: "
                                  "nothing to resume",
                                  checkpoint, start.step, start.time));
@@ -255,7 +258,7 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
   start.same_directory = !out_dir || fs::equivalent(*out_dir, own, ec);
   if (!start.same_directory) {
     prepare_on_root(*out_dir, false);
-    return run_loop(*scene, simulation, *out_dir, start);
+    return run_loop(*scene, *simulation, *out_dir, start);
   }
   // Continuing the checkpoint's own run: never over a finished run or another scene's files.
   if (summary_status(own) == "ok")
@@ -263,12 +266,12 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
                                  "continued past this checkpoint; resume into a new directory "
                                  "with --out",
                                  own.string()));
-  if (fs::exists(own / "scene.toml", ec) && slurp(own / "scene.toml") != scene_text)
+  if (fs::exists(own / "scene.toml", ec) && slurp(own / "scene.toml") != start.scene_text)
     throw InputError(fmt::format("'{}' holds the output of another scene than checkpoint '{}' "
                                  "(scene.toml differs); resume into a new directory with --out",
                                  own.string(), checkpoint));
   check_writable(own.string());
-  return run_loop(*scene, simulation, own.string(), start);
+  return run_loop(*scene, *simulation, own.string(), start);
 }
 
 }  // namespace barchan
