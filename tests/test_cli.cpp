@@ -233,25 +233,15 @@ const std::string small_channel =
     "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
     "[fluid]\nnx = 8\nny = 8\nnz = 8\nperturbation = 0.3\nbulk_velocity = 0.1\n";
 
-// Whether two runs of a grains scene end in the same bits on this build. Parallel backends (OpenMP
-// with several threads, CUDA) bin the grains and sum their forces with atomics in an order that
-// varies from run to run (see test_checkpoint.cpp): there a resumed run cannot equal the
-// uninterrupted one bit for bit, and same_output() warns instead of comparing.
-bool runs_repeat_bit_for_bit() {
-  static const bool repeat = [] {
-    const auto dir = scratch("repeat_probe");
-    write(dir / "grains.toml", falling_grains);
-    for (const char* out : {"a", "b"})
-      REQUIRE(run(barchan() + " run grains.toml --out " + out, dir).exit_code == 0);
-    return slurp(dir / "a" / "grains_final.csv") == slurp(dir / "b" / "grains_final.csv");
-  }();
-  return repeat;
-}
-
+// Checks a resumed run's output against the uninterrupted run's, where a repeat of the
+// uninterrupted run gave the same bits. On parallel backends (OpenMP with several threads, CUDA)
+// the grains are binned and their forces summed with atomics in an order that varies from run to
+// run (see test_checkpoint.cpp), so even a repeat differs; then it warns instead of comparing.
 template <class T>
-void same_output(const T& resumed, const T& uninterrupted, const std::string& what) {
+void same_output(const T& resumed, const T& uninterrupted, const T& repeated,
+                 const std::string& what) {
   INFO(what);
-  if (runs_repeat_bit_for_bit())
+  if (uninterrupted == repeated)
     CHECK(resumed == uninterrupted);
   else
     WARN(what << ": not compared, two uninterrupted runs differ on this backend");
@@ -277,21 +267,26 @@ TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/
     INFO(name);
     // Checkpoints at step 10 and at the end (20): checkpoint.previous.bin is the one of step 10.
     write(dir / (std::string(name) + ".toml"), text + "[output]\ncheckpoint_every_steps = 10\n");
-    const std::string whole = std::string(name) + "_whole", half = std::string(name) + "_half";
-    REQUIRE(run(barchan() + " run " + name + ".toml --out " + whole, dir).exit_code == 0);
+    const std::string whole = std::string(name) + "_whole", half = std::string(name) + "_half",
+                      again = std::string(name) + "_again";
+    for (const std::string& out : {whole, again})
+      REQUIRE(run(barchan() + " run " + name + ".toml --out " + out, dir).exit_code == 0);
     const Result r =
         run(barchan() + " resume " + whole + "/checkpoint.previous.bin --out " + half, dir);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    same_output(slurp(dir / half / final_file), slurp(dir / whole / final_file), final_file);
+    same_output(slurp(dir / half / final_file), slurp(dir / whole / final_file),
+                slurp(dir / again / final_file), final_file);
     CHECK(slurp(dir / half / "scene.toml") == slurp(dir / whole / "scene.toml"));
     same_output(lines_from_step(slurp(dir / half / "timeseries.csv"), 0),
-                lines_from_step(slurp(dir / whole / "timeseries.csv"), 11), "timeseries rows");
+                lines_from_step(slurp(dir / whole / "timeseries.csv"), 11),
+                lines_from_step(slurp(dir / again / "timeseries.csv"), 11), "timeseries rows");
     const auto summary = nlohmann::json::parse(slurp(dir / half / "summary.json"));
     CHECK(summary["status"] == "ok");
     CHECK(summary["steps"] == 20);  // the whole run's
     same_output(summary["sim_time"],
-                nlohmann::json::parse(slurp(dir / whole / "summary.json"))["sim_time"], "sim_time");
+                nlohmann::json::parse(slurp(dir / whole / "summary.json"))["sim_time"],
+                nlohmann::json::parse(slurp(dir / again / "summary.json"))["sim_time"], "sim_time");
     CHECK(summary["resumed"]["at_step"] == 10);
     CHECK_THAT(summary["resumed"]["checkpoint"].get<std::string>(),
                Contains(whole + "/checkpoint.previous.bin"));
@@ -315,7 +310,8 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // once the time loop has begun (timeseries.csv exists).
   write(dir / "long.toml", falling_grains + "[output]\ntimeseries_every = 10\n");
   const std::string steps = " --set run.max_steps=3000";
-  REQUIRE(run(barchan() + " run long.toml --out whole" + steps, dir).exit_code == 0);
+  for (const char* out : {"whole", "again"})
+    REQUIRE(run(barchan() + " run long.toml --out " + out + steps, dir).exit_code == 0);
   const Result cut = run("( " + barchan() + " run long.toml --out cut" + steps +
                              " & pid=$!; while [ ! -e cut/timeseries.csv ]; do sleep 0.02; done; "
                              "sleep 0.2; kill -TERM $pid; wait $pid )",
@@ -337,10 +333,9 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
   // In place: the same timeseries.csv and final state as the run that was never stopped, and one
   // log with both parts.
-  same_output(slurp(dir / "cut" / "grains_final.csv"), slurp(dir / "whole" / "grains_final.csv"),
-              "grains_final.csv");
-  same_output(slurp(dir / "cut" / "timeseries.csv"), slurp(dir / "whole" / "timeseries.csv"),
-              "timeseries.csv");
+  for (const char* file : {"grains_final.csv", "timeseries.csv"})
+    same_output(slurp(dir / "cut" / file), slurp(dir / "whole" / file), slurp(dir / "again" / file),
+                file);
   const std::string log = slurp(dir / "cut" / "log.txt");
   CHECK_THAT(log, Contains("interrupted by signal 15") && Contains("resumed from") &&
                       Contains("done: 3000 steps"));
@@ -482,12 +477,12 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
                   "--set insert[1].radius=3e-3 --set insert[1].height=3e-3",
               dir)
               .exit_code == 0);
-  const Result r = run(barchan() + " run '" + cases + "single_barchan.toml' --out coupled" + grid +
-                           " --set grains.initial_state=pile/grains_final.csv"
-                           " --set fluid.initial_field=precursor/fluid_final.field"
-                           " --set run.end_time=3e-3 --set output.timeseries_every=1"
-                           " --set output.checkpoint_every_steps=1",
-                       dir);
+  const std::string coupled = barchan() + " run '" + cases + "single_barchan.toml'" + grid +
+                              " --set grains.initial_state=pile/grains_final.csv"
+                              " --set fluid.initial_field=precursor/fluid_final.field"
+                              " --set run.end_time=3e-3 --set output.timeseries_every=1"
+                              " --set output.checkpoint_every_steps=1";
+  const Result r = run(coupled + " --out coupled", dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "coupled" / "summary.json"));
@@ -497,10 +492,10 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
       run(barchan() + " resume ../coupled/checkpoint.previous.bin --out ../resumed", dir / "elsewhere");
   INFO(resumed.err);
   REQUIRE(resumed.exit_code == 0);
-  same_output(slurp(dir / "resumed" / "grains_final.csv"), slurp(dir / "coupled" / "grains_final.csv"),
-              "grains_final.csv");
-  same_output(slurp(dir / "resumed" / "fluid_final.field"),
-              slurp(dir / "coupled" / "fluid_final.field"), "fluid_final.field");
+  REQUIRE(run(coupled + " --out again", dir).exit_code == 0);
+  for (const char* file : {"grains_final.csv", "fluid_final.field"})
+    same_output(slurp(dir / "resumed" / file), slurp(dir / "coupled" / file),
+                slurp(dir / "again" / file), file);
   CHECK(nlohmann::json::parse(slurp(dir / "resumed" / "summary.json"))["steps"] == summary["steps"]);
   const auto& results = summary["results"];
   CHECK(results["modules"] == nlohmann::json::array({"grains", "fluid", "coupling"}));
