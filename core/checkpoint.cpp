@@ -165,12 +165,6 @@ CheckpointReader::Record CheckpointReader::peek(std::size_t& at) const {
   return r;
 }
 
-bool CheckpointReader::at(const std::string& name) const {
-  if (position_ >= payload_end_) return false;
-  std::size_t at = position_;
-  return peek(at).name == name;
-}
-
 CheckpointReader::Record CheckpointReader::next(const std::string& name,
                                                 std::uint32_t element_size, unsigned rank) {
   if (position_ >= payload_end_)

@@ -104,8 +104,7 @@ class CheckpointReader {
     std::memcpy(host.data(), r.data, r.bytes);
     Kokkos::deep_copy(v, host);
   }
-  bool at(const std::string& name) const;  // the next record is `name`
-  void finish() const;                     // every record was read
+  void finish() const;  // every record was read
 
  private:
   struct Record {
