@@ -1,6 +1,7 @@
 // Coupling (see coupling.hpp).
 #include "core/coupling.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "kernels/coupling/sampling.hpp"
 #include "kernels/fluid/momentum.hpp"
@@ -319,6 +320,63 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
 double Coupling::stable_dt() const {
   return settings_.two_way && !settings_.implicit_drag && fluid_drag_rate_ > 0 ? 0.5 / fluid_drag_rate_
                                                    : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+// The per-grain Views of `state` (some unallocated: the switches that need them are off) to
+// `each(name, view)`; they follow the grain count, so their shape may change.
+template <class State, class Each>
+void grain_state_views(State& state, Each&& each) {
+  each("coupling.u_fluid", state.u_fluid);
+  each("coupling.fixed", state.fixed);
+  each("coupling.voidage", state.voidage);
+  each("coupling.drag_root", state.drag_root);
+  each("coupling.drag_scale", state.drag_scale);
+  each("coupling.exchanged", state.exchanged);
+  each("coupling.drag_coefficient_sum", state.drag_coefficient_sum);
+}
+}  // namespace
+
+void Coupling::save(CheckpointWriter& out) const {
+  grain_state_views(state_, [&](const std::string& name, const auto& view) { out.view(name, view); });
+  save_velocity(out, "coupling.stress", stress_);
+  save_velocity(out, "coupling.acceleration", acceleration_);
+  save_velocity(out, "coupling.advection", scratch_);
+  save_velocity(out, "coupling.previous_velocity", previous_velocity_);
+  out.view("coupling.solid_fraction", solid_);
+  out.value("coupling.have_previous_velocity", have_previous_velocity_);
+  out.value("coupling.solid_current", solid_current_);
+  out.value("coupling.substeps", substeps_);
+  out.value("coupling.pending_grain_force", pending_grain_force_);
+  out.value("coupling.grain_force", grain_force_);
+  out.value("coupling.fluid_force", fluid_force_);
+  out.value("coupling.worst_balance", worst_balance_);
+  out.value("coupling.implicit_force", implicit_force_);
+  out.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
+  out.value("coupling.shortest_drag_time", shortest_drag_time_);
+  out.value("coupling.fluid_drag_rate", fluid_drag_rate_);
+  out.value("coupling.smallest_voidage", smallest_voidage_);
+}
+
+void Coupling::restore(CheckpointReader& in) {
+  grain_state_views(state_, [&](const std::string& name, auto& view) { in.view(name, view); });
+  restore_velocity(in, "coupling.stress", stress_);
+  restore_velocity(in, "coupling.acceleration", acceleration_);
+  restore_velocity(in, "coupling.advection", scratch_);
+  restore_velocity(in, "coupling.previous_velocity", previous_velocity_);
+  in.view("coupling.solid_fraction", solid_, true);
+  have_previous_velocity_ = in.value<bool>("coupling.have_previous_velocity");
+  solid_current_ = in.value<bool>("coupling.solid_current");
+  substeps_ = in.value<int>("coupling.substeps");
+  pending_grain_force_ = in.value<std::array<double, 3>>("coupling.pending_grain_force");
+  grain_force_ = in.value<std::array<double, 3>>("coupling.grain_force");
+  fluid_force_ = in.value<std::array<double, 3>>("coupling.fluid_force");
+  worst_balance_ = in.value<double>("coupling.worst_balance");
+  implicit_force_ = in.value<std::array<double, 3>>("coupling.implicit_force");
+  worst_implicit_ratio_ = in.value<double>("coupling.worst_implicit_ratio");
+  shortest_drag_time_ = in.value<double>("coupling.shortest_drag_time");
+  fluid_drag_rate_ = in.value<double>("coupling.fluid_drag_rate");
+  smallest_voidage_ = in.value<double>("coupling.smallest_voidage");
 }
 
 void Coupling::add_forces(const kernels::dem::GrainViews& grains) {

@@ -1,6 +1,7 @@
 // Dune detection, tracking and measures (see dune_morphology.hpp).
 #include "core/dune_morphology.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "core/pile_shape.hpp"
 
@@ -254,6 +255,43 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
   return out;
 }
 
+void DuneTracker::save(CheckpointWriter& out) const {
+  out.value("dunes.started", started_);
+  std::string names;
+  for (const std::string& n : names_) names += n + "\n";
+  out.text("dunes.names", names);
+  out.values("dunes.pile_tags", pile_tag_);
+  out.values("dunes.origins", origin_);
+  out.values("dunes.initial_counts", initial_count_);
+  // The labels in id order, so the file does not depend on the hash map's iteration order.
+  std::vector<std::pair<std::int64_t, int>> labels(label_of_id_.begin(), label_of_id_.end());
+  std::sort(labels.begin(), labels.end());
+  std::vector<std::int64_t> ids;
+  std::vector<int> dunes;
+  for (const auto& [id, dune] : labels) {
+    ids.push_back(id);
+    dunes.push_back(dune);
+  }
+  out.values("dunes.labelled_ids", ids);
+  out.values("dunes.labels", dunes);
+}
+
+void DuneTracker::restore(CheckpointReader& in) {
+  started_ = in.value<bool>("dunes.started");
+  names_.clear();
+  const std::string names = in.text("dunes.names");
+  for (std::size_t at = 0, end; (end = names.find('\n', at)) != std::string::npos; at = end + 1)
+    names_.push_back(names.substr(at, end - at));
+  pile_tag_ = in.values<int>("dunes.pile_tags");
+  origin_ = in.values<std::array<double, 2>>("dunes.origins");
+  initial_count_ = in.values<long long>("dunes.initial_counts");
+  label_of_id_.clear();
+  const auto ids = in.values<std::int64_t>("dunes.labelled_ids");
+  const auto dunes = in.values<int>("dunes.labels");
+  for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k) label_of_id_[ids[k]] = dunes[k];
+  grain_dune_.clear();
+}
+
 std::string DuneTracker::csv_header() {
   return "time_s,dune,pile_tag,grains,mass_kg,centroid_x_m,centroid_z_m,displacement_x_m,"
          "displacement_z_m,length_m,width_m,height_m,received_from_other_piles,"
@@ -263,7 +301,7 @@ std::string DuneTracker::csv_header() {
 std::string DuneTracker::csv_rows(double time, const std::vector<DuneMeasure>& measures) {
   std::string rows;
   for (const DuneMeasure& m : measures)
-    rows += fmt::format("{:.9g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n",
+    rows += fmt::format("{},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n",
                         time, m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z,
                         m.displacement_x, m.displacement_z, m.length, m.width, m.height,
                         m.received_from_other_piles, m.lost_to_other_dunes, m.lost_at_outlet);

@@ -30,6 +30,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 struct DuneMapSettings {
   double cell = 0;          // edge of a square top-view cell [m]
   double min_height = 0;    // a dune cell's grain top stands at least this high above the floor [m]
@@ -64,6 +67,11 @@ class DuneTracker {
   // Columns of dunes.csv and one row per dune of `measures` at `time`.
   static std::string csv_header();
   static std::string csv_rows(double time, const std::vector<DuneMeasure>& measures);
+
+  // The tracking state (names, piles, initial centroids and counts, each grain's last dune), so a
+  // resumed run names and measures its dunes as the uninterrupted one.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);
 
   // The components of the last call: dune index (into the names) per grain, -1 for none.
   const std::vector<int>& last_grain_dune() const { return grain_dune_; }

@@ -1,6 +1,7 @@
 // FluidSolver (see fluid_solver.hpp).
 #include "core/fluid_solver.hpp"
 
+#include "core/checkpoint.hpp"
 #include "core/errors.hpp"
 #include "kernels/fluid/boundaries.hpp"
 #include "kernels/fluid/diagnostics.hpp"
@@ -222,6 +223,38 @@ void FluidSolver::step(double dt) {
           "fluid.divergence_limit = {:.3g}",
           steps_, time_, last_divergence_, settings_.divergence_limit));
   }
+}
+
+void FluidSolver::save(CheckpointWriter& out) const {
+  save_velocity(out, "fluid.velocity", velocity_);
+  save_velocity(out, "fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) save_velocity(out, "fluid.source", source_);
+  if (settings_.implicit_source) {
+    save_velocity(out, "fluid.step_start", step_start_);
+    out.view("fluid.source_coefficient", source_coefficient_);
+  }
+  out.view("fluid.pressure", phi_);
+  out.view("fluid.nu_sgs", nu_sgs_);
+  out.value("fluid.time", time_);
+  out.value("fluid.steps", steps_);
+  out.value("fluid.mean_pressure_gradient", mean_pressure_gradient_);
+  out.value("fluid.last_divergence", last_divergence_);
+}
+
+void FluidSolver::restore(CheckpointReader& in) {
+  restore_velocity(in, "fluid.velocity", velocity_);
+  restore_velocity(in, "fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) restore_velocity(in, "fluid.source", source_);
+  if (settings_.implicit_source) {
+    restore_velocity(in, "fluid.step_start", step_start_);
+    in.view("fluid.source_coefficient", source_coefficient_, true);
+  }
+  in.view("fluid.pressure", phi_, true);
+  in.view("fluid.nu_sgs", nu_sgs_, true);
+  time_ = in.value<double>("fluid.time");
+  steps_ = in.value<long long>("fluid.steps");
+  mean_pressure_gradient_ = in.value<double>("fluid.mean_pressure_gradient");
+  last_divergence_ = in.value<double>("fluid.last_divergence");
 }
 
 double FluidSolver::stable_dt(double dt_max) const {

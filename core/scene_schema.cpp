@@ -339,6 +339,12 @@ SceneSchema build_schema() {
                        "simulated time between HDF5 snapshots of the grains and the fluid in "
                        "DIR/snapshots/ (with grains.xmf and fluid.xmf for ParaView): the first at "
                        "t = 0, the last at the end (0: none)"));
+  k.push_back(real_key("output", "checkpoint_every", 3600.0, at_least(0), "s (wall)",
+                       "write DIR/checkpoint.bin every this many wall seconds, keeping the one "
+                       "before as checkpoint.previous.bin (0: only at the end and on "
+                       "SIGINT/SIGTERM, which always write one); `barchan resume` continues it"));
+  k.push_back(integer_key("output", "checkpoint_every_steps", 0, at_least(0), "steps",
+                          "also write a checkpoint every this many steps (0: none by step count)"));
   return s;
 }
 

@@ -20,6 +20,9 @@
 
 namespace barchan {
 
+class CheckpointWriter;
+class CheckpointReader;
+
 class Simulation {
  public:
   explicit Simulation(const Scene& scene);  // throws InputError
@@ -53,12 +56,19 @@ class Simulation {
   bool tracks_dunes() const { return dunes_ != nullptr; }
   std::string dune_rows_due();
 
+  // Checkpoint (checkpoint.hpp): the loop's time, step and counters and every module's state.
+  // restore() applies one to a Simulation built from the same scene and continues bit for bit;
+  // it throws InputError when the checkpoint's modules or shapes are not this scene's.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in);
+
   // Files written at the end of a run into `dir`: grains_final.csv with grains; fluid_final.field
   // and fluid_statistics.csv (when it has samples) with the fluid.
   void write_final_state(const std::string& dir) const;
 
  private:
   double next_dt() const;  // the step to take now (adaptive with the fluid)
+  std::string module_names() const;  // "grains,fluid,coupling", those built
   nlohmann::ordered_json coupling_results() const;
 
   std::unique_ptr<DemEngine> dem_;  // the grains, when [grains] is enabled

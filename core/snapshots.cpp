@@ -1,6 +1,8 @@
 // Snapshot files and their XDMF series (see snapshots.hpp).
 #include "core/snapshots.hpp"
 
+#include "core/checkpoint.hpp"
+
 #include "core/coupling.hpp"
 #include "core/errors.hpp"
 #include "core/hdf5_file.hpp"
@@ -215,6 +217,23 @@ void Snapshots::after_step(const Simulation& simulation, PhaseTimer& timer) {
                         static_cast<long long>(std::floor(simulation.time() / every_ + 1e-9)) + 1);
 }
 
+void Snapshots::save(CheckpointWriter& out) const {
+  out.value("snapshots.next_mark", next_mark_);
+  out.value("snapshots.last_step", last_step_);
+  out.value("snapshots.written", written_);
+  out.values("snapshots.series", series_);
+  out.values("snapshots.fluid_shape", fluid_shape_);
+}
+
+void Snapshots::restore(CheckpointReader& in, bool same_directory) {
+  next_mark_ = in.value<long long>("snapshots.next_mark");
+  last_step_ = in.value<long long>("snapshots.last_step");
+  written_ = in.value<int>("snapshots.written");
+  series_ = in.values<Entry>("snapshots.series");
+  fluid_shape_ = in.values<int>("snapshots.fluid_shape");
+  if (!same_directory) series_.clear();
+}
+
 void Snapshots::at_end(const Simulation& simulation, PhaseTimer& timer) {
   if (every_ > 0 && simulation.steps() != last_step_) write(simulation, timer);
 }
@@ -237,7 +256,7 @@ void Snapshots::write(const Simulation& simulation, PhaseTimer& timer) {
 
 void Snapshots::write_on_root(const Simulation& simulation) {
   const int index = written_;
-  if (index == 0) {
+  if (series_.empty()) {  // the first here (a run resumed elsewhere continues the numbering)
     std::error_code ec;
     fs::create_directories(directory_, ec);
     if (ec)

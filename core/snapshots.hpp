@@ -23,6 +23,8 @@
 namespace barchan {
 
 class Simulation;
+class CheckpointWriter;
+class CheckpointReader;
 
 class Snapshots {
  public:
@@ -37,6 +39,13 @@ class Snapshots {
   void at_end(const Simulation& simulation, PhaseTimer& timer);
 
   int written() const { return written_; }
+
+  // The cadence and the series so far, for a checkpoint. Restored into the checkpoint's own
+  // directory, the series continues (later files, if any, are written again under their numbers);
+  // into another directory, numbering and cadence continue and the .xmf files list only the
+  // snapshots written there.
+  void save(CheckpointWriter& out) const;
+  void restore(CheckpointReader& in, bool same_directory);
 
  private:
   void write(const Simulation& simulation, PhaseTimer& timer);

@@ -1,6 +1,7 @@
 // The driver as a user meets it: exit codes, one-line errors naming file:line and the key, nothing
-// written on bad input, refuse-to-overwrite, --set, `info`, `params`, the benchmark's JSON line,
-// and the HDF5/XDMF snapshots as an independent reader (tests/check_snapshots.py) sees them.
+// written on bad input, refuse-to-overwrite, --set, `info`, `params`, checkpoints and `resume`,
+// the benchmark's JSON line, and the HDF5/XDMF snapshots as an independent reader
+// (tests/check_snapshots.py) sees them.
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
@@ -10,6 +11,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
+#include <vector>
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
@@ -218,11 +221,171 @@ TEST_CASE("params prints the schema, and docs/params.md is that output", "[cli]"
   CHECK(r.out == slurp(fs::path(BARCHAN_SOURCE_DIR) / "docs" / "params.md"));
 }
 
-TEST_CASE("resume says checkpoints are not supported yet and fails", "[cli]") {
+namespace {
+// Small scenes whose runs take a fraction of a second: grains falling onto the floor of a box, and
+// a perturbed channel on the adaptive step.
+const std::string falling_grains =
+    "[run]\nend_time = 1.0\ndt = 1e-4\nmax_steps = 20\n"
+    "[domain]\nlx = 2e-3\nly = 3e-3\nlz = 2e-3\n"
+    "[grains]\nboundary_x = \"wall\"\nboundary_y = \"wall\"\nboundary_z = \"periodic\"\n"
+    "[[insert]]\ncount = 60\nhi_x = 2e-3\nhi_y = 1.2e-3\nhi_z = 2e-3\nvelocity_y = -0.2\n";
+const std::string small_channel =
+    "[run]\nend_time = 1.0\ndt = 0.05\nmax_steps = 20\n"
+    "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
+    "[fluid]\nnx = 8\nny = 8\nnz = 8\nperturbation = 0.3\nbulk_velocity = 0.1\n";
+
+// Checks a resumed run's output against the uninterrupted run's, where a repeat of the
+// uninterrupted run gave the same bits. On parallel backends (OpenMP with several threads, CUDA)
+// the grains are binned and their forces summed with atomics in an order that varies from run to
+// run (see test_checkpoint.cpp), so even a repeat differs; then it warns instead of comparing.
+template <class T>
+void same_output(const T& resumed, const T& uninterrupted, const T& repeated,
+                 const std::string& what) {
+  INFO(what);
+  if (uninterrupted == repeated)
+    CHECK(resumed == uninterrupted);
+  else
+    WARN(what << ": not compared, two uninterrupted runs differ on this backend");
+}
+
+std::vector<std::string> lines_from_step(const std::string& csv, long long first_step) {
+  std::vector<std::string> rows;
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);  // the header
+  while (std::getline(in, line))
+    if (std::stoll(line.substr(0, line.find(','))) >= first_step) rows.push_back(line);
+  return rows;
+}
+}  // namespace
+
+TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/2 steps equal N",
+          "[cli]") {
   const auto dir = scratch("resume");
-  const Result r = run(barchan() + " resume x.chk", dir);
-  CHECK(r.exit_code == 2);
-  CHECK_THAT(r.err, Contains("checkpoints are not supported yet"));
+  for (const auto& [name, text, final_file] :
+       {std::tuple{"grains", falling_grains, "grains_final.csv"},
+        std::tuple{"channel", small_channel, "fluid_final.field"}}) {
+    INFO(name);
+    // Checkpoints at step 10 and at the end (20): checkpoint.previous.bin is the one of step 10.
+    write(dir / (std::string(name) + ".toml"), text + "[output]\ncheckpoint_every_steps = 10\n");
+    const std::string whole = std::string(name) + "_whole", half = std::string(name) + "_half",
+                      again = std::string(name) + "_again";
+    for (const std::string& out : {whole, again})
+      REQUIRE(run(barchan() + " run " + name + ".toml --out " + out, dir).exit_code == 0);
+    const Result r =
+        run(barchan() + " resume " + whole + "/checkpoint.previous.bin --out " + half, dir);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    same_output(slurp(dir / half / final_file), slurp(dir / whole / final_file),
+                slurp(dir / again / final_file), final_file);
+    CHECK(slurp(dir / half / "scene.toml") == slurp(dir / whole / "scene.toml"));
+    same_output(lines_from_step(slurp(dir / half / "timeseries.csv"), 0),
+                lines_from_step(slurp(dir / whole / "timeseries.csv"), 11),
+                lines_from_step(slurp(dir / again / "timeseries.csv"), 11), "timeseries rows");
+    const auto summary = nlohmann::json::parse(slurp(dir / half / "summary.json"));
+    CHECK(summary["status"] == "ok");
+    CHECK(summary["steps"] == 20);  // the whole run's
+    same_output(summary["sim_time"],
+                nlohmann::json::parse(slurp(dir / whole / "summary.json"))["sim_time"],
+                nlohmann::json::parse(slurp(dir / again / "summary.json"))["sim_time"], "sim_time");
+    CHECK(summary["resumed"]["at_step"] == 10);
+    CHECK_THAT(summary["resumed"]["checkpoint"].get<std::string>(),
+               Contains(whole + "/checkpoint.previous.bin"));
+    CHECK_THAT(slurp(dir / half / "log.txt"), Contains("resumed from "));
+
+    // The finished run is not resumed again, nor continued over in its own directory.
+    const Result finished = run(barchan() + " resume " + whole + "/checkpoint.bin", dir);
+    CHECK(finished.exit_code == 2);
+    CHECK_THAT(finished.err, Contains("is of a run that ended at step 20") &&
+                                 Contains("nothing to resume"));
+    const Result over = run(barchan() + " resume " + whole + "/checkpoint.previous.bin", dir);
+    CHECK(over.exit_code == 2);
+    CHECK_THAT(over.err, Contains("holds a finished run (summary.json: status ok)"));
+    CHECK(slurp(dir / whole / "summary.json").find("resumed") == std::string::npos);
+  }
+}
+
+TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninterrupted run", "[cli]") {
+  const auto dir = scratch("resume_sigterm");
+  // Long enough to outlast the signal (about a second of stepping on one core); the signal is sent
+  // once the time loop has begun (timeseries.csv exists).
+  write(dir / "long.toml",
+        falling_grains + "[dunes]\nevery = 1e-3\nmin_grains = 5\n[output]\ntimeseries_every = 10\n");
+  const std::string steps = " --set run.max_steps=3000";
+  for (const char* out : {"whole", "again"})
+    REQUIRE(run(barchan() + " run long.toml --out " + out + steps, dir).exit_code == 0);
+  const Result cut = run("( " + barchan() + " run long.toml --out cut" + steps +
+                             " & pid=$!; while [ ! -e cut/timeseries.csv ]; do sleep 0.02; done; "
+                             "sleep 0.2; kill -TERM $pid; wait $pid )",
+                         dir);
+  REQUIRE(cut.exit_code == 128 + 15);
+  REQUIRE(fs::exists(dir / "cut" / "checkpoint.bin"));
+  const auto interrupted = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
+  REQUIRE(interrupted["status"] == "interrupted");
+  const long long at = interrupted["steps"];
+  CHECK(at < 3000);
+
+  const Result r = run(barchan() + " resume cut/checkpoint.bin", dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto summary = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
+  CHECK(summary["status"] == "ok");
+  CHECK(summary["steps"] == 3000);
+  CHECK(summary["resumed"]["at_step"] == at);
+  CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
+  // In place: the same timeseries.csv and final state as the run that was never stopped, and one
+  // log with both parts.
+  for (const char* file : {"grains_final.csv", "timeseries.csv", "dunes.csv"})
+    same_output(slurp(dir / "cut" / file), slurp(dir / "whole" / file), slurp(dir / "again" / file),
+                file);
+  CHECK(count_lines(slurp(dir / "cut" / "dunes.csv")) == 302);  // t = 0, every 1 ms, 0.3 s
+  const std::string log = slurp(dir / "cut" / "log.txt");
+  CHECK_THAT(log, Contains("interrupted by signal 15") && Contains("resumed from") &&
+                      Contains("done: 3000 steps"));
+}
+
+TEST_CASE("resume refuses a torn or corrupt checkpoint and a bad output directory, writing nothing",
+          "[cli]") {
+  const auto dir = scratch("resume_refusals");
+  write(dir / "grains.toml", falling_grains + "[output]\ncheckpoint_every_steps = 10\n");
+  REQUIRE(run(barchan() + " run grains.toml --out first", dir).exit_code == 0);
+  const std::string good = slurp(dir / "first" / "checkpoint.previous.bin");
+  const auto refused = [&](const std::string& content, const std::string& args) {
+    fs::create_directories(dir / "copy");
+    std::ofstream(dir / "copy" / "checkpoint.bin", std::ios::binary) << content;
+    return run(barchan() + " resume copy/checkpoint.bin " + args, dir);
+  };
+  std::string flipped = good;
+  flipped[good.size() / 3] ^= 1;
+  for (const auto& [content, message] :
+       {std::pair{good.substr(0, good.size() - 5), "is truncated or torn"},
+        std::pair{flipped, "is corrupt (its payload checksum does not match)"},
+        std::pair{std::string("not a checkpoint at all"), "is not a barchan checkpoint"}}) {
+    const Result r = refused(content, "--out second");
+    CHECK(r.exit_code == 2);
+    CHECK_THAT(r.err, Contains("barchan: error: checkpoint 'copy/checkpoint.bin' ") &&
+                          Contains(message));
+    CHECK(count_lines(r.err) == 1);
+    CHECK_FALSE(fs::exists(dir / "second"));
+  }
+  const Result missing = run(barchan() + " resume nowhere.bin", dir);
+  CHECK(missing.exit_code == 2);
+  CHECK_THAT(missing.err, Contains("checkpoint 'nowhere.bin' cannot be opened"));
+  // An output path that cannot be a directory, and one that already holds results.
+  write(dir / "a_file", "x");
+  const Result not_dir = refused(good, "--out a_file");
+  CHECK(not_dir.exit_code == 2);
+  CHECK_THAT(not_dir.err, Contains("output path 'a_file' exists and is not a directory"));
+  const Result taken = refused(good, "--out first");
+  CHECK(taken.exit_code == 2);
+  CHECK_THAT(taken.err, Contains("output directory 'first' exists and is not empty"));
+  // In place, next to another scene's output.
+  write(dir / "copy" / "scene.toml", "# another scene\n");
+  const Result foreign = refused(good, "");
+  CHECK(foreign.exit_code == 2);
+  CHECK_THAT(foreign.err, Contains("holds the output of another scene than checkpoint"));
+  CHECK(slurp(dir / "copy" / "scene.toml") == "# another scene\n");
+  CHECK_FALSE(fs::exists(dir / "copy" / "log.txt"));
 }
 
 TEST_CASE("the stream benchmark prints a JSON line with its bandwidth last", "[cli][bench]") {
@@ -326,20 +489,49 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
                   "--set insert[1].radius=1.5e-3 --set insert[1].height=3e-3",
               dir)
               .exit_code == 0);
-  const Result r = run(barchan() + " run '" + cases + "single_barchan.toml' --out coupled" + grid +
-                           " --set grains.initial_state=pile/grains_final.csv"
-                           " --set fluid.initial_field=precursor/fluid_final.field"
-                           " --set run.end_time=3e-3 --set output.timeseries_every=1",
-                       dir);
+  const std::string coupled = barchan() + " run '" + cases + "single_barchan.toml'" + grid +
+                              " --set grains.initial_state=pile/grains_final.csv"
+                              " --set fluid.initial_field=precursor/fluid_final.field"
+                              " --set run.end_time=3e-3 --set output.timeseries_every=1"
+                              " --set output.checkpoint_every_steps=1 --set dunes.every=1e-3"
+                              " --set output.snapshot_every=1e-3";
+  const Result r = run(coupled + " --out coupled", dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "coupled" / "summary.json"));
+  // Resumed from the step before the last, from another working directory: the same final state.
+  fs::create_directories(dir / "elsewhere");
+  const Result resumed =
+      run(barchan() + " resume ../coupled/checkpoint.previous.bin --out ../resumed", dir / "elsewhere");
+  INFO(resumed.err);
+  REQUIRE(resumed.exit_code == 0);
+  REQUIRE(run(coupled + " --out again", dir).exit_code == 0);
+  for (const char* file : {"grains_final.csv", "fluid_final.field"})
+    same_output(slurp(dir / "resumed" / file), slurp(dir / "coupled" / file),
+                slurp(dir / "again" / file), file);
+  CHECK(nlohmann::json::parse(slurp(dir / "resumed" / "summary.json"))["steps"] == summary["steps"]);
+  // The resumed run's dune rows are the uninterrupted run's last rows; its snapshots carry on the
+  // numbering and end on the same last number.
+  const std::string resumed_dunes = slurp(dir / "resumed" / "dunes.csv");
+  const std::string rows_after = resumed_dunes.substr(resumed_dunes.find('\n') + 1);
+  const std::string all_rows = slurp(dir / "coupled" / "dunes.csv");
+  CHECK_FALSE(rows_after.empty());
+  CHECK(all_rows.size() > rows_after.size());
+  CHECK(all_rows.compare(all_rows.size() - rows_after.size(), rows_after.size(), rows_after) == 0);
+  auto last_snapshot = [](const fs::path& d) {
+    std::string last;
+    for (const auto& e : fs::directory_iterator(d / "snapshots"))
+      if (e.path().extension() == ".h5") last = std::max(last, e.path().filename().string());
+    return last;
+  };
+  CHECK(last_snapshot(dir / "resumed") == last_snapshot(dir / "coupled"));
+  CHECK(fs::exists(dir / "resumed" / "snapshots" / "grains.xmf"));
   const auto& results = summary["results"];
   CHECK(results["modules"] == nlohmann::json::array({"grains", "fluid", "coupling", "dunes"}));
   CHECK(results["grains"]["count"] == 300);
-  // dunes.csv: the pile at the start and at the end (dunes.every = 1 s is longer than the run).
+  // dunes.csv: the pile at the start, every 1 ms and at the end.
   const std::string dunes = slurp(dir / "coupled" / "dunes.csv");
-  CHECK(count_lines(dunes) == 3);
+  CHECK(count_lines(dunes) >= 5);
   CHECK_THAT(dunes, Contains("\n0,dune,0,") && Contains("\n0.003,dune,0,"));
   CHECK(results["dunes"][0]["grains"].get<long long>() > 100);
   const auto& coupling = results["coupling"];
@@ -521,7 +713,7 @@ TEST_CASE("a snapshot that cannot be written ends the run with one error line an
                        dir);
   CHECK(r.exit_code == 1);
   CHECK(count_lines(r.err) == 1);
-  CHECK_THAT(r.err, Contains("cannot write 'full/snapshots/fluid_000000.h5.tmp' (disk full"));
+  CHECK_THAT(r.err, Contains("cannot write 'full/snapshots/fluid_000000.h5.tmp': File too large"));
   CHECK(fs::is_empty(dir / "full" / "snapshots"));  // neither the .h5 nor its temporary
   const auto summary = nlohmann::json::parse(slurp(dir / "full" / "summary.json"));
   CHECK(summary["status"] == "error");
