@@ -4,8 +4,10 @@
 #include "core/errors.hpp"
 #include "kernels/fluid/boundaries.hpp"
 #include "kernels/fluid/diagnostics.hpp"
+#include "kernels/fluid/fluid_fraction.hpp"
 #include "kernels/fluid/implicit_diffusion.hpp"
 #include "kernels/fluid/projection.hpp"
+#include "kernels/fluid/weighted_laplacian.hpp"
 
 #include <fmt/format.h>
 
@@ -36,12 +38,54 @@ FluidSolver::FluidSolver(const FluidSettings& settings)
   nu_sgs_ = make_field("fluid::nu_sgs", g);
   subgrid_length2_ = View1D<real>("fluid::subgrid_length2", g.ny + 2);
   if (settings.implicit_diffusion) scratch_ = make_field("fluid::thomas_scratch", g);
+  if (settings.volume_averaged) {  // clear water (eps = 1) until set_solid_fraction
+    fraction_ = make_field("fluid::fluid_fraction", g);
+    previous_fraction_ = make_field("fluid::previous_fluid_fraction", g);
+    fraction_rate_ = make_field("fluid::fluid_fraction_rate", g);
+    face_fraction_ = make_velocity("fluid::face_fraction", g);
+    Kokkos::deep_copy(fraction_, 1.0);
+    for (const View3D<real>* f : {&face_fraction_.u, &face_fraction_.v, &face_fraction_.w})
+      Kokkos::deep_copy(*f, 1.0);
+    weighted_poisson_ = std::make_unique<WeightedPoissonSolver>(grid_);
+  }
   if (settings.grid.top_velocity != 0 && settings.grid.top != WallType::no_slip)
     throw std::invalid_argument("a top wall velocity needs a no-slip top");
 }
 
 void FluidSolver::project(double factor, double u_shift) {
   const GridViews& g = grid_.views();
+  if (settings_.volume_averaged) {
+    // u_shift (the flow-rate forcing, a uniform G dt on u, i.e. eps G dt on eps u) does change
+    // div(eps u) where eps varies: it goes in before the solve.
+    {
+      auto phase = timer_.scope("projection");
+      if (u_shift != 0) {
+        add_constant(velocity_.u, u_shift, g);
+        fill_velocity_ghosts(velocity_, g);
+      }
+      flux_divergence(velocity_, face_fraction_, fraction_rate_, g, 1 / factor, rhs_);
+    }
+    {
+      auto phase = timer_.scope("poisson");
+      WeightedPoissonResult r;
+      try {  // phi starts from the last solve's pressure
+        r = weighted_poisson_->solve(face_fraction_, rhs_, phi_, settings_.pressure_tolerance,
+                                     settings_.pressure_max_iterations);
+      } catch (const RunError& e) {
+        throw RunError(fmt::format("{} at fluid step {} (t = {:g} s); raise "
+                                   "coupling.pressure_max_iterations or coupling.pressure_tolerance",
+                                   e.what(), steps_ + 1, time_));
+      }
+      ++pressure_solves_.solves;
+      pressure_solves_.iterations += r.iterations;
+      pressure_solves_.most_iterations = std::max(pressure_solves_.most_iterations, r.iterations);
+      pressure_solves_.worst_residual = std::max(pressure_solves_.worst_residual, r.relative_residual);
+    }
+    auto phase = timer_.scope("projection");
+    subtract_gradient(velocity_, phi_, g, factor, 0);
+    fill_velocity_ghosts(velocity_, g);
+    return;
+  }
   {
     auto phase = timer_.scope("projection");
     divergence(velocity_, g, 1 / factor, rhs_);
@@ -140,15 +184,15 @@ void FluidSolver::update_subgrid_viscosity() {
   fill_viscosity_ghosts(nu_sgs_, g);
 }
 
-template <bool ImplicitY, bool Subgrid, bool Source>
+template <bool ImplicitY, bool Subgrid, bool Source, bool Weighted>
 void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
   const GridViews& g = grid_.views();
   BodyForce body;
   if (settings_.forcing == FluidForcing::pressure_gradient)
     body.x = settings_.pressure_gradient / settings_.density;
-  MomentumStage<ImplicitY, Subgrid, Source> stage{g,    velocity_, nu_sgs_, source_,
-                                                 previous_, delta_, settings_.viscosity,
-                                                 body, rk,       dt};
+  MomentumStage<ImplicitY, Subgrid, Source, Weighted> stage{
+      g,    velocity_, nu_sgs_, source_, previous_,  delta_,        settings_.viscosity,
+      body, rk,        dt,      fraction_, face_fraction_};
   {
     auto phase = timer_.scope("momentum");
     run_momentum_stage(stage);
@@ -156,32 +200,47 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
   if constexpr (ImplicitY) {
     auto phase = timer_.scope("implicit_diffusion");
     const WallMirror bottom = tangential_mirror(g.bottom, 0), top = tangential_mirror(g.top, 0);
-    ImplicitDiffusion<Subgrid> solve{g,  nu_sgs_, delta_, scratch_, settings_.viscosity, rk.beta * dt,
-                                     bottom.sign, top.sign};
+    ImplicitDiffusion<Subgrid, Weighted> solve{g,           nu_sgs_,     delta_,   scratch_,
+                                               settings_.viscosity, rk.beta * dt, bottom.sign,
+                                               top.sign,    fraction_,   face_fraction_};
     run_implicit_diffusion(solve);
   }
   double shift = 0;
   {
     auto phase = timer_.scope("momentum");
-    add_increment(velocity_, delta_, g);
+    // With implicit diffusion its solve already turned the increment of eps u into one of u.
+    add_increment<Weighted && !ImplicitY>(velocity_, delta_, g, face_fraction_);
     if (settings_.implicit_source)
-      apply_implicit_source(velocity_, step_start_, source_coefficient_, g, (rk.alpha + rk.beta) * dt);
+      apply_implicit_source<Weighted>(velocity_, step_start_, source_coefficient_, g,
+                                      (rk.alpha + rk.beta) * dt, face_fraction_);
     fill_velocity_ghosts(velocity_, g);
   }
   if (settings_.forcing == FluidForcing::flow_rate) {
     auto phase = timer_.scope("forcing");
-    shift = settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
+    // Weighted: the uniform shift s of u raises the superficial bulk by s mean(eps) (the flow rate
+    // is what a flume holds; it is the plain bulk when eps = 1).
+    shift = Weighted ? (settings_.bulk_velocity - superficial_bulk_velocity(velocity_, face_fraction_, g)) /
+                           mean_u_face_fraction_
+                     : settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
   }
   step_shift_ += shift;
   project((rk.alpha + rk.beta) * dt, shift);
 }
 
+template <bool ImplicitY, bool Subgrid, bool Source>
+void FluidSolver::substep_weighted(const RK3Coefficients& rk, double dt) {
+  if (settings_.volume_averaged)
+    substep<ImplicitY, Subgrid, Source, true>(rk, dt);
+  else
+    substep<ImplicitY, Subgrid, Source, false>(rk, dt);
+}
+
 template <bool ImplicitY, bool Subgrid>
 void FluidSolver::substep_source(const RK3Coefficients& rk, double dt) {
   if (settings_.momentum_source)
-    substep<ImplicitY, Subgrid, true>(rk, dt);
+    substep_weighted<ImplicitY, Subgrid, true>(rk, dt);
   else
-    substep<ImplicitY, Subgrid, false>(rk, dt);
+    substep_weighted<ImplicitY, Subgrid, false>(rk, dt);
 }
 
 template <bool ImplicitY>
@@ -203,6 +262,13 @@ void FluidSolver::step(double dt) {
     Kokkos::deep_copy(step_start_.v, velocity_.v);
     Kokkos::deep_copy(step_start_.w, velocity_.w);
   }
+  if (settings_.volume_averaged) {
+    if (have_previous_fraction_)
+      fraction_rate(fraction_, previous_fraction_, dt, grid_.views(), fraction_rate_);
+    Kokkos::deep_copy(previous_fraction_, fraction_);
+    have_previous_fraction_ = true;
+    mean_u_face_fraction_ = volume_mean(face_fraction_.u, grid_.views());
+  }
   for (const RK3Coefficients& rk : rk3_substeps) {
     if (settings_.implicit_diffusion)
       substep_subgrid<true>(rk, dt);
@@ -218,9 +284,10 @@ void FluidSolver::step(double dt) {
     last_divergence_ = dt * max_divergence_now();
     if (!(last_divergence_ <= settings_.divergence_limit))
       throw RunError(fmt::format(
-          "fluid: after the projection of step {} (t = {:g} s) dt max|div u| = {:.3g} exceeds "
+          "fluid: after the projection of step {} (t = {:g} s) dt max|{}| = {:.3g} exceeds "
           "fluid.divergence_limit = {:.3g}",
-          steps_, time_, last_divergence_, settings_.divergence_limit));
+          steps_, time_, settings_.volume_averaged ? "div(eps u) + d eps/dt" : "div u",
+          last_divergence_, settings_.divergence_limit));
   }
 }
 
@@ -243,10 +310,23 @@ double FluidSolver::stable_dt(double dt_max) const {
   return std::min(dt, settings_.diffusion_number / (nu_max * inverse_squares));
 }
 
-double FluidSolver::bulk_velocity() const { return kernels::fluid::bulk_velocity(velocity_, grid_.views()); }
+void FluidSolver::set_solid_fraction(const View3D<real>& solid) {
+  if (!settings_.volume_averaged)
+    throw std::logic_error("set_solid_fraction needs a FluidSolver built with volume_averaged");
+  fluid_fraction_from_solid(solid, grid_.views(), fraction_, face_fraction_);
+}
+
+double FluidSolver::bulk_velocity() const {
+  return settings_.volume_averaged ? superficial_bulk_velocity(velocity_, face_fraction_, grid_.views())
+                                   : kernels::fluid::bulk_velocity(velocity_, grid_.views());
+}
 double FluidSolver::kinetic_energy() const { return kernels::fluid::kinetic_energy(velocity_, grid_.views()); }
 double FluidSolver::cfl(double dt) const { return dt * advective_rate(velocity_, grid_.views()); }
-double FluidSolver::max_divergence_now() const { return max_abs_divergence(velocity_, grid_.views()); }
+double FluidSolver::max_divergence_now() const {
+  return settings_.volume_averaged
+             ? max_abs_continuity(velocity_, face_fraction_, fraction_rate_, grid_.views())
+             : max_abs_divergence(velocity_, grid_.views());
+}
 
 double FluidSolver::friction_velocity() const {
   return std::sqrt(settings_.viscosity * std::abs(mean_wall_gradients(velocity_, grid_.views()).bottom));

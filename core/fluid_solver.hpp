@@ -2,11 +2,23 @@
 // step (momentum.hpp) with a pressure projection per substep (poisson_solver.hpp, projection.hpp),
 // optional implicit wall-normal diffusion (implicit_diffusion.hpp), a subgrid model (subgrid.hpp),
 // the mean-flow forcing and an optional momentum source field (the grains' reaction, per unit mass).
+//
+// With settings.volume_averaged the step solves CFDEM model A's volume-averaged equations
+// (Zhou et al. 2010, J. Fluid Mech. 661, 482) in a fluid volume fraction eps set by the coupling
+// (set_solid_fraction): d(eps)/dt + div(eps u) = 0 and d(eps u)/dt + div(eps u u) = -eps grad p +
+// div(eps tau) + eps G + source. u stays the interstitial velocity; the momentum stage advances
+// eps u (momentum.hpp, implicit_diffusion.hpp: eps is frozen over the step, so eps u -> u is a
+// division by the face's eps) and the projection u -= c grad phi solves
+// div(eps grad phi) = (div(eps u*) + d eps/dt) / c with the weighted solver (weighted_poisson.hpp).
+// d eps/dt is the change of eps since the previous step over this step's dt: the grains move
+// between fluid steps, and the changes the fluid is made to absorb add up to the change of eps
+// exactly, whatever the steps.
 #pragma once
 
 #include "core/fluid_grid.hpp"
 #include "core/phase_timer.hpp"
 #include "core/poisson_solver.hpp"
+#include "core/weighted_poisson.hpp"
 #include "kernels/fluid/momentum.hpp"
 #include "kernels/fluid/subgrid.hpp"
 
@@ -34,6 +46,16 @@ struct FluidSettings {
   double divergence_limit = 1e-8;    // largest dt max|div u| accepted after the projection
   bool momentum_source = false;      // allocate and apply the source field
   bool implicit_source = false;      // and its implicit part -B (u - u_step_start) (needs the above)
+  bool volume_averaged = false;      // CFDEM model A in the fluid fraction of set_solid_fraction
+  double pressure_tolerance = 1e-10; // relative residual of the weighted pressure solve
+  int pressure_max_iterations = 200; // ... and its most iterations (RunError beyond)
+};
+
+// The weighted pressure solves of the volume-averaged form so far.
+struct PressureSolveStatistics {
+  long long solves = 0, iterations = 0;
+  int most_iterations = 0;
+  double worst_residual = 0;  // the largest final relative residual
 };
 
 class FluidSolver {
@@ -63,19 +85,28 @@ class FluidSolver {
   // (m) the profile's bottom wall is at that height (the top of a bed) and the fluid below rests.
   void set_laminar_perturbed(double amplitude, unsigned seed, double floor = 0);
 
+  // Volume-averaged form: the fluid volume fraction is 1 - solid (solid at the cell centres,
+  // interior), from the next step on. Fluid fraction at the centres and on the faces, its rate
+  // d eps/dt in the last step (1/s), and the pressure solves so far.
+  void set_solid_fraction(const View3D<real>& solid);
+  const View3D<real>& fluid_fraction() const { return fraction_; }
+  const kernels::fluid::Velocity& face_fraction() const { return face_fraction_; }
+  const View3D<real>& fluid_fraction_rate() const { return fraction_rate_; }
+  const PressureSolveStatistics& pressure_solves() const { return pressure_solves_; }
+
   // The largest stable step: min of the CFL and viscous limits (and `dt_max`).
   double stable_dt(double dt_max) const;
   void step(double dt);  // one RK3 step; throws RunError when a check fails
 
   double time() const { return time_; }
   long long steps() const { return steps_; }
-  double bulk_velocity() const;
+  double bulk_velocity() const;        // volume-averaged form: the superficial mean of eps u
   double kinetic_energy() const;       // 1/2 integral of |u|^2, m^5/s^2
   double cfl(double dt) const;         // dt max(|u|/dx + |v|/dy + |w|/dz)
   double mean_pressure_gradient() const { return mean_pressure_gradient_; }  // -dP/dx of the last step, Pa/m
   double friction_velocity() const;    // sqrt(nu |dU/dy|) at the bottom wall, m/s
   double last_divergence() const { return last_divergence_; }  // dt max|div u| at the last check (-1: none yet)
-  double max_divergence_now() const;   // max|div u| now, 1/s
+  double max_divergence_now() const;   // max|div u| now (volume-averaged: |div(eps u) + d eps/dt|), 1/s
   const std::string& poisson_name() const { return poisson_name_; }
   // Seconds per part of the step: subgrid, momentum, implicit_diffusion, forcing, poisson, projection.
   const PhaseTimer& timer() const { return timer_; }
@@ -83,8 +114,10 @@ class FluidSolver {
  private:
   void project(double factor, double u_shift);
   void update_subgrid_viscosity();
-  template <bool ImplicitY, bool Subgrid, bool Source>
+  template <bool ImplicitY, bool Subgrid, bool Source, bool Weighted>
   void substep(const kernels::fluid::RK3Coefficients& rk, double dt);
+  template <bool ImplicitY, bool Subgrid, bool Source>
+  void substep_weighted(const kernels::fluid::RK3Coefficients& rk, double dt);
   template <bool ImplicitY, bool Subgrid>
   void substep_source(const kernels::fluid::RK3Coefficients& rk, double dt);
   template <bool ImplicitY>
@@ -98,6 +131,14 @@ class FluidSolver {
   View3D<real> source_coefficient_;
   View3D<real> phi_, rhs_, nu_sgs_, scratch_;
   View1D<real> subgrid_length2_;
+  // Volume-averaged form: eps at the centres (now and at the previous step) and on the faces,
+  // d eps/dt, the weighted solver and the mean eps of the u faces (flow-rate forcing).
+  View3D<real> fraction_, previous_fraction_, fraction_rate_;
+  kernels::fluid::Velocity face_fraction_;
+  std::unique_ptr<WeightedPoissonSolver> weighted_poisson_;
+  bool have_previous_fraction_ = false;
+  double mean_u_face_fraction_ = 1;
+  PressureSolveStatistics pressure_solves_;
   double time_ = 0;
   long long steps_ = 0;
   double mean_pressure_gradient_ = 0;

@@ -21,6 +21,19 @@ inline real volume_mean(const View3D<real>& f, const GridViews& g) {
 // The bulk velocity U_b, the volume-weighted mean of u, m/s.
 inline real bulk_velocity(const Velocity& vel, const GridViews& g) { return volume_mean(vel.u, g); }
 
+// The superficial bulk velocity of the volume-averaged form, the volume-weighted mean of eps u on
+// the u faces (the flow rate per unit area), m/s.
+inline real superficial_bulk_velocity(const Velocity& vel, const Velocity& eps_faces, const GridViews& g) {
+  const auto u = vel.u, eu = eps_faces.u;
+  const auto dy = g.dy_cell;
+  real sum = 0;
+  Kokkos::parallel_reduce(
+      "fluid::superficial_bulk", interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) { s += eu(i, j, k) * u(i, j, k) * dy(j); },
+      sum);
+  return sum / (static_cast<real>(g.nx) * g.nz * g.ly);
+}
+
 // Kinetic energy per unit mass integrated over the domain, 1/2 sum V_face u^2, m^5/s^2.
 inline real kinetic_energy(const Velocity& vel, const GridViews& g) {
   const auto u = vel.u, v = vel.v, w = vel.w;

@@ -2,6 +2,9 @@
 // (I - beta dt L) delta = rhs column by column, L = d/dy(nu_eff d/dy) discretised as in momentum.hpp,
 // with the Thomas algorithm. The increment delta obeys the homogeneous form of the wall conditions
 // (the wall velocities do not change within a step). Each (i, k) column is independent.
+// Weighted (the volume-averaged form, momentum.hpp): the rows solve (eps I - beta dt L_eps) delta =
+// rhs, rhs an increment of eps u, L_eps = d/dy(eps nu_eff d/dy) with eps weighted as in the
+// momentum stage, so that delta comes out as the increment of u itself.
 #pragma once
 
 #include "kernels/fluid/boundaries.hpp"
@@ -9,7 +12,7 @@
 
 namespace barchan::kernels::fluid {
 
-template <bool Subgrid>
+template <bool Subgrid, bool Weighted = false>
 struct ImplicitDiffusion {
   GridViews g;
   View3D<real> nu_sgs;
@@ -17,10 +20,17 @@ struct ImplicitDiffusion {
   View3D<real> scratch;   // the Thomas algorithm's modified upper diagonal
   real nu, beta_dt;
   real bottom_sign, top_sign;  // ghost increment = sign * first interior increment
+  View3D<real> eps;    // fluid volume fraction at the centres, ghosts filled (read when Weighted)
+  Velocity eps_faces;  // ... on the faces (read when Weighted)
 
   KOKKOS_INLINE_FUNCTION real nus(int i, int j, int k) const {
     if constexpr (Subgrid) return nu_sgs(i, j, k);
     else return 0;
+  }
+  // eps at a centre or a face (1 unless Weighted).
+  KOKKOS_INLINE_FUNCTION real at(const View3D<real>& f, int i, int j, int k) const {
+    if constexpr (Weighted) return f(i, j, k);
+    else return 1;
   }
 
   // Coefficients of row j of (I - beta dt L): a x(j-1) + b x(j) + c x(j+1) for each component at
@@ -29,27 +39,38 @@ struct ImplicitDiffusion {
   struct VCoefficients {};
   struct WCoefficients {};
   KOKKOS_INLINE_FUNCTION void coefficients(UCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
-    const real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) + nus(i + 1, j, k));
-    const real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) + nus(i + 1, j + 1, k));
-    tangential(j, nu_s, nu_n, a, b, c);
+    real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) + nus(i + 1, j, k));
+    real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) + nus(i + 1, j + 1, k));
+    if constexpr (Weighted) {
+      nu_s *= real(0.25) * (eps(i, j - 1, k) + eps(i + 1, j - 1, k) + eps(i, j, k) + eps(i + 1, j, k));
+      nu_n *= real(0.25) * (eps(i, j, k) + eps(i + 1, j, k) + eps(i, j + 1, k) + eps(i + 1, j + 1, k));
+    }
+    tangential(j, at(eps_faces.u, i, j, k), nu_s, nu_n, a, b, c);
   }
   KOKKOS_INLINE_FUNCTION void coefficients(WCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
-    const real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) + nus(i, j, k + 1));
-    const real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) + nus(i, j + 1, k + 1));
-    tangential(j, nu_s, nu_n, a, b, c);
+    real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) + nus(i, j, k + 1));
+    real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) + nus(i, j + 1, k + 1));
+    if constexpr (Weighted) {
+      nu_s *= real(0.25) * (eps(i, j - 1, k) + eps(i, j - 1, k + 1) + eps(i, j, k) + eps(i, j, k + 1));
+      nu_n *= real(0.25) * (eps(i, j, k) + eps(i, j, k + 1) + eps(i, j + 1, k) + eps(i, j + 1, k + 1));
+    }
+    tangential(j, at(eps_faces.w, i, j, k), nu_s, nu_n, a, b, c);
   }
   // v: faces 1..ny-1, v = 0 on the walls (faces 0 and ny).
   KOKKOS_INLINE_FUNCTION void coefficients(VCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
-    const real lower = -beta_dt * (nu + nus(i, j, k)) * g.inv_dy_cell(j) * g.inv_dy_face(j);
-    const real upper = -beta_dt * (nu + nus(i, j + 1, k)) * g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
-    b = 1 - lower - upper;
+    const real lower = -beta_dt * (nu + nus(i, j, k)) * at(eps, i, j, k) * g.inv_dy_cell(j) * g.inv_dy_face(j);
+    const real upper =
+        -beta_dt * (nu + nus(i, j + 1, k)) * at(eps, i, j + 1, k) * g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
+    b = at(eps_faces.v, i, j, k) - lower - upper;
     a = j == 1 ? real(0) : lower;
     c = j == g.ny - 1 ? real(0) : upper;
   }
-  KOKKOS_INLINE_FUNCTION void tangential(int j, real nu_s, real nu_n, real& a, real& b, real& c) const {
+  // diagonal: 1, or the face's eps when Weighted.
+  KOKKOS_INLINE_FUNCTION void tangential(int j, real diagonal, real nu_s, real nu_n, real& a, real& b,
+                                         real& c) const {
     a = -beta_dt * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
     c = -beta_dt * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
-    b = 1 - a - c;
+    b = diagonal - a - c;
     if (j == 1) { b += a * bottom_sign; a = 0; }
     if (j == g.ny) { b += c * top_sign; c = 0; }
   }
@@ -94,8 +115,8 @@ struct ImplicitDiffusion {
   }
 };
 
-template <bool Subgrid>
-void run_implicit_diffusion(const ImplicitDiffusion<Subgrid>& solve) {
+template <bool Subgrid, bool Weighted>
+void run_implicit_diffusion(const ImplicitDiffusion<Subgrid, Weighted>& solve) {
   if constexpr (Kokkos::SpaceAccessibility<HostSpace, MemSpace>::accessible) {
     Kokkos::parallel_for("fluid::implicit_diffusion_y", RangePolicy(1, solve.g.nx + 1), solve);
   } else {

@@ -2,6 +2,8 @@
 // correction u -= c grad(phi) with the face-centred gradient. Divergence and gradient are adjoint in
 // the volume-weighted inner product (sum over cells of p div u = - sum over faces of V_face u grad p),
 // so the projection is orthogonal and removes no kinetic energy but the divergent part.
+// The volume-averaged form (CFDEM model A) constrains div(eps u) + d eps/dt = 0 instead, eps the
+// fluid volume fraction on the faces and its rate at the centres: flux_divergence below.
 #pragma once
 
 #include "kernels/fluid/grid.hpp"
@@ -30,6 +32,39 @@ inline real max_abs_divergence(const Velocity& vel, const GridViews& g) {
       "fluid::max_divergence", interior_cells(g),
       KOKKOS_LAMBDA(const int i, const int j, const int k, real& most) {
         const real d = compat::math::fabs(cell_divergence(vel, g, i, j, k));
+        if (d > most) most = d;
+      },
+      Kokkos::Max<real>(largest));
+  return largest;
+}
+
+// The residual of the volume-averaged continuity, div(eps_f u) + rate, in one cell (1/s).
+KOKKOS_INLINE_FUNCTION real cell_continuity(const Velocity& vel, const Velocity& eps_f,
+                                            const View3D<real>& rate, const GridViews& g, int i,
+                                            int j, int k) {
+  return (eps_f.u(i, j, k) * vel.u(i, j, k) - eps_f.u(i - 1, j, k) * vel.u(i - 1, j, k)) * g.inv_dx +
+         (eps_f.v(i, j, k) * vel.v(i, j, k) - eps_f.v(i, j - 1, k) * vel.v(i, j - 1, k)) * g.inv_dy_cell(j) +
+         (eps_f.w(i, j, k) * vel.w(i, j, k) - eps_f.w(i, j, k - 1) * vel.w(i, j, k - 1)) * g.inv_dz +
+         rate(i, j, k);
+}
+
+// out = scale * (div(eps_f u) + rate) in every interior cell (eps_f's x and z ghosts filled).
+inline void flux_divergence(const Velocity& vel, const Velocity& eps_f, const View3D<real>& rate,
+                            const GridViews& g, real scale, const View3D<real>& out) {
+  for_each_cell(
+      "fluid::flux_divergence", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        out(i, j, k) = scale * cell_continuity(vel, eps_f, rate, g, i, j, k);
+      });
+}
+
+// max |div(eps_f u) + rate| over the interior cells, 1/s.
+inline real max_abs_continuity(const Velocity& vel, const Velocity& eps_f, const View3D<real>& rate,
+                               const GridViews& g) {
+  real largest = 0;
+  Kokkos::parallel_reduce(
+      "fluid::max_continuity", interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& most) {
+        const real d = compat::math::fabs(cell_continuity(vel, eps_f, rate, g, i, j, k));
         if (d > most) most = d;
       },
       Kokkos::Max<real>(largest));
