@@ -61,12 +61,8 @@ int edges_span(double h, const std::vector<double>& edges) {
 }  // namespace
 
 CouplingSettings coupling_settings_from_scene(const Scene& scene) {
-  if (scene.text("coupling.formulation") != "paper")
-    throw InputError(fmt::format("{}: coupling.formulation = \"{}\" is not built yet; this build "
-                                 "has the paper's formulation (\"paper\") only",
-                                 scene.origin("coupling.formulation"),
-                                 scene.text("coupling.formulation")));
   CouplingSettings s;
+  s.volume_averaged = scene.text("coupling.formulation") == "volume_averaged";
   s.drag = scene.text("coupling.drag") == "di_felice" ? DragLaw::di_felice : DragLaw::schiller_naumann;
   s.voidage = scene.boolean("coupling.voidage");
   s.pressure_force = scene.boolean("coupling.pressure_force");
@@ -102,6 +98,9 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     throw std::logic_error("Coupling needs a FluidSolver built with a momentum source");
   if (settings.two_way && settings.implicit_drag && !fluid.settings().implicit_source)
     throw std::logic_error("Coupling's implicit drag needs a FluidSolver with an implicit source");
+  if (settings.two_way && settings.volume_averaged != fluid.settings().volume_averaged)
+    throw std::logic_error("Coupling's formulation differs from its FluidSolver's");
+  feeds_fraction_ = settings.two_way && settings.volume_averaged;
   const fluid::GridViews& g = fluid.grid().views();
   const DemSettings& ds = dem.settings();
   const double extent[3] = {g.lx, g.ly, g.lz};
@@ -145,7 +144,7 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
           ? pick<DiFeliceDrag>(voidage, settings.virtual_mass, settings.buoyancy, implicit)
           : pick<SchillerNaumannDrag>(voidage, settings.virtual_mass, settings.buoyancy, implicit);
 
-  if (voidage) solid_ = fluid::make_field("coupling::solid_fraction", g);
+  if (voidage || feeds_fraction_) solid_ = fluid::make_field("coupling::solid_fraction", g);
   if (settings.viscous_force || settings.virtual_mass) {
     stress_ = fluid::make_velocity("coupling::stress_divergence", g);
     scratch_ = fluid::make_velocity("coupling::advection", g);
@@ -155,7 +154,8 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     previous_velocity_ = fluid::make_velocity("coupling::previous_velocity", g);
     dem.set_added_mass(settings.added_mass_coefficient, parameters_.density);
   }
-  if (voidage) add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
+  if (voidage || feeds_fraction_) add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
+  if (feeds_fraction_) fluid.set_solid_fraction(solid_);
   sample_grains(dem.grains());
   dem.set_external_forces(this);
 }
@@ -164,6 +164,13 @@ Coupling::~Coupling() { dem_.set_external_forces(nullptr); }
 
 void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
   if (grains.count == 0 || !settings_.two_way) return;
+  if (state_.unexchanged.extent(0) > 0) {
+    const Vec3 removed = remove_unexchanged(state_, substeps_in_exchanged_, grains.count);
+    pending_unexchanged_[0] += removed.x;
+    pending_unexchanged_[1] += removed.y;
+    pending_unexchanged_[2] += removed.z;
+  }
+  substeps_in_exchanged_ = 0;
   const Vec3 sum = grain_sum(state_.exchanged, grains.count);
   pending_grain_force_[0] += sum.x;
   pending_grain_force_[1] += sum.y;
@@ -192,7 +199,8 @@ void Coupling::feed_fluid() {
     auto phase = timer_.scope("projection");
     // The grains do not move during the fluid step: their volume fraction for the next sample is
     // projected in the same pass.
-    flush(dem_.grains(), settings_.voidage);
+    flush(dem_.grains(), settings_.voidage || feeds_fraction_);
+    if (feeds_fraction_) fluid_.set_solid_fraction(solid_);
     // The summed force densities of every substep -> the mean momentum source per unit mass.
     scale_fields(source, -1 / (parameters_.density * substeps_));
     if (settings_.implicit_drag)  // summed beta -> the mean B = beta / (rho_f V) per cell
@@ -203,12 +211,13 @@ void Coupling::feed_fluid() {
   fluid_force_ = {fluid.x, fluid.y, fluid.z};
   double imbalance = 0, magnitude = 0;
   for (int a = 0; a < 3; ++a) {
+    unexchanged_force_[a] = pending_unexchanged_[a] / substeps_;
     grain_force_[a] = pending_grain_force_[a] / substeps_;
     imbalance += std::pow(grain_force_[a] + fluid_force_[a], 2);
     magnitude += std::pow(grain_force_[a], 2);
   }
   if (magnitude > 0) worst_balance_ = std::max(worst_balance_, std::sqrt(imbalance / magnitude));
-  pending_grain_force_ = {0, 0, 0};
+  pending_grain_force_ = pending_unexchanged_ = {0, 0, 0};
   substeps_ = 0;
 }
 
@@ -230,17 +239,17 @@ void Coupling::compute_stress_and_acceleration(double dt_fluid) {
   // one View as both `previous` and `delta` leaves H in it. (With g.ny lowered the stage masks v
   // on face g.ny, above every grain's stencil.)
   fluid::MomentumStage<false, false, false> advection{
-      g, vel, View3D<real>(), fluid::Velocity(), scratch_, scratch_, 0, {}, plain, 1};
+      g, vel, View3D<real>(), fluid::Velocity(), scratch_, scratch_, 0, {}, plain, 1, {}, {}};
   fluid::run_momentum_stage(advection);
   if (fluid_.settings().subgrid.model != fluid::SubgridModel::none) {
     fluid::MomentumStage<false, true, false> full{g,        vel,      fluid_.subgrid_viscosity(),
                                                   fluid::Velocity(), stress_, stress_,
-                                                  fluid_.settings().viscosity, {}, plain, 1};
+                                                  fluid_.settings().viscosity, {}, plain, 1, {}, {}};
     fluid::run_momentum_stage(full);
   } else {
     fluid::MomentumStage<false, false, false> full{
         g, vel, View3D<real>(), fluid::Velocity(), stress_, stress_, fluid_.settings().viscosity,
-        {}, plain, 1};
+        {}, plain, 1, {}, {}};
     fluid::run_momentum_stage(full);
   }
   // Du/Dt = du/dt + (u . grad) u, du/dt over the fluid step just taken (0 at the first sample).
@@ -272,7 +281,7 @@ void Coupling::sample_fluid(double dt_fluid) {
             std::max(worst_implicit_ratio_, std::hypot(f.x, f.y, f.z) / grain);
       Kokkos::deep_copy(fluid_.source_coefficient(), 0.0);
     }
-    if (settings_.voidage && !solid_current_) {  // not projected by feed_fluid
+    if (settings_.voidage && !solid_current_) {  // not projected by feed_fluid (first step, one-way)
       Kokkos::deep_copy(solid_, 0.0);
       add_solid_fraction(dem_.grains(), filter_, solid_);
     }
@@ -291,6 +300,8 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
     state_.exchanged = kernels::dem::Vec3View("coupling::exchanged_force", n);
     if (settings_.implicit_drag)
       state_.drag_coefficient_sum = kernels::dem::RealView("coupling::drag_coefficient_sum", n);
+    if (feeds_fraction_ && (settings_.pressure_force || settings_.viscous_force))
+      state_.unexchanged = kernels::dem::Vec3View("coupling::unexchanged_force", n);
     if (settings_.voidage) {
       state_.voidage = kernels::dem::RealView("coupling::voidage", n);
       state_.drag_root = kernels::dem::RealView("coupling::drag_root", n);
@@ -302,6 +313,7 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
   ForceSwitches on{settings_.drag == DragLaw::di_felice, settings_.voidage, settings_.pressure_force,
                    settings_.viscous_force, settings_.virtual_mass};
   sample_frozen_fluid(grains, frozen, on, parameters_, state_);
+  substeps_in_exchanged_ = 0;
   const DragTimeScales t = drag_time_scales(grains, state_, on, parameters_);
   if (t.shortest_response > 0 &&
       (shortest_drag_time_ == 0 || t.shortest_response < shortest_drag_time_))
@@ -318,6 +330,7 @@ double Coupling::stable_dt() const {
 void Coupling::add_forces(const kernels::dem::GrainViews& grains) {
   auto phase = timer_.scope("forces");
   ++substeps_;
+  ++substeps_in_exchanged_;
   force_kernel_(grains, state_, parameters_);
 }
 

@@ -1,8 +1,12 @@
 // Coupling: the momentum exchange between the water (FluidSolver) and the grains (DemEngine), in
-// the paper's formulation (div u = 0, the grains' reaction as a momentum source). Per fluid step,
-// in the order of DESIGN.md's time loop:
+// the paper's formulation (div u = 0, the grains' reaction as a momentum source) or the
+// volume-averaged one (CFDEM model A: the fluid solves in the fluid fraction eps = 1 - the filtered
+// solid fraction, fluid_solver.hpp, and receives the grains' drag and virtual mass only, its own
+// -eps grad p and div(eps tau) standing for the rest). Per fluid step, in the order of DESIGN.md's
+// time loop:
 //   feed_fluid()    the forces the grains received during the last fluid step's DEM substeps,
 //                   averaged over them and projected onto the faces: the fluid's momentum source;
+//                   volume-averaged: the grains' solid fraction too, in the same pass;
 //   (fluid step)
 //   sample_fluid()  the frozen fluid at every grain: velocity, pressure gradient, viscous stress
 //                   divergence and Du/Dt, and the volume fraction when the drag needs it;
@@ -33,6 +37,7 @@ struct CouplingSettings {
   bool buoyancy = true;         // -rho_f V g
   bool two_way = true;          // the fluid receives the grains' reaction (false: one-way)
   bool implicit_drag = false;   // the fluid's drag reaction semi-implicit (two-way only)
+  bool volume_averaged = false; // CFDEM model A (two-way: the FluidSolver must be built for it)
   double added_mass_coefficient = 0.5;  // C_vm
   double filter_half_width = 2.0;       // the filter's half width h in grain diameters
 };
@@ -68,6 +73,9 @@ class Coupling final : public ExternalGrainForces {
   // are equal and opposite to round-off.
   const std::array<double, 3>& grain_force() const { return grain_force_; }
   const std::array<double, 3>& fluid_force() const { return fluid_force_; }
+  // Volume-averaged: the grains' pressure-gradient and viscous forces over the same substeps (N),
+  // which the fluid carries itself and is not given (0 in the paper's formulation).
+  const std::array<double, 3>& grain_unexchanged_force() const { return unexchanged_force_; }
   // Largest |grain + fluid| / |grain| over every feed so far.
   double worst_balance_error() const { return worst_balance_; }
   // With the implicit drag: the force its implicit part -B (u^{n+1} - u^n) added to the fluid in
@@ -109,7 +117,10 @@ class Coupling final : public ExternalGrainForces {
   kernels::fluid::Velocity scratch_, previous_velocity_;
   bool have_previous_velocity_ = false;
   bool solid_current_ = false;  // solid_ projected by this step's feed_fluid()
+  bool feeds_fraction_ = false; // volume-averaged and two-way: the fluid gets the solid fraction
   int substeps_ = 0;  // DEM substeps since the last feed_fluid()
+  int substeps_in_exchanged_ = 0;  // ... since state_.exchanged was last zeroed
+  std::array<double, 3> pending_unexchanged_{0, 0, 0}, unexchanged_force_{0, 0, 0};
   std::array<double, 3> pending_grain_force_{0, 0, 0};  // sums flushed since the last feed
   std::array<double, 3> grain_force_{0, 0, 0}, fluid_force_{0, 0, 0};
   double worst_balance_ = 0;

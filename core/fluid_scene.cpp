@@ -53,6 +53,11 @@ FluidSettings fluid_settings_from_scene(const Scene& scene) {
   // The grains' reaction, when the coupling is two-way.
   s.momentum_source = scene.enabled("coupling") && scene.boolean("coupling.two_way");
   s.implicit_source = s.momentum_source && scene.boolean("coupling.implicit_drag");
+  // The volume-averaged form needs the grains' volume, which only a two-way coupling gives.
+  s.volume_averaged =
+      s.momentum_source && scene.text("coupling.formulation") == "volume_averaged";
+  s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
+  s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
   return s;
 }
 

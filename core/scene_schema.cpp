@@ -288,7 +288,9 @@ SceneSchema build_schema() {
   k.push_back(enabled_key("coupling"));
   k.push_back(
       choice_key("coupling", "formulation", "paper", {"paper", "volume_averaged"},
-                 "paper: div u = 0 with a momentum source; volume_averaged: CFDEM model A"));
+                 "paper: div u = 0 with a momentum source; volume_averaged: CFDEM model A, the "
+                 "fluid volume fraction in mass and momentum (two-way only; one-way the fluid "
+                 "never sees the grains and both are the same)"));
   k.push_back(choice_key("coupling", "drag", "di_felice", {"di_felice", "schiller_naumann"},
                          "drag law on each grain"));
   k.push_back(boolean_key("coupling", "voidage", true,
@@ -315,6 +317,13 @@ SceneSchema build_schema() {
   k.push_back(real_key("coupling", "filter_half_width", 2.0, positive(), "grain diameters",
                        "half width of the grain-to-grid filter (a cosine bell integrated over "
                        "each cell)"));
+
+  k.push_back(real_key("coupling", "pressure_tolerance", 1e-10, Range{0, 1e-3, false, true}, "",
+                       "volume_averaged: relative residual at which the variable-coefficient "
+                       "pressure solve stops"));
+  k.push_back(integer_key("coupling", "pressure_max_iterations", 200, at_least(1), "",
+                          "volume_averaged: most iterations of the pressure solve; the run stops "
+                          "with an error when they do not reach pressure_tolerance"));
 
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",

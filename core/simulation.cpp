@@ -239,7 +239,7 @@ nlohmann::ordered_json Simulation::coupling_results() const {
   const double step_s = coupling_s + dem_s + fluid_s;
   nlohmann::ordered_json phases = nlohmann::ordered_json::object();
   for (const auto& [name, t] : ct.phases()) phases[name] = t.seconds;
-  return {{"formulation", "paper"},
+  nlohmann::ordered_json r = {{"formulation", cs.volume_averaged ? "volume_averaged" : "paper"},
           {"drag", cs.drag == DragLaw::di_felice ? "di_felice" : "schiller_naumann"},
           {"voidage", cs.voidage},
           {"pressure_force", cs.pressure_force},
@@ -271,6 +271,19 @@ nlohmann::ordered_json Simulation::coupling_results() const {
             {"forces", seconds(ct, "forces")},
             {"balance_check", seconds(ct, "balance")}}},
           {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+  if (fluid_->settings().volume_averaged) {
+    // The grains' pressure and viscous forces, which the volume-averaged fluid carries itself,
+    // and its variable-coefficient pressure solves (three per fluid step).
+    const PressureSolveStatistics& p = fluid_->pressure_solves();
+    r["unexchanged_force_on_grains_n"] = coupling_->grain_unexchanged_force();
+    r["pressure_solve"] = {
+        {"solves", p.solves},
+        {"mean_iterations", p.solves > 0 ? static_cast<double>(p.iterations) / p.solves : 0.0},
+        {"most_iterations", p.most_iterations},
+        {"worst_relative_residual", p.worst_residual},
+        {"tolerance", fluid_->settings().pressure_tolerance}};
+  }
+  return r;
 }
 
 void Simulation::write_final_state(const std::string& dir) const {

@@ -38,6 +38,10 @@ struct GrainFluidState {
   // Di Felice with its voidage function, the speed-independent parts of beta at the sampled eps
   // and slip (DiFeliceDrag::coefficient_from_parts).
   dem::RealView drag_root, drag_scale;
+  // The pressure-gradient and viscous forces within `fixed` (N), kept apart only for the
+  // volume-averaged form, whose fluid carries them itself (-eps grad p, div(eps tau)): they are
+  // taken out of `exchanged` when it is flushed (remove_unexchanged), not in every substep.
+  dem::Vec3View unexchanged;
   dem::Vec3View exchanged;  // sum over the substeps of the forces fed back to the fluid, N
   dem::RealView drag_coefficient_sum;  // sum over the substeps of beta (F_drag = beta slip), kg/s
 };
@@ -83,6 +87,24 @@ void add_fluid_forces(const dem::GrainViews& grains, const GrainFluidState& stat
         store3(force, p, total);
         store3(exchanged, p, load3(exchanged, p) + fluid);
       });
+}
+
+// exchanged -= substeps * unexchanged for every grain (the volume-averaged form's exchange: drag
+// and virtual mass only); returns the sum over the grains of what was taken out, N.
+inline Vec3 remove_unexchanged(const GrainFluidState& state, int substeps, int count) {
+  const auto exchanged = state.exchanged, unexchanged = state.unexchanged;
+  const real n = substeps;
+  real sum[3] = {0, 0, 0};
+  for (int a = 0; a < 3; ++a)
+    Kokkos::parallel_reduce(
+        "coupling::remove_unexchanged", RangePolicy(0, count),
+        KOKKOS_LAMBDA(const int p, real& s) {
+          const real part = n * unexchanged(p, a);
+          exchanged(p, a) -= part;
+          s += part;
+        },
+        sum[a]);
+  return {sum[0], sum[1], sum[2]};
 }
 
 }  // namespace barchan::kernels::coupling

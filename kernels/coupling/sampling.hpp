@@ -25,13 +25,14 @@ struct ForceSwitches {
   bool di_felice = true, voidage = true, pressure = true, viscous = true, virtual_mass = true;
 };
 
-// Fills state (u_fluid, fixed; with the voidage function eps and the drag's parts; exchanged
-// zeroed) for every grain.
+// Fills state (u_fluid, fixed; with the voidage function eps and the drag's parts; unexchanged
+// when allocated; exchanged zeroed) for every grain.
 inline void sample_frozen_fluid(const dem::GrainViews& grains, const FrozenFluid& f,
                                 const ForceSwitches& on, const FluidForceParameters& fp,
                                 const GrainFluidState& s) {
   const auto x = grains.x, v = grains.v;
   const auto radius = grains.radius;
+  const bool keep_unexchanged = s.unexchanged.extent(0) > 0;
   Kokkos::parallel_for(
       "coupling::sample_frozen_fluid", RangePolicy(0, grains.count), KOKKOS_LAMBDA(const int p) {
         const PointBrackets b = brackets_at(f.g, load3(x, p));  // once for every field
@@ -42,6 +43,7 @@ inline void sample_frozen_fluid(const dem::GrainViews& grains, const FrozenFluid
           fixed = fixed - Vec3(grad.x - f.drive, grad.y, grad.z) * fluid_mass;
         }
         if (on.viscous) fixed = fixed + sample_vector(f.stress, b, false) * fluid_mass;
+        if (keep_unexchanged) store3(s.unexchanged, p, fixed);
         if (on.virtual_mass)
           fixed = fixed + sample_vector(f.acceleration, b, false) * (fp.added_mass * fluid_mass);
         const Vec3 u = sample_vector(f.velocity, b, true);
