@@ -157,9 +157,7 @@ TEST_CASE("an existing output directory is refused unless --overwrite", "[cli]")
   CHECK(slurp(dir / "precious" / "thesis.tex") == "do not lose");
 }
 
-TEST_CASE("a coupling without grains and water, or in a formulation not built, is refused before "
-          "anything is written",
-          "[cli]") {
+TEST_CASE("a coupling without grains and water is refused before anything is written", "[cli]") {
   const auto dir = scratch("module");
   write(dir / "coupled.toml", std::string(tiny_scene) + "[coupling]\ndrag = \"di_felice\"\n");
   const Result r = run(barchan() + " run coupled.toml", dir);
@@ -167,16 +165,33 @@ TEST_CASE("a coupling without grains and water, or in a formulation not built, i
   CHECK_THAT(r.err, Contains("coupled.toml:4:"));
   CHECK_THAT(r.err, Contains("[coupling] needs both [grains] and [fluid]"));
   CHECK_FALSE(fs::exists(dir / "out"));
+}
 
+TEST_CASE("the volume-averaged formulation runs and reports its pressure solves, and a solve that "
+          "does not converge stops the run with exit 1",
+          "[cli]") {
+  const auto dir = scratch("averaged");
   write(dir / "averaged.toml", std::string(tiny_scene) +
                                    "[domain]\nlx = 4e-3\nly = 4e-3\nlz = 4e-3\n"
                                    "[fluid]\nnx = 8\nny = 8\nnz = 8\n[grains]\n[[insert]]\ncount = 10\n"
                                    "hi_x = 4e-3\nlo_y = 1e-3\nhi_y = 3e-3\nhi_z = 4e-3\n"
                                    "[coupling]\nformulation = \"volume_averaged\"\n");
-  const Result averaged = run(barchan() + " run averaged.toml", dir);
-  CHECK(averaged.exit_code == 2);
-  CHECK_THAT(averaged.err, Contains("averaged.toml:") && Contains("is not built yet"));
-  CHECK_FALSE(fs::exists(dir / "out"));
+  const Result r = run(barchan() + " run averaged.toml --out ok", dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto coupling = nlohmann::json::parse(slurp(dir / "ok" / "summary.json"))["results"]["coupling"];
+  CHECK(coupling["formulation"] == "volume_averaged");
+  CHECK(coupling["worst_momentum_balance_error"].get<double>() < 1e-12);
+  const auto& solves = coupling["pressure_solve"];
+  CHECK(solves["solves"].get<long long>() >= 3);
+  CHECK(solves["mean_iterations"].get<double>() >= 1);
+  CHECK(solves["worst_relative_residual"].get<double>() <= 1e-10);
+
+  const Result bad = run(barchan() + " run averaged.toml --out failed --set coupling.pressure_max_iterations=1",
+                         dir);
+  CHECK(bad.exit_code == 1);
+  CHECK_THAT(bad.err, Contains("weighted pressure solve") && Contains("coupling.pressure_max_iterations"));
+  CHECK(count_lines(bad.err) == 1);
 }
 
 TEST_CASE("SIGTERM ends a run cleanly with status interrupted", "[cli]") {

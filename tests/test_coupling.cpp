@@ -1,12 +1,18 @@
 // The CFD-DEM coupling: the filter conserves volume and force on stretched, periodic grids and
 // keeps a packed bed's volume fraction physical; interpolation is exact for linear fields; every
 // fluid step balances momentum; one grain settling in still water follows its drag law; a fixed
-// porous bed in laminar flow carries the pressure drop the walls do not.
+// porous bed in laminar flow carries the pressure drop the walls do not. The volume-averaged
+// formulation (CFDEM model A): the paper's step where eps = 1, volume-averaged mass conservation
+// after every step, the same momentum balance, porous bed and settling grain, and a pressure solve
+// that fails loudly.
 #include "core/coupling.hpp"
 #include "core/grain_set.hpp"
 #include "dem_test_helpers.hpp"
 #include "kernels/coupling/interpolation.hpp"
 #include "kernels/coupling/projection.hpp"
+#include "kernels/fluid/diagnostics.hpp"
+#include "kernels/fluid/projection.hpp"
+#include "kernels/fluid/weighted_laplacian.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -360,13 +366,19 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
   // the driving force on the whole box, -dP/dx V, is carried by the drag on the bed plus the shear
   // on the bottom wall. Explicitly at the step the lagged exchange allows (about 2e-5 s here: the
   // bed damps the fluid at ~2.5e4 1/s), and with the semi-implicit drag at five times that step.
+  // Volume-averaged, the bed's force is its drag plus its pressure-gradient force (the fluid
+  // carries the rest of the drive itself), and the fluid touches the wall on its fraction eps
+  // there; the viscous force V div tau on the grains is off, because model A's fluid keeps its own
+  // div(eps tau) and the pair does not conserve momentum (README "Coupling").
   const double d = 0.2e-3, spacing = 0.25e-3;
+  for (const bool averaged : {false, true})
   for (const bool implicit : {false, true}) {
     FluidSettings fs = water_box(8, 32, 8, 2e-3, 2e-3, 2e-3, 1.0);
     fs.viscosity = 1e-4;
     fs.forcing = FluidForcing::pressure_gradient;
     fs.pressure_gradient = 1000;  // Pa/m
     fs.implicit_source = implicit;
+    fs.volume_averaged = averaged;
     FluidSolver fluid(fs);
     fluid.set_laminar_perturbed(0, 1);
     HostGrains bed;
@@ -380,6 +392,8 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
     DemEngine dem(ds, bed);
     CouplingSettings cs;
     cs.implicit_drag = implicit;
+    cs.volume_averaged = averaged;
+    cs.viscous_force = !averaged;
     Coupling coupling(cs, fluid, dem);
     double t = 0, largest_dt = 0;
     while (t < 0.04) {
@@ -393,12 +407,18 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
 
     const double volume = fs.grid.lx * fs.grid.ly * fs.grid.lz, area = fs.grid.lx * fs.grid.lz;
     const double driving = fs.pressure_gradient * volume;
-    const double wall = fs.density * std::pow(fluid.friction_velocity(), 2) * area;
-    const double bed_drag = coupling.grain_force()[0];
-    INFO((implicit ? "implicit" : "explicit") << ": driving " << driving << " N, bed " << bed_drag
-                                               << " N, wall " << wall << " N");
+    // The lattice is as periodic as the cells: eps is uniform in x and z.
+    const double wall_fraction =
+        averaged ? Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), fluid.fluid_fraction())(1, 1, 1) : 1.0;
+    const double wall = wall_fraction * fs.density * std::pow(fluid.friction_velocity(), 2) * area;
+    const double bed_drag = coupling.grain_force()[0] + coupling.grain_unexchanged_force()[0];
+    INFO((averaged ? "volume-averaged " : "paper ")
+         << (implicit ? "implicit" : "explicit") << ": driving " << driving << " N, bed " << bed_drag
+         << " N (drag " << coupling.grain_force()[0] << " N), wall " << wall << " N, eps at the wall "
+         << wall_fraction);
     CHECK(bed_drag > 0.8 * driving);
     CHECK(bed_drag + wall == Approx(driving).epsilon(0.005));
+    if (averaged) CHECK(wall_fraction < 0.8);  // the bed does reach the wall
     // At the steady state the implicit part has nothing left to add.
     INFO("implicit part " << coupling.implicit_drag_force()[0] << " N");
     CHECK(std::abs(coupling.implicit_drag_force()[0]) < 1e-4 * driving);
@@ -481,4 +501,215 @@ TEST_CASE("in a uniformly accelerating fluid a fixed grain feels the virtual mas
   INFO(std::setprecision(12) << "difference " << difference << " expected "
                              << c_vm * rho * sphere_volume(r) * g_drive);
   CHECK(difference == Approx(c_vm * rho * sphere_volume(r) * g_drive).epsilon(1e-6));
+}
+
+namespace {
+
+// The largest |a - b| over the interior of two host copies of a face field, and the largest |a|.
+template <class HostField>
+std::array<double, 2> largest_difference(const HostField& a, const HostField& b, const FluidGrid& grid) {
+  const auto& g = grid.views();
+  double diff = 0, size = 0;
+  for (int i = 1; i <= g.nx; ++i)
+    for (int j = 1; j <= g.ny; ++j)
+      for (int k = 1; k <= g.nz; ++k) {
+        diff = std::max(diff, std::abs(a(i, j, k) - b(i, j, k)));
+        size = std::max(size, std::abs(a(i, j, k)));
+      }
+  return {diff, size};
+}
+
+// The largest |f| over the interior cells of a cell field.
+double largest_magnitude(const View3D<real>& f, const FluidGrid& grid) {
+  const auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), f);
+  const auto& g = grid.views();
+  double most = 0;
+  for (int i = 1; i <= g.nx; ++i)
+    for (int j = 1; j <= g.ny; ++j)
+      for (int k = 1; k <= g.nz; ++k) most = std::max(most, std::abs(h(i, j, k)));
+  return most;
+}
+
+// The same smooth, non-trivial momentum source in a solver's source field (m/s^2).
+void fill_source(const FluidSolver& fluid, double amplitude, int step) {
+  const auto& g = fluid.grid().views();
+  for (const View3D<real>* f : {&fluid.source().u, &fluid.source().v, &fluid.source().w}) {
+    auto h = Kokkos::create_mirror_view(*f);
+    Kokkos::deep_copy(h, 0.0);
+    for (int i = 1; i <= g.nx; ++i)
+      for (int j = 1; j < g.ny; ++j)
+        for (int k = 1; k <= g.nz; ++k)
+          h(i, j, k) = amplitude * std::sin(0.7 * i + 1.3 * j + 0.4 * k + step + (f == &fluid.source().v));
+    Kokkos::deep_copy(*f, h);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("volume-averaged: with eps = 1 everywhere the fluid step is the paper's to round-off",
+          "[coupling]") {
+  // A sheared, perturbed channel with every term of the step on: WALE, flow-rate forcing, a
+  // momentum source, explicit and implicit wall-normal diffusion.
+  for (const bool implicit_diffusion : {false, true}) {
+    FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
+    fs.forcing = FluidForcing::flow_rate;
+    fs.bulk_velocity = 0.05;
+    fs.subgrid.model = SubgridModel::wale;
+    fs.implicit_diffusion = implicit_diffusion;
+    FluidSolver paper(fs);
+    fs.volume_averaged = true;
+    FluidSolver averaged(fs);
+    averaged.set_solid_fraction(kernels::fluid::make_field("no_grains", averaged.grid().views()));
+    for (FluidSolver* f : {&paper, &averaged}) f->set_laminar_perturbed(0.2, 5);
+    for (int step = 0; step < 5; ++step)
+      for (FluidSolver* f : {&paper, &averaged}) {
+        fill_source(*f, 0.5, step);
+        f->step(1e-3);
+      }
+    const auto a = paper.host_velocity(), b = averaged.host_velocity();
+    for (const auto& [x, y] : {std::pair{a.u, b.u}, std::pair{a.v, b.v}, std::pair{a.w, b.w}}) {
+      const auto [diff, size] = largest_difference(x, y, paper.grid());
+      INFO("largest difference " << diff << " m/s of " << size);
+      CHECK(size > 0);
+      CHECK(diff <= 1e-13 * 0.05);
+    }
+    // The pressure up to its constant (the weighted solve returns the zero-mean one).
+    auto zero_mean_pressure = [](const FluidSolver& f) {
+      View3D<real> p("pressure", f.pressure().layout());
+      Kokkos::deep_copy(p, f.pressure());
+      kernels::fluid::add_constant(p, -kernels::fluid::volume_mean(p, f.grid().views()), f.grid().views());
+      return Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p);
+    };
+    const auto [diff, size] = largest_difference(zero_mean_pressure(paper), zero_mean_pressure(averaged),
+                                                 paper.grid());
+    INFO("pressure: largest difference " << diff << " of " << size);
+    CHECK(diff <= 1e-12 * size);
+    // The forcing's shift is U_b minus a bulk velocity within 1e-4 of it: the bulk's round-off
+    // (1e-16 relative) is 1e-12 of the gradient.
+    INFO("mean pressure gradients " << std::setprecision(17) << paper.mean_pressure_gradient() << ", "
+                                    << averaged.mean_pressure_gradient());
+    CHECK(averaged.mean_pressure_gradient() == Approx(paper.mean_pressure_gradient()).epsilon(1e-10));
+    // The FFT preconditioner is exact for a uniform coefficient.
+    CHECK(averaged.pressure_solves().solves == 1 + 5 * 3);  // the initial projection, 3 per step
+    CHECK(averaged.pressure_solves().most_iterations == 1);
+  }
+}
+
+TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and balances the "
+          "grains' drag and virtual mass",
+          "[coupling]") {
+  // Falling grains in a sheared channel, every force on, the DEM reordering its grains at every
+  // rebuild: after every step div(eps u) + d eps/dt vanishes to the pressure solve's tolerance
+  // while div u alone does not, and the fluid receives exactly minus the grains' drag and virtual
+  // mass (their pressure-gradient and viscous forces are the fluid's own -eps grad p and
+  // div(eps tau)).
+  FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
+  fs.forcing = FluidForcing::flow_rate;
+  fs.bulk_velocity = 0.05;
+  fs.subgrid.model = SubgridModel::wale;
+  fs.volume_averaged = true;
+  for (const bool implicit : {false, true}) {
+    fs.implicit_source = implicit;
+    FluidSolver fluid(fs);
+    fluid.set_laminar_perturbed(0.2, 5);
+    DemSettings ds = grains_in(fs, 2e-6);
+    ds.reorder_every = 1;
+    DemEngine dem(ds, testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3, 80e-6, 120e-6,
+                                              20e-6, 0.01, 9));
+    CouplingSettings cs;
+    cs.volume_averaged = true;
+    cs.implicit_drag = implicit;
+    Coupling coupling(cs, fluid, dem);
+    const long long rebuilds = dem.rebuilds();
+    const double dt = 2e-4;
+    for (int step = 0; step < 8; ++step) {
+      coupled_step(coupling, fluid, dem, dt, 100);
+      const auto& g = fluid.grid().views();
+      const double rate = largest_magnitude(fluid.fluid_fraction_rate(), fluid.grid());
+      const double continuity = fluid.max_divergence_now();
+      const double plain = kernels::fluid::max_abs_divergence(fluid.velocity(), g);
+      INFO("step " << step << ": max|d eps/dt| " << rate << " 1/s, max|div(eps u) + d eps/dt| "
+                   << continuity << " 1/s, max|div u| " << plain << " 1/s");
+      CHECK(continuity <= fs.pressure_tolerance * std::max(rate, plain));
+      if (step > 0) {
+        CHECK(rate > 0);  // the grains move
+        CHECK(plain > 1e3 * continuity);
+        const auto& grain = coupling.grain_force();
+        const auto& water = coupling.fluid_force();
+        const double size = std::hypot(grain[0], grain[1], grain[2]);
+        REQUIRE(size > 0);
+        for (int a = 0; a < 3; ++a) CHECK(std::abs(grain[a] + water[a]) <= 1e-12 * size);
+        // The pressure and viscous forces are there, and not exchanged.
+        const auto& other = coupling.grain_unexchanged_force();
+        CHECK(std::hypot(other[0], other[1], other[2]) > 1e-3 * size);
+      }
+    }
+    CHECK(dem.rebuilds() > rebuilds);
+    CHECK(coupling.worst_balance_error() <= 1e-12);
+    const PressureSolveStatistics& p = fluid.pressure_solves();
+    INFO("pressure solves " << p.solves << ", mean iterations "
+                            << static_cast<double>(p.iterations) / p.solves << ", most "
+                            << p.most_iterations << ", worst residual " << p.worst_residual);
+    CHECK(p.solves == 8 * 3 + 1);  // three substeps per step, and the initial projection
+    CHECK(p.most_iterations > 1);  // eps varies
+    CHECK(p.most_iterations < 50);
+    CHECK(p.worst_residual <= fs.pressure_tolerance);
+  }
+}
+
+TEST_CASE("volume-averaged: a pressure solve that does not converge stops the run with an error "
+          "naming the step",
+          "[coupling]") {
+  FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
+  fs.volume_averaged = true;
+  fs.pressure_max_iterations = 2;
+  FluidSolver fluid(fs);
+  fluid.set_laminar_perturbed(0, 1);
+  DemEngine dem(grains_in(fs, 2e-6), testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3,
+                                                             80e-6, 120e-6, 20e-6, 0.01, 9));
+  CouplingSettings cs;
+  cs.volume_averaged = true;
+  Coupling coupling(cs, fluid, dem);
+  coupled_step(coupling, fluid, dem, 2e-4, 100);  // the grains start to move
+  coupling.feed_fluid();
+  CHECK_THROWS_WITH(fluid.step(2e-4),
+                    Catch::Contains("weighted pressure solve") && Catch::Contains("fluid step 2") &&
+                        Catch::Contains("coupling.pressure_max_iterations"));
+}
+
+TEST_CASE("volume-averaged: one grain settling in still water reaches its terminal velocity",
+          "[coupling]") {
+  // Di Felice, d = 0.2 mm (21.1 mm/s), as the paper formulation's test: one-way within 2 % (the
+  // fluid does not see the grain, as in the paper formulation); two-way within the same 7 %, and
+  // faster than one-way (the reaction reaches the water).
+  const double d = 0.2e-3, rho_p = 2500, rho_f = 1000, nu = 1e-6, gravity = 9.81;
+  const double expected = terminal_velocity<kernels::coupling::DiFeliceDrag>(d, rho_p, rho_f, nu, gravity);
+  double one_way_speed = 0;
+  for (const bool two_way : {false, true}) {
+    FluidSettings fs = water_box(10, 16, 10, 25 * d, 40 * d, 25 * d, 0);
+    fs.momentum_source = two_way;
+    fs.volume_averaged = two_way;
+    FluidSolver fluid(fs);
+    fluid.set_laminar_perturbed(0, 1);
+    HostGrains one;
+    one.add({12.5 * d, 32 * d, 12.5 * d}, d / 2);
+    DemEngine dem(grains_in(fs, 2e-6), one);
+    CouplingSettings cs;
+    cs.two_way = two_way;
+    cs.volume_averaged = true;
+    Coupling coupling(cs, fluid, dem);
+    double t = 0, speed = 0;
+    while (t < 0.04) {
+      coupled_step(coupling, fluid, dem, 2e-4, 100);
+      t += 2e-4;
+    }
+    speed = -copy_to_host(dem.grains()).v[0][1];
+    INFO((two_way ? "two-way" : "one-way") << ": terminal " << speed << " m/s, expected " << expected);
+    CHECK(speed > expected * (1 - 0.02));
+    CHECK(speed < expected * (1 + (two_way ? 0.07 : 0.02)));
+    if (two_way)
+      CHECK(speed > 1.01 * one_way_speed);
+    else
+      one_way_speed = speed;
+  }
 }
