@@ -42,6 +42,9 @@ parser.add_argument("--shields", type=float, default=0.087, help="Shields number
 parser.add_argument("--cost-only", type=float, default=0.0, metavar="T",
                     help="measure the step's cost over T simulated seconds instead of the flux")
 parser.add_argument("--repeats", type=int, default=3, help="runs per variant with --cost-only")
+parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="extra_sets",
+                    help="a scene override for every flow run (repeatable), e.g. "
+                         "coupling.formulation=volume_averaged")
 args = parser.parse_args()
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -114,6 +117,7 @@ flow_sets = [f"grains.initial_state={os.path.join(bed_dir, 'grains_final.csv')}"
              f"fluid.pressure_gradient={RHO_F * u_star ** 2 / depth!r}",
              f"fluid.bulk_velocity={u_star ** 2 * depth / (3 * NU)!r}",
              f"fluid.laminar_floor={y_bed!r}",
+             *args.extra_sets,
              f"run.end_time={args.end_time!r}"]
 if args.cost_only > 0:
     variants = [("explicit drag, filter 2 d", ["coupling.implicit_drag=false"]),
@@ -138,8 +142,10 @@ if args.cost_only > 0:
                                     for k in coupling[0]["cost_split_s"]},
             "smallest_voidage": coupling[0]["smallest_voidage"],
             "fluid_dt_limit_of_drag_exchange_s": coupling[0]["fluid_dt_limit_of_drag_exchange_s"],
+            "formulation": coupling[0]["formulation"],
+            "pressure_solve": coupling[0].get("pressure_solve"),
         })
-    result = {"bench": "bedload", "mode": "cost", "simulated_s": args.cost_only,
+    result = {"bench": "bedload", "mode": "cost", "simulated_s": args.cost_only, "sets": args.extra_sets,
               "repeats": args.repeats, "bed_grains": len(grains), "variants": rows}
     with open(os.path.join(args.out, "bedload_cost.json"), "w") as f:
         json.dump(result, f, indent=2)
