@@ -314,7 +314,7 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
                    settings_.viscous_force, settings_.virtual_mass};
   sample_frozen_fluid(grains, frozen, on, parameters_, state_);
   substeps_in_exchanged_ = 0;
-  const DragTimeScales t = drag_time_scales(grains, state_, on, parameters_);
+  const DragTimeScales t = drag_time_scales(grains, state_, on, parameters_, feeds_fraction_);
   if (t.shortest_response > 0 &&
       (shortest_drag_time_ == 0 || t.shortest_response < shortest_drag_time_))
     shortest_drag_time_ = t.shortest_response;

@@ -89,7 +89,8 @@ class Coupling final : public ExternalGrainForces {
   // The least fluid volume fraction a grain has seen at a sample (1 without the voidage function).
   double smallest_voidage() const { return smallest_voidage_; }
   // The largest fluid step the lagged exchange allows: 0.5 / (the fluid's largest drag rate,
-  // sampling.hpp), at the last sample; infinite without grains, one-way or with the implicit drag.
+  // sampling.hpp; volume-averaged, divided by eps), at the last sample; infinite without grains,
+  // one-way or with the implicit drag.
   double stable_dt() const;
   // Seconds per part: projection, interpolation, forces, balance.
   const PhaseTimer& timer() const { return timer_; }

@@ -10,7 +10,8 @@
 // constant null space is handled by removing the mean of rhs (volume-weighted) first; phi is then
 // defined up to a constant, which is removed too.
 //
-// Not yet used by a scene: the volume-averaged formulation itself is still to be built (README).
+// Used by FluidSolver's volume-averaged form (coupling.formulation = "volume_averaged"), with the
+// last solve's pressure as the starting guess.
 #pragma once
 
 #include "core/poisson_solver.hpp"

@@ -403,7 +403,8 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
       t += dt;
     }
     coupling.feed_fluid();
-    CHECK(largest_dt == Approx(implicit ? 1e-4 : 2e-5).epsilon(implicit ? 1e-12 : 0.3));
+    // Volume-averaged the bed damps u at that rate over eps (0.73 at the grains).
+    CHECK(largest_dt == Approx(implicit ? 1e-4 : averaged ? 1.5e-5 : 2e-5).epsilon(implicit ? 1e-12 : 0.3));
 
     const double volume = fs.grid.lx * fs.grid.ly * fs.grid.lz, area = fs.grid.lx * fs.grid.lz;
     const double driving = fs.pressure_gradient * volume;

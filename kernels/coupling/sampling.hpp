@@ -67,14 +67,16 @@ inline void sample_frozen_fluid(const dem::GrainViews& grains, const FrozenFluid
 // while its step stays well below it; 0 when no grain moves) and the fluid's largest drag rate
 // phi beta / (rho_f V) (the rate at which a bed of solid fraction phi damps the fluid; the
 // exchange lags one fluid step, so dt times it must stay below one). Without a projected volume
-// fraction phi is bounded by random close packing, 0.64.
+// fraction phi is bounded by random close packing, 0.64. In the volume-averaged form the drag acts
+// on eps u, so it damps u at that rate divided by eps (`per_fluid_fraction`).
 struct DragTimeScales {
   real shortest_response = 0, largest_fluid_rate = 0;
   real smallest_voidage = 1;  // the least fluid volume fraction at a grain
 };
 
 inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const GrainFluidState& s,
-                                       const ForceSwitches& on, const FluidForceParameters& fp) {
+                                       const ForceSwitches& on, const FluidForceParameters& fp,
+                                       bool per_fluid_fraction = false) {
   const auto v = grains.v;
   const auto radius = grains.radius, inv_mass = grains.inv_mass;
   auto beta = KOKKOS_LAMBDA(const int p, real& eps) {
@@ -102,7 +104,8 @@ inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const Grai
         real eps;
         const real b = beta(p, eps);
         const real phi = on.voidage ? 1 - eps : real(0.64);
-        const real rate = phi * b / (fp.density * grain_volume(radius(p)));
+        const real rate = phi * b / (fp.density * grain_volume(radius(p))) /
+                          (per_fluid_fraction ? 1 - phi : real(1));
         if (rate > most) most = rate;
       },
       Kokkos::Max<real>(largest));
