@@ -630,7 +630,11 @@ TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and 
       const double continuity = fluid.max_divergence_now();
       const double plain = kernels::fluid::max_abs_divergence(fluid.velocity(), g);
       INFO("step " << step << ": max|d eps/dt| " << rate << " 1/s, max|div(eps u) + d eps/dt| "
-                   << continuity << " 1/s, max|div u| " << plain << " 1/s");
+                   << continuity << " 1/s, max|div u| " << plain << " 1/s, superficial bulk "
+                   << std::setprecision(15) << fluid.bulk_velocity() << " m/s");
+      // The flow-rate forcing holds the superficial bulk velocity; the projection after the shift
+      // moves it by -c mean(eps dphi/dx), which the next substep's shift takes back.
+      CHECK(std::abs(fluid.bulk_velocity() - fs.bulk_velocity) <= 1e-6 * fs.bulk_velocity);
       CHECK(continuity <= fs.pressure_tolerance * std::max(rate, plain));
       if (step > 0) {
         CHECK(rate > 0);  // the grains move

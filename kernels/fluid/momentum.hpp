@@ -71,32 +71,24 @@ struct MomentumStage {
     if constexpr (Weighted) return (nu + nus(i, j, k)) * eps(i, j, k);
     else return nu + nus(i, j, k);
   }
-  // Effective viscosity on the edges (the mean of the four cells around the edge), times the
-  // four cells' mean eps when Weighted.
-  KOKKOS_INLINE_FUNCTION real nu_xy(int i, int j, int k) const {
+  // The mean of a cell field over the four cells around an edge: (i, j, k), one cell further along
+  // axis a, one along axis b, and one along both (axes 0 x, 1 y, 2 z).
+  KOKKOS_INLINE_FUNCTION static real edge_mean(const View3D<real>& f, int i, int j, int k, int a, int b) {
+    const int ai = a == 0, aj = a == 1, ak = a == 2, bi = b == 0, bj = b == 1, bk = b == 2;
+    return real(0.25) * (f(i, j, k) + f(i + ai, j + aj, k + ak) + f(i + bi, j + bj, k + bk) +
+                         f(i + ai + bi, j + aj + bj, k + ak + bk));
+  }
+  // Effective viscosity on the edge those four cells share (their mean nu_sgs), times their mean
+  // eps when Weighted.
+  KOKKOS_INLINE_FUNCTION real nu_edge(int i, int j, int k, int a, int b) const {
     real n = nu;
-    if constexpr (Subgrid)
-      n += real(0.25) * (nu_sgs(i, j, k) + nu_sgs(i + 1, j, k) + nu_sgs(i, j + 1, k) + nu_sgs(i + 1, j + 1, k));
-    if constexpr (Weighted)
-      n *= real(0.25) * (eps(i, j, k) + eps(i + 1, j, k) + eps(i, j + 1, k) + eps(i + 1, j + 1, k));
+    if constexpr (Subgrid) n += edge_mean(nu_sgs, i, j, k, a, b);
+    if constexpr (Weighted) n *= edge_mean(eps, i, j, k, a, b);
     return n;
   }
-  KOKKOS_INLINE_FUNCTION real nu_xz(int i, int j, int k) const {
-    real n = nu;
-    if constexpr (Subgrid)
-      n += real(0.25) * (nu_sgs(i, j, k) + nu_sgs(i + 1, j, k) + nu_sgs(i, j, k + 1) + nu_sgs(i + 1, j, k + 1));
-    if constexpr (Weighted)
-      n *= real(0.25) * (eps(i, j, k) + eps(i + 1, j, k) + eps(i, j, k + 1) + eps(i + 1, j, k + 1));
-    return n;
-  }
-  KOKKOS_INLINE_FUNCTION real nu_yz(int i, int j, int k) const {
-    real n = nu;
-    if constexpr (Subgrid)
-      n += real(0.25) * (nu_sgs(i, j, k) + nu_sgs(i, j + 1, k) + nu_sgs(i, j, k + 1) + nu_sgs(i, j + 1, k + 1));
-    if constexpr (Weighted)
-      n *= real(0.25) * (eps(i, j, k) + eps(i, j + 1, k) + eps(i, j, k + 1) + eps(i, j + 1, k + 1));
-    return n;
-  }
+  KOKKOS_INLINE_FUNCTION real nu_xy(int i, int j, int k) const { return nu_edge(i, j, k, 0, 1); }
+  KOKKOS_INLINE_FUNCTION real nu_xz(int i, int j, int k) const { return nu_edge(i, j, k, 0, 2); }
+  KOKKOS_INLINE_FUNCTION real nu_yz(int i, int j, int k) const { return nu_edge(i, j, k, 1, 2); }
   // The advecting mass fluxes: the face velocities, times the face's eps when Weighted.
   KOKKOS_INLINE_FUNCTION real flux_u(int i, int j, int k) const {
     if constexpr (Weighted) return eps_faces.u(i, j, k) * vel.u(i, j, k);
