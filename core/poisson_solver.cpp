@@ -105,8 +105,10 @@ class SpectralPoissonSolver final : public PoissonSolver {
  public:
   explicit SpectralPoissonSolver(const FluidGrid& grid)
       : nx_(grid.spec().nx), ny_(grid.spec().ny), nz_(grid.spec().nz),
-        modes_(static_cast<std::size_t>(nx_) * (nz_ / 2 + 1)), fft_(nx_, ny_, nz_) {
-    factorise(grid);
+        modes_(static_cast<std::size_t>(nx_) * (nz_ / 2 + 1)), fft_(nx_, ny_, nz_),
+        dy_(grid.dy_cell()), yc_(grid.y_centre()), dx_(grid.spec().lx / nx_), dz_(grid.spec().lz / nz_) {
+    const std::vector<double> ones(ny_ + 1, 1.0);
+    factorise(ones, ones, ones);
     if constexpr (shared_memory)
       packed_ = Packed(fft_.real(), ny_, nx_, nz_);
     else
@@ -114,6 +116,11 @@ class SpectralPoissonSolver final : public PoissonSolver {
   }
 
   std::string name() const override { return Backend::name(); }
+
+  void set_coefficient_profile(const std::vector<double>& bx, const std::vector<double>& by,
+                               const std::vector<double>& bz) override {
+    factorise(bx, by, bz);
+  }
 
   void solve(const View3D<real>& rhs, const View3D<real>& phi) override {
     const auto packed = packed_;
@@ -169,32 +176,35 @@ class SpectralPoissonSolver final : public PoissonSolver {
   }
 
  private:
-  // Thomas factors per mode of a(j) x(j-1) + b(j) x(j) + c(j) x(j+1) = r(j); a and c depend on j only,
-  // b on the mode through the modified wavenumbers.
-  void factorise(const FluidGrid& grid) {
-    const auto& dy = grid.dy_cell();
-    const auto& yc = grid.y_centre();
+  // Thomas factors per mode of a(j) x(j-1) + b(j) x(j) + c(j) x(j+1) = r(j) for the coefficient
+  // profile bx, by, bz (set_coefficient_profile); a and c depend on j only, b on the mode through
+  // the modified wavenumbers.
+  void factorise(const std::vector<double>& bx, const std::vector<double>& by, const std::vector<double>& bz) {
+    const auto& dy = dy_;
+    const auto& yc = yc_;
     const int nzh = nz_ / 2 + 1;
     std::vector<double> lower(ny_, 0), upper(ny_, 0);
     for (int j = 1; j <= ny_; ++j) {
-      if (j > 1) lower[j - 1] = 1 / (dy[j] * (yc[j] - yc[j - 1]));
-      if (j < ny_) upper[j - 1] = 1 / (dy[j] * (yc[j + 1] - yc[j]));
+      if (j > 1) lower[j - 1] = by[j - 1] / (dy[j] * (yc[j] - yc[j - 1]));
+      if (j < ny_) upper[j - 1] = by[j] / (dy[j] * (yc[j + 1] - yc[j]));
     }
-    lower_ = FftView("poisson::lower", ny_);
-    c_prime_ = FftView("poisson::c_prime", modes_ * ny_);
-    inv_denominator_ = FftView("poisson::inv_denominator", modes_ * ny_);
+    if (lower_.extent(0) == 0) {
+      lower_ = FftView("poisson::lower", ny_);
+      c_prime_ = FftView("poisson::c_prime", modes_ * ny_);
+      inv_denominator_ = FftView("poisson::inv_denominator", modes_ * ny_);
+    }
     auto lower_h = Kokkos::create_mirror_view(lower_);
     auto cp_h = Kokkos::create_mirror_view(c_prime_);
     auto inv_h = Kokkos::create_mirror_view(inv_denominator_);
-    const double pi = std::acos(-1.0), dx = grid.spec().lx / nx_, dz = grid.spec().lz / nz_;
+    const double pi = std::acos(-1.0), dx = dx_, dz = dz_;
     for (int j = 0; j < ny_; ++j) lower_h(j) = lower[j];
     for (int m = 0; m < nx_; ++m)
       for (int n = 0; n < nzh; ++n) {
         const double sx = std::sin(pi * m / nx_), sz = std::sin(pi * n / nz_);
-        const double k2 = 4 * sx * sx / (dx * dx) + 4 * sz * sz / (dz * dz);
+        const double kx2 = 4 * sx * sx / (dx * dx), kz2 = 4 * sz * sz / (dz * dz);
         const std::size_t mode = static_cast<std::size_t>(m) * nzh + n;
         for (int j = 0; j < ny_; ++j) {
-          double b = -lower[j] - upper[j] - k2, c = upper[j];
+          double b = -lower[j] - upper[j] - kx2 * bx[j + 1] - kz2 * bz[j + 1], c = upper[j];
           if (mode == 0 && j == 0) {  // phi = 0 replaces the singular mode's first row
             b = 1;
             c = 0;
@@ -212,6 +222,8 @@ class SpectralPoissonSolver final : public PoissonSolver {
   int nx_, ny_, nz_;
   std::size_t modes_;
   Backend fft_;
+  std::vector<double> dy_, yc_;  // the grid's dy_cell and y_centre (ghosts included)
+  double dx_, dz_;
   FftView lower_, c_prime_, inv_denominator_;
   Packed packed_;
 };

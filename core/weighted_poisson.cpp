@@ -23,12 +23,30 @@ WeightedPoissonSolver::WeightedPoissonSolver(const FluidGrid& grid)
   p_ = make_field("weighted_poisson::p", g);
   ap_ = make_field("weighted_poisson::ap", g);
   scratch_ = make_field("weighted_poisson::scratch", g);
+  plane_mean_ = View1D<real>("weighted_poisson::plane_mean", g.ny + 1);
+  for (auto& p : profile_) p.assign(g.ny + 1, 1.0);  // the FFT solver starts at b = 1
 }
 
-void WeightedPoissonSolver::precondition(const View3D<real>& r, double mean_b, const View3D<real>& z) {
+void WeightedPoissonSolver::precondition(const View3D<real>& r, const View3D<real>& z) {
   const GridViews& g = grid_.views();
-  divide_by_volume(r, -1 / mean_b, g, scratch_);
+  divide_by_volume(r, -1, g, scratch_);
   fft_->solve(scratch_, z);
+}
+
+void WeightedPoissonSolver::update_profile(const Velocity& b) {
+  const GridViews& g = grid_.views();
+  bool changed = false;
+  const View3D<real>* faces[3] = {&b.u, &b.v, &b.w};
+  for (int a = 0; a < 3; ++a) {
+    plane_means(*faces[a], g, plane_mean_);
+    const auto host = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), plane_mean_);
+    for (int j = 1; j <= g.ny; ++j) {
+      const double m = a == 1 && j == g.ny ? 1.0 : host(j);  // no v face above the top row
+      changed = changed || m != profile_[a][j];
+      profile_[a][j] = m;
+    }
+  }
+  if (changed) fft_->set_coefficient_profile(profile_[0], profile_[1], profile_[2]);
 }
 
 WeightedPoissonResult WeightedPoissonSolver::solve(const Velocity& b, const View3D<real>& rhs,
@@ -36,8 +54,7 @@ WeightedPoissonResult WeightedPoissonSolver::solve(const Velocity& b, const View
                                                    int max_iterations) {
   const GridViews& g = grid_.views();
   for (const View3D<real>* f : {&b.u, &b.v, &b.w}) fill_periodic_ghosts(*f, g);
-  double mean_b = 0;
-  for (const View3D<real>* f : {&b.u, &b.v, &b.w}) mean_b += volume_mean(*f, g) / 3;
+  update_profile(b);
 
   // f = -V (rhs - mean(rhs)), into r_ for now: the right-hand side of the symmetric system.
   const double mean_rhs = volume_mean(rhs, g);
@@ -52,7 +69,7 @@ WeightedPoissonResult WeightedPoissonSolver::solve(const Velocity& b, const View
   fill_periodic_ghosts(phi, g);
   apply_weighted_laplacian(phi, b, g, ap_);
   interior_axpy(-1, ap_, r_, g);
-  precondition(r_, mean_b, z_);
+  precondition(r_, z_);
   Kokkos::deep_copy(p_, z_);
   double rz = interior_dot(r_, z_, g);
   for (int it = 1; it <= max_iterations; ++it) {
@@ -64,7 +81,7 @@ WeightedPoissonResult WeightedPoissonSolver::solve(const Velocity& b, const View
     result.iterations = it;
     result.relative_residual = std::sqrt(interior_dot(r_, r_, g)) / f_norm;
     if (result.relative_residual <= tolerance) break;
-    precondition(r_, mean_b, z_);
+    precondition(r_, z_);
     const double rz_next = interior_dot(r_, z_, g);
     interior_xpby(z_, rz_next / rz, p_, g);
     rz = rz_next;

@@ -196,13 +196,16 @@ TEST_CASE("the Poisson solve converges at second order to a manufactured solutio
 TEST_CASE("the variable-coefficient pressure solve equals a direct sparse solve and converges in "
           "few iterations",
           "[fluid]") {
-  // div(b grad phi) = rhs with b on the faces: uniform (the preconditioner is then exact) and
-  // random in [0.35, 1] (the fluid volume fraction from a packed bed to clear water).
+  // div(b grad phi) = rhs with b on the faces: uniform, or layered (a function of y, different on
+  // the u, v and w faces: a flat bed; the preconditioner is exact for both), and random in
+  // [0.35, 1] (the fluid volume fraction from a packed bed to clear water).
   const FluidGrid grid(grid_spec(8, 12, 6, 2.2, WallType::free_slip));
   const auto& s = grid.spec();
   const auto& g = grid.views();
   const auto& dy = grid.dy_cell();
-  for (const bool uniform_b : {true, false}) {
+  enum class Pattern { uniform, layered, random };
+  for (const Pattern pattern : {Pattern::uniform, Pattern::layered, Pattern::random}) {
+    const bool uniform_b = pattern == Pattern::uniform, layered = pattern == Pattern::layered;
     std::mt19937_64 rng(11);
     std::uniform_real_distribution<double> unit(0, 1);
     kernels::fluid::Velocity b = kernels::fluid::make_velocity("b", g);
@@ -211,9 +214,10 @@ TEST_CASE("the variable-coefficient pressure solve equals a direct sparse solve 
     for (int i = 1; i <= s.nx; ++i)
       for (int j = 1; j <= s.ny; ++j)
         for (int k = 1; k <= s.nz; ++k) {
-          bu(i, j, k) = uniform_b ? 0.6 : 0.35 + 0.65 * unit(rng);
-          bv(i, j, k) = uniform_b ? 0.6 : 0.35 + 0.65 * unit(rng);
-          bw(i, j, k) = uniform_b ? 0.6 : 0.35 + 0.65 * unit(rng);
+          const double y = static_cast<double>(j) / s.ny;
+          bu(i, j, k) = uniform_b ? 0.6 : layered ? 0.35 + 0.65 * y * y : 0.35 + 0.65 * unit(rng);
+          bv(i, j, k) = uniform_b ? 0.6 : layered ? 1 - 0.6 * y : 0.35 + 0.65 * unit(rng);
+          bw(i, j, k) = uniform_b ? 0.6 : layered ? 0.4 + 0.5 * std::sqrt(y) : 0.35 + 0.65 * unit(rng);
         }
     Kokkos::deep_copy(b.u, bu);
     Kokkos::deep_copy(b.v, bv);
@@ -259,9 +263,9 @@ TEST_CASE("the variable-coefficient pressure solve equals a direct sparse solve 
       largest = std::max(largest, std::abs(direct[m]));
       difference = std::max(difference, std::abs(pcg[m] - direct[m]));
     }
-    CAPTURE(uniform_b, result.iterations, result.relative_residual, largest, difference);
+    CAPTURE(static_cast<int>(pattern), result.iterations, result.relative_residual, largest, difference);
     CHECK(difference < 1e-9 * largest);
-    if (uniform_b)
+    if (uniform_b || layered)
       CHECK(result.iterations <= 2);
     else
       CHECK(result.iterations <= 60);

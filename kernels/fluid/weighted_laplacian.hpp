@@ -31,6 +31,20 @@ inline void apply_weighted_laplacian(const View3D<real>& phi, const Velocity& b,
       });
 }
 
+// The mean of a face or cell field over each row j = 1..ny (the x-z plane), into out(j) (out(0)
+// untouched). One work item per row.
+inline void plane_means(const View3D<real>& f, const GridViews& g, const View1D<real>& out) {
+  const int nx = g.nx, nz = g.nz;
+  const real inv_count = real(1) / (static_cast<real>(nx) * nz);
+  Kokkos::parallel_for(
+      "fluid::plane_means", RangePolicy(1, g.ny + 1), KOKKOS_LAMBDA(const int j) {
+        real sum = 0;
+        for (int i = 1; i <= nx; ++i)
+          for (int k = 1; k <= nz; ++k) sum += f(i, j, k);
+        out(j) = sum * inv_count;
+      });
+}
+
 // sum over the interior cells of a b.
 inline real interior_dot(const View3D<real>& a, const View3D<real>& b, const GridViews& g) {
   real sum = 0;
