@@ -56,8 +56,10 @@ FluidSettings fluid_settings_from_scene(const Scene& scene) {
   // The volume-averaged form needs the grains' volume, which only a two-way coupling gives.
   s.volume_averaged =
       s.momentum_source && scene.text("coupling.formulation") == "volume_averaged";
-  s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
-  s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
+  if (s.volume_averaged) {
+    s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
+    s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
+  }
   return s;
 }
 
