@@ -204,7 +204,8 @@ class SpectralPoissonSolver final : public PoissonSolver {
         const double kx2 = 4 * sx * sx / (dx * dx), kz2 = 4 * sz * sz / (dz * dz);
         const std::size_t mode = static_cast<std::size_t>(m) * nzh + n;
         for (int j = 0; j < ny_; ++j) {
-          double b = -lower[j] - upper[j] - kx2 * bx[j + 1] - kz2 * bz[j + 1], c = upper[j];
+          const double k2 = kx2 * bx[j + 1] + kz2 * bz[j + 1];  // kx2 + kz2 exactly at b = 1
+          double b = -lower[j] - upper[j] - k2, c = upper[j];
           if (mode == 0 && j == 0) {  // phi = 0 replaces the singular mode's first row
             b = 1;
             c = 0;
