@@ -314,6 +314,13 @@ void FluidSolver::set_solid_fraction(const View3D<real>& solid) {
   if (!settings_.volume_averaged)
     throw std::logic_error("set_solid_fraction needs a FluidSolver built with volume_averaged");
   fluid_fraction_from_solid(solid, grid_.views(), fraction_, face_fraction_);
+  const double least = smallest_interior(fraction_, grid_.views());
+  if (!(least > 0))  // the momentum divides by eps
+    throw RunError(fmt::format(
+        "fluid: the grains' filtered solid fraction reaches {:.3g} in a cell before fluid step {} "
+        "(t = {:g} s); the volume-averaged formulation needs fluid in every cell: widen "
+        "coupling.filter_half_width",
+        1 - least, steps_ + 1, time_));
 }
 
 double FluidSolver::bulk_velocity() const {

@@ -86,7 +86,7 @@ class FluidSolver {
   void set_laminar_perturbed(double amplitude, unsigned seed, double floor = 0);
 
   // Volume-averaged form: the fluid volume fraction is 1 - solid (solid at the cell centres,
-  // interior), from the next step on. Fluid fraction at the centres and on the faces, its rate
+  // interior), from the next step on; RunError where it is not positive. Fluid fraction at the centres and on the faces, its rate
   // d eps/dt in the last step (1/s), and the pressure solves so far.
   void set_solid_fraction(const View3D<real>& solid);
   const View3D<real>& fluid_fraction() const { return fraction_; }

@@ -662,8 +662,8 @@ TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and 
   }
 }
 
-TEST_CASE("volume-averaged: a pressure solve that does not converge stops the run with an error "
-          "naming the step",
+TEST_CASE("volume-averaged: a pressure solve that does not converge, or a cell with no fluid, "
+          "stops the run with an error naming the step",
           "[coupling]") {
   FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
   fs.volume_averaged = true;
@@ -680,6 +680,11 @@ TEST_CASE("volume-averaged: a pressure solve that does not converge stops the ru
   CHECK_THROWS_WITH(fluid.step(2e-4),
                     Catch::Contains("weighted pressure solve") && Catch::Contains("fluid step 2") &&
                         Catch::Contains("coupling.pressure_max_iterations"));
+
+  const View3D<real> packed = kernels::fluid::make_field("solid", fluid.grid().views());
+  Kokkos::deep_copy(Kokkos::subview(packed, 3, 2, 4), 1.0);
+  CHECK_THROWS_WITH(fluid.set_solid_fraction(packed),
+                    Catch::Contains("solid fraction reaches 1") && Catch::Contains("filter_half_width"));
 }
 
 TEST_CASE("volume-averaged: one grain settling in still water reaches its terminal velocity",

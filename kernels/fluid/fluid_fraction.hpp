@@ -31,6 +31,18 @@ inline void fluid_fraction_from_solid(const View3D<real>& solid, const GridViews
   for (const View3D<real>* f : {&eps_faces.u, &eps_faces.v, &eps_faces.w}) fill_scalar_ghosts(*f, g);
 }
 
+// The least value of a cell field over the interior cells.
+inline real smallest_interior(const View3D<real>& f, const GridViews& g) {
+  real least = 0;
+  Kokkos::parallel_reduce(
+      "fluid::smallest_interior", interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& m) {
+        if (f(i, j, k) < m) m = f(i, j, k);
+      },
+      Kokkos::Min<real>(least));
+  return least;
+}
+
 // rate = (eps - previous) / dt at the interior centres.
 inline void fraction_rate(const View3D<real>& eps, const View3D<real>& previous, real dt,
                           const GridViews& g, const View3D<real>& rate) {
