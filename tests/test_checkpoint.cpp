@@ -181,6 +181,14 @@ TEST_CASE("a coupled scene restarts bit for bit", "[checkpoint]") {
   });
 }
 
+TEST_CASE("a volume-averaged coupled scene restarts bit for bit", "[checkpoint]") {
+  check_restart_is_exact(coupled_scene + "formulation = \"volume_averaged\"\n", "volume_averaged",
+                         8, [](const Simulation& at_checkpoint, const Simulation& end) {
+                           CHECK(end.fluid()->pressure_solves().solves >
+                                 at_checkpoint.fluid()->pressure_solves().solves);
+                         });
+}
+
 TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one clear line",
           "[checkpoint]") {
   const Scene scene = Scene::parse(dem_scene, "dem.toml", ".");
