@@ -41,7 +41,8 @@ class CheckpointWriter {
   template <class T>
   void values(const std::string& name, const std::vector<T>& v) {
     static_assert(std::is_trivially_copyable_v<T>);
-    record(name, sizeof(T), {v.size()}, v.data(), v.size() * sizeof(T));
+    record(name, sizeof(T), std::vector<std::uint64_t>(1, v.size()), v.data(),
+           v.size() * sizeof(T));
   }
   template <class View>
   void view(const std::string& name, const View& v) {
