@@ -301,7 +301,7 @@ std::string DuneTracker::csv_header() {
 std::string DuneTracker::csv_rows(double time, const std::vector<DuneMeasure>& measures) {
   std::string rows;
   for (const DuneMeasure& m : measures)
-    rows += fmt::format("{},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n",
+    rows += fmt::format("{:.12g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n",
                         time, m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z,
                         m.displacement_x, m.displacement_z, m.length, m.width, m.height,
                         m.received_from_other_piles, m.lost_to_other_dunes, m.lost_at_outlet);

@@ -98,9 +98,11 @@ int run_loop(const Scene& scene, Simulation& simulation, Snapshots& snapshots,
       if (start.same_directory) {
         const long long dropped =
             timeseries.open_after_step(series, simulation.timeseries_columns(), start.step);
+        // dunes.csv prints its times to 12 digits: a relative slack far below one step.
+        const double dunes_until = start.time * (1 + 1e-10);
         const long long dropped_dunes =
             simulation.tracks_dunes()
-                ? dunes.open_after(dune_table, DuneTracker::csv_header(), start.time)
+                ? dunes.open_after(dune_table, DuneTracker::csv_header(), dunes_until)
                 : 0;
         if (dropped + dropped_dunes > 0)
           log.line(fmt::format("timeseries.csv, dunes.csv: {} and {} rows after step {} dropped "

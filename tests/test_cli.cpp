@@ -325,7 +325,8 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // Long enough to outlast the signal (about a second of stepping on one core); the signal is sent
   // once the time loop has begun (timeseries.csv exists).
   write(dir / "long.toml",
-        falling_grains + "[dunes]\nevery = 1e-3\nmin_grains = 5\n[output]\ntimeseries_every = 10\n");
+        falling_grains + "[dunes]\nevery = 1e-3\nmin_grains = 5\n"
+                         "[output]\ntimeseries_every = 10\ncheckpoint_every_steps = 100\n");
   const std::string steps = " --set run.max_steps=3000";
   for (const char* out : {"whole", "again"})
     REQUIRE(run(barchan() + " run long.toml --out " + out + steps, dir).exit_code == 0);
@@ -340,13 +341,22 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   const long long at = interrupted["steps"];
   CHECK(at < 3000);
 
-  const Result r = run(barchan() + " resume cut/checkpoint.bin", dir);
+  // From the checkpoint before the last one where there is one: the rows written after it are
+  // cut from timeseries.csv and dunes.csv and computed again.
+  const bool earlier = fs::exists(dir / "cut" / "checkpoint.previous.bin");
+  const Result r = run(barchan() + " resume cut/checkpoint" + (earlier ? ".previous" : "") + ".bin",
+                       dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
+  if (earlier) CHECK_THAT(slurp(dir / "cut" / "log.txt"), Contains("rows after step"));
   const auto summary = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
   CHECK(summary["status"] == "ok");
   CHECK(summary["steps"] == 3000);
-  CHECK(summary["resumed"]["at_step"] == at);
+  const long long resumed_at = summary["resumed"]["at_step"];
+  if (earlier)
+    CHECK((resumed_at < at && resumed_at % 100 == 0));
+  else
+    CHECK(resumed_at == at);
   CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
   // In place: the same timeseries.csv and final state as the run that was never stopped, and one
   // log with both parts.
