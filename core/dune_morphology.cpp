@@ -26,6 +26,14 @@ double minimal_image(double d, double period, bool periodic) {
   return d - period * std::round(d / period);
 }
 
+// The dune with the most votes (its grains), -1 when there are none.
+int most_voted(const std::map<int, long long>& votes) {
+  const auto best = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
+    return a.second < b.second;
+  });
+  return best == votes.end() ? -1 : best->first;
+}
+
 // `v` moved into [lo, lo + period).
 double wrap_into(double v, double lo, double period) {
   const double r = std::fmod(v - lo, period);
@@ -130,10 +138,7 @@ void DuneTracker::name_initial_dunes(const HostGrains& g, std::vector<Component>
     std::map<int, long long> votes;
     for (const std::size_t i : c.members)
       if (const auto t = name_of_tag.find(g.tag[i]); t != name_of_tag.end()) ++votes[t->second];
-    if (!votes.empty())
-      c.name = std::max_element(votes.begin(), votes.end(),
-                                [](const auto& a, const auto& b) { return a.second < b.second; })
-                   ->first;
+    c.name = most_voted(votes);
   }
 }
 
@@ -142,11 +147,7 @@ void DuneTracker::name_by_previous_labels(const HostGrains& g, std::vector<Compo
     std::map<int, long long> votes;
     for (const std::size_t i : c.members)
       if (const auto l = label_of_id_.find(g.id[i]); l != label_of_id_.end()) ++votes[l->second];
-    c.name = votes.empty() ? -1
-                           : std::max_element(votes.begin(), votes.end(), [](const auto& a,
-                                                                             const auto& b) {
-                               return a.second < b.second;
-                             })->first;
+    c.name = most_voted(votes);
   }
 }
 
