@@ -47,10 +47,14 @@ DuneTracker::DuneTracker(const DuneMapSettings& settings) : settings_(settings) 
     throw InputError(fmt::format("dune map: the cell ({:g} m) and the minimum height ({:g} m) must "
                                  "be positive",
                                  settings.cell, settings.min_height));
-  const double lx = settings.box_hi[0] - settings.box_lo[0];
-  const double lz = settings.box_hi[2] - settings.box_lo[2];
-  cells_x_ = std::max(1, static_cast<int>(std::ceil(lx / settings.cell - 1e-9)));
-  cells_z_ = std::max(1, static_cast<int>(std::ceil(lz / settings.cell - 1e-9)));
+  set_cells();
+}
+
+void DuneTracker::set_cells() {
+  const double lx = settings_.box_hi[0] - settings_.box_lo[0];
+  const double lz = settings_.box_hi[2] - settings_.box_lo[2];
+  cells_x_ = std::max(1, static_cast<int>(std::ceil(lx / settings_.cell - 1e-9)));
+  cells_z_ = std::max(1, static_cast<int>(std::ceil(lz / settings_.cell - 1e-9)));
 }
 
 std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g) const {
@@ -210,20 +214,35 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
   // One component per name: the largest claimant keeps it.
   const std::size_t dunes = names_.size();
   std::vector<int> holder(dunes, -1);
-  for (std::size_t k = 0; k < found.size(); ++k) {
-    const int n = found[k].name;
-    if (n < 0) continue;
+  auto claim = [&](std::size_t k, int n) {
     int& h = holder[static_cast<std::size_t>(n)];
     if (h < 0 || found[k].members.size() > found[static_cast<std::size_t>(h)].members.size())
       h = static_cast<int>(k);
+  };
+  for (std::size_t k = 0; k < found.size(); ++k)
+    if (found[k].name >= 0) claim(k, found[k].name);
+  // A name left without a component (its dune merged with the other for a while, or fell below
+  // min_grains) goes back to a component nobody holds whose grains mostly came from its pile, so
+  // two dunes that touched and parted get both their names again.
+  std::map<int, int> name_of_tag;
+  for (std::size_t n = 0; n < dunes; ++n) name_of_tag[pile_tag_[n]] = static_cast<int>(n);
+  for (std::size_t k = 0; k < found.size(); ++k) {
+    const bool held = found[k].name >= 0 &&
+                      holder[static_cast<std::size_t>(found[k].name)] == static_cast<int>(k);
+    if (held) continue;
+    std::map<int, long long> votes;
+    for (const std::size_t i : found[k].members)
+      if (const auto t = name_of_tag.find(g.tag[i]); t != name_of_tag.end()) ++votes[t->second];
+    const int n = most_voted(votes);
+    if (n >= 0 && holder[static_cast<std::size_t>(n)] < 0) claim(k, n);
   }
 
-  grain_dune_.assign(g.size(), -1);
+  std::vector<int> grain_dune(g.size(), -1);
   label_of_id_.clear();
   for (std::size_t n = 0; n < dunes; ++n)
     if (holder[n] >= 0)
       for (const std::size_t i : found[static_cast<std::size_t>(holder[n])].members) {
-        grain_dune_[i] = static_cast<int>(n);
+        grain_dune[i] = static_cast<int>(n);
         label_of_id_[g.id[i]] = static_cast<int>(n);
       }
 
@@ -243,7 +262,7 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
     }
     for (std::size_t i = 0; i < g.size(); ++i) {
       if (g.fixed[i]) continue;
-      const int d = grain_dune_[i];
+      const int d = grain_dune[i];
       const bool own_pile = g.tag[i] == m.pile_tag;
       if (d == static_cast<int>(n) && !own_pile &&
           std::find(pile_tag_.begin(), pile_tag_.end(), g.tag[i]) != pile_tag_.end())
@@ -257,6 +276,10 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
 }
 
 void DuneTracker::save(CheckpointWriter& out) const {
+  // The map's scales came from the scene's grains at the start: a resume keeps them even if the
+  // initial_state file has changed since.
+  out.value("dunes.cell", settings_.cell);
+  out.value("dunes.min_height", settings_.min_height);
   out.value("dunes.started", started_);
   std::string names;
   for (const std::string& n : names_) names += n + "\n";
@@ -278,6 +301,9 @@ void DuneTracker::save(CheckpointWriter& out) const {
 }
 
 void DuneTracker::restore(CheckpointReader& in) {
+  settings_.cell = in.value<double>("dunes.cell");
+  settings_.min_height = in.value<double>("dunes.min_height");
+  set_cells();
   started_ = in.value<bool>("dunes.started");
   names_.clear();
   const std::string names = in.text("dunes.names");
@@ -290,7 +316,6 @@ void DuneTracker::restore(CheckpointReader& in) {
   const auto ids = in.values<std::int64_t>("dunes.labelled_ids");
   const auto dunes = in.values<int>("dunes.labels");
   for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k) label_of_id_[ids[k]] = dunes[k];
-  grain_dune_.clear();
 }
 
 std::string DuneTracker::csv_header() {

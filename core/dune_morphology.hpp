@@ -10,7 +10,9 @@
 // more "dune_0", "dune_1", ... in x order. Afterwards each dune inherits the name most of its grains
 // carried at the previous call, so a dune keeps its name while it exchanges grains with the other
 // one. A name claimed by two components goes to the one with more grains (the rest, e.g. a detached
-// horn, are not followed); a dune with no component is reported absent (zero grains, NaN sizes).
+// horn, are not followed); a name left without a component goes to an unfollowed component whose
+// grains mostly came from its pile (two dunes that touched and parted); a dune with no component is
+// reported absent (zero grains, NaN sizes).
 //
 // Measures (Lima et al. 2024, section 3 and its Figures 5-7): the displacement C_x, C_z of the
 // dune's mass centroid from its initial pile's centroid, its length L (streamwise extent of its
@@ -73,14 +75,12 @@ class DuneTracker {
   void save(CheckpointWriter& out) const;
   void restore(CheckpointReader& in);
 
-  // The components of the last call: dune index (into the names) per grain, -1 for none.
-  const std::vector<int>& last_grain_dune() const { return grain_dune_; }
-
  private:
   struct Component {
     std::vector<std::size_t> members;  // grain rows
     int name = -1;                      // index into names_ (-1: not followed)
   };
+  void set_cells();  // the map's extent in cells from the box and the cell size
   std::vector<Component> components(const HostGrains& grains) const;
   DuneMeasure measure_component(const HostGrains& grains, const Component& c, int dune) const;
   void name_initial_dunes(const HostGrains& grains, std::vector<Component>& found);
@@ -94,7 +94,6 @@ class DuneTracker {
   std::vector<std::array<double, 2>> origin_;  // initial pile centroid (x, z) per name
   std::vector<long long> initial_count_;      // grains of that pile at the first call
   std::unordered_map<std::int64_t, int> label_of_id_;  // the dune each grain was in last call
-  std::vector<int> grain_dune_;
 };
 
 }  // namespace barchan

@@ -301,6 +301,17 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
                                  "(scene.toml differs); resume into a new directory with --out",
                                  own.string(), checkpoint));
   check_writable(own.string());
+  // Resumed from an earlier checkpoint than the latest: the latest is of the run abandoned here,
+  // kept aside (not deleted) so the next checkpoint does not rotate it into checkpoint.previous.bin.
+  const fs::path latest = own / checkpoint_file;
+  if (parallel::is_root() && fs::exists(latest, ec) &&
+      !fs::equivalent(latest, fs::absolute(checkpoint), ec)) {
+    const fs::path aside = own / "checkpoint.abandoned.bin";
+    fs::rename(latest, aside, ec);
+    if (ec)
+      throw RunError(fmt::format("cannot move '{}' aside to '{}': {}", latest.string(),
+                                 aside.string(), ec.message()));
+  }
   return run_loop(*scene, *simulation, *snapshots, dir, start);
 }
 

@@ -231,7 +231,26 @@ void Snapshots::restore(CheckpointReader& in, bool same_directory) {
   written_ = in.value<int>("snapshots.written");
   series_ = in.values<Entry>("snapshots.series");
   fluid_shape_ = in.values<int>("snapshots.fluid_shape");
-  if (!same_directory) series_.clear();
+  if (!same_directory) {
+    series_.clear();
+    return;
+  }
+  // In place, the files a run wrote after this checkpoint (resumed from an earlier one, or after a
+  // crash) are not of this run's future: removed, so the series on disk is the one being written.
+  if (!parallel::is_root()) return;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(directory_, ec)) {
+    const std::string name = entry.path().filename().string();
+    for (const std::string prefix : {"grains_", "fluid_"}) {
+      if (name.size() != prefix.size() + 9 || name.compare(0, prefix.size(), prefix) != 0 ||
+          entry.path().extension() != ".h5")
+        continue;
+      const std::string digits = name.substr(prefix.size(), 6);
+      if (digits.find_first_not_of("0123456789") == std::string::npos &&
+          std::stoi(digits) >= written_)
+        fs::remove(entry.path(), ec);
+    }
+  }
 }
 
 void Snapshots::at_end(const Simulation& simulation, PhaseTimer& timer) {
@@ -281,8 +300,9 @@ void Snapshots::write_on_root(const Simulation& simulation) {
 
   std::string grains_grids, fluid_grids;
   for (const Entry& e : series_) {
-    if (e.grains >= 0) grains_grids += grains_grid(e.index, e.time, e.grains);
-    if (!fluid_shape_.empty()) fluid_grids += fluid_grid(e.index, e.time, fluid_shape_);
+    if (e.grains >= 0) grains_grids += grains_grid(static_cast<int>(e.index), e.time, e.grains);
+    if (!fluid_shape_.empty())
+      fluid_grids += fluid_grid(static_cast<int>(e.index), e.time, fluid_shape_);
   }
   if (grains >= 0)
     write_file_atomically((dir / "grains.xmf").string(), xdmf_series("grains", grains_grids));

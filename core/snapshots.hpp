@@ -51,8 +51,8 @@ class Snapshots {
   void write(const Simulation& simulation, PhaseTimer& timer);
   void write_on_root(const Simulation& simulation);
 
-  struct Entry {
-    int index;
+  struct Entry {  // no padding: saved whole in checkpoints
+    long long index;
     double time;
     long long grains;  // grains in that snapshot (-1: no grains file)
   };

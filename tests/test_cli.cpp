@@ -348,11 +348,15 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
                        dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
-  if (earlier) CHECK_THAT(slurp(dir / "cut" / "log.txt"), Contains("rows after step"));
   const auto summary = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
   CHECK(summary["status"] == "ok");
   CHECK(summary["steps"] == 3000);
   const long long resumed_at = summary["resumed"]["at_step"];
+  if (earlier) {
+    // Rows (every 10 steps) written after the earlier checkpoint were cut and written again.
+    if (at - resumed_at >= 10) CHECK_THAT(slurp(dir / "cut" / "log.txt"), Contains("rows after step"));
+    CHECK(fs::exists(dir / "cut" / "checkpoint.abandoned.bin"));  // the later one, kept aside
+  }
   if (earlier)
     CHECK((resumed_at < at && resumed_at % 100 == 0));
   else

@@ -120,6 +120,23 @@ TEST_CASE("A dune keeps its name as it moves past the other, and exchanges are c
   CHECK(up.height == Approx(6 * d).epsilon(1e-12));
 }
 
+TEST_CASE("Two dunes that touch for a while and part get both their names back", "[dunes]") {
+  HostGrains apart;
+  add_block(apart, 0.010, 0.004, 10, 3, 10, 0);
+  add_block(apart, 0.020, 0.004, 8, 3, 10, 1);
+  HostGrains touching = apart;
+  add_block(touching, 0.010 + 10 * d, 0.004, 40, 3, 10, 0);  // a bridge of up's grains between them
+  DuneTracker tracker(map_settings());
+  tracker.measure(apart);
+  const auto merged = tracker.measure(touching);
+  CHECK(named(merged, "up").grains == 300 + 240 + 1200);  // one component: most of it was up
+  CHECK(named(merged, "down").grains == 0);
+  const auto parted = tracker.measure(apart);
+  CHECK(named(parted, "up").grains == 300);
+  CHECK(named(parted, "down").grains == 240);
+  CHECK(named(parted, "down").pile_tag == 1);
+}
+
 TEST_CASE("A dune across the periodic spanwise boundary stays whole", "[dunes]") {
   HostGrains g;
   const DuneMapSettings s = map_settings();
