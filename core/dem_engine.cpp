@@ -277,28 +277,34 @@ void DemEngine::step() {
   }
 }
 
+// The Views of the DEM's state, named once for save and restore (Self: the engine, const or not).
+template <class Self, class Each>
+void DemEngine::state_views(Self& self, Each&& each) {
+  each("dem.x", self.grains_.x);
+  each("dem.v", self.grains_.v);
+  each("dem.omega", self.grains_.omega);
+  each("dem.force", self.grains_.force);
+  each("dem.torque", self.grains_.torque);
+  each("dem.radius", self.grains_.radius);
+  each("dem.mass", self.grains_.mass);
+  each("dem.inv_mass", self.grains_.inv_mass);  // with the added mass of the coupling
+  each("dem.inv_inertia", self.grains_.inv_inertia);
+  each("dem.id", self.grains_.id);
+  each("dem.tag", self.grains_.tag);
+  each("dem.list_partner", self.list_.partner);
+  each("dem.list_count", self.list_.count);
+  each("dem.x_at_build", self.x_at_build_);
+  each("dem.history_partner_id", self.history_.partner_id);
+  each("dem.history_shear", self.history_.shear);
+  each("dem.history_roll", self.history_.roll);
+  each("dem.wall_shear", self.wall_history_.shear);
+  each("dem.wall_roll", self.wall_history_.roll);
+}
+
 void DemEngine::save(CheckpointWriter& out) const {
   out.value("dem.count", grains_.count);
-  out.view("dem.x", grains_.x);
-  out.view("dem.v", grains_.v);
-  out.view("dem.omega", grains_.omega);
-  out.view("dem.force", grains_.force);
-  out.view("dem.torque", grains_.torque);
-  out.view("dem.radius", grains_.radius);
-  out.view("dem.mass", grains_.mass);
-  out.view("dem.inv_mass", grains_.inv_mass);  // with the added mass of the coupling
-  out.view("dem.inv_inertia", grains_.inv_inertia);
-  out.view("dem.id", grains_.id);
-  out.view("dem.tag", grains_.tag);
   out.value("dem.list_capacity", list_.capacity);
-  out.view("dem.list_partner", list_.partner);
-  out.view("dem.list_count", list_.count);
-  out.view("dem.x_at_build", x_at_build_);
-  out.view("dem.history_partner_id", history_.partner_id);
-  out.view("dem.history_shear", history_.shear);
-  out.view("dem.history_roll", history_.roll);
-  out.view("dem.wall_shear", wall_history_.shear);
-  out.view("dem.wall_roll", wall_history_.roll);
+  state_views(*this, [&](const char* name, const auto& view) { out.view(name, view); });
   out.value("dem.steps", steps_);
   out.value("dem.rebuilds", rebuilds_);
   out.value("dem.removed_grains", removed_grains_);
@@ -308,26 +314,8 @@ void DemEngine::save(CheckpointWriter& out) const {
 
 void DemEngine::restore(CheckpointReader& in) {
   grains_.count = in.value<int>("dem.count");
-  in.view("dem.x", grains_.x);
-  in.view("dem.v", grains_.v);
-  in.view("dem.omega", grains_.omega);
-  in.view("dem.force", grains_.force);
-  in.view("dem.torque", grains_.torque);
-  in.view("dem.radius", grains_.radius);
-  in.view("dem.mass", grains_.mass);
-  in.view("dem.inv_mass", grains_.inv_mass);
-  in.view("dem.inv_inertia", grains_.inv_inertia);
-  in.view("dem.id", grains_.id);
-  in.view("dem.tag", grains_.tag);
   list_.capacity = in.value<int>("dem.list_capacity");
-  in.view("dem.list_partner", list_.partner);
-  in.view("dem.list_count", list_.count);
-  in.view("dem.x_at_build", x_at_build_);
-  in.view("dem.history_partner_id", history_.partner_id);
-  in.view("dem.history_shear", history_.shear);
-  in.view("dem.history_roll", history_.roll);
-  in.view("dem.wall_shear", wall_history_.shear);
-  in.view("dem.wall_roll", wall_history_.roll);
+  state_views(*this, [&](const char* name, auto& view) { in.view(name, view); });
   if (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count)
     throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
