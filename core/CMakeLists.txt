@@ -30,6 +30,7 @@ add_library(barchan_core
   checkpoint.cpp
   contact_model.cpp
   coupling.cpp
+  coupling_scene.cpp
   dem_engine.cpp
   dune_morphology.cpp
   fluid_field.cpp
@@ -42,8 +43,14 @@ add_library(barchan_core
   pile_shape.cpp
   poisson_solver.cpp
   run.cpp
+  output/cadence.cpp
+  output/checkpoints.cpp
+  output/dunes.cpp
+  output/snapshots.cpp
+  output/statistics.cpp
+  output/timeseries.cpp
   simulation.cpp
-  snapshots.cpp
+  simulation_scene.cpp
   weighted_poisson.cpp)
 add_library(barchan::core ALIAS barchan_core)
 add_dependencies(barchan_core barchan_git_hash)

@@ -1,7 +1,7 @@
 // ChannelStatistics (see channel_statistics.hpp).
 #include "core/channel_statistics.hpp"
 
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
 #include "core/output_files.hpp"
 #include "kernels/fluid/diagnostics.hpp"
 
@@ -27,16 +27,10 @@ double ChannelStatistics::friction_velocity(double nu) const {
   return samples_ > 0 ? std::sqrt(nu * std::abs(wall_gradient_sum_ / samples_)) : 0.0;
 }
 
-void ChannelStatistics::save(CheckpointWriter& out) const {
-  out.view("statistics.sums", sums_);
-  out.value("statistics.samples", samples_);
-  out.value("statistics.wall_gradient_sum", wall_gradient_sum_);
-}
-
-void ChannelStatistics::restore(CheckpointReader& in) {
-  in.view("statistics.sums", sums_, true);
-  samples_ = in.value<long long>("statistics.samples");
-  wall_gradient_sum_ = in.value<double>("statistics.wall_gradient_sum");
+void ChannelStatistics::serialize(Archive& a) {
+  a.view("statistics.sums", sums_, Archive::Extents::fixed);
+  a.value("statistics.samples", samples_);
+  a.value("statistics.wall_gradient_sum", wall_gradient_sum_);
 }
 
 void ChannelStatistics::write_csv(const std::string& path, double nu) const {

@@ -9,8 +9,7 @@
 
 namespace barchan {
 
-class CheckpointWriter;
-class CheckpointReader;
+class Archive;
 
 class ChannelStatistics {
  public:
@@ -25,9 +24,8 @@ class ChannelStatistics {
   // w_rms_plus, uv_plus (uv = <u'v'>, negative where momentum flows to the wall). Atomic write.
   void write_csv(const std::string& path, double nu) const;
 
-  // Checkpoint (checkpoint.hpp): the sums and the sample count.
-  void save(CheckpointWriter& out) const;
-  void restore(CheckpointReader& in);
+  // Checkpoint (archive.hpp): the sums and the sample count.
+  void serialize(Archive& a);
 
  private:
   const FluidGrid& grid_;

@@ -138,19 +138,4 @@ class CheckpointReader {
   std::size_t position_ = 0, payload_end_ = 0;
 };
 
-// A staggered velocity (anything with fields u, v, w on the grid) as records name.u, .v, .w; it
-// restores only to the same grid.
-template <class Velocity>
-void save_velocity(CheckpointWriter& out, const std::string& name, const Velocity& f) {
-  out.view(name + ".u", f.u);
-  out.view(name + ".v", f.v);
-  out.view(name + ".w", f.w);
-}
-template <class Velocity>
-void restore_velocity(CheckpointReader& in, const std::string& name, Velocity& f) {
-  in.view(name + ".u", f.u, true);
-  in.view(name + ".v", f.v, true);
-  in.view(name + ".w", f.w, true);
-}
-
 }  // namespace barchan

@@ -1,7 +1,7 @@
 // Coupling (see coupling.hpp).
 #include "core/coupling.hpp"
 
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
 #include "core/errors.hpp"
 #include "kernels/coupling/sampling.hpp"
 #include "kernels/fluid/momentum.hpp"
@@ -60,22 +60,6 @@ int edges_span(double h, const std::vector<double>& edges) {
 }
 
 }  // namespace
-
-CouplingSettings coupling_settings_from_scene(const Scene& scene) {
-  CouplingSettings s;
-  s.volume_averaged = scene.text("coupling.formulation") == "volume_averaged";
-  s.drag = scene.text("coupling.drag") == "di_felice" ? DragLaw::di_felice : DragLaw::schiller_naumann;
-  s.voidage = scene.boolean("coupling.voidage");
-  s.pressure_force = scene.boolean("coupling.pressure_force");
-  s.viscous_force = scene.boolean("coupling.viscous_force");
-  s.virtual_mass = scene.boolean("coupling.virtual_mass");
-  s.added_mass_coefficient = scene.real("coupling.added_mass_coefficient");
-  s.buoyancy = scene.boolean("coupling.buoyancy");
-  s.two_way = scene.boolean("coupling.two_way");
-  s.implicit_drag = scene.boolean("coupling.implicit_drag");
-  s.filter_half_width = scene.real("coupling.filter_half_width");
-  return s;
-}
 
 FilterGrid make_filter_grid(const FluidGrid& grid, double half_width) {
   // The v faces' control-volume edges (projection.hpp): 0, y_centre(2), ..., y_centre(ny-1), ly.
@@ -350,52 +334,94 @@ void grain_state_views(State& state, Each&& each) {
 }
 }  // namespace
 
-void Coupling::save(CheckpointWriter& out) const {
-  grain_state_views(state_, [&](const std::string& name, const auto& view) { out.view(name, view); });
-  save_velocity(out, "coupling.stress", stress_);
-  save_velocity(out, "coupling.acceleration", acceleration_);
-  save_velocity(out, "coupling.advection", scratch_);
-  save_velocity(out, "coupling.previous_velocity", previous_velocity_);
-  out.view("coupling.solid_fraction", solid_);
-  out.value("coupling.have_previous_velocity", have_previous_velocity_);
-  out.value("coupling.solid_current", solid_current_);
-  out.value("coupling.substeps", substeps_);
-  out.value("coupling.pending_grain_force", pending_grain_force_);
-  out.value("coupling.grain_force", grain_force_);
-  out.value("coupling.fluid_force", fluid_force_);
-  out.value("coupling.worst_balance", worst_balance_);
-  out.value("coupling.implicit_force", implicit_force_);
-  out.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
-  out.value("coupling.shortest_drag_time", shortest_drag_time_);
-  out.value("coupling.fluid_drag_rate", fluid_drag_rate_);
-  out.value("coupling.smallest_voidage", smallest_voidage_);
-  out.value("coupling.substeps_in_exchanged", substeps_in_exchanged_);
-  out.value("coupling.pending_unexchanged", pending_unexchanged_);
-  out.value("coupling.unexchanged_force", unexchanged_force_);
+nlohmann::ordered_json Coupling::report() const {
+  const CouplingSettings& cs = settings_;
+  auto seconds = [](const PhaseTimer& t, const char* name) {
+    const auto found = t.phases().find(name);
+    return found == t.phases().end() ? 0.0 : found->second.seconds;
+  };
+  auto total = [](const PhaseTimer& t) {
+    double sum = 0;
+    for (const auto& [name, p] : t.phases()) sum += p.seconds;
+    return sum;
+  };
+  const PhaseTimer& ct = timer_;
+  // The DEM's phases include the coupling's force kernel and its layout-change work.
+  const double inside_dem = seconds(ct, "forces") + seconds(ct, "layout_change");
+  const double coupling_s = total(ct), dem_s = total(dem_.timer()) - inside_dem;
+  const double fluid_s = total(fluid_.timer());
+  const double step_s = coupling_s + dem_s + fluid_s;
+  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+  for (const auto& [name, t] : ct.phases()) phases[name] = t.seconds;
+  nlohmann::ordered_json r = {{"formulation", cs.volume_averaged ? "volume_averaged" : "paper"},
+          {"drag", cs.drag == DragLaw::di_felice ? "di_felice" : "schiller_naumann"},
+          {"voidage", cs.voidage},
+          {"pressure_force", cs.pressure_force},
+          {"viscous_force", cs.viscous_force},
+          {"virtual_mass", cs.virtual_mass},
+          {"buoyancy", cs.buoyancy},
+          {"filter_half_width_diameters", cs.filter_half_width},
+          {"two_way", cs.two_way},
+          {"dem_substeps_per_fluid_step",  // the mean: the adaptive fluid step varies
+           fluid_.steps() > 0 ? static_cast<double>(dem_.steps()) / fluid_.steps() : 0.0},
+          {"fluid_force_on_grains_n", grain_force()},
+          {"worst_momentum_balance_error", worst_balance_error()},
+          {"smallest_voidage", smallest_voidage()},
+          {"implicit_drag", cs.implicit_drag},
+          {"implicit_drag_force_n", implicit_drag_force()},
+          {"worst_implicit_drag_ratio", worst_implicit_drag_ratio()},
+          {"shortest_drag_time_s", shortest_drag_time()},
+          {"fluid_dt_limit_of_drag_exchange_s",
+           std::isfinite(stable_dt()) ? nlohmann::ordered_json(stable_dt()) : nullptr},
+          {"dem_dt_over_shortest_drag_time",
+           shortest_drag_time() > 0 ? dem_.settings().dt / shortest_drag_time()
+                                               : 0.0},
+          {"phase_seconds", phases},
+          {"cost_split_s",
+           {{"dem", dem_s},
+            {"fluid", fluid_s},
+            {"projection", seconds(ct, "projection") + seconds(ct, "layout_change")},
+            {"interpolation", seconds(ct, "interpolation")},
+            {"forces", seconds(ct, "forces")},
+            {"balance_check", seconds(ct, "balance")}}},
+          {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+  if (fluid_.settings().volume_averaged) {
+    // The grains' pressure and viscous forces, which the volume-averaged fluid carries itself,
+    // and its variable-coefficient pressure solves (three per fluid step).
+    const PressureSolveStatistics& p = fluid_.pressure_solves();
+    r["unexchanged_force_on_grains_n"] = grain_unexchanged_force();
+    r["pressure_solve"] = {
+        {"solves", p.solves},
+        {"mean_iterations", p.solves > 0 ? static_cast<double>(p.iterations) / p.solves : 0.0},
+        {"most_iterations", p.most_iterations},
+        {"worst_relative_residual", p.worst_residual},
+        {"tolerance", fluid_.settings().pressure_tolerance}};
+  }
+  return r;
 }
 
-void Coupling::restore(CheckpointReader& in) {
-  grain_state_views(state_, [&](const std::string& name, auto& view) { in.view(name, view); });
-  restore_velocity(in, "coupling.stress", stress_);
-  restore_velocity(in, "coupling.acceleration", acceleration_);
-  restore_velocity(in, "coupling.advection", scratch_);
-  restore_velocity(in, "coupling.previous_velocity", previous_velocity_);
-  in.view("coupling.solid_fraction", solid_, true);
-  have_previous_velocity_ = in.value<bool>("coupling.have_previous_velocity");
-  solid_current_ = in.value<bool>("coupling.solid_current");
-  substeps_ = in.value<int>("coupling.substeps");
-  pending_grain_force_ = in.value<std::array<double, 3>>("coupling.pending_grain_force");
-  grain_force_ = in.value<std::array<double, 3>>("coupling.grain_force");
-  fluid_force_ = in.value<std::array<double, 3>>("coupling.fluid_force");
-  worst_balance_ = in.value<double>("coupling.worst_balance");
-  implicit_force_ = in.value<std::array<double, 3>>("coupling.implicit_force");
-  worst_implicit_ratio_ = in.value<double>("coupling.worst_implicit_ratio");
-  shortest_drag_time_ = in.value<double>("coupling.shortest_drag_time");
-  fluid_drag_rate_ = in.value<double>("coupling.fluid_drag_rate");
-  smallest_voidage_ = in.value<double>("coupling.smallest_voidage");
-  substeps_in_exchanged_ = in.value<int>("coupling.substeps_in_exchanged");
-  pending_unexchanged_ = in.value<std::array<double, 3>>("coupling.pending_unexchanged");
-  unexchanged_force_ = in.value<std::array<double, 3>>("coupling.unexchanged_force");
+void Coupling::serialize(Archive& a) {
+  grain_state_views(state_, [&](const std::string& name, auto& view) { a.view(name, view); });
+  a.velocity("coupling.stress", stress_);
+  a.velocity("coupling.acceleration", acceleration_);
+  a.velocity("coupling.advection", scratch_);
+  a.velocity("coupling.previous_velocity", previous_velocity_);
+  a.view("coupling.solid_fraction", solid_, Archive::Extents::fixed);
+  a.value("coupling.have_previous_velocity", have_previous_velocity_);
+  a.value("coupling.solid_current", solid_current_);
+  a.value("coupling.substeps", substeps_);
+  a.value("coupling.pending_grain_force", pending_grain_force_);
+  a.value("coupling.grain_force", grain_force_);
+  a.value("coupling.fluid_force", fluid_force_);
+  a.value("coupling.worst_balance", worst_balance_);
+  a.value("coupling.implicit_force", implicit_force_);
+  a.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
+  a.value("coupling.shortest_drag_time", shortest_drag_time_);
+  a.value("coupling.fluid_drag_rate", fluid_drag_rate_);
+  a.value("coupling.smallest_voidage", smallest_voidage_);
+  a.value("coupling.substeps_in_exchanged", substeps_in_exchanged_);
+  a.value("coupling.pending_unexchanged", pending_unexchanged_);
+  a.value("coupling.unexchanged_force", unexchanged_force_);
 }
 
 void Coupling::add_forces(const kernels::dem::GrainViews& grains) {

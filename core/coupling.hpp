@@ -2,8 +2,8 @@
 // the paper's formulation (div u = 0, the grains' reaction as a momentum source) or the
 // volume-averaged one (CFDEM model A: the fluid solves in the fluid fraction eps = 1 - the filtered
 // solid fraction, fluid_solver.hpp, and receives the grains' drag and virtual mass only, its own
-// -eps grad p and div(eps tau) standing for the rest). Per fluid step, in the order of DESIGN.md's
-// time loop:
+// -eps grad p and div(eps tau) standing for the rest). Per fluid step, in the order of the time
+// loop of docs/design.md:
 //   feed_fluid()    the forces the grains received during the last fluid step's DEM substeps,
 //                   averaged over them and projected onto the faces: the fluid's momentum source;
 //                   volume-averaged: the grains' solid fraction too, in the same pass;
@@ -19,15 +19,15 @@
 #include "core/dem_engine.hpp"
 #include "core/fluid_solver.hpp"
 #include "core/phase_timer.hpp"
-#include "core/scene.hpp"
 #include "kernels/coupling/fluid_forces.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <array>
 
 namespace barchan {
 
-class CheckpointWriter;
-class CheckpointReader;
+class Archive;
 
 enum class DragLaw { di_felice, schiller_naumann };
 
@@ -44,9 +44,6 @@ struct CouplingSettings {
   double added_mass_coefficient = 0.5;  // C_vm
   double filter_half_width = 2.0;       // the filter's half width h in grain diameters
 };
-
-// The [coupling] section. Throws InputError for a formulation this build does not provide.
-CouplingSettings coupling_settings_from_scene(const Scene& scene);
 
 // The filter's view of a fluid grid (the v faces' control-volume edges included).
 kernels::coupling::FilterGrid make_filter_grid(const FluidGrid& grid, double half_width);
@@ -100,12 +97,14 @@ class Coupling final : public ExternalGrainForces {
   double stable_dt() const;
   // Seconds per part: projection, interpolation, forces, balance.
   const PhaseTimer& timer() const { return timer_; }
+  // summary.json's results.coupling: the settings, the exchange and its checks, and the cost
+  // split of the coupled step between the DEM, the fluid and the coupling's parts.
+  nlohmann::ordered_json report() const;
 
-  // Checkpoint (checkpoint.hpp): the per-grain sums and samples, the fields it keeps between
+  // Checkpoint (archive.hpp): the per-grain sums and samples, the fields it keeps between
   // fluid steps (solid fraction, stress divergence, Du/Dt and the velocity it differences) and the
   // exchange's counters and extremes. Restore after the DemEngine's (the grain rows must match).
-  void save(CheckpointWriter& out) const;
-  void restore(CheckpointReader& in);
+  void serialize(Archive& a);
 
  private:
   // Projects the per-grain sums into the fluid's fields (and the solid fraction when asked).

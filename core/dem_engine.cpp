@@ -1,7 +1,7 @@
 // The DEM step and its bookkeeping (see dem_engine.hpp).
 #include "core/dem_engine.hpp"
 
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
 #include "core/errors.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
@@ -301,32 +301,34 @@ void DemEngine::state_views(Self& self, Each&& each) {
   each("dem.wall_roll", self.wall_history_.roll);
 }
 
-void DemEngine::save(CheckpointWriter& out) const {
-  out.value("dem.count", grains_.count);
-  out.value("dem.list_capacity", list_.capacity);
-  state_views(*this, [&](const char* name, const auto& view) { out.view(name, view); });
-  out.value("dem.steps", steps_);
-  out.value("dem.rebuilds", rebuilds_);
-  out.value("dem.removed_grains", removed_grains_);
-  out.value("dem.removed_mass", removed_mass_);
-  out.value("dem.last_overlap_ratio", last_overlap_ratio_);
-}
-
-void DemEngine::restore(CheckpointReader& in) {
-  grains_.count = in.value<int>("dem.count");
-  list_.capacity = in.value<int>("dem.list_capacity");
-  state_views(*this, [&](const char* name, auto& view) { in.view(name, view); });
-  if (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
-      static_cast<int>(wall_history_.shear.extent(1)) != walls_.count)
+void DemEngine::serialize(Archive& a) {
+  a.value("dem.count", grains_.count);
+  a.value("dem.list_capacity", list_.capacity);
+  state_views(*this, [&](const char* name, auto& view) { a.view(name, view); });
+  if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
+                      static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
     throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
                                  "scene's {} walls",
-                                 in.path(), grains_.count, wall_history_.shear.extent(1),
+                                 a.path(), grains_.count, wall_history_.shear.extent(1),
                                  walls_.count));
-  steps_ = in.value<long long>("dem.steps");
-  rebuilds_ = in.value<long long>("dem.rebuilds");
-  removed_grains_ = in.value<long long>("dem.removed_grains");
-  removed_mass_ = in.value<double>("dem.removed_mass");
-  last_overlap_ratio_ = in.value<double>("dem.last_overlap_ratio");
+  a.value("dem.steps", steps_);
+  a.value("dem.rebuilds", rebuilds_);
+  a.value("dem.removed_grains", removed_grains_);
+  a.value("dem.removed_mass", removed_mass_);
+  a.value("dem.last_overlap_ratio", last_overlap_ratio_);
+}
+
+nlohmann::ordered_json DemEngine::report() const {
+  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+  for (const auto& [name, t] : timer_.phases()) phases[name] = t.seconds;
+  return {{"count", grains_.count},
+          {"removed", removed_grains_},
+          {"removed_mass_kg", removed_mass_},
+          {"dem_dt_s", settings_.dt},
+          {"dem_steps", steps_},
+          {"kinetic_energy_j", kinetic_energy(grains_)},
+          {"neighbour_rebuilds", rebuilds_},
+          {"phase_seconds", phases}};
 }
 
 double DemEngine::bytes_per_grain() const {

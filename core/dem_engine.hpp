@@ -11,14 +11,15 @@
 #include "kernels/dem/contact_forces.hpp"
 #include "kernels/dem/still_water.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <array>
 #include <string>
 #include <vector>
 
 namespace barchan {
 
-class CheckpointWriter;
-class CheckpointReader;
+class Archive;
 
 enum class GrainBoundary { periodic, wall, open };
 // Forces from outside the DEM (the fluid coupling), added by every step after the contacts, and
@@ -74,11 +75,10 @@ class DemEngine {
   void set_added_mass(double coefficient, double fluid_density);
   void rebuild(bool reorder);  // neighbour list now (and a reorder), history kept
 
-  // Checkpoint (checkpoint.hpp): every piece of state a step reads, saved whole: the grains in
+  // Checkpoint (archive.hpp): every piece of state a step reads, saved whole: the grains in
   // their current order, the Verlet list and the positions it was built from, the contact and wall
   // history slots, the counters. A restored engine steps bit for bit as the saved one would.
-  void save(CheckpointWriter& out) const;
-  void restore(CheckpointReader& in);  // throws InputError when it does not fit
+  void serialize(Archive& a);  // loading throws InputError when it does not fit
 
   const kernels::dem::GrainViews& grains() const { return grains_; }
   HostGrains host_grains() const { return copy_to_host(grains_); }
@@ -92,6 +92,8 @@ class DemEngine {
   double max_overlap_ratio() const { return last_overlap_ratio_; }
   // Time per phase of step(): integrate, boundaries, neighbours, contacts, checks.
   const PhaseTimer& timer() const { return timer_; }
+  // summary.json's results.grains: counts, removals, steps, energy, rebuilds, phase seconds.
+  nlohmann::ordered_json report() const;
   // Device memory held per grain: grain arrays, neighbour slots, contact and wall history [bytes].
   double bytes_per_grain() const;
 

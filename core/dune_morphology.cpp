@@ -1,7 +1,7 @@
 // Dune detection, tracking and measures (see dune_morphology.hpp).
 #include "core/dune_morphology.hpp"
 
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
 #include "core/errors.hpp"
 #include "core/pile_shape.hpp"
 
@@ -275,47 +275,34 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
   return out;
 }
 
-void DuneTracker::save(CheckpointWriter& out) const {
+void DuneTracker::serialize(Archive& a) {
   // The map's scales came from the scene's grains at the start: a resume keeps them even if the
   // initial_state file has changed since.
-  out.value("dunes.cell", settings_.cell);
-  out.value("dunes.min_height", settings_.min_height);
-  out.value("dunes.started", started_);
-  std::string names;
-  for (const std::string& n : names_) names += n + "\n";
-  out.text("dunes.names", names);
-  out.values("dunes.pile_tags", pile_tag_);
-  out.values("dunes.origins", origin_);
-  out.values("dunes.initial_counts", initial_count_);
+  a.value("dunes.cell", settings_.cell);
+  a.value("dunes.min_height", settings_.min_height);
+  if (a.loading()) set_cells();
+  a.value("dunes.started", started_);
+  a.lines("dunes.names", names_);
+  a.values("dunes.pile_tags", pile_tag_);
+  a.values("dunes.origins", origin_);
+  a.values("dunes.initial_counts", initial_count_);
   // The labels in id order, so the file does not depend on the hash map's iteration order.
-  std::vector<std::pair<std::int64_t, int>> labels(label_of_id_.begin(), label_of_id_.end());
-  std::sort(labels.begin(), labels.end());
   std::vector<std::int64_t> ids;
   std::vector<int> dunes;
-  for (const auto& [id, dune] : labels) {
-    ids.push_back(id);
-    dunes.push_back(dune);
+  if (a.saving()) {
+    std::vector<std::pair<std::int64_t, int>> labels(label_of_id_.begin(), label_of_id_.end());
+    std::sort(labels.begin(), labels.end());
+    for (const auto& [id, dune] : labels) {
+      ids.push_back(id);
+      dunes.push_back(dune);
+    }
   }
-  out.values("dunes.labelled_ids", ids);
-  out.values("dunes.labels", dunes);
-}
-
-void DuneTracker::restore(CheckpointReader& in) {
-  settings_.cell = in.value<double>("dunes.cell");
-  settings_.min_height = in.value<double>("dunes.min_height");
-  set_cells();
-  started_ = in.value<bool>("dunes.started");
-  names_.clear();
-  const std::string names = in.text("dunes.names");
-  for (std::size_t at = 0, end; (end = names.find('\n', at)) != std::string::npos; at = end + 1)
-    names_.push_back(names.substr(at, end - at));
-  pile_tag_ = in.values<int>("dunes.pile_tags");
-  origin_ = in.values<std::array<double, 2>>("dunes.origins");
-  initial_count_ = in.values<long long>("dunes.initial_counts");
-  label_of_id_.clear();
-  const auto ids = in.values<std::int64_t>("dunes.labelled_ids");
-  const auto dunes = in.values<int>("dunes.labels");
-  for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k) label_of_id_[ids[k]] = dunes[k];
+  a.values("dunes.labelled_ids", ids);
+  a.values("dunes.labels", dunes);
+  if (a.loading()) {
+    label_of_id_.clear();
+    for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k) label_of_id_[ids[k]] = dunes[k];
+  }
 }
 
 std::string DuneTracker::csv_header() {

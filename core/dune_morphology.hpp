@@ -32,8 +32,7 @@
 
 namespace barchan {
 
-class CheckpointWriter;
-class CheckpointReader;
+class Archive;
 
 struct DuneMapSettings {
   double cell = 0;          // edge of a square top-view cell [m]
@@ -72,8 +71,7 @@ class DuneTracker {
 
   // The tracking state (names, piles, initial centroids and counts, each grain's last dune), so a
   // resumed run names and measures its dunes as the uninterrupted one.
-  void save(CheckpointWriter& out) const;
-  void restore(CheckpointReader& in);
+  void serialize(Archive& a);
 
  private:
   struct Component {

@@ -1,7 +1,7 @@
 // FluidSolver (see fluid_solver.hpp).
 #include "core/fluid_solver.hpp"
 
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
 #include "core/errors.hpp"
 #include "kernels/fluid/boundaries.hpp"
 #include "kernels/fluid/diagnostics.hpp"
@@ -292,48 +292,45 @@ void FluidSolver::step(double dt) {
   }
 }
 
-void FluidSolver::save(CheckpointWriter& out) const {
-  save_velocity(out, "fluid.velocity", velocity_);
-  save_velocity(out, "fluid.rhs_previous", previous_);
-  if (settings_.momentum_source) save_velocity(out, "fluid.source", source_);
+void FluidSolver::serialize(Archive& a) {
+  a.velocity("fluid.velocity", velocity_);
+  a.velocity("fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) a.velocity("fluid.source", source_);
   if (settings_.implicit_source) {
-    save_velocity(out, "fluid.step_start", step_start_);
-    out.view("fluid.source_coefficient", source_coefficient_);
+    a.velocity("fluid.step_start", step_start_);
+    a.view("fluid.source_coefficient", source_coefficient_, Archive::Extents::fixed);
   }
-  out.view("fluid.pressure", phi_);
-  out.view("fluid.nu_sgs", nu_sgs_);
-  out.value("fluid.time", time_);
-  out.value("fluid.steps", steps_);
-  out.value("fluid.mean_pressure_gradient", mean_pressure_gradient_);
-  out.value("fluid.last_divergence", last_divergence_);
+  a.view("fluid.pressure", phi_, Archive::Extents::fixed);
+  a.view("fluid.nu_sgs", nu_sgs_, Archive::Extents::fixed);
+  a.value("fluid.time", time_);
+  a.value("fluid.steps", steps_);
+  a.value("fluid.mean_pressure_gradient", mean_pressure_gradient_);
+  a.value("fluid.last_divergence", last_divergence_);
   if (settings_.volume_averaged) {
-    out.view("fluid.previous_fraction", previous_fraction_);
-    out.view("fluid.fraction_rate", fraction_rate_);
-    out.value("fluid.have_previous_fraction", have_previous_fraction_);
-    out.value("fluid.pressure_solves", pressure_solves_);
+    a.view("fluid.previous_fraction", previous_fraction_, Archive::Extents::fixed);
+    a.view("fluid.fraction_rate", fraction_rate_, Archive::Extents::fixed);
+    a.value("fluid.have_previous_fraction", have_previous_fraction_);
+    a.value("fluid.pressure_solves", pressure_solves_);
   }
 }
 
-void FluidSolver::restore(CheckpointReader& in) {
-  restore_velocity(in, "fluid.velocity", velocity_);
-  restore_velocity(in, "fluid.rhs_previous", previous_);
-  if (settings_.momentum_source) restore_velocity(in, "fluid.source", source_);
-  if (settings_.implicit_source) {
-    restore_velocity(in, "fluid.step_start", step_start_);
-    in.view("fluid.source_coefficient", source_coefficient_, true);
-  }
-  in.view("fluid.pressure", phi_, true);
-  in.view("fluid.nu_sgs", nu_sgs_, true);
-  time_ = in.value<double>("fluid.time");
-  steps_ = in.value<long long>("fluid.steps");
-  mean_pressure_gradient_ = in.value<double>("fluid.mean_pressure_gradient");
-  last_divergence_ = in.value<double>("fluid.last_divergence");
-  if (settings_.volume_averaged) {
-    in.view("fluid.previous_fraction", previous_fraction_, true);
-    in.view("fluid.fraction_rate", fraction_rate_, true);
-    have_previous_fraction_ = in.value<bool>("fluid.have_previous_fraction");
-    pressure_solves_ = in.value<PressureSolveStatistics>("fluid.pressure_solves");
-  }
+nlohmann::ordered_json FluidSolver::report() const {
+  const auto& g = settings_.grid;
+  const bool closed = g.top == kernels::fluid::WallType::no_slip;
+  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+  for (const auto& [name, t] : timer_.phases()) phases[name] = t.seconds;
+  return {{"grid", {g.nx, g.ny, g.nz}},
+          {"top", closed ? "no_slip" : "free_slip"},
+          {"cells", grid_.cells()},
+          {"steps", steps_},
+          {"first_cell_y_plus", grid_.y_face()[1] * friction_velocity() / settings_.viscosity},
+          {"bulk_velocity_m_s", bulk_velocity()},
+          {"mean_pressure_gradient_pa_m", mean_pressure_gradient_},
+          {"friction_velocity_now_m_s", friction_velocity()},
+          {"re_bulk", bulk_velocity() * 2 * half_height() / settings_.viscosity},
+          {"last_divergence", last_divergence_},
+          {"poisson", poisson_name()},
+          {"phase_seconds", phases}};
 }
 
 double FluidSolver::stable_dt(double dt_max) const {

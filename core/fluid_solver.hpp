@@ -22,13 +22,14 @@
 #include "kernels/fluid/momentum.hpp"
 #include "kernels/fluid/subgrid.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <memory>
 #include <vector>
 
 namespace barchan {
 
-class CheckpointWriter;
-class CheckpointReader;
+class Archive;
 
 // How the mean flow is driven: a bulk velocity held fixed (the mean pressure gradient follows), a
 // fixed mean pressure gradient, or nothing (decaying flows, tests).
@@ -101,12 +102,20 @@ class FluidSolver {
   double stable_dt(double dt_max) const;
   void step(double dt);  // one RK3 step; throws RunError when a check fails
 
-  // Checkpoint (checkpoint.hpp): the fields a step reads (velocity, pressure, subgrid viscosity,
+  // Checkpoint (archive.hpp): the fields a step reads (velocity, pressure, subgrid viscosity,
   // the RK3 term of the last substep, the momentum source and its implicit part) and the scalars
   // (time, steps, mean pressure gradient, last divergence). The work arrays a step overwrites
   // before reading (increment, Poisson right-hand side, Thomas scratch) are not saved.
-  void save(CheckpointWriter& out) const;
-  void restore(CheckpointReader& in);  // throws InputError for another grid
+  void serialize(Archive& a);  // loading throws InputError for another grid
+
+  // summary.json's results.fluid: grid, steps, bulk velocity, forcing, wall units from the
+  // instantaneous friction velocity (ChannelStatistics adds the time-averaged ones), phases.
+  nlohmann::ordered_json report() const;
+  // The channel half height delta: the whole height under a free surface, half of it when closed.
+  double half_height() const {
+    return settings_.grid.top == kernels::fluid::WallType::no_slip ? 0.5 * settings_.grid.ly
+                                                                    : settings_.grid.ly;
+  }
 
   double time() const { return time_; }
   long long steps() const { return steps_; }

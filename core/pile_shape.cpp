@@ -42,4 +42,16 @@ std::vector<PileShape> pile_shapes(const HostGrains& g) {
   return shapes;
 }
 
+nlohmann::ordered_json pile_shapes_report(const HostGrains& grains) {
+  nlohmann::ordered_json piles = nlohmann::ordered_json::array();
+  for (const PileShape& p : pile_shapes(grains))
+    piles.push_back({{"tag", p.tag},
+                     {"grains", p.grains},
+                     {"centroid_x_m", p.centroid_x},
+                     {"centroid_z_m", p.centroid_z},
+                     {"radius_m", p.radius},
+                     {"height_m", p.height}});
+  return piles;
+}
+
 }  // namespace barchan

@@ -5,6 +5,8 @@
 
 #include "core/grain_set.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <vector>
 
 namespace barchan {
@@ -22,5 +24,7 @@ struct PileShape {
 
 // One PileShape per tag that has free grains, ordered by tag.
 std::vector<PileShape> pile_shapes(const HostGrains& grains);
+// The same as summary.json's results.grains.piles: one object per pile.
+nlohmann::ordered_json pile_shapes_report(const HostGrains& grains);
 
 }  // namespace barchan

@@ -1,9 +1,9 @@
-// The run driver of run.hpp: the time loop with its diagnostics, progress, checkpoints and final
-// summary, for a fresh and for a resumed run.
+// The run driver of run.hpp: the outputs of a run, the time loop that steps the Simulation and
+// writes them, and the final summary, for a fresh and for a resumed run.
 #include "core/run.hpp"
 
 #include "core/build_info.hpp"
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
 #include "core/errors.hpp"
 #include "core/output_files.hpp"
 #include "core/parallel.hpp"
@@ -12,8 +12,13 @@
 #include "core/run_log.hpp"
 #include "core/scene.hpp"
 #include "core/signals.hpp"
+#include "core/output/checkpoints.hpp"
+#include "core/output/dunes.hpp"
+#include "core/output/snapshots.hpp"
+#include "core/output/statistics.hpp"
+#include "core/output/timeseries.hpp"
 #include "core/simulation.hpp"
-#include "core/snapshots.hpp"
+#include "core/simulation_scene.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -49,130 +54,146 @@ nlohmann::ordered_json rate(long long item_steps, double seconds) {
 
 // Where the loop starts: step 0 of a new run, or a checkpoint.
 struct Start {
-  // The resolved scene as the run first wrote it (re-resolving a parsed resolved scene would lose
-  // where each value came from).
-  std::string scene_text;
+  CheckpointHeader header;      // the scene as the run first wrote it, and the wall time before
   std::string checkpoint;       // the file resumed from (empty: a new run)
   bool same_directory = false;  // continuing in the checkpoint's own directory
   long long step = 0;
   double time = 0;
-  double wall_s_before = 0;  // the wall seconds of the run before the checkpoint
   bool resumed() const { return !checkpoint.empty(); }
 };
 
-// DIR/checkpoint.bin, the one it replaces kept as DIR/checkpoint.previous.bin. Root only.
-void write_checkpoint(const std::string& dir, const Scene& scene, const std::string& scene_text,
-                      const Simulation& simulation, const Snapshots& snapshots, double wall_s) {
-  CheckpointWriter out((fs::path(dir) / checkpoint_file).string());
-  out.text("scene.source", fs::absolute(scene.source()).string());
-  out.text("scene", scene_text);
-  out.value("run.wall_s", wall_s);
-  simulation.save(out);
-  snapshots.save(out);
-  out.commit((fs::path(dir) / previous_checkpoint_file).string());
+// The outputs of a run, in the order they write after each step (checkpoints after the others,
+// so that a checkpoint holds their state at its step).
+void add_outputs(OutputList& outputs, const Scene& scene, Simulation& simulation,
+                 const CheckpointHeader& header) {
+  const OutputSettings s = output_settings_from_scene(scene);
+  outputs.push_back(std::make_unique<TimeseriesOutput>(s.timeseries_every));
+  if (s.dunes)
+    outputs.push_back(std::make_unique<DunesOutput>(
+        dune_map_settings_from_scene(scene, *simulation.dem()), s.dunes_every));
+  outputs.push_back(std::make_unique<SnapshotsOutput>(s.snapshot_every, s.snapshot_every_origin));
+  if (simulation.fluid())
+    outputs.push_back(std::make_unique<StatisticsOutput>(*simulation.fluid(), s.statistics_from,
+                                                         s.statistics_every));
+  outputs.push_back(std::make_unique<CheckpointOutput>(
+      simulation, outputs, header, s.checkpoint_every_s, s.checkpoint_every_steps));
+  outputs.push_back(std::make_unique<FinalStateOutput>());
 }
 
-int run_loop(const Scene& scene, Simulation& simulation, Snapshots& snapshots,
+// Opens log.txt with the run's identity, and writes scene.toml into a new run directory.
+void open_run(RunLog& log, const Scene& scene, const std::string& dir, const Start& start) {
+  log.open((fs::path(dir) / "log.txt").string(), start.same_directory);
+  log.line(version_string());
+  log.line(fmt::format("scene '{}' from {}, output in {}", scene.name(), scene.source(), dir));
+  if (start.resumed())
+    log.line(fmt::format("resumed from {} at step {}, t = {:g} s", start.checkpoint, start.step,
+                         start.time));
+  for (const auto& [label, value] : build_info()) log.line(fmt::format("  {}: {}", label, value));
+  if (parallel::is_root() && !start.same_directory)
+    write_file_atomically((fs::path(dir) / "scene.toml").string(), start.header.scene_text);
+}
+
+// The outputs with the step each last wrote at, written when due.
+class OutputSchedule {
+ public:
+  OutputSchedule(const OutputList& outputs, const Start& start)
+      : outputs_(outputs), last_step_(outputs.size(), start.resumed() ? start.step : -1) {}
+
+  void write_due(const Simulation& simulation, const RunMoment& now, PhaseTimer& timer) {
+    for (std::size_t i = 0; i < outputs_.size(); ++i)
+      if (last_step_[i] != now.step && outputs_[i]->due(simulation, now)) write(i, simulation, now, timer);
+  }
+  void write_at_end(const Simulation& simulation, const RunMoment& now, PhaseTimer& timer) {
+    for (std::size_t i = 0; i < outputs_.size(); ++i)
+      if (outputs_[i]->due_at_end(last_step_[i] == now.step)) write(i, simulation, now, timer);
+  }
+
+ private:
+  void write(std::size_t i, const Simulation& simulation, const RunMoment& now, PhaseTimer& timer) {
+    auto phase = timer.scope(outputs_[i]->phase());
+    outputs_[i]->write(simulation, now);
+    last_step_[i] = now.step;
+  }
+
+  const OutputList& outputs_;
+  std::vector<long long> last_step_;
+};
+
+// The time loop: step, then the outputs that are due, then the stop checks. Returns the signal
+// that stopped it (0: the run finished).
+int time_loop(const Scene& scene, Simulation& simulation, const OutputList& outputs,
+              const std::string& dir, const Start& start, RunLog& log, PhaseTimer& timer) {
+  const auto now = [&] {
+    return RunMoment{simulation.time(), simulation.steps(), log.elapsed_s()};
+  };
+  for (const auto& output : outputs)
+    output->start(simulation, {dir, &log, start.resumed(), start.same_directory, start.step,
+                               start.time});
+  OutputSchedule schedule(outputs, start);
+  if (!start.resumed()) schedule.write_due(simulation, now(), timer);  // the state at t = 0
+  Progress progress(simulation.end_time(), output_settings_from_scene(scene).progress_interval_s,
+                    log, start.step, start.time);
+  while (!simulation.finished() && !parallel::any(signals::stop_signal() != 0)) {
+    simulation.step(timer);
+    schedule.write_due(simulation, now(), timer);
+    progress.update(simulation.steps(), simulation.time());
+  }
+  progress.finish();
+  // At the end too, interrupted or not: the latest checkpoint is the run's last state.
+  schedule.write_at_end(simulation, now(), timer);
+  if (simulation.settled_since() >= 0)
+    log.line(
+        fmt::format("grains settled: every grain slower than grains.settled_speed since "
+                    "t = {:g} s; the run ends at t = {:g} s",
+                    simulation.settled_since(), simulation.time()));
+  for (const auto& output : outputs) output->close(simulation);
+  return signals::stop_signal();
+}
+
+// summary.json: the run's status, steps, wall time, phases, rates, and the results the
+// Simulation's modules and the outputs report.
+nlohmann::ordered_json run_summary(const Scene& scene, const Simulation& simulation,
+                                   const OutputList& outputs, const Start& start,
+                                   const PhaseTimer& timer, double wall_s,
+                                   long long particle_steps, long long cell_steps) {
+  nlohmann::ordered_json results = simulation.results();
+  for (const auto& output : outputs) output->report(results);
+  nlohmann::ordered_json summary = {
+      {"status", "ok"},
+      {"scene", scene.name()},
+      {"scene_file", fs::absolute(scene.source()).string()},
+      {"steps", simulation.steps()},
+      {"sim_time", simulation.time()},
+      {"wall_s", wall_s},
+      {"phases", timer.to_json(wall_s)},
+      {"particle_steps_per_s", rate(particle_steps, wall_s)},
+      {"cell_steps_per_s", rate(cell_steps, wall_s)},
+      {"ranks", parallel::size()},
+      {"results", results},
+      {"build", build_info_json()},
+  };
+  // The whole run's steps and time above; the wall time and rates are this process's.
+  if (start.resumed())
+    summary["resumed"] = {{"checkpoint", start.checkpoint},
+                          {"at_step", start.step},
+                          {"at_sim_time", start.time},
+                          {"wall_s_before", start.header.wall_s_before},
+                          {"wall_s_total", start.header.wall_s_before + wall_s}};
+  return summary;
+}
+
+int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outputs,
              const std::string& dir, const Start& start) {
   RunLog log;
   PhaseTimer timer;
-  TimeSeriesWriter timeseries;
-  CsvFile dunes;
   std::string status = "ok", error_message;
   int exit_code = 0;
-
   const long long particle_steps_at_start = simulation.particle_steps();
   const long long cell_steps_at_start = simulation.cell_steps();
   signals::install_stop_handlers();
   try {
-    log.open((fs::path(dir) / "log.txt").string(), start.same_directory);
-    log.line(version_string());
-    log.line(fmt::format("scene '{}' from {}, output in {}", scene.name(), scene.source(), dir));
-    if (start.resumed())
-      log.line(fmt::format("resumed from {} at step {}, t = {:g} s", start.checkpoint, start.step,
-                           start.time));
-    for (const auto& [label, value] : build_info()) log.line(fmt::format("  {}: {}", label, value));
-    if (parallel::is_root()) {
-      const std::string series = (fs::path(dir) / "timeseries.csv").string();
-      const std::string dune_table = (fs::path(dir) / "dunes.csv").string();
-      if (start.same_directory) {
-        const long long dropped =
-            timeseries.open_after_step(series, simulation.timeseries_columns(), start.step);
-        // dunes.csv prints its times to 12 digits: a relative slack far below one step.
-        const double dunes_until = start.time * (1 + 1e-10);
-        const long long dropped_dunes =
-            simulation.tracks_dunes()
-                ? dunes.open_after(dune_table, DuneTracker::csv_header(), dunes_until)
-                : 0;
-        if (dropped + dropped_dunes > 0)
-          log.line(fmt::format("timeseries.csv, dunes.csv: {} and {} rows after step {} dropped "
-                               "(they are computed again)",
-                               dropped, dropped_dunes, start.step));
-      } else {
-        write_file_atomically((fs::path(dir) / "scene.toml").string(), start.scene_text);
-        timeseries.open(series, simulation.timeseries_columns());
-        if (simulation.tracks_dunes()) dunes.open(dune_table, DuneTracker::csv_header());
-      }
-    }
-    dunes.append(simulation.dune_rows_due());  // the initial piles (a resumed run: none due)
-    snapshots.after_step(simulation, timer);   // t = 0 (a resumed run: none due)
-    const long long every = scene.integer("output.timeseries_every");
-    const double checkpoint_every_s = scene.real("output.checkpoint_every");
-    const long long checkpoint_every_steps = scene.integer("output.checkpoint_every_steps");
-    long long checkpoint_step = start.resumed() ? start.step : -1;  // of the latest checkpoint
-    double checkpoint_wall_s = 0;
-    const auto checkpoint = [&] {
-      auto phase = timer.scope("checkpoint");
-      timeseries.flush();  // every row up to the checkpoint is on the disk with it
-      const double began = log.elapsed_s();
-      if (parallel::is_root()) {
-        write_checkpoint(dir, scene, start.scene_text, simulation, snapshots,
-                         start.wall_s_before + began);
-        log.line(fmt::format("checkpoint at step {}, t = {:g} s: {} ({:.1f} MB, {:.2f} s)",
-                             simulation.steps(), simulation.time(), checkpoint_file,
-                             fs::file_size(fs::path(dir) / checkpoint_file) / 1e6,
-                             log.elapsed_s() - began));
-      }
-      checkpoint_step = simulation.steps();
-      checkpoint_wall_s = log.elapsed_s();
-    };
-    Progress progress(simulation.end_time(), scene.real("run.progress_interval"), log, start.step,
-                      start.time);
-    while (!simulation.finished()) {
-      if (parallel::any(signals::stop_signal() != 0)) break;
-      simulation.step(timer);
-      if (simulation.steps() % every == 0 || simulation.finished()) {
-        auto phase = timer.scope("output");
-        timeseries.row(simulation.timeseries_row());
-      }
-      if (simulation.tracks_dunes()) {
-        auto phase = timer.scope("dunes");
-        dunes.append(simulation.dune_rows_due());
-      }
-      snapshots.after_step(simulation, timer);
-      const bool due =
-          (checkpoint_every_steps > 0 && simulation.steps() % checkpoint_every_steps == 0) ||
-          (checkpoint_every_s > 0 && log.elapsed_s() - checkpoint_wall_s >= checkpoint_every_s);
-      if (due && !simulation.finished()) checkpoint();  // the end writes its own below
-      progress.update(simulation.steps(), simulation.time());
-    }
-    progress.finish();
-    timeseries.flush();
-    dunes.flush();
-    snapshots.at_end(simulation, timer);
-    if (snapshots.written() > 0)
-      log.line(
-          fmt::format("{} snapshots in {}/snapshots (its .xmf files open the series in ParaView)",
-                      snapshots.written(), dir));
-    // At the end too, interrupted or not: the latest checkpoint is the run's last state.
-    if (checkpoint_step != simulation.steps()) checkpoint();
-    if (simulation.settled_since() >= 0)
-      log.line(
-          fmt::format("grains settled: every grain slower than grains.settled_speed since "
-                      "t = {:g} s; the run ends at t = {:g} s",
-                      simulation.settled_since(), simulation.time()));
-    if (parallel::is_root()) simulation.write_final_state(dir);
-    if (const int sig = signals::stop_signal(); sig != 0) {
+    open_run(log, scene, dir, start);
+    if (const int sig = time_loop(scene, simulation, outputs, dir, start, log, timer); sig != 0) {
       status = "interrupted";
       exit_code = 128 + sig;
       log.line(fmt::format("interrupted by signal {} at step {}, t = {:g} s", sig,
@@ -191,27 +212,11 @@ int run_loop(const Scene& scene, Simulation& simulation, Snapshots& snapshots,
   }
 
   const double wall_s = log.elapsed_s();
-  nlohmann::ordered_json summary = {
-      {"status", status},
-      {"scene", scene.name()},
-      {"scene_file", fs::absolute(scene.source()).string()},
-      {"steps", simulation.steps()},
-      {"sim_time", simulation.time()},
-      {"wall_s", wall_s},
-      {"phases", timer.to_json(wall_s)},
-      {"particle_steps_per_s", rate(simulation.particle_steps() - particle_steps_at_start, wall_s)},
-      {"cell_steps_per_s", rate(simulation.cell_steps() - cell_steps_at_start, wall_s)},
-      {"ranks", parallel::size()},
-      {"results", simulation.results()},
-      {"build", build_info_json()},
-  };
-  // The whole run's steps and time above; the wall time and rates are this process's.
-  if (start.resumed())
-    summary["resumed"] = {{"checkpoint", start.checkpoint},
-                          {"at_step", start.step},
-                          {"at_sim_time", start.time},
-                          {"wall_s_before", start.wall_s_before},
-                          {"wall_s_total", start.wall_s_before + wall_s}};
+  nlohmann::ordered_json summary =
+      run_summary(scene, simulation, outputs, start, timer, wall_s,
+                  simulation.particle_steps() - particle_steps_at_start,
+                  simulation.cell_steps() - cell_steps_at_start);
+  summary["status"] = status;
   if (!error_message.empty()) summary["error"] = error_message;
   if (parallel::is_root()) {
     try {
@@ -245,11 +250,12 @@ std::string slurp(const fs::path& path) {
 int run_scene(const Scene& scene, const RunOptions& options) {
   Simulation simulation(scene);
   const std::string dir = options.out_dir.value_or((fs::path("out") / scene.name()).string());
-  Snapshots snapshots(scene, dir);
-  prepare_on_root(dir, options.overwrite);
   Start start;
-  start.scene_text = scene.resolved_toml();
-  return run_loop(scene, simulation, snapshots, dir, start);
+  start.header = {fs::absolute(scene.source()).string(), scene.resolved_toml(), 0};
+  OutputList outputs;
+  add_outputs(outputs, scene, simulation, start.header);
+  prepare_on_root(dir, options.overwrite);
+  return run_loop(scene, simulation, outputs, dir, start);
 }
 
 int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir) {
@@ -260,23 +266,22 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
   const std::string dir = start.same_directory ? own.string() : *out_dir;
   std::optional<Scene> scene;
   std::optional<Simulation> simulation;
-  std::optional<Snapshots> snapshots;
+  OutputList outputs;
   {  // the file's bytes are held only while they are read
     CheckpointReader in(checkpoint);
-    const std::string source = in.text("scene.source");
-    start.scene_text = in.text("scene");
+    Archive archive(in);
+    start.header.serialize(archive);
+    const std::string& source = start.header.scene_source;
     try {
-      scene = Scene::parse(start.scene_text, source, fs::path(source).parent_path().string());
+      scene = Scene::parse(start.header.scene_text, source, fs::path(source).parent_path().string());
     } catch (const InputError& e) {
       throw InputError(fmt::format("checkpoint '{}': its scene does not load in this build: {}",
                                    checkpoint, e.what()));
     }
     start.checkpoint = fs::absolute(checkpoint).string();
-    start.wall_s_before = in.value<double>("run.wall_s");
     simulation.emplace(*scene);
-    simulation->restore(in);
-    snapshots.emplace(*scene, dir);
-    snapshots->restore(in, start.same_directory);
+    add_outputs(outputs, *scene, *simulation, start.header);
+    serialize_run_state(archive, *simulation, outputs);
     in.finish();
   }
   start.step = simulation->steps();
@@ -288,7 +293,7 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
 
   if (!start.same_directory) {
     prepare_on_root(dir, false);
-    return run_loop(*scene, *simulation, *snapshots, dir, start);
+    return run_loop(*scene, *simulation, outputs, dir, start);
   }
   // Continuing the checkpoint's own run: never over a finished run or another scene's files.
   if (summary_status(own) == "ok")
@@ -296,7 +301,7 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
                                  "continued past this checkpoint; resume into a new directory "
                                  "with --out",
                                  own.string()));
-  if (fs::exists(own / "scene.toml", ec) && slurp(own / "scene.toml") != start.scene_text)
+  if (fs::exists(own / "scene.toml", ec) && slurp(own / "scene.toml") != start.header.scene_text)
     throw InputError(fmt::format("'{}' holds the output of another scene than checkpoint '{}' "
                                  "(scene.toml differs); resume into a new directory with --out",
                                  own.string(), checkpoint));
@@ -312,7 +317,7 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
       throw RunError(fmt::format("cannot move '{}' aside to '{}': {}", latest.string(),
                                  aside.string(), ec.message()));
   }
-  return run_loop(*scene, *simulation, *snapshots, dir, start);
+  return run_loop(*scene, *simulation, outputs, dir, start);
 }
 
 }  // namespace barchan

@@ -6,7 +6,8 @@
 #include <catch2/catch.hpp>
 
 #include "core/build_info.hpp"
-#include "core/checkpoint.hpp"
+#include "core/archive.hpp"
+#include "core/output/timeseries.hpp"
 #include "core/errors.hpp"
 #include "core/scene.hpp"
 #include "core/simulation.hpp"
@@ -77,10 +78,16 @@ void advance(Simulation& s, long long steps) {
   for (long long k = 0; k < steps && !s.finished(); ++k) s.step(timer);
 }
 
-void save(const Simulation& s, const fs::path& path) {
+void save(Simulation& s, const fs::path& path) {
   CheckpointWriter out(path.string());
-  s.save(out);
+  Archive archive(out);
+  s.serialize(archive);
   out.commit();
+}
+
+void restore(Simulation& s, CheckpointReader& in) {
+  Archive archive(in);
+  s.serialize(archive);
 }
 
 // The parts of the state in which `a` and `b` differ in any bit (empty: the same state).
@@ -92,7 +99,7 @@ std::vector<std::string> differences(const Simulation& a, const Simulation& b) {
   const double ta = a.time(), tb = b.time();
   compare(a.steps() == b.steps(), "steps");
   compare(std::memcmp(&ta, &tb, sizeof(double)) == 0, "time");
-  compare(a.timeseries_row() == b.timeseries_row(), "timeseries row");
+  compare(TimeseriesOutput::row(a) == TimeseriesOutput::row(b), "timeseries row");
   if (a.dem()) {
     const HostGrains ga = a.dem()->host_grains(), gb = b.dem()->host_grains();
     compare(same_bits(ga.id, gb.id), "grain ids");
@@ -140,12 +147,12 @@ void check_restart_is_exact(const std::string& text, const std::string& name, lo
   }
   Simulation resumed(scene);
   CheckpointReader in(path.string());
-  resumed.restore(in);
+  restore(resumed, in);
   in.finish();
   REQUIRE(resumed.steps() == n / 2);
   Simulation at_checkpoint(scene);  // for `between`
   CheckpointReader copy(path.string());
-  at_checkpoint.restore(copy);
+  restore(at_checkpoint, copy);
   advance(resumed, n - n / 2);
   CHECK(differences(whole, resumed) == std::vector<std::string>{});
   between(at_checkpoint, resumed);
@@ -168,7 +175,7 @@ TEST_CASE("a perturbed channel restarts bit for bit with its adaptive step", "[c
   check_restart_is_exact(fluid_scene, "fluid", 12, [](const Simulation& at_checkpoint,
                                                       const Simulation& at_end) {
     // The CFL limit, not run.dt, set the steps, and they changed along the run.
-    const double dt_half = at_checkpoint.timeseries_row()[2], dt_end = at_end.timeseries_row()[2];
+    const double dt_half = TimeseriesOutput::row(at_checkpoint)[2], dt_end = TimeseriesOutput::row(at_end)[2];
     CHECK(dt_half < 0.05);
     CHECK(dt_end < 0.05);
     CHECK(dt_half != dt_end);
@@ -210,7 +217,7 @@ TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one
     try {
       CheckpointReader in(bad.string());
       Simulation other(scene);
-      other.restore(in);
+      restore(other, in);
       in.finish();
     } catch (const InputError& e) {
       return std::string(e.what());
@@ -243,7 +250,7 @@ TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one
   {
     Simulation fluid(Scene::parse(fluid_scene, "fluid.toml", "."));
     CheckpointReader in(good.string());
-    CHECK_THROWS_WITH(fluid.restore(in), Contains("holds the modules 'grains', this scene builds "
+    CHECK_THROWS_WITH(restore(fluid, in), Contains("holds the modules 'grains', this scene builds "
                                                   "'fluid'"));
   }
   {
@@ -251,7 +258,7 @@ TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one
     save(fluid, dir / "fluid.bin");
     Simulation finer(Scene::parse(fluid_scene, "fluid.toml", ".", {"fluid.nx=10"}));
     CheckpointReader in((dir / "fluid.bin").string());
-    CHECK_THROWS_WITH(finer.restore(in), Contains("holds 'fluid.velocity.u' of 10 x 10 x 10, this "
+    CHECK_THROWS_WITH(restore(finer, in), Contains("holds 'fluid.velocity.u' of 10 x 10 x 10, this "
                                                   "scene has 12 x 10 x 10 (a different grid"));
   }
 }
@@ -287,7 +294,7 @@ TEST_CASE("a checkpoint that cannot be written is a RunError and leaves the prev
   CHECK(fs::file_size(path) == size);
   CheckpointReader in(path.string());  // still whole
   Simulation again(scene);
-  again.restore(in);
+  restore(again, in);
   in.finish();
 }
 

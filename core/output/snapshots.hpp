@@ -14,41 +14,33 @@
 // every rank.
 #pragma once
 
-#include "core/phase_timer.hpp"
-#include "core/scene.hpp"
+#include "core/output/output.hpp"
 
 #include <string>
 #include <vector>
 
 namespace barchan {
 
-class Simulation;
-class CheckpointWriter;
-class CheckpointReader;
-
-class Snapshots {
+class SnapshotsOutput final : public Output {
  public:
-  // Off when output.snapshot_every is 0. Throws InputError when snapshots are asked of a build
-  // without HDF5.
-  Snapshots(const Scene& scene, std::string dir);
+  // Off when `every` is 0. Throws InputError when snapshots are asked of a build without HDF5
+  // (`origin`: the scene key that asks, for the message).
+  SnapshotsOutput(double every, const std::string& origin);
 
-  // Writes a snapshot when the simulation has reached the next multiple of snapshot_every (the
-  // first at t = 0): at the first step at or past each multiple, one when a step passes several.
-  void after_step(const Simulation& simulation, PhaseTimer& timer);
+  const char* phase() const override { return "snapshots"; }
+  // Into the checkpoint's own directory the series continues (the files a run wrote after the
+  // checkpoint are removed, to be written again); into another directory, numbering and cadence
+  // continue and the .xmf files list only the snapshots written there.
+  void start(const Simulation& simulation, const OutputStart& start) override;
+  // At the first step at or past each multiple of every (the first at t = 0).
+  bool due(const Simulation&, const RunMoment& now) const override { return cadence_.due(now); }
+  void write(const Simulation& simulation, const RunMoment& now) override;
   // The final state, unless the last snapshot already is of it.
-  void at_end(const Simulation& simulation, PhaseTimer& timer);
-
-  int written() const { return written_; }
-
-  // The cadence and the series so far, for a checkpoint. Restored into the checkpoint's own
-  // directory, the series continues (later files, if any, are written again under their numbers);
-  // into another directory, numbering and cadence continue and the .xmf files list only the
-  // snapshots written there.
-  void save(CheckpointWriter& out) const;
-  void restore(CheckpointReader& in, bool same_directory);
+  bool due_at_end(bool written_now) const override { return cadence_.enabled() && !written_now; }
+  void close(const Simulation&) override;
+  void serialize(Archive& a) override;
 
  private:
-  void write(const Simulation& simulation, PhaseTimer& timer);
   void write_on_root(const Simulation& simulation);
 
   struct Entry {  // no padding: saved whole in checkpoints
@@ -57,10 +49,9 @@ class Snapshots {
     long long grains;  // grains in that snapshot (-1: no grains file)
   };
 
-  std::string directory_;     // DIR/snapshots
-  double every_ = 0;          // s (0: off)
-  long long next_mark_ = 0;   // the next multiple of every_ that is due
-  long long last_step_ = -1;  // the step of the last snapshot
+  Cadence cadence_;
+  std::string directory_;  // DIR/snapshots
+  RunLog* log_ = nullptr;
   int written_ = 0;
   std::vector<Entry> series_;     // on rank 0
   std::vector<int> fluid_shape_;  // nx, ny, nz of the fluid files (empty: no fluid)

@@ -1,13 +1,12 @@
 // Snapshot files and their XDMF series (see snapshots.hpp).
-#include "core/snapshots.hpp"
-
-#include "core/checkpoint.hpp"
+#include "core/output/snapshots.hpp"
 
 #include "core/coupling.hpp"
 #include "core/errors.hpp"
 #include "core/hdf5_file.hpp"
 #include "core/output_files.hpp"
 #include "core/parallel.hpp"
+#include "core/run_log.hpp"
 #include "core/simulation.hpp"
 
 #include <fmt/format.h>
@@ -198,40 +197,27 @@ std::string fluid_grid(int index, double time, const std::vector<int>& n) {
 
 }  // namespace
 
-Snapshots::Snapshots(const Scene& scene, std::string dir)
-    : directory_((fs::path(dir) / "snapshots").string()),
-      every_(scene.real("output.snapshot_every")) {
-  if (every_ > 0 && !hdf5_available())
+SnapshotsOutput::SnapshotsOutput(double every, const std::string& origin)
+    : cadence_(Cadence::simulated_time(every)) {
+  if (cadence_.enabled() && !hdf5_available())
     throw InputError(
         fmt::format("{}: output.snapshot_every asks for HDF5 snapshots, but this build has no HDF5 "
                     "(configured with BARCHAN_ENABLE_HDF5=OFF): set it to 0 or rebuild with HDF5",
-                    scene.origin("output.snapshot_every")));
+                    origin));
 }
 
-void Snapshots::after_step(const Simulation& simulation, PhaseTimer& timer) {
-  if (every_ <= 0) return;
-  // Relative slack so that a time of n * every computed by rounding still counts as reaching it.
-  if (simulation.time() < next_mark_ * every_ * (1 - 1e-12)) return;
-  write(simulation, timer);
-  next_mark_ = std::max(next_mark_ + 1,
-                        static_cast<long long>(std::floor(simulation.time() / every_ + 1e-9)) + 1);
+void SnapshotsOutput::serialize(Archive& a) {
+  cadence_.serialize(a, "snapshots");
+  a.value("snapshots.written", written_);
+  a.values("snapshots.series", series_);
+  a.values("snapshots.fluid_shape", fluid_shape_);
 }
 
-void Snapshots::save(CheckpointWriter& out) const {
-  out.value("snapshots.next_mark", next_mark_);
-  out.value("snapshots.last_step", last_step_);
-  out.value("snapshots.written", written_);
-  out.values("snapshots.series", series_);
-  out.values("snapshots.fluid_shape", fluid_shape_);
-}
-
-void Snapshots::restore(CheckpointReader& in, bool same_directory) {
-  next_mark_ = in.value<long long>("snapshots.next_mark");
-  last_step_ = in.value<long long>("snapshots.last_step");
-  written_ = in.value<int>("snapshots.written");
-  series_ = in.values<Entry>("snapshots.series");
-  fluid_shape_ = in.values<int>("snapshots.fluid_shape");
-  if (!same_directory) {
+void SnapshotsOutput::start(const Simulation&, const OutputStart& start) {
+  directory_ = (fs::path(start.dir) / "snapshots").string();
+  log_ = start.log;
+  if (!start.resumed) return;
+  if (!start.same_directory) {
     series_.clear();
     return;
   }
@@ -253,12 +239,7 @@ void Snapshots::restore(CheckpointReader& in, bool same_directory) {
   }
 }
 
-void Snapshots::at_end(const Simulation& simulation, PhaseTimer& timer) {
-  if (every_ > 0 && simulation.steps() != last_step_) write(simulation, timer);
-}
-
-void Snapshots::write(const Simulation& simulation, PhaseTimer& timer) {
-  auto phase = timer.scope("snapshots");
+void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) {
   std::string failure;
   if (parallel::is_root()) {
     try {
@@ -269,11 +250,17 @@ void Snapshots::write(const Simulation& simulation, PhaseTimer& timer) {
   }
   if (parallel::any(!failure.empty()))
     throw RunError(failure.empty() ? "writing a snapshot failed on rank 0" : failure);
-  last_step_ = simulation.steps();
   ++written_;
+  if (cadence_.due(now)) cadence_.passed(now);  // the end's extra snapshot keeps the grid
 }
 
-void Snapshots::write_on_root(const Simulation& simulation) {
+void SnapshotsOutput::close(const Simulation&) {
+  if (written_ > 0)
+    log_->line(fmt::format("{} snapshots in {} (its .xmf files open the series in ParaView)",
+                           written_, directory_));
+}
+
+void SnapshotsOutput::write_on_root(const Simulation& simulation) {
   const int index = written_;
   if (series_.empty()) {  // the first here (a run resumed elsewhere continues the numbering)
     std::error_code ec;

@@ -1,0 +1,69 @@
+// Checkpoint and final-state outputs (see checkpoints.hpp).
+#include "core/output/checkpoints.hpp"
+
+#include "core/fluid_field.hpp"
+#include "core/grain_scene.hpp"
+#include "core/parallel.hpp"
+#include "core/run.hpp"
+#include "core/run_log.hpp"
+#include "core/simulation.hpp"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace barchan {
+
+void serialize_run_state(Archive& a, Simulation& simulation, const OutputList& outputs) {
+  simulation.serialize(a);
+  for (const auto& output : outputs) output->serialize(a);
+}
+
+void CheckpointHeader::serialize(Archive& a) {
+  a.text("scene.source", scene_source);
+  a.text("scene", scene_text);
+  a.value("run.wall_s", wall_s_before);
+}
+
+void CheckpointOutput::start(const Simulation&, const OutputStart& start) {
+  dir_ = start.dir;
+  log_ = start.log;
+}
+
+bool CheckpointOutput::due(const Simulation& simulation, const RunMoment& now) const {
+  return !simulation.finished() && (steps_.due(now) || wall_.due(now));
+}
+
+void CheckpointOutput::write(const Simulation& simulation, const RunMoment& now) {
+  for (const auto& output : outputs_) output->flush();  // every row so far is on the disk with it
+  const double began = log_->elapsed_s();
+  if (parallel::is_root()) {
+    CheckpointWriter out((fs::path(dir_) / checkpoint_file).string());
+    Archive a(out);
+    CheckpointHeader header = header_;
+    header.wall_s_before += began;  // the run's wall seconds up to this checkpoint
+    header.serialize(a);
+    serialize_run_state(a, simulation_, outputs_);
+    out.commit((fs::path(dir_) / previous_checkpoint_file).string());
+    log_->line(fmt::format("checkpoint at step {}, t = {:g} s: {} ({:.1f} MB, {:.2f} s)",
+                           simulation.steps(), simulation.time(), checkpoint_file,
+                           fs::file_size(fs::path(dir_) / checkpoint_file) / 1e6,
+                           log_->elapsed_s() - began));
+  }
+  RunMoment written = now;
+  written.wall_s = log_->elapsed_s();  // the next is every_wall_s after this one was written
+  wall_.passed(written);
+}
+
+void FinalStateOutput::close(const Simulation& simulation) {
+  if (!parallel::is_root()) return;
+  if (simulation.dem())
+    write_grain_state((fs::path(dir_) / "grains_final.csv").string(),
+                      simulation.dem()->host_grains());
+  if (simulation.fluid())
+    write_fluid_field((fs::path(dir_) / "fluid_final.field").string(), *simulation.fluid());
+}
+
+}  // namespace barchan
