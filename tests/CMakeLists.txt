@@ -8,7 +8,7 @@ add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.
                                   test_fluid_poisson.cpp test_fluid_solver.cpp
                                   test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
                                   test_parallel.cpp test_scene.cpp test_coupling.cpp test_checkpoint.cpp
-                                  test_dune_morphology.cpp)
+                                  test_dune_morphology.cpp test_outputs.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2 Eigen3::Eigen
                                                  barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
@@ -45,6 +45,7 @@ barchan_catch_test(NAME unit_repose TARGET barchan_unit_tests TAGS "[repose]" LA
 barchan_catch_test(NAME unit_insertion TARGET barchan_unit_tests TAGS "[insertion]" LABELS unit)
 barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABELS unit)
 barchan_catch_test(NAME unit_checkpoint TARGET barchan_unit_tests TAGS "[checkpoint]" LABELS unit)
+barchan_catch_test(NAME unit_outputs TARGET barchan_unit_tests TAGS "[outputs]" LABELS unit)
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
                    RANKS 1 2)
 barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)
@@ -52,6 +53,10 @@ barchan_catch_test(NAME cli_snapshots TARGET barchan_cli_tests TAGS "[snapshots]
 barchan_catch_test(NAME scene_piles TARGET barchan_cli_tests TAGS "[piles]" LABELS scene slow)
 barchan_check_every_test_registered(barchan_unit_tests)
 barchan_check_every_test_registered(barchan_cli_tests)
+
+# Every C++ source formatted by .clang-format (scripts/format fixes it).
+add_test(NAME format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format --check)
+set_tests_properties(format PROPERTIES LABELS unit)
 
 # scripts/bench itself: builds nothing here (BARCHAN_BENCH_NO_BUILD), must end on the JSON line.
 add_test(NAME bench_script_stream
