@@ -73,22 +73,8 @@ KeySpec choice_key(std::string section, std::string name, std::string def,
                  std::move(doc)};
 }
 
-SceneSchema build_schema() {
-  SceneSchema s;
-  s.sections = {
-      {"run", "length and stepping of the run", false, true},
-      {"domain", "the computational box (x streamwise, y wall-normal, z spanwise)", false, false},
-      {"fluid", "the water: LES of the half channel", true, false},
-      {"grains", "the sand: discrete elements with Hertz-Mindlin contacts", true, false},
-      {"insert", "an insertion region of [grains]: `count` grains placed without overlap", false,
-       false, true},
-      {"coupling", "momentum exchange between water and grains", true, false},
-      {"dunes", "in-situ dune morphology: dunes found from the grains, tracked, written to dunes.csv",
-       true, false},
-      {"output", "what the run writes and how often", false, false},
-  };
-
-  auto& k = s.keys;
+// The keys of each section, in the order `barchan params` lists them.
+void add_run_and_domain_keys(std::vector<KeySpec>& k) {
   // [run]
   k.push_back(KeySpec{"run",
                       "name",
@@ -114,7 +100,9 @@ SceneSchema build_schema() {
   k.push_back(real_key("domain", "ly", 0.025, positive(), "m",
                        "wall-normal height (the half-channel height delta)"));
   k.push_back(real_key("domain", "lz", 0.1, positive(), "m", "spanwise width Lz"));
+}
 
+void add_fluid_keys(std::vector<KeySpec>& k) {
   // [fluid]
   k.push_back(enabled_key("fluid"));
   k.push_back(real_key("fluid", "density", 1000.0, positive(), "kg/m^3", "fluid density rho_f"));
@@ -174,7 +162,9 @@ SceneSchema build_schema() {
                        "simulated time from which plane-and-time averages accumulate"));
   k.push_back(integer_key("fluid", "statistics_every", 10, at_least(1), "steps",
                           "steps between statistics samples"));
+}
 
+void add_grains_keys(std::vector<KeySpec>& k) {
   // [grains]
   k.push_back(enabled_key("grains"));
   k.push_back(
@@ -252,7 +242,9 @@ SceneSchema build_schema() {
   k.push_back(integer_key("grains", "seed", 1, at_least(0), "",
                           "random seed of the diameters and positions (same seed, same grains; "
                           "[[insert]] table i draws from seed + i)"));
+}
 
+void add_insert_keys(std::vector<KeySpec>& k) {
   // [[insert]] -- one table per region; grains of table i get origin tag t0 + i - 1, t0 one above
   // the largest tag of grains.initial_state (0 without one)
   KeySpec count = integer_key("insert", "count", 0, at_least(1), "",
@@ -285,7 +277,9 @@ SceneSchema build_schema() {
                       "",
                       "the grains never move (a rough base or an obstacle); they still touch "
                       "the others"});
+}
 
+void add_coupling_keys(std::vector<KeySpec>& k) {
   // [coupling]
   k.push_back(enabled_key("coupling"));
   k.push_back(
@@ -326,7 +320,9 @@ SceneSchema build_schema() {
   k.push_back(integer_key("coupling", "pressure_max_iterations", 200, at_least(1), "",
                           "volume_averaged: most iterations of the pressure solve; the run stops "
                           "with an error when they do not reach pressure_tolerance"));
+}
 
+void add_dunes_keys(std::vector<KeySpec>& k) {
   // [dunes]
   k.push_back(enabled_key("dunes"));
   k.push_back(real_key("dunes", "every", 0.5, positive(), "s",
@@ -340,7 +336,9 @@ SceneSchema build_schema() {
                        "above the floor (1.5: more than one layer of grains)"));
   k.push_back(integer_key("dunes", "min_grains", 100, at_least(1), "",
                           "a connected patch of dune cells with fewer grains is not a dune"));
+}
 
+void add_output_keys(std::vector<KeySpec>& k) {
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",
                           "write a row of timeseries.csv every this many steps"));
@@ -354,6 +352,30 @@ SceneSchema build_schema() {
                        "SIGINT/SIGTERM, which always write one); `barchan resume` continues it"));
   k.push_back(integer_key("output", "checkpoint_every_steps", 0, at_least(0), "steps",
                           "also write a checkpoint every this many steps (0: none by step count)"));
+}
+
+SceneSchema build_schema() {
+  SceneSchema s;
+  s.sections = {
+      {"run", "length and stepping of the run", false, true},
+      {"domain", "the computational box (x streamwise, y wall-normal, z spanwise)", false, false},
+      {"fluid", "the water: LES of the half channel", true, false},
+      {"grains", "the sand: discrete elements with Hertz-Mindlin contacts", true, false},
+      {"insert", "an insertion region of [grains]: `count` grains placed without overlap", false,
+       false, true},
+      {"coupling", "momentum exchange between water and grains", true, false},
+      {"dunes", "in-situ dune morphology: dunes found from the grains, tracked, written to dunes.csv",
+       true, false},
+      {"output", "what the run writes and how often", false, false},
+  };
+
+  add_run_and_domain_keys(s.keys);
+  add_fluid_keys(s.keys);
+  add_grains_keys(s.keys);
+  add_insert_keys(s.keys);
+  add_coupling_keys(s.keys);
+  add_dunes_keys(s.keys);
+  add_output_keys(s.keys);
   return s;
 }
 
