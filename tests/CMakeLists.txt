@@ -8,7 +8,7 @@ add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.
                                   test_fluid_poisson.cpp test_fluid_solver.cpp
                                   test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
                                   test_parallel.cpp test_scene.cpp test_coupling.cpp test_checkpoint.cpp
-                                  test_dune_morphology.cpp)
+                                  test_dune_morphology.cpp test_dispatch.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2 Eigen3::Eigen
                                                  barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
@@ -36,6 +36,7 @@ target_compile_definitions(barchan_cli_tests PRIVATE
 add_dependencies(barchan_cli_tests barchan bench_stream)
 
 barchan_catch_test(NAME unit_kokkos TARGET barchan_unit_tests TAGS "[kokkos]" LABELS unit)
+barchan_catch_test(NAME unit_common TARGET barchan_unit_tests TAGS "[common]" LABELS unit)
 barchan_catch_test(NAME unit_scene TARGET barchan_unit_tests TAGS "[scene]" LABELS unit scene)
 barchan_catch_test(NAME unit_dem TARGET barchan_unit_tests TAGS "[dem]" LABELS unit)
 barchan_catch_test(NAME unit_fluid TARGET barchan_unit_tests TAGS "[fluid]" LABELS unit)
