@@ -3,6 +3,7 @@
 
 #include "core/checkpoint.hpp"
 #include "core/errors.hpp"
+#include "kernels/common/dispatch.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
 #include "kernels/dem/open_boundaries.hpp"
@@ -30,23 +31,11 @@ WallPlane plane(int axis, double position, double direction) {
   return p;
 }
 
-template <RollingResistance R, bool Full>
-OverlapReport pair_kernel(const GrainViews& g, const Box& b, const NeighbourList& l,
-                          const ContactHistory& h, const ContactModel& m, real dt) {
-  return pair_forces<R, Full>(g, b, l, h, m, dt);
-}
-
 // Half lists where memory is the host's (CPU backends: half the contact work, and the atomics are
 // cheap or absent), full lists on devices (no atomic contention on the forces).
 bool full_list_for(NeighbourListKind kind) {
   if (kind != NeighbourListKind::automatic) return kind == NeighbourListKind::full;
   return !Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
-}
-
-template <RollingResistance R>
-OverlapReport wall_kernel(const GrainViews& g, const WallSet& w, const WallHistory& h,
-                          const ContactModel& m, real dt) {
-  return wall_forces<R>(g, w, h, m, dt);
 }
 
 }  // namespace
@@ -99,23 +88,15 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   std::copy(planes.begin(), planes.end(), walls_.planes);
 
   const bool full = full_list_for(settings.list_kind);
-  switch (settings.rolling) {
-    case RollingResistance::none:
-      pair_kernel_ = full ? pair_kernel<RollingResistance::none, true>
-                          : pair_kernel<RollingResistance::none, false>;
-      wall_kernel_ = wall_kernel<RollingResistance::none>;
-      break;
-    case RollingResistance::epsd2:
-      pair_kernel_ = full ? pair_kernel<RollingResistance::epsd2, true>
-                          : pair_kernel<RollingResistance::epsd2, false>;
-      wall_kernel_ = wall_kernel<RollingResistance::epsd2>;
-      break;
-    case RollingResistance::cdt:
-      pair_kernel_ = full ? pair_kernel<RollingResistance::cdt, true>
-                          : pair_kernel<RollingResistance::cdt, false>;
-      wall_kernel_ = wall_kernel<RollingResistance::cdt>;
-      break;
-  }
+  using Rolling =
+      kernels::one_of<RollingResistance::none, RollingResistance::epsd2, RollingResistance::cdt>;
+  kernels::dispatch(
+      [&](auto rolling, auto full_list) {
+        using Law = HertzMindlin<decltype(rolling)::value>;
+        pair_kernel_ = pair_forces<Law, decltype(full_list)::value>;
+        wall_kernel_ = wall_forces<Law>;
+      },
+      Rolling{settings.rolling}, full);
 
   switch (settings.still_water) {
     case StillWaterDrag::none:

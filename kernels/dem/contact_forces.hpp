@@ -1,6 +1,8 @@
-// Contact forces of one DEM step: grain-grain pairs over the Verlet list (a half list adds the
-// partner's share atomically; a full list computes each pair from both sides and writes only its
-// own grain, so either is race-free on every backend) and grain-wall contacts with planes. Both
+// Contact forces of one DEM step for a contact law Law (contact_law.hpp): grain-grain pairs over
+// the Verlet list (a half list adds the partner's share atomically; a full list computes each
+// pair from both sides and writes only its own grain, so either is race-free on every backend) and
+// grain-wall contacts with planes. Both set up a contact's geometry through contact_geometry()
+// (the partner a GrainPartner or a WallPartner) and its springs through resolve_contact(), and
 // reduce the largest overlap relative to the smaller diameter for the overlap guard.
 #pragma once
 
@@ -29,33 +31,119 @@ struct OverlapReport {
 };
 
 // A contact's springs in slot (i, slot) of a history: read, written back, and cleared when the
-// contact has ended. The rolling spring is touched only when a rolling model is on.
-template <class HistoryView>
-KOKKOS_INLINE_FUNCTION void load_history(const HistoryView& shear_h, const HistoryView& roll_h,
-                                         int i, int slot, RollingResistance rolling, Vec3& shear,
-                                         Vec3& roll) {
-  shear = Vec3(shear_h(i, slot, 0), shear_h(i, slot, 1), shear_h(i, slot, 2));
-  if (rolling != RollingResistance::none)
-    roll = Vec3(roll_h(i, slot, 0), roll_h(i, slot, 1), roll_h(i, slot, 2));
+// contact has ended. The rolling spring is touched only by a Law that keeps one.
+template <class Law, class HistoryView>
+KOKKOS_INLINE_FUNCTION ContactSprings load_springs(const HistoryView& shear_h,
+                                                   const HistoryView& roll_h, int i, int slot) {
+  ContactSprings springs;
+  springs.shear = Vec3(shear_h(i, slot, 0), shear_h(i, slot, 1), shear_h(i, slot, 2));
+  if constexpr (Law::rolling_spring)
+    springs.roll = Vec3(roll_h(i, slot, 0), roll_h(i, slot, 1), roll_h(i, slot, 2));
+  return springs;
 }
 
-template <class HistoryView>
-KOKKOS_INLINE_FUNCTION void store_history(const HistoryView& shear_h, const HistoryView& roll_h,
-                                          int i, int slot, RollingResistance rolling,
-                                          const Vec3& shear, const Vec3& roll) {
-  for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = shear[k];
-  if (rolling != RollingResistance::none)
-    for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = roll[k];
+template <class Law, class HistoryView>
+KOKKOS_INLINE_FUNCTION void store_springs(const HistoryView& shear_h, const HistoryView& roll_h,
+                                          int i, int slot, const ContactSprings& springs) {
+  for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = springs.shear[k];
+  if constexpr (Law::rolling_spring)
+    for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = springs.roll[k];
 }
 
-// Not touching: a contact that has just ended loses its history (written only when non-zero).
-template <class HistoryView>
-KOKKOS_INLINE_FUNCTION void end_history(const HistoryView& shear_h, const HistoryView& roll_h,
-                                        int i, int slot, RollingResistance rolling) {
+// Not touching: a contact that has just ended loses its springs (written only when non-zero).
+template <class Law, class HistoryView>
+KOKKOS_INLINE_FUNCTION void end_springs(const HistoryView& shear_h, const HistoryView& roll_h,
+                                        int i, int slot) {
   if (shear_h(i, slot, 0) != 0 || shear_h(i, slot, 1) != 0 || shear_h(i, slot, 2) != 0)
     for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = 0;
-  if (rolling != RollingResistance::none)
+  if constexpr (Law::rolling_spring)
     for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = 0;
+}
+
+// Grain i of a contact, as both kernels read it.
+struct ContactGrain {
+  Vec3 v, omega;
+  real radius;
+  real mass, inv_mass;  // the mass as contacts use it, and the integrator's inverse (added mass)
+};
+
+// The partner of grain i: another grain j. Its contact point lies halfway through the overlap.
+struct GrainPartner {
+  Vec3 v, omega;
+  real radius, inv_mass;
+
+  KOKKOS_INLINE_FUNCTION Vec3 relative_velocity(const ContactGrain& i) const { return i.v - v; }
+  KOKKOS_INLINE_FUNCTION real effective_radius(const ContactGrain& i) const {
+    return i.radius * radius / (i.radius + radius);
+  }
+  // m* = 1 / (1/mi + 1/mj): a fixed grain (1/m = 0) acts as a wall does, m* = m of the other;
+  // two fixed grains get no damping (neither moves).
+  KOKKOS_INLINE_FUNCTION real effective_mass(const ContactGrain& i) const {
+    const real inv_sum = i.inv_mass + inv_mass;
+    return inv_sum > 0 ? real(1) / inv_sum : real(0);
+  }
+  KOKKOS_INLINE_FUNCTION real arm_of(const ContactGrain& i, real overlap) const {
+    return i.radius - real(0.5) * overlap;
+  }
+  KOKKOS_INLINE_FUNCTION real own_arm(real overlap) const { return radius - real(0.5) * overlap; }
+  KOKKOS_INLINE_FUNCTION Vec3 own_spin() const { return omega; }
+  KOKKOS_INLINE_FUNCTION real smaller_radius(const ContactGrain& i) const {
+    return i.radius < radius ? i.radius : radius;
+  }
+};
+
+// The partner of grain i: a wall, at rest and immovable (R* = Ri, m* = mi). The contact point
+// lies on the plane.
+struct WallPartner {
+  KOKKOS_INLINE_FUNCTION Vec3 relative_velocity(const ContactGrain& i) const { return i.v; }
+  KOKKOS_INLINE_FUNCTION real effective_radius(const ContactGrain& i) const { return i.radius; }
+  KOKKOS_INLINE_FUNCTION real effective_mass(const ContactGrain& i) const { return i.mass; }
+  KOKKOS_INLINE_FUNCTION real arm_of(const ContactGrain& i, real overlap) const {
+    return i.radius - overlap;
+  }
+  KOKKOS_INLINE_FUNCTION real own_arm(real) const { return 0; }
+  KOKKOS_INLINE_FUNCTION Vec3 own_spin() const { return Vec3(); }
+  KOKKOS_INLINE_FUNCTION real smaller_radius(const ContactGrain& i) const { return i.radius; }
+};
+
+// The one contact-geometry setup of both kernels: grain i touching `partner` with unit normal
+// `normal` (partner -> i) and overlap `overlap` > 0.
+template <class Partner>
+KOKKOS_INLINE_FUNCTION ContactGeometry contact_geometry(const Vec3& normal, real overlap,
+                                                        const ContactGrain& i,
+                                                        const Partner& partner) {
+  ContactGeometry c;
+  c.normal = normal;
+  c.overlap = overlap;
+  c.r_eff = partner.effective_radius(i);
+  c.m_eff = partner.effective_mass(i);
+  c.arm_i = partner.arm_of(i, overlap);
+  c.arm_j = partner.own_arm(overlap);
+  c.v_rel = partner.relative_velocity(i);
+  c.omega_i = i.omega;
+  c.omega_j = partner.own_spin();
+  return c;
+}
+
+// A touching contact in history slot (i, slot): its springs, the law's forces, the springs back.
+template <class Law, class HistoryView>
+KOKKOS_INLINE_FUNCTION ContactForces resolve_contact(const typename Law::Parameters& law,
+                                                     const ContactGeometry& c, real dt,
+                                                     const HistoryView& shear_h,
+                                                     const HistoryView& roll_h, int i, int slot) {
+  ContactSprings springs = load_springs<Law>(shear_h, roll_h, i, slot);
+  const ContactForces out = Law::forces(law, c, dt, springs);
+  store_springs<Law>(shear_h, roll_h, i, slot, springs);
+  return out;
+}
+
+// The overlap guard's running maximum: overlap / smaller diameter, and the grain it was found at.
+template <class MaxLocValue>
+KOKKOS_INLINE_FUNCTION void note_overlap(MaxLocValue& most, real ratio, int i) {
+  if (ratio > most.val) {
+    most.val = ratio;
+    most.loc = i;
+  }
 }
 
 // From a MaxLoc result (which holds the reducer's identity, not 0, when no grain touched).
@@ -67,11 +155,12 @@ inline OverlapReport make_overlap_report(real ratio, int index, const IdView& id
   return report;
 }
 
-template <RollingResistance Rolling, bool FullList>
+template <class Law, bool FullList>
 OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
-                          const ContactHistory& history, const ContactModel& model, real dt) {
+                          const ContactHistory& history, const typename Law::Parameters& law,
+                          real dt) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
-  const auto radius = g.radius, inv_mass = g.inv_mass;
+  const auto radius = g.radius, mass = g.mass, inv_mass = g.inv_mass;
   const auto id = g.id;
   const auto partner = list.partner;
   const auto count = list.count;
@@ -88,8 +177,9 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
         // nvcc refuses a lambda whose first capture of a variable is inside `if constexpr`.
         (void)force;
         (void)torque;
-        const Vec3 xi = load3(x, i), vi = load3(v, i), wi = load3(omega, i);
-        const real ri = radius(i), inv_mi = inv_mass(i);
+        const Vec3 xi = load3(x, i);
+        const ContactGrain grain{load3(v, i), load3(omega, i), radius(i), mass(i), inv_mass(i)};
+        const real ri = grain.radius;
         const int listed = count(i) < capacity ? count(i) : capacity;
         Vec3 f_i, t_i;
         for (int s = 0; s < listed; ++s) {
@@ -98,39 +188,21 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
           const real rj = radius(j);
           const real dist2 = dot(d, d);
           if (dist2 >= (ri + rj) * (ri + rj)) {
-            end_history(shear_h, roll_h, i, s, Rolling);
-          } else {
-            Vec3 shear, roll;
-            load_history(shear_h, roll_h, i, s, Rolling, shear, roll);
-            const real dist = compat::math::sqrt(dist2);
-            const real overlap = ri + rj - dist;
-            const real inv_sum = inv_mi + inv_mass(j);
-            ContactGeometry c;
-            c.normal = d * (real(1) / dist);
-            c.overlap = overlap;
-            c.r_eff = ri * rj / (ri + rj);
-            // m* = 1 / (1/mi + 1/mj): a fixed grain (1/m = 0) acts as a wall does, m* = m of
-            // the other; two fixed grains get no damping (neither moves).
-            c.m_eff = inv_sum > 0 ? real(1) / inv_sum : real(0);
-            c.arm_i = ri - real(0.5) * overlap;
-            c.arm_j = rj - real(0.5) * overlap;
-            c.v_rel = vi - load3(v, j);
-            c.omega_i = wi;
-            c.omega_j = load3(omega, j);
-            const ContactForces out = hertz_mindlin<Rolling>(model, c, dt, shear, roll);
-            f_i += out.force_i;
-            t_i += out.torque_i;
-            if constexpr (!FullList) {
-              atomic_add3(force, j, -out.force_i);
-              atomic_add3(torque, j, out.torque_j);
-            }
-            const real ratio = overlap / (2 * (ri < rj ? ri : rj));
-            if (ratio > most.val) {
-              most.val = ratio;
-              most.loc = i;
-            }
-            store_history(shear_h, roll_h, i, s, Rolling, shear, roll);
+            end_springs<Law>(shear_h, roll_h, i, s);
+            continue;
           }
+          const real dist = compat::math::sqrt(dist2);
+          const real overlap = ri + rj - dist;
+          const GrainPartner other{load3(v, j), load3(omega, j), rj, inv_mass(j)};
+          const ContactGeometry c = contact_geometry(d * (real(1) / dist), overlap, grain, other);
+          const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, s);
+          f_i += out.force_i;
+          t_i += out.torque_i;
+          if constexpr (!FullList) {
+            atomic_add3(force, j, -out.force_i);
+            atomic_add3(torque, j, out.torque_j);
+          }
+          note_overlap(most, overlap / (2 * other.smaller_radius(grain)), i);
         }
         if constexpr (FullList) {  // only this thread writes grain i
           store3(force, i, load3(force, i) + f_i);
@@ -150,11 +222,11 @@ struct WallHistory {
   Kokkos::View<real** [3], MemSpace> roll;
 };
 
-template <RollingResistance Rolling>
+template <class Law>
 OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallHistory& history,
-                          const ContactModel& model, real dt) {
+                          const typename Law::Parameters& law, real dt) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
-  const auto radius = g.radius, mass = g.mass;
+  const auto radius = g.radius, mass = g.mass, inv_mass = g.inv_mass;
   const auto id = g.id;
   const int n_walls = walls.count;
   const auto shear_h = history.shear;
@@ -177,32 +249,21 @@ OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallH
           if (gap >= ri) {
             // Far from this wall: a contact that ended was cleared while the grain was still
             // within one radius of it (a grain never moves a radius in one step).
-          } else if (gap >= 0) {
-            end_history(shear_h, roll_h, i, w, Rolling);
-          } else {
-            Vec3 shear, roll;
-            load_history(shear_h, roll_h, i, w, Rolling, shear, roll);
-            const real overlap = -gap;
-            ContactGeometry c;
-            c.normal = Vec3(plane.normal[0], plane.normal[1], plane.normal[2]);
-            c.overlap = overlap;
-            c.r_eff = ri;
-            c.m_eff = mass(i);
-            c.arm_i = ri - overlap;  // the contact point lies on the plane
-            c.arm_j = 0;
-            c.v_rel = load3(v, i);
-            c.omega_i = load3(omega, i);
-            c.omega_j = Vec3();
-            const ContactForces out = hertz_mindlin<Rolling>(model, c, dt, shear, roll);
-            f_i += out.force_i;
-            t_i += out.torque_i;
-            const real ratio = overlap / (2 * ri);
-            if (ratio > most.val) {
-              most.val = ratio;
-              most.loc = i;
-            }
-            store_history(shear_h, roll_h, i, w, Rolling, shear, roll);
+            continue;
           }
+          if (gap >= 0) {
+            end_springs<Law>(shear_h, roll_h, i, w);
+            continue;
+          }
+          const real overlap = -gap;
+          const ContactGrain grain{load3(v, i), load3(omega, i), ri, mass(i), inv_mass(i)};
+          const WallPartner wall{};
+          const Vec3 normal(plane.normal[0], plane.normal[1], plane.normal[2]);
+          const ContactGeometry c = contact_geometry(normal, overlap, grain, wall);
+          const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, w);
+          f_i += out.force_i;
+          t_i += out.torque_i;
+          note_overlap(most, overlap / (2 * wall.smaller_radius(grain)), i);
         }
         store3(force, i, load3(force, i) + f_i);  // one thread per grain: no race
         store3(torque, i, load3(torque, i) + t_i);

@@ -1,7 +1,7 @@
-// Hertz-Mindlin contact with tangential history, as LIGGGHTS' `hertz tangential history`, and the
-// two rolling-resistance models (EPSD2, CDT). One function serves grain-grain and grain-wall
-// contacts; formulas and symbols as in PHYSICS.md section 2 (checked there against LIGGGHTS'
-// source).
+// Contact laws: what a law is (the Law concept below), and barchan's one family, Hertz-Mindlin with
+// tangential history as LIGGGHTS' `hertz tangential history`, with its three rolling-resistance
+// variants (none, EPSD2, CDT). A law serves grain-grain and grain-wall contacts alike; formulas and
+// symbols as in PHYSICS.md section 2 (checked there against LIGGGHTS' source).
 #pragma once
 
 #include "core/kokkos_compat.hpp"
@@ -43,14 +43,39 @@ struct ContactForces {
   real normal_force;  // |Fn| >= 0                                                    [N]
 };
 
-// Advances the contact's history (shear displacement `shear`, rolling torque `roll`) by dt and
-// returns the forces. Fn = kn delta - gamma_n v_n is clamped at 0 (never attractive); Ft = -kt
-// shear
-// - gamma_t v_t, capped at mu Fn by rescaling the spring (Coulomb).
+// The springs a contact keeps from step to step (its slot of the contact history).
+struct ContactSprings {
+  Vec3 shear;  // tangential spring displacement                                           [m]
+  Vec3 roll;   // rolling spring torque                                                  [N m]
+};
+
+// The Law concept: pair_forces and wall_forces (contact_forces.hpp) take a type Law with
+//   using Parameters = ...;                // its constants, copied by value into the kernels
+//   static constexpr bool rolling_spring;  // whether it reads and writes ContactSprings::roll
+//   KOKKOS_INLINE_FUNCTION static ContactForces forces(const Parameters&, const ContactGeometry&,
+//                                                      real dt, ContactSprings&);
+// forces() advances the contact's springs by dt and returns the forces on both sides. A new law
+// is such a type, and one more case where the engine picks the law (core/dem_engine.cpp).
+
+// Hertz-Mindlin: Fn = kn delta - gamma_n v_n, clamped at 0 (never attractive); Ft = -kt shear -
+// gamma_t v_t, capped at mu Fn by rescaling the spring (Coulomb); and the rolling resistance.
 template <RollingResistance Rolling>
-KOKKOS_INLINE_FUNCTION ContactForces hertz_mindlin(const ContactModel& model,
-                                                   const ContactGeometry& c, real dt, Vec3& shear,
-                                                   Vec3& roll) {
+struct HertzMindlin {
+  using Parameters = ContactModel;
+  static constexpr bool rolling_spring = Rolling != RollingResistance::none;  // CDT: kept at 0
+
+  KOKKOS_INLINE_FUNCTION static ContactForces forces(const ContactModel& model,
+                                                     const ContactGeometry& c, real dt,
+                                                     ContactSprings& springs);
+};
+
+template <RollingResistance Rolling>
+KOKKOS_INLINE_FUNCTION ContactForces HertzMindlin<Rolling>::forces(const ContactModel& model,
+                                                                   const ContactGeometry& c,
+                                                                   real dt,
+                                                                   ContactSprings& springs) {
+  Vec3& shear = springs.shear;
+  Vec3& roll = springs.roll;
   const real sqrt_rd = compat::math::sqrt(c.r_eff * c.overlap);
   const real k_n = real(4) / 3 * model.y_eff * sqrt_rd;
   const real k_t = 8 * model.g_eff * sqrt_rd;  // kt = St = 8 G* sqrt(R* delta)
