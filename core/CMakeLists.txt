@@ -36,6 +36,7 @@ add_library(barchan_core
   fluid_grid.cpp
   fluid_scene.cpp
   fluid_solver.cpp
+  grain_forces.cpp
   grain_insertion.cpp
   grain_scene.cpp
   grain_set.cpp

@@ -158,10 +158,7 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
   if (voidage || feeds_fraction_) add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
   if (feeds_fraction_) fluid.set_solid_fraction(solid_);
   sample_grains(dem.grains());
-  dem.set_external_forces(this);
 }
-
-Coupling::~Coupling() { dem_.set_external_forces(nullptr); }
 
 View3D<real> Coupling::current_solid_fraction() const {
   const View3D<real> solid = fluid::make_field("coupling::current_solid_fraction", filter_.g);
@@ -398,11 +395,12 @@ void Coupling::restore(CheckpointReader& in) {
   unexchanged_force_ = in.value<std::array<double, 3>>("coupling.unexchanged_force");
 }
 
-void Coupling::add_forces(const kernels::dem::GrainViews& grains) {
+kernels::dem::OverlapReport Coupling::add_forces(const DemForceState& dem) {
   auto phase = timer_.scope("forces");
   ++substeps_;
   ++substeps_in_exchanged_;
-  force_kernel_(grains, state_, parameters_);
+  force_kernel_(dem.grains, state_, parameters_);
+  return {};
 }
 
 void Coupling::before_layout_change(const kernels::dem::GrainViews& grains) {

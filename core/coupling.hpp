@@ -10,8 +10,9 @@
 //   (fluid step)
 //   sample_fluid()  the frozen fluid at every grain: velocity, pressure gradient, viscous stress
 //                   divergence and Du/Dt, and the volume fraction when the drag needs it;
-//   (DEM substeps)  add_forces() each substep: drag at the grain's current velocity plus the
-//                   frozen part, summed per grain for the next feed_fluid().
+//   (DEM substeps)  add_forces() each substep, the DEM's "fluid" force contribution (the
+//                   pipeline appends it to the DemEngine): drag at the grain's current velocity
+//                   plus the frozen part, summed per grain for the next feed_fluid().
 // Projection: filter.hpp / projection.hpp; interpolation: interpolation.hpp; forces:
 // fluid_forces.hpp. The forces a scene leaves off are not computed (template flags chosen once).
 #pragma once
@@ -51,20 +52,21 @@ CouplingSettings coupling_settings_from_scene(const Scene& scene);
 // The filter's view of a fluid grid (the v faces' control-volume edges included).
 kernels::coupling::FilterGrid make_filter_grid(const FluidGrid& grid, double half_width);
 
-class Coupling final : public ExternalGrainForces {
+class Coupling final : public GrainForceContribution {
  public:
-  // Checks that the grains and the fluid share the box, that the filter fits, and installs itself
-  // in `dem` (which must outlive it). Throws InputError naming the setting.
+  // Checks that the grains and the fluid share the box and that the filter fits (`dem` must
+  // outlive it). Its forces reach the grains once it is appended to `dem`'s force contributions
+  // (DemEngine::add_force_contribution). Throws InputError naming the setting.
   Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngine& dem);
-  ~Coupling() override;
   Coupling(const Coupling&) = delete;
   Coupling& operator=(const Coupling&) = delete;
 
   void feed_fluid();                 // step 1 of the loop
   void sample_fluid(double dt_fluid);  // step 3: dt_fluid is the fluid step just taken
 
-  // ExternalGrainForces (called by the DEM)
-  void add_forces(const kernels::dem::GrainViews& grains) override;
+  // GrainForceContribution (called by the DEM)
+  const char* name() const override { return "fluid"; }
+  kernels::dem::OverlapReport add_forces(const DemForceState& dem) override;
   void before_layout_change(const kernels::dem::GrainViews& grains) override;
   void after_layout_change(const kernels::dem::GrainViews& grains) override;
 

@@ -3,7 +3,6 @@
 
 #include "core/checkpoint.hpp"
 #include "core/errors.hpp"
-#include "kernels/common/dispatch.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
 #include "kernels/dem/open_boundaries.hpp"
@@ -40,11 +39,7 @@ bool full_list_for(NeighbourListKind kind) {
 
 }  // namespace
 
-DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
-    : settings_(settings),
-      model_(make_contact_model(settings.material, settings.material, settings.restitution,
-                                settings.friction, settings.rolling_friction)),
-      gravity_(settings.gravity[0], settings.gravity[1], settings.gravity[2]) {
+DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : settings_(settings) {
   if (grains.size() == 0) throw InputError("grains: no grains to simulate");
   if (!(settings.dt > 0)) throw InputError("grains.dt must be positive");
   if (!(settings.skin > 0)) throw InputError("grains.skin must be positive");
@@ -88,26 +83,17 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   std::copy(planes.begin(), planes.end(), walls_.planes);
 
   const bool full = full_list_for(settings.list_kind);
-  using Rolling =
-      kernels::one_of<RollingResistance::none, RollingResistance::epsd2, RollingResistance::cdt>;
-  kernels::dispatch(
-      [&](auto rolling, auto full_list) {
-        using Law = HertzMindlin<decltype(rolling)::value>;
-        pair_kernel_ = pair_forces<Law, decltype(full_list)::value>;
-        wall_kernel_ = wall_forces<Law>;
-      },
-      Rolling{settings.rolling}, full);
-
-  switch (settings.still_water) {
-    case StillWaterDrag::none:
-      break;
-    case StillWaterDrag::di_felice:
-      body_kernel_ = add_still_water_forces<kernels::coupling::DiFeliceDrag>;
-      break;
-    case StillWaterDrag::schiller_naumann:
-      body_kernel_ = add_still_water_forces<kernels::coupling::SchillerNaumannDrag>;
-      break;
-  }
+  // The force contributions, in the order of accumulation.
+  const Vec3 gravity(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+  const ContactModel model =
+      make_contact_model(settings.material, settings.material, settings.restitution,
+                         settings.friction, settings.rolling_friction);
+  own_forces_.push_back(make_gravity(gravity));
+  if (settings.still_water != StillWaterDrag::none)
+    own_forces_.push_back(make_still_water(settings.still_water, settings.water, gravity));
+  own_forces_.push_back(make_grain_contacts(settings.rolling, full, model));
+  if (walls_.count > 0) own_forces_.push_back(make_wall_contacts(settings.rolling, model));
+  for (const auto& own : own_forces_) forces_.push_back(own.get());
 
   grains_ = make_grain_views(grains, settings.material.density);
   reach_ = reach;
@@ -127,8 +113,19 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   settings_.dt = dt;
 }
 
+void DemEngine::add_force_contribution(GrainForceContribution& contribution) {
+  forces_.push_back(&contribution);
+}
+
+std::vector<std::string> DemEngine::force_contribution_names() const {
+  std::vector<std::string> names;
+  for (const GrainForceContribution* contribution : forces_)
+    names.emplace_back(contribution->name());
+  return names;
+}
+
 void DemEngine::permute(const IntView& order, int rows) {
-  if (external_) external_->before_layout_change(grains_);
+  for (GrainForceContribution* contribution : forces_) contribution->before_layout_change(grains_);
   grains_.x = gather_rows(grains_.x, order, rows);
   grains_.v = gather_rows(grains_.v, order, rows);
   grains_.omega = gather_rows(grains_.omega, order, rows);
@@ -146,7 +143,7 @@ void DemEngine::permute(const IntView& order, int rows) {
   history_.roll = gather_rows(history_.roll, order, rows);
   wall_history_.shear = gather_rows(wall_history_.shear, order, rows);
   wall_history_.roll = gather_rows(wall_history_.roll, order, rows);
-  if (external_) external_->after_layout_change(grains_);
+  for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
 }
 
 void DemEngine::set_added_mass(double coefficient, double fluid_density) {
@@ -199,16 +196,13 @@ void DemEngine::remove_outside_open_axes() {
 }
 
 void DemEngine::compute_forces() {
-  reset_forces(grains_, gravity_);
-  if (body_kernel_) body_kernel_(grains_, settings_.water, gravity_);
-  const OverlapReport pairs = pair_kernel_(grains_, box_, list_, history_, model_, settings_.dt);
-  OverlapReport worst = pairs;
-  if (walls_.count > 0) {
-    const OverlapReport walls = wall_kernel_(grains_, walls_, wall_history_, model_, settings_.dt);
-    if (walls.ratio > worst.ratio) worst = walls;
+  const DemForceState state{grains_, box_, walls_, list_, history_, wall_history_, settings_.dt};
+  OverlapReport worst;
+  for (GrainForceContribution* contribution : forces_) {
+    const OverlapReport found = contribution->add_forces(state);
+    if (found.ratio > worst.ratio) worst = found;
   }
   last_overlap_ratio_ = worst.ratio;
-  if (external_) external_->add_forces(grains_);
   if (worst.ratio > settings_.overlap_limit)
     throw RunError(fmt::format(
         "grains: at step {} grain {} overlaps by {:.2f} % of the smaller diameter (limit {:g} "

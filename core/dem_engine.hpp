@@ -1,17 +1,19 @@
 // DemEngine: the grain half of barchan. Owns the grains, the Verlet list with its contact history,
 // the walls and the boundaries, and advances them one DEM step at a time (velocity Verlet with
-// Hertz-Mindlin contacts). The rolling-resistance model is chosen once at construction; the inner
-// loops never test it. Stability guards: the time step against the Rayleigh time at start, and the
-// overlap and finiteness of every step.
+// Hertz-Mindlin contacts). Each force evaluation runs an ordered list of force contributions
+// (grain_forces.hpp): gravity, still water, grain contacts, wall contacts, then those appended
+// from outside (the coupling's fluid forces). The rolling-resistance model is chosen once at
+// construction; the inner loops never test it. Stability guards: the time step against the
+// Rayleigh time at start, and the overlap and finiteness of every step.
 #pragma once
 
 #include "core/contact_model.hpp"
+#include "core/grain_forces.hpp"
 #include "core/grain_set.hpp"
 #include "core/phase_timer.hpp"
-#include "kernels/dem/contact_forces.hpp"
-#include "kernels/dem/still_water.hpp"
 
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -21,20 +23,8 @@ class CheckpointWriter;
 class CheckpointReader;
 
 enum class GrainBoundary { periodic, wall, open };
-// Forces from outside the DEM (the fluid coupling), added by every step after the contacts, and
-// told before and after the DEM reorders or removes grains (rows of per-grain data change).
-class ExternalGrainForces {
- public:
-  virtual ~ExternalGrainForces() = default;
-  virtual void add_forces(const kernels::dem::GrainViews& grains) = 0;
-  virtual void before_layout_change(const kernels::dem::GrainViews& grains) = 0;
-  virtual void after_layout_change(const kernels::dem::GrainViews& grains) = 0;
-};
-
 // Half or full Verlet list; automatic: half on host backends, full on devices.
 enum class NeighbourListKind { automatic, half, full };
-// The water at rest around settling grains (one-way, no fluid solver): off, or its drag law.
-enum class StillWaterDrag { none, di_felice, schiller_naumann };
 
 struct DemSettings {
   GrainMaterial material{5e6, 0.45, 2500};
@@ -66,9 +56,14 @@ class DemEngine {
   // Throws InputError when the settings are inconsistent (dt guard, box too small, ...).
   DemEngine(const DemSettings& settings, const HostGrains& grains);
 
-  void step();                 // one DEM step of settings.dt
-  // Forces from outside (not owned; nullptr: none), added after the contacts from the next step on.
-  void set_external_forces(ExternalGrainForces* external) { external_ = external; }
+  void step();  // one DEM step of settings.dt
+  // Appends a force contribution from outside the DEM (the coupling's fluid forces) after the
+  // DEM's own, from the next force evaluation on. Not owned: it must outlive the engine's steps.
+  void add_force_contribution(GrainForceContribution& contribution);
+  // The contributions' names in the order every force evaluation adds them: "gravity",
+  // "still_water" (with still water), "grain_contacts", "wall_contacts" (with walls), then those
+  // appended.
+  std::vector<std::string> force_contribution_names() const;
   // Translational inertia m + coefficient rho_f V for every moving grain (virtual mass integrated
   // implicitly); fixed grains stay fixed. Gravity and contacts keep the grain's own mass.
   void set_added_mass(double coefficient, double fluid_density);
@@ -106,22 +101,8 @@ class DemEngine {
   void remove_outside_open_axes();
   void permute(const kernels::dem::IntView& order, int rows);
 
-  using PairKernel = kernels::dem::OverlapReport (*)(const kernels::dem::GrainViews&,
-                                                     const kernels::dem::Box&,
-                                                     const kernels::dem::NeighbourList&,
-                                                     const kernels::dem::ContactHistory&,
-                                                     const kernels::dem::ContactModel&, real);
-  using WallKernel = kernels::dem::OverlapReport (*)(const kernels::dem::GrainViews&,
-                                                     const kernels::dem::WallSet&,
-                                                     const kernels::dem::WallHistory&,
-                                                     const kernels::dem::ContactModel&, real);
-  using BodyKernel = void (*)(const kernels::dem::GrainViews&, const kernels::dem::StillWater&,
-                              const kernels::Vec3&);
-
   DemSettings settings_;
-  kernels::dem::ContactModel model_;
   kernels::dem::Box box_;
-  kernels::Vec3 gravity_;
   kernels::dem::GrainViews grains_;
   kernels::dem::CellBins bins_;
   double reach_ = 0;  // largest contact distance plus skin: the smallest cell
@@ -130,10 +111,8 @@ class DemEngine {
   kernels::dem::WallHistory wall_history_;
   kernels::dem::WallSet walls_;
   kernels::dem::Vec3View x_at_build_;
-  PairKernel pair_kernel_;
-  WallKernel wall_kernel_;
-  BodyKernel body_kernel_ = nullptr;  // forces besides gravity and contacts (none: not called)
-  ExternalGrainForces* external_ = nullptr;
+  std::vector<std::unique_ptr<GrainForceContribution>> own_forces_;  // the DEM's own
+  std::vector<GrainForceContribution*> forces_;  // what compute_forces() adds, in order
   bool any_open_ = false;
   long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0;
   double removed_mass_ = 0;

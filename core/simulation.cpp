@@ -78,6 +78,7 @@ Simulation::Simulation(const Scene& scene)
       throw InputError(fmt::format("{}: [coupling] needs both [grains] and [fluid] enabled",
                                    scene.origin("coupling.enabled")));
     coupling_ = std::make_unique<Coupling>(coupling_settings_from_scene(scene), *fluid_, *dem_);
+    dem_->add_force_contribution(*coupling_);  // the fluid forces, after the DEM's own
   }
   if (scene.enabled("dunes")) {
     if (!dem_)

@@ -271,6 +271,7 @@ TEST_CASE("every coupled step balances momentum between the grains and the fluid
     CouplingSettings cs;
     cs.drag = law;
     Coupling coupling(cs, fluid, dem);  // explicit drag: the fluid gets exactly minus the grains' force
+    dem.add_force_contribution(coupling);
     const long long rebuilds = dem.rebuilds();
     for (int step = 0; step < 8; ++step) {
       coupled_step(coupling, fluid, dem, 2e-4, 100);
@@ -315,6 +316,7 @@ TEST_CASE("one grain settling in still water reaches its drag law's terminal vel
       cs.drag = law;
       cs.two_way = two_way;
       Coupling coupling(cs, fluid, dem);
+      dem.add_force_contribution(coupling);
 
       // The expected approach: (m + C_vm m_f) dv/dt = (m - m_f) g - F_d(v) (RK4, one-way).
       const double volume = sphere_volume(c.d / 2), m = rho_p * volume, mf = rho_f * volume;
@@ -395,6 +397,7 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
     cs.volume_averaged = averaged;
     cs.viscous_force = !averaged;
     Coupling coupling(cs, fluid, dem);
+    dem.add_force_contribution(coupling);
     double t = 0, largest_dt = 0;
     while (t < 0.04) {
       const double dt = std::min(1e-4, coupling.stable_dt());
@@ -446,6 +449,7 @@ std::array<double, 3> fixed_grain_force(FluidSettings fs, CouplingSettings cs, d
   cs.two_way = false;
   cs.buoyancy = false;
   Coupling coupling(cs, fluid, dem);
+  dem.add_force_contribution(coupling);
   for (int step = 0; step < steps; ++step) coupled_step(coupling, fluid, dem, dt, 1);
   return copy_to_host(dem.grains()).force[0];
 }
@@ -621,6 +625,7 @@ TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and 
     cs.volume_averaged = true;
     cs.implicit_drag = implicit;
     Coupling coupling(cs, fluid, dem);
+    dem.add_force_contribution(coupling);
     const long long rebuilds = dem.rebuilds();
     const double dt = 2e-4;
     for (int step = 0; step < 8; ++step) {
@@ -675,6 +680,7 @@ TEST_CASE("volume-averaged: a pressure solve that does not converge, or a cell w
   CouplingSettings cs;
   cs.volume_averaged = true;
   Coupling coupling(cs, fluid, dem);
+  dem.add_force_contribution(coupling);
   coupled_step(coupling, fluid, dem, 2e-4, 100);  // the grains start to move
   coupling.feed_fluid();
   CHECK_THROWS_WITH(fluid.step(2e-4),
@@ -708,6 +714,7 @@ TEST_CASE("volume-averaged: one grain settling in still water reaches its termin
     cs.two_way = two_way;
     cs.volume_averaged = true;
     Coupling coupling(cs, fluid, dem);
+    dem.add_force_contribution(coupling);
     double t = 0, speed = 0;
     while (t < 0.04) {
       coupled_step(coupling, fluid, dem, 2e-4, 100);

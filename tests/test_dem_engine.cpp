@@ -11,6 +11,8 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <string>
+#include <vector>
 
 using namespace barchan;
 using namespace barchan::testing;
@@ -171,6 +173,54 @@ TEST_CASE("a full Verlet list holds every pair from both sides and gives the hal
     half_list.step();
   }
   CHECK(relative_force_difference(full, half_list) <= 1e-9);
+}
+
+// A force contribution from outside: adds a fixed force to every grain, and counts its calls and
+// the layout changes it is told of.
+class ConstantPush final : public GrainForceContribution {
+ public:
+  const char* name() const override { return "push"; }
+  kernels::dem::OverlapReport add_forces(const DemForceState& dem) override {
+    const auto force = dem.grains.force;
+    Kokkos::parallel_for(
+        "test::push", RangePolicy(0, dem.grains.count),
+        KOKKOS_LAMBDA(const int i) { force(i, 0) += 1e-6; });
+    ++calls;
+    return {};
+  }
+  void before_layout_change(const kernels::dem::GrainViews&) override { ++before; }
+  void after_layout_change(const kernels::dem::GrainViews&) override { ++after; }
+  int calls = 0, before = 0, after = 0;
+};
+
+TEST_CASE("a step adds its force contributions in order, an appended one last", "[dem]") {
+  DemSettings s = isolated_settings(0.5, 0.5);  // walls on every axis
+  s.gravity = {0, -9.81, 0};
+  HostGrains g;
+  g.add({0, 0, 0}, 0.1e-3);
+  g.add({1e-3, 0, 0}, 0.1e-3);
+  const std::vector<std::string> dry = {"gravity", "grain_contacts", "wall_contacts"};
+  CHECK(DemEngine(s, g).force_contribution_names() == dry);
+  s.still_water = StillWaterDrag::schiller_naumann;
+  s.boundary = {GrainBoundary::periodic, GrainBoundary::periodic, GrainBoundary::periodic};
+  const std::vector<std::string> wet = {"gravity", "still_water", "grain_contacts"};
+  CHECK(DemEngine(s, g).force_contribution_names() == wet);
+
+  s.still_water = StillWaterDrag::none;
+  DemEngine engine(s, g);
+  ConstantPush push;
+  engine.add_force_contribution(push);
+  CHECK(engine.force_contribution_names().back() == "push");
+  for (int step = 0; step < 3; ++step) engine.step();
+  CHECK(push.calls == 3);
+  // Apart, the grains feel gravity and the push alone: the push came after gravity's reset.
+  const HostGrains h = engine.host_grains();
+  const double mass = s.material.density * 4.0 / 3.0 * M_PI * std::pow(0.1e-3, 3);
+  CHECK(h.force[0][0] == 1e-6);
+  CHECK(h.force[0][1] == Approx(-9.81 * mass));
+  engine.rebuild(/*reorder=*/true);
+  CHECK(push.before == 1);
+  CHECK(push.after == 1);
 }
 
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
