@@ -3,6 +3,7 @@
 
 #include "core/checkpoint.hpp"
 #include "core/errors.hpp"
+#include "kernels/common/dispatch.hpp"
 #include "kernels/coupling/sampling.hpp"
 #include "kernels/fluid/momentum.hpp"
 
@@ -12,6 +13,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 #include <vector>
 
 namespace barchan {
@@ -21,28 +23,6 @@ using namespace kernels::coupling;
 namespace fluid = kernels::fluid;
 
 namespace {
-
-// The force kernel for one choice of drag law and switches (32 instantiations, chosen once).
-template <class Drag, bool Voidage, bool VirtualMass, bool Buoyancy>
-auto pick(bool implicit) {
-  return implicit ? add_fluid_forces<Drag, Voidage, VirtualMass, Buoyancy, true>
-                  : add_fluid_forces<Drag, Voidage, VirtualMass, Buoyancy, false>;
-}
-template <class Drag, bool Voidage, bool VirtualMass>
-auto pick(bool buoyancy, bool implicit) {
-  return buoyancy ? pick<Drag, Voidage, VirtualMass, true>(implicit)
-                  : pick<Drag, Voidage, VirtualMass, false>(implicit);
-}
-template <class Drag, bool Voidage>
-auto pick(bool virtual_mass, bool buoyancy, bool implicit) {
-  return virtual_mass ? pick<Drag, Voidage, true>(buoyancy, implicit)
-                      : pick<Drag, Voidage, false>(buoyancy, implicit);
-}
-template <class Drag>
-auto pick(bool voidage, bool virtual_mass, bool buoyancy, bool implicit) {
-  return voidage ? pick<Drag, true>(virtual_mass, buoyancy, implicit)
-                 : pick<Drag, false>(virtual_mass, buoyancy, implicit);
-}
 
 // The most control volumes a kernel of half width h covers on a uniform axis of spacing d.
 int uniform_span(double h, double d) { return static_cast<int>(std::floor(2 * h / d)) + 2; }
@@ -139,11 +119,17 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
   settings_.implicit_drag = settings.implicit_drag && settings.two_way;
   const bool voidage = settings.voidage && settings.drag == DragLaw::di_felice;
   settings_.voidage = voidage;
-  const bool implicit = settings_.implicit_drag;
-  force_kernel_ =
-      settings.drag == DragLaw::di_felice
-          ? pick<DiFeliceDrag>(voidage, settings.virtual_mass, settings.buoyancy, implicit)
-          : pick<SchillerNaumannDrag>(voidage, settings.virtual_mass, settings.buoyancy, implicit);
+  // The force kernel for this drag law and these switches (32 instances, chosen once).
+  force_kernel_ = kernels::dispatch(
+      [](auto drag, auto with_voidage, auto virtual_mass, auto buoyancy,
+         auto implicit) -> ForceKernel {
+        using Drag = std::conditional_t<decltype(drag)::value == DragLaw::di_felice, DiFeliceDrag,
+                                        SchillerNaumannDrag>;
+        return add_fluid_forces<Drag, decltype(with_voidage)::value, decltype(virtual_mass)::value,
+                                decltype(buoyancy)::value, decltype(implicit)::value>;
+      },
+      kernels::one_of<DragLaw::di_felice, DragLaw::schiller_naumann>{settings.drag}, voidage,
+      settings.virtual_mass, settings.buoyancy, settings_.implicit_drag);
 
   if (voidage || feeds_fraction_) solid_ = fluid::make_field("coupling::solid_fraction", g);
   if (settings.viscous_force || settings.virtual_mass) {
@@ -245,17 +231,24 @@ void Coupling::compute_stress_and_acceleration(double dt_fluid) {
   fluid::MomentumStage<false, false, false> advection{
       g, vel, View3D<real>(), fluid::Velocity(), scratch_, scratch_, 0, {}, plain, 1, {}, {}};
   fluid::run_momentum_stage(advection);
-  if (fluid_.settings().subgrid.model != fluid::SubgridModel::none) {
-    fluid::MomentumStage<false, true, false> full{g,        vel,      fluid_.subgrid_viscosity(),
-                                                  fluid::Velocity(), stress_, stress_,
-                                                  fluid_.settings().viscosity, {}, plain, 1, {}, {}};
-    fluid::run_momentum_stage(full);
-  } else {
-    fluid::MomentumStage<false, false, false> full{
-        g, vel, View3D<real>(), fluid::Velocity(), stress_, stress_, fluid_.settings().viscosity,
-        {}, plain, 1, {}, {}};
-    fluid::run_momentum_stage(full);
-  }
+  kernels::dispatch(
+      [&](auto subgrid) {  // nu_sgs is read only with a subgrid model
+        fluid::MomentumStage<false, decltype(subgrid)::value, false> full{
+            g,
+            vel,
+            fluid_.subgrid_viscosity(),
+            fluid::Velocity(),
+            stress_,
+            stress_,
+            fluid_.settings().viscosity,
+            fluid::BodyForce(),
+            plain,
+            1,
+            View3D<real>(),
+            fluid::Velocity()};
+        fluid::run_momentum_stage(full);
+      },
+      fluid_.settings().subgrid.model != fluid::SubgridModel::none);
   // Du/Dt = du/dt + (u . grad) u, du/dt over the fluid step just taken (0 at the first sample).
   const bool virtual_mass = settings_.virtual_mass;
   const real inv_dt = have_previous_velocity_ && dt_fluid > 0 ? 1 / dt_fluid : 0;

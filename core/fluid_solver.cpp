@@ -3,6 +3,7 @@
 
 #include "core/checkpoint.hpp"
 #include "core/errors.hpp"
+#include "kernels/common/dispatch.hpp"
 #include "kernels/fluid/boundaries.hpp"
 #include "kernels/fluid/diagnostics.hpp"
 #include "kernels/fluid/fluid_fraction.hpp"
@@ -228,30 +229,6 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
   project((rk.alpha + rk.beta) * dt, shift);
 }
 
-template <bool ImplicitY, bool Subgrid, bool Source>
-void FluidSolver::substep_weighted(const RK3Coefficients& rk, double dt) {
-  if (settings_.volume_averaged)
-    substep<ImplicitY, Subgrid, Source, true>(rk, dt);
-  else
-    substep<ImplicitY, Subgrid, Source, false>(rk, dt);
-}
-
-template <bool ImplicitY, bool Subgrid>
-void FluidSolver::substep_source(const RK3Coefficients& rk, double dt) {
-  if (settings_.momentum_source)
-    substep_weighted<ImplicitY, Subgrid, true>(rk, dt);
-  else
-    substep_weighted<ImplicitY, Subgrid, false>(rk, dt);
-}
-
-template <bool ImplicitY>
-void FluidSolver::substep_subgrid(const RK3Coefficients& rk, double dt) {
-  if (settings_.subgrid.model != SubgridModel::none)
-    substep_source<ImplicitY, true>(rk, dt);
-  else
-    substep_source<ImplicitY, false>(rk, dt);
-}
-
 void FluidSolver::step(double dt) {
   step_shift_ = 0;
   // The eddy viscosity is updated once per step and held over its three substeps, as OpenFOAM
@@ -270,12 +247,14 @@ void FluidSolver::step(double dt) {
     have_previous_fraction_ = true;
     mean_u_face_fraction_ = volume_mean(face_fraction_.u, grid_.views());
   }
-  for (const RK3Coefficients& rk : rk3_substeps) {
-    if (settings_.implicit_diffusion)
-      substep_subgrid<true>(rk, dt);
-    else
-      substep_subgrid<false>(rk, dt);
-  }
+  for (const RK3Coefficients& rk : rk3_substeps)
+    kernels::dispatch(
+        [&](auto implicit_y, auto subgrid, auto source, auto weighted) {
+          substep<decltype(implicit_y)::value, decltype(subgrid)::value, decltype(source)::value,
+                  decltype(weighted)::value>(rk, dt);
+        },
+        settings_.implicit_diffusion, settings_.subgrid.model != SubgridModel::none,
+        settings_.momentum_source, settings_.volume_averaged);
   time_ += dt;
   ++steps_;
   mean_pressure_gradient_ = settings_.forcing == FluidForcing::pressure_gradient

@@ -126,12 +126,6 @@ class FluidSolver {
   void update_subgrid_viscosity();
   template <bool ImplicitY, bool Subgrid, bool Source, bool Weighted>
   void substep(const kernels::fluid::RK3Coefficients& rk, double dt);
-  template <bool ImplicitY, bool Subgrid, bool Source>
-  void substep_weighted(const kernels::fluid::RK3Coefficients& rk, double dt);
-  template <bool ImplicitY, bool Subgrid>
-  void substep_source(const kernels::fluid::RK3Coefficients& rk, double dt);
-  template <bool ImplicitY>
-  void substep_subgrid(const kernels::fluid::RK3Coefficients& rk, double dt);
 
   FluidSettings settings_;
   FluidGrid grid_;
