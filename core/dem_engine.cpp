@@ -11,6 +11,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <type_traits>
 
 namespace barchan {
 
@@ -126,23 +128,11 @@ std::vector<std::string> DemEngine::force_contribution_names() const {
 
 void DemEngine::permute(const IntView& order, int rows) {
   for (GrainForceContribution* contribution : forces_) contribution->before_layout_change(grains_);
-  grains_.x = gather_rows(grains_.x, order, rows);
-  grains_.v = gather_rows(grains_.v, order, rows);
-  grains_.omega = gather_rows(grains_.omega, order, rows);
-  grains_.force = gather_rows(grains_.force, order, rows);
-  grains_.torque = gather_rows(grains_.torque, order, rows);
-  grains_.radius = gather_rows(grains_.radius, order, rows);
-  grains_.mass = gather_rows(grains_.mass, order, rows);
-  grains_.inv_mass = gather_rows(grains_.inv_mass, order, rows);
-  grains_.inv_inertia = gather_rows(grains_.inv_inertia, order, rows);
-  grains_.id = gather_rows(grains_.id, order, rows);
-  grains_.tag = gather_rows(grains_.tag, order, rows);
+  const auto gather = [&](const char*, auto& view) { view = gather_rows(view, order, rows); };
+  for_each_grain_field(gather, grains_);
   grains_.count = rows;
-  history_.partner_id = gather_rows(history_.partner_id, order, rows);
-  history_.shear = gather_rows(history_.shear, order, rows);
-  history_.roll = gather_rows(history_.roll, order, rows);
-  wall_history_.shear = gather_rows(wall_history_.shear, order, rows);
-  wall_history_.roll = gather_rows(wall_history_.roll, order, rows);
+  for_each_contact_history_field(gather, history_);
+  for_each_wall_history_field(gather, wall_history_);
   for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
 }
 
@@ -255,31 +245,21 @@ void DemEngine::step() {
 // The Views of the DEM's state, named once for save and restore (Self: the engine, const or not).
 template <class Self, class Each>
 void DemEngine::state_views(Self& self, Each&& each) {
-  each("dem.x", self.grains_.x);
-  each("dem.v", self.grains_.v);
-  each("dem.omega", self.grains_.omega);
-  each("dem.force", self.grains_.force);
-  each("dem.torque", self.grains_.torque);
-  each("dem.radius", self.grains_.radius);
-  each("dem.mass", self.grains_.mass);
-  each("dem.inv_mass", self.grains_.inv_mass);  // with the added mass of the coupling
-  each("dem.inv_inertia", self.grains_.inv_inertia);
-  each("dem.id", self.grains_.id);
-  each("dem.tag", self.grains_.tag);
+  const auto prefixed = [&](const char* prefix) {
+    return [&each, prefix](const char* name, auto& v) { each(prefix + std::string(name), v); };
+  };
+  for_each_grain_field(prefixed("dem."), self.grains_);
   each("dem.list_partner", self.list_.partner);
   each("dem.list_count", self.list_.count);
   each("dem.x_at_build", self.x_at_build_);
-  each("dem.history_partner_id", self.history_.partner_id);
-  each("dem.history_shear", self.history_.shear);
-  each("dem.history_roll", self.history_.roll);
-  each("dem.wall_shear", self.wall_history_.shear);
-  each("dem.wall_roll", self.wall_history_.roll);
+  for_each_contact_history_field(prefixed("dem.history_"), self.history_);
+  for_each_wall_history_field(prefixed("dem.wall_"), self.wall_history_);
 }
 
 void DemEngine::save(CheckpointWriter& out) const {
   out.value("dem.count", grains_.count);
   out.value("dem.list_capacity", list_.capacity);
-  state_views(*this, [&](const char* name, const auto& view) { out.view(name, view); });
+  state_views(*this, [&](const std::string& name, const auto& view) { out.view(name, view); });
   out.value("dem.steps", steps_);
   out.value("dem.rebuilds", rebuilds_);
   out.value("dem.removed_grains", removed_grains_);
@@ -290,7 +270,7 @@ void DemEngine::save(CheckpointWriter& out) const {
 void DemEngine::restore(CheckpointReader& in) {
   grains_.count = in.value<int>("dem.count");
   list_.capacity = in.value<int>("dem.list_capacity");
-  state_views(*this, [&](const char* name, auto& view) { in.view(name, view); });
+  state_views(*this, [&](const std::string& name, auto& view) { in.view(name, view); });
   if (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count)
     throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
@@ -305,17 +285,22 @@ void DemEngine::restore(CheckpointReader& in) {
 }
 
 double DemEngine::bytes_per_grain() const {
-  const double bytes = grains_.x.span() * 5 * sizeof(real) +  // x, v, omega, force, torque
-                       grains_.radius.span() * 4 * sizeof(real) +
-                       grains_.id.span() * sizeof(std::int64_t) + grains_.tag.span() * sizeof(int) +
-                       x_at_build_.span() * sizeof(real) + list_.partner.span() * sizeof(int) +
-                       list_.count.span() * sizeof(int) +
-                       history_.partner_id.span() * sizeof(std::int64_t) +
-                       (history_.shear.span() + history_.roll.span()) * sizeof(real) +
-                       (wall_history_.shear.span() + wall_history_.roll.span()) * sizeof(real) +
-                       bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int) +
-                       (bins_.cell_start.span() + bins_.fill.span()) * sizeof(int);
-  return grains_.count > 0 ? bytes / grains_.count : 0;
+  std::size_t bytes = 0;
+  const auto add = [&bytes](const auto& view) {
+    bytes += view.span() * sizeof(typename std::decay_t<decltype(view)>::value_type);
+  };
+  const auto add_field = [&add](const char*, const auto& view) { add(view); };
+  for_each_grain_field(add_field, grains_);
+  add(x_at_build_);
+  add(list_.partner);
+  add(list_.count);
+  for_each_contact_history_field(add_field, history_);
+  for_each_wall_history_field(add_field, wall_history_);
+  add(bins_.cell_of);
+  add(bins_.sorted);
+  add(bins_.cell_start);
+  add(bins_.fill);
+  return grains_.count > 0 ? static_cast<double>(bytes) / grains_.count : 0;
 }
 
 std::vector<std::pair<std::int64_t, std::int64_t>> DemEngine::listed_pairs_by_id() const {

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <type_traits>
 
 namespace barchan {
 
@@ -24,82 +26,58 @@ kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density
   using namespace kernels::dem;
   const int n = static_cast<int>(host.size());
   GrainViews g;
-  g.count = n;
-  g.x = Vec3View("grains::x", n);
-  g.v = Vec3View("grains::v", n);
-  g.omega = Vec3View("grains::omega", n);
-  g.force = Vec3View("grains::force", n);
-  g.torque = Vec3View("grains::torque", n);
-  g.radius = RealView("grains::radius", n);
-  g.mass = RealView("grains::mass", n);
-  g.inv_mass = RealView("grains::inv_mass", n);
-  g.inv_inertia = RealView("grains::inv_inertia", n);
-  g.id = IdView("grains::id", n);
-  g.tag = IntView("grains::tag", n);
-  auto x = Kokkos::create_mirror_view(g.x), v = Kokkos::create_mirror_view(g.v),
-       omega = Kokkos::create_mirror_view(g.omega), force = Kokkos::create_mirror_view(g.force),
-       torque = Kokkos::create_mirror_view(g.torque);
-  auto radius = Kokkos::create_mirror_view(g.radius), mass = Kokkos::create_mirror_view(g.mass),
-       inv_mass = Kokkos::create_mirror_view(g.inv_mass),
-       inv_inertia = Kokkos::create_mirror_view(g.inv_inertia);
-  auto id = Kokkos::create_mirror_view(g.id);
-  auto tag = Kokkos::create_mirror_view(g.tag);
+  HostGrainViews h;
+  g.count = h.count = n;
+  for_each_grain_field(
+      [&](const char* name, auto& view, auto& mirror) {
+        view = std::decay_t<decltype(view)>(std::string("grains::") + name, n);
+        mirror = Kokkos::create_mirror_view(view);
+      },
+      g, h);
   for (int i = 0; i < n; ++i) {
     for (int k = 0; k < 3; ++k) {
-      x(i, k) = host.x[i][k];
-      v(i, k) = host.v[i][k];
-      omega(i, k) = host.omega[i][k];
-      force(i, k) = host.force[i][k];
-      torque(i, k) = host.torque[i][k];
+      h.x(i, k) = host.x[i][k];
+      h.v(i, k) = host.v[i][k];
+      h.omega(i, k) = host.omega[i][k];
+      h.force(i, k) = host.force[i][k];
+      h.torque(i, k) = host.torque[i][k];
     }
     const double r = host.radius[i];
     const double m = density * 4.0 / 3.0 * M_PI * r * r * r;
-    radius(i) = r;
-    mass(i) = m;
+    h.radius(i) = r;
+    h.mass(i) = m;
     const bool is_fixed = host.fixed[i] != 0;
-    inv_mass(i) = is_fixed ? 0 : 1 / m;
-    inv_inertia(i) = is_fixed ? 0 : 1 / (0.4 * m * r * r);  // solid sphere I = 2/5 m r^2
+    h.inv_mass(i) = is_fixed ? 0 : 1 / m;
+    h.inv_inertia(i) = is_fixed ? 0 : 1 / (0.4 * m * r * r);  // solid sphere I = 2/5 m r^2
     if (is_fixed)
-      for (int k = 0; k < 3; ++k) v(i, k) = omega(i, k) = 0;
-    id(i) = host.id[i];
-    tag(i) = host.tag[i];
+      for (int k = 0; k < 3; ++k) h.v(i, k) = h.omega(i, k) = 0;
+    h.id(i) = host.id[i];
+    h.tag(i) = host.tag[i];
   }
-  Kokkos::deep_copy(g.x, x);
-  Kokkos::deep_copy(g.v, v);
-  Kokkos::deep_copy(g.omega, omega);
-  Kokkos::deep_copy(g.force, force);
-  Kokkos::deep_copy(g.torque, torque);
-  Kokkos::deep_copy(g.radius, radius);
-  Kokkos::deep_copy(g.mass, mass);
-  Kokkos::deep_copy(g.inv_mass, inv_mass);
-  Kokkos::deep_copy(g.inv_inertia, inv_inertia);
-  Kokkos::deep_copy(g.id, id);
-  Kokkos::deep_copy(g.tag, tag);
+  for_each_grain_field(
+      [](const char*, auto& view, auto& mirror) { Kokkos::deep_copy(view, mirror); }, g, h);
   return g;
 }
 
 HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
-  const auto x = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.x);
-  const auto v = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.v);
-  const auto omega = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.omega);
-  const auto force = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.force);
-  const auto torque = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.torque);
-  const auto radius = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.radius);
-  const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.id);
-  const auto tag = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.tag);
-  const auto inv_mass = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), g.inv_mass);
+  kernels::dem::HostGrainViews d;  // the device's arrays on the host
+  for_each_grain_field(
+      [](const char*, const auto& view, auto& mirror) {
+        mirror = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+      },
+      g, d);
   HostGrains h;
   for (int i = 0; i < g.count; ++i) {
-    h.x.push_back({x(i, 0), x(i, 1), x(i, 2)});
-    h.v.push_back({v(i, 0), v(i, 1), v(i, 2)});
-    h.omega.push_back({omega(i, 0), omega(i, 1), omega(i, 2)});
-    h.force.push_back({force(i, 0), force(i, 1), force(i, 2)});
-    h.torque.push_back({torque(i, 0), torque(i, 1), torque(i, 2)});
-    h.radius.push_back(radius(i));
-    h.id.push_back(id(i));
-    h.next_id = std::max(h.next_id, id(i) + 1);
-    h.tag.push_back(tag(i));
-    h.fixed.push_back(inv_mass(i) == 0 ? 1 : 0);
+    h.x.push_back({d.x(i, 0), d.x(i, 1), d.x(i, 2)});
+    h.v.push_back({d.v(i, 0), d.v(i, 1), d.v(i, 2)});
+    h.omega.push_back({d.omega(i, 0), d.omega(i, 1), d.omega(i, 2)});
+    h.force.push_back({d.force(i, 0), d.force(i, 1), d.force(i, 2)});
+    h.torque.push_back({d.torque(i, 0), d.torque(i, 1), d.torque(i, 2)});
+    h.radius.push_back(d.radius(i));
+    h.id.push_back(d.id(i));
+    h.next_id = std::max(h.next_id, d.id(i) + 1);
+    h.tag.push_back(d.tag(i));
+    h.fixed.push_back(d.inv_mass(i) == 0 ? 1 : 0);
   }
   return h;
 }

@@ -223,6 +223,51 @@ TEST_CASE("a step adds its force contributions in order, an appended one last", 
   CHECK(push.after == 1);
 }
 
+TEST_CASE("for_each_grain_field names every array of GrainViews once, in order", "[dem]") {
+  kernels::dem::GrainViews g;
+  std::vector<std::string> names;
+  std::set<const void*> members;
+  std::size_t member_bytes = 0;
+  kernels::dem::for_each_grain_field(
+      [&](const char* name, auto& view) {
+        names.emplace_back(name);
+        members.insert(&view);
+        member_bytes += sizeof(view);
+        const char* at = reinterpret_cast<const char*>(&view);
+        CHECK(at >= reinterpret_cast<const char*>(&g));
+        CHECK(at + sizeof(view) <= reinterpret_cast<const char*>(&g + 1));
+      },
+      g);
+  const std::vector<std::string> fields = {"x",           "v",      "omega", "force",
+                                           "torque",      "radius", "mass",  "inv_mass",
+                                           "inv_inertia", "id",     "tag"};
+  CHECK(names == fields);
+  CHECK(members.size() == fields.size());  // no member visited twice
+  // Nothing in the struct besides the visited arrays and the count: a member added without its
+  // line in the list makes it larger.
+  const std::size_t align = alignof(kernels::dem::GrainViews);
+  CHECK(sizeof(g) == (member_bytes + sizeof(int) + align - 1) / align * align);
+
+  // Device Views and their host mirrors together, as make_grain_views and copy_to_host use it.
+  HostGrains host;
+  host.add({1e-3, 2e-3, 3e-3}, 0.1e-3, {0.1, 0, 0}, {0, 0, 5}, 7);
+  const kernels::dem::GrainViews device = make_grain_views(host, 2500);
+  kernels::dem::HostGrainViews mirror;
+  int visited = 0;
+  kernels::dem::for_each_grain_field(
+      [&](const char*, const auto& view, auto& copy) {
+        copy = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+        CHECK(copy.extent(0) == 1);
+        ++visited;
+      },
+      device, mirror);
+  CHECK(visited == 11);
+  CHECK(mirror.x(0, 1) == 2e-3);
+  CHECK(mirror.omega(0, 2) == 5);
+  CHECK(mirror.tag(0) == 7);
+  CHECK(mirror.mass(0) == Approx(2500 * 4.0 / 3.0 * M_PI * std::pow(0.1e-3, 3)));
+}
+
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
   DemSettings s = packed_box_settings();
   s.initial_capacity = 1;

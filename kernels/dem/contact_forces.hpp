@@ -222,6 +222,13 @@ struct WallHistory {
   Kokkos::View<real** [3], MemSpace> roll;
 };
 
+// The arrays of a WallHistory, named once (their rows are grains and move with them).
+template <class Each, class... Histories>
+void for_each_wall_history_field(Each&& each, Histories&... h) {
+  each("shear", h.shear...);
+  each("roll", h.roll...);
+}
+
 template <class Law>
 OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallHistory& history,
                           const typename Law::Parameters& law, real dt) {

@@ -23,6 +23,14 @@ struct ContactHistory {
   int capacity() const { return static_cast<int>(partner_id.extent(1)); }
 };
 
+// The arrays of a ContactHistory, named once (their rows are grains and move with them).
+template <class Each, class... Histories>
+void for_each_contact_history_field(Each&& each, Histories&... h) {
+  each("partner_id", h.partner_id...);
+  each("shear", h.shear...);
+  each("roll", h.roll...);
+}
+
 // History for the new list `list` (fresh, sized like it) taken from `old` by partner id.
 inline void rematch_history(const GrainViews& g, const NeighbourList& list,
                             const ContactHistory& old, ContactHistory& fresh) {

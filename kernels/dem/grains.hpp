@@ -1,5 +1,6 @@
 // The grain arrays as the DEM kernels see them: a plain struct of Views (one per field, struct of
-// arrays), the periodic box, and the minimum-image convention. core/grain_set.hpp owns them.
+// arrays) with its host-mirror twin and the one list of its fields, the periodic box, and the
+// minimum-image convention. core/grain_set.hpp owns them.
 #pragma once
 
 #include "core/types.hpp"
@@ -14,13 +15,50 @@ using RealView = Kokkos::View<real*, MemSpace>;
 using IdView = Kokkos::View<std::int64_t*, MemSpace>;
 using IntView = Kokkos::View<int*, MemSpace>;
 
-struct GrainViews {
-  Vec3View x, v, omega, force, torque;
-  RealView radius, mass, inv_mass, inv_inertia;
-  IdView id;    // global id, never reused
-  IntView tag;  // origin tag (which pile a grain came from)
+// Where a set of grain arrays lives: the device Views themselves, or their host mirrors.
+struct OnDevice {
+  template <class DeviceView>
+  using view = DeviceView;
+};
+struct OnHost {
+  template <class DeviceView>
+  using view = typename DeviceView::HostMirror;
+};
+
+// One array per grain field; each field is also listed in for_each_grain_field below.
+template <class Where>
+struct GrainArrays {
+  template <class DeviceView>
+  using ViewOf = typename Where::template view<DeviceView>;
+
+  ViewOf<Vec3View> x, v, omega, force, torque;
+  // inv_mass with the coupling's added mass; inv_mass and inv_inertia 0 for a fixed grain
+  ViewOf<RealView> radius, mass, inv_mass, inv_inertia;
+  ViewOf<IdView> id;    // global id, never reused
+  ViewOf<IntView> tag;  // origin tag (which pile a grain came from)
   int count = 0;
 };
+using GrainViews = GrainArrays<OnDevice>;    // what the kernels take
+using HostGrainViews = GrainArrays<OnHost>;  // their host mirrors
+
+// The grain fields, named once: each(name, g.field...) for every field of GrainArrays in this
+// order, over one or several sets at once (device Views with their host mirrors, say). The DEM's
+// reorder, its checkpoint records ("dem." + name), its memory count and the host copies iterate
+// it, so a new field is its member above and its line here.
+template <class Each, class... Grains>
+void for_each_grain_field(Each&& each, Grains&... g) {
+  each("x", g.x...);
+  each("v", g.v...);
+  each("omega", g.omega...);
+  each("force", g.force...);
+  each("torque", g.torque...);
+  each("radius", g.radius...);
+  each("mass", g.mass...);
+  each("inv_mass", g.inv_mass...);
+  each("inv_inertia", g.inv_inertia...);
+  each("id", g.id...);
+  each("tag", g.tag...);
+}
 
 // The box the grains live in; periodic axes wrap, the others are bounded by walls or open.
 struct Box {
