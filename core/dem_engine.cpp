@@ -11,6 +11,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <type_traits>
 
 namespace barchan {
 
@@ -30,12 +32,6 @@ WallPlane plane(int axis, double position, double direction) {
   return p;
 }
 
-template <RollingResistance R, bool Full>
-OverlapReport pair_kernel(const GrainViews& g, const Box& b, const NeighbourList& l,
-                          const ContactHistory& h, const ContactModel& m, real dt) {
-  return pair_forces<R, Full>(g, b, l, h, m, dt);
-}
-
 // Half lists where memory is the host's (CPU backends: half the contact work, and the atomics are
 // cheap or absent), full lists on devices (no atomic contention on the forces).
 bool full_list_for(NeighbourListKind kind) {
@@ -43,19 +39,9 @@ bool full_list_for(NeighbourListKind kind) {
   return !Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
 }
 
-template <RollingResistance R>
-OverlapReport wall_kernel(const GrainViews& g, const WallSet& w, const WallHistory& h,
-                          const ContactModel& m, real dt) {
-  return wall_forces<R>(g, w, h, m, dt);
-}
-
 }  // namespace
 
-DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
-    : settings_(settings),
-      model_(make_contact_model(settings.material, settings.material, settings.restitution,
-                                settings.friction, settings.rolling_friction)),
-      gravity_(settings.gravity[0], settings.gravity[1], settings.gravity[2]) {
+DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : settings_(settings) {
   if (grains.size() == 0) throw InputError("grains: no grains to simulate");
   if (!(settings.dt > 0)) throw InputError("grains.dt must be positive");
   if (!(settings.skin > 0)) throw InputError("grains.skin must be positive");
@@ -99,34 +85,17 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   std::copy(planes.begin(), planes.end(), walls_.planes);
 
   const bool full = full_list_for(settings.list_kind);
-  switch (settings.rolling) {
-    case RollingResistance::none:
-      pair_kernel_ = full ? pair_kernel<RollingResistance::none, true>
-                          : pair_kernel<RollingResistance::none, false>;
-      wall_kernel_ = wall_kernel<RollingResistance::none>;
-      break;
-    case RollingResistance::epsd2:
-      pair_kernel_ = full ? pair_kernel<RollingResistance::epsd2, true>
-                          : pair_kernel<RollingResistance::epsd2, false>;
-      wall_kernel_ = wall_kernel<RollingResistance::epsd2>;
-      break;
-    case RollingResistance::cdt:
-      pair_kernel_ = full ? pair_kernel<RollingResistance::cdt, true>
-                          : pair_kernel<RollingResistance::cdt, false>;
-      wall_kernel_ = wall_kernel<RollingResistance::cdt>;
-      break;
-  }
-
-  switch (settings.still_water) {
-    case StillWaterDrag::none:
-      break;
-    case StillWaterDrag::di_felice:
-      body_kernel_ = add_still_water_forces<kernels::coupling::DiFeliceDrag>;
-      break;
-    case StillWaterDrag::schiller_naumann:
-      body_kernel_ = add_still_water_forces<kernels::coupling::SchillerNaumannDrag>;
-      break;
-  }
+  // The force contributions, in the order of accumulation.
+  const Vec3 gravity(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+  const ContactModel model =
+      make_contact_model(settings.material, settings.material, settings.restitution,
+                         settings.friction, settings.rolling_friction);
+  own_forces_.push_back(make_gravity(gravity));
+  if (settings.still_water != StillWaterDrag::none)
+    own_forces_.push_back(make_still_water(settings.still_water, settings.water, gravity));
+  own_forces_.push_back(make_grain_contacts(settings.rolling, full, model));
+  if (walls_.count > 0) own_forces_.push_back(make_wall_contacts(settings.rolling, model));
+  for (const auto& own : own_forces_) forces_.push_back(own.get());
 
   grains_ = make_grain_views(grains, settings.material.density);
   reach_ = reach;
@@ -146,26 +115,25 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains)
   settings_.dt = dt;
 }
 
+void DemEngine::add_force_contribution(GrainForceContribution& contribution) {
+  forces_.push_back(&contribution);
+}
+
+std::vector<std::string> DemEngine::force_contribution_names() const {
+  std::vector<std::string> names;
+  for (const GrainForceContribution* contribution : forces_)
+    names.emplace_back(contribution->name());
+  return names;
+}
+
 void DemEngine::permute(const IntView& order, int rows) {
-  if (external_) external_->before_layout_change(grains_);
-  grains_.x = gather_rows(grains_.x, order, rows);
-  grains_.v = gather_rows(grains_.v, order, rows);
-  grains_.omega = gather_rows(grains_.omega, order, rows);
-  grains_.force = gather_rows(grains_.force, order, rows);
-  grains_.torque = gather_rows(grains_.torque, order, rows);
-  grains_.radius = gather_rows(grains_.radius, order, rows);
-  grains_.mass = gather_rows(grains_.mass, order, rows);
-  grains_.inv_mass = gather_rows(grains_.inv_mass, order, rows);
-  grains_.inv_inertia = gather_rows(grains_.inv_inertia, order, rows);
-  grains_.id = gather_rows(grains_.id, order, rows);
-  grains_.tag = gather_rows(grains_.tag, order, rows);
+  for (GrainForceContribution* contribution : forces_) contribution->before_layout_change(grains_);
+  const auto gather = [&](const char*, auto& view) { view = gather_rows(view, order, rows); };
+  for_each_grain_field(gather, grains_);
   grains_.count = rows;
-  history_.partner_id = gather_rows(history_.partner_id, order, rows);
-  history_.shear = gather_rows(history_.shear, order, rows);
-  history_.roll = gather_rows(history_.roll, order, rows);
-  wall_history_.shear = gather_rows(wall_history_.shear, order, rows);
-  wall_history_.roll = gather_rows(wall_history_.roll, order, rows);
-  if (external_) external_->after_layout_change(grains_);
+  for_each_contact_history_field(gather, history_);
+  for_each_wall_history_field(gather, wall_history_);
+  for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
 }
 
 void DemEngine::set_added_mass(double coefficient, double fluid_density) {
@@ -218,16 +186,13 @@ void DemEngine::remove_outside_open_axes() {
 }
 
 void DemEngine::compute_forces() {
-  reset_forces(grains_, gravity_);
-  if (body_kernel_) body_kernel_(grains_, settings_.water, gravity_);
-  const OverlapReport pairs = pair_kernel_(grains_, box_, list_, history_, model_, settings_.dt);
-  OverlapReport worst = pairs;
-  if (walls_.count > 0) {
-    const OverlapReport walls = wall_kernel_(grains_, walls_, wall_history_, model_, settings_.dt);
-    if (walls.ratio > worst.ratio) worst = walls;
+  const DemForceState state{grains_, box_, walls_, list_, history_, wall_history_, settings_.dt};
+  OverlapReport worst;
+  for (GrainForceContribution* contribution : forces_) {
+    const OverlapReport found = contribution->add_forces(state);
+    if (found.ratio > worst.ratio) worst = found;
   }
   last_overlap_ratio_ = worst.ratio;
-  if (external_) external_->add_forces(grains_);
   if (worst.ratio > settings_.overlap_limit)
     throw RunError(fmt::format(
         "grains: at step {} grain {} overlaps by {:.2f} % of the smaller diameter (limit {:g} "
@@ -280,31 +245,21 @@ void DemEngine::step() {
 // The Views of the DEM's state, named once for save and restore (Self: the engine, const or not).
 template <class Self, class Each>
 void DemEngine::state_views(Self& self, Each&& each) {
-  each("dem.x", self.grains_.x);
-  each("dem.v", self.grains_.v);
-  each("dem.omega", self.grains_.omega);
-  each("dem.force", self.grains_.force);
-  each("dem.torque", self.grains_.torque);
-  each("dem.radius", self.grains_.radius);
-  each("dem.mass", self.grains_.mass);
-  each("dem.inv_mass", self.grains_.inv_mass);  // with the added mass of the coupling
-  each("dem.inv_inertia", self.grains_.inv_inertia);
-  each("dem.id", self.grains_.id);
-  each("dem.tag", self.grains_.tag);
+  const auto prefixed = [&](const char* prefix) {
+    return [&each, prefix](const char* name, auto& v) { each(prefix + std::string(name), v); };
+  };
+  for_each_grain_field(prefixed("dem."), self.grains_);
   each("dem.list_partner", self.list_.partner);
   each("dem.list_count", self.list_.count);
   each("dem.x_at_build", self.x_at_build_);
-  each("dem.history_partner_id", self.history_.partner_id);
-  each("dem.history_shear", self.history_.shear);
-  each("dem.history_roll", self.history_.roll);
-  each("dem.wall_shear", self.wall_history_.shear);
-  each("dem.wall_roll", self.wall_history_.roll);
+  for_each_contact_history_field(prefixed("dem.history_"), self.history_);
+  for_each_wall_history_field(prefixed("dem.wall_"), self.wall_history_);
 }
 
 void DemEngine::serialize(Archive& a) {
   a.value("dem.count", grains_.count);
   a.value("dem.list_capacity", list_.capacity);
-  state_views(*this, [&](const char* name, auto& view) { a.view(name, view); });
+  state_views(*this, [&](const std::string& name, auto& view) { a.view(name, view); });
   if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
                       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
     throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
@@ -332,17 +287,22 @@ nlohmann::ordered_json DemEngine::report() const {
 }
 
 double DemEngine::bytes_per_grain() const {
-  const double bytes = grains_.x.span() * 5 * sizeof(real) +  // x, v, omega, force, torque
-                       grains_.radius.span() * 4 * sizeof(real) +
-                       grains_.id.span() * sizeof(std::int64_t) + grains_.tag.span() * sizeof(int) +
-                       x_at_build_.span() * sizeof(real) + list_.partner.span() * sizeof(int) +
-                       list_.count.span() * sizeof(int) +
-                       history_.partner_id.span() * sizeof(std::int64_t) +
-                       (history_.shear.span() + history_.roll.span()) * sizeof(real) +
-                       (wall_history_.shear.span() + wall_history_.roll.span()) * sizeof(real) +
-                       bins_.cell_of.span() * sizeof(int) + bins_.sorted.span() * sizeof(int) +
-                       (bins_.cell_start.span() + bins_.fill.span()) * sizeof(int);
-  return grains_.count > 0 ? bytes / grains_.count : 0;
+  std::size_t bytes = 0;
+  const auto add = [&bytes](const auto& view) {
+    bytes += view.span() * sizeof(typename std::decay_t<decltype(view)>::value_type);
+  };
+  const auto add_field = [&add](const char*, const auto& view) { add(view); };
+  for_each_grain_field(add_field, grains_);
+  add(x_at_build_);
+  add(list_.partner);
+  add(list_.count);
+  for_each_contact_history_field(add_field, history_);
+  for_each_wall_history_field(add_field, wall_history_);
+  add(bins_.cell_of);
+  add(bins_.sorted);
+  add(bins_.cell_start);
+  add(bins_.fill);
+  return grains_.count > 0 ? static_cast<double>(bytes) / grains_.count : 0;
 }
 
 std::vector<std::pair<std::int64_t, std::int64_t>> DemEngine::listed_pairs_by_id() const {

@@ -18,7 +18,10 @@ Simulation::Simulation(SimulationSetup setup)
       dem_(std::move(setup.dem)),
       dem_substeps_(setup.dem_substeps),
       fluid_(std::move(setup.fluid)) {
-  if (setup.coupling) coupling_ = std::make_unique<Coupling>(*setup.coupling, *fluid_, *dem_);
+  if (setup.coupling) {
+    coupling_ = std::make_unique<Coupling>(*setup.coupling, *fluid_, *dem_);
+    dem_->add_force_contribution(*coupling_);  // the fluid forces, after the DEM's own
+  }
 }
 
 double Simulation::next_dt() const {

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <string>
+#include <vector>
 
 using namespace barchan;
 using namespace barchan::testing;
@@ -171,6 +173,99 @@ TEST_CASE("a full Verlet list holds every pair from both sides and gives the hal
     half_list.step();
   }
   CHECK(relative_force_difference(full, half_list) <= 1e-9);
+}
+
+// A force contribution from outside: adds a fixed force to every grain, and counts its calls and
+// the layout changes it is told of.
+class ConstantPush final : public GrainForceContribution {
+ public:
+  const char* name() const override { return "push"; }
+  kernels::dem::OverlapReport add_forces(const DemForceState& dem) override {
+    const auto force = dem.grains.force;
+    Kokkos::parallel_for(
+        "test::push", RangePolicy(0, dem.grains.count),
+        KOKKOS_LAMBDA(const int i) { force(i, 0) += 1e-6; });
+    ++calls;
+    return {};
+  }
+  void before_layout_change(const kernels::dem::GrainViews&) override { ++before; }
+  void after_layout_change(const kernels::dem::GrainViews&) override { ++after; }
+  int calls = 0, before = 0, after = 0;
+};
+
+TEST_CASE("a step adds its force contributions in order, an appended one last", "[dem]") {
+  DemSettings s = isolated_settings(0.5, 0.5);  // walls on every axis
+  s.gravity = {0, -9.81, 0};
+  HostGrains g;
+  g.add({0, 0, 0}, 0.1e-3);
+  g.add({1e-3, 0, 0}, 0.1e-3);
+  const std::vector<std::string> dry = {"gravity", "grain_contacts", "wall_contacts"};
+  CHECK(DemEngine(s, g).force_contribution_names() == dry);
+  s.still_water = StillWaterDrag::schiller_naumann;
+  s.boundary = {GrainBoundary::periodic, GrainBoundary::periodic, GrainBoundary::periodic};
+  const std::vector<std::string> wet = {"gravity", "still_water", "grain_contacts"};
+  CHECK(DemEngine(s, g).force_contribution_names() == wet);
+
+  s.still_water = StillWaterDrag::none;
+  DemEngine engine(s, g);
+  ConstantPush push;
+  engine.add_force_contribution(push);
+  CHECK(engine.force_contribution_names().back() == "push");
+  for (int step = 0; step < 3; ++step) engine.step();
+  CHECK(push.calls == 3);
+  // Apart, the grains feel gravity and the push alone: the push came after gravity's reset.
+  const HostGrains h = engine.host_grains();
+  const double mass = s.material.density * 4.0 / 3.0 * M_PI * std::pow(0.1e-3, 3);
+  CHECK(h.force[0][0] == 1e-6);
+  CHECK(h.force[0][1] == Approx(-9.81 * mass));
+  engine.rebuild(/*reorder=*/true);
+  CHECK(push.before == 1);
+  CHECK(push.after == 1);
+}
+
+TEST_CASE("for_each_grain_field names every array of GrainViews once, in order", "[dem]") {
+  kernels::dem::GrainViews g;
+  std::vector<std::string> names;
+  std::set<const void*> members;
+  std::size_t member_bytes = 0;
+  kernels::dem::for_each_grain_field(
+      [&](const char* name, auto& view) {
+        names.emplace_back(name);
+        members.insert(&view);
+        member_bytes += sizeof(view);
+        const char* at = reinterpret_cast<const char*>(&view);
+        CHECK(at >= reinterpret_cast<const char*>(&g));
+        CHECK(at + sizeof(view) <= reinterpret_cast<const char*>(&g + 1));
+      },
+      g);
+  const std::vector<std::string> fields = {"x",           "v",      "omega", "force",
+                                           "torque",      "radius", "mass",  "inv_mass",
+                                           "inv_inertia", "id",     "tag"};
+  CHECK(names == fields);
+  CHECK(members.size() == fields.size());  // no member visited twice
+  // Nothing in the struct besides the visited arrays and the count: a member added without its
+  // line in the list makes it larger.
+  const std::size_t align = alignof(kernels::dem::GrainViews);
+  CHECK(sizeof(g) == (member_bytes + sizeof(int) + align - 1) / align * align);
+
+  // Device Views and their host mirrors together, as make_grain_views and copy_to_host use it.
+  HostGrains host;
+  host.add({1e-3, 2e-3, 3e-3}, 0.1e-3, {0.1, 0, 0}, {0, 0, 5}, 7);
+  const kernels::dem::GrainViews device = make_grain_views(host, 2500);
+  kernels::dem::HostGrainViews mirror;
+  int visited = 0;
+  kernels::dem::for_each_grain_field(
+      [&](const char*, const auto& view, auto& copy) {
+        copy = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+        CHECK(copy.extent(0) == 1);
+        ++visited;
+      },
+      device, mirror);
+  CHECK(visited == 11);
+  CHECK(mirror.x(0, 1) == 2e-3);
+  CHECK(mirror.omega(0, 2) == 5);
+  CHECK(mirror.tag(0) == 7);
+  CHECK(mirror.mass(0) == Approx(2500 * 4.0 / 3.0 * M_PI * std::pow(0.1e-3, 3)));
 }
 
 TEST_CASE("the neighbour slots grow instead of dropping pairs", "[dem]") {
