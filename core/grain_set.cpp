@@ -59,13 +59,19 @@ kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density
   return g;
 }
 
-HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
-  kernels::dem::HostGrainViews d;  // the device's arrays on the host
+kernels::dem::HostGrainViews host_mirror(const kernels::dem::GrainViews& g) {
+  kernels::dem::HostGrainViews d;
+  d.count = g.count;
   for_each_grain_field(
       [](const char*, const auto& view, auto& mirror) {
         mirror = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
       },
       g, d);
+  return d;
+}
+
+HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
+  const kernels::dem::HostGrainViews d = host_mirror(g);  // the device's arrays on the host
   HostGrains h;
   for (int i = 0; i < g.count; ++i) {
     h.x.push_back({d.x(i, 0), d.x(i, 1), d.x(i, 2)});

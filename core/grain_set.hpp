@@ -31,5 +31,7 @@ struct HostGrains {
 // (contacts use it) but gets zero inverse mass and inertia, so the integrator never moves it.
 kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density);
 HostGrains copy_to_host(const kernels::dem::GrainViews& grains);
+// Every grain field copied into host mirrors (the Views themselves where memory is the host's).
+kernels::dem::HostGrainViews host_mirror(const kernels::dem::GrainViews& grains);
 
 }  // namespace barchan

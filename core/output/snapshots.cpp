@@ -12,6 +12,10 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <type_traits>
+#include <utility>
 #include <filesystem>
 #include <system_error>
 
@@ -34,36 +38,85 @@ void write_header(Hdf5File& file, const char* format, double time, long long ste
   file.attribute("snapshot", static_cast<std::int64_t>(index));
 }
 
+// What a grains snapshot holds of each grain field (kernels/dem/grains.hpp's list): its dataset,
+// unit and description; no dataset leaves the field out (torque, and the masses and inertias,
+// which follow from radius and density). The writer refuses a field this table does not name, so
+// a new grain field is a decision here, not a silent omission.
+struct GrainSnapshotField {
+  const char* field;
+  const char* dataset;  // nullptr: not written
+  const char* unit;
+  const char* description;
+};
+constexpr GrainSnapshotField grain_snapshot_fields[] = {
+    {"x", "position", "m", "grain centre (x, y, z)"},
+    {"v", "velocity", "m/s", "grain velocity"},
+    {"omega", "angular_velocity", "rad/s", "grain angular velocity"},
+    {"force", "force", "N",
+     "total force on the grain at the last DEM step: gravity, contacts and, when coupled, the "
+     "fluid"},
+    {"torque", nullptr, "", ""},
+    {"radius", "radius", "m", "grain radius"},
+    {"mass", nullptr, "", ""},
+    {"inv_mass", nullptr, "", ""},
+    {"inv_inertia", nullptr, "", ""},
+    {"id", "id", "", "global grain id, never reused"},
+    {"tag", "tag", "", "origin tag: the insertion region (or the initial_state's tag) the grain came from"},
+};
+
+const GrainSnapshotField& grain_snapshot_field(const std::string& field) {
+  for (const GrainSnapshotField& f : grain_snapshot_fields)
+    if (field == f.field) return f;
+  throw std::logic_error("snapshots: the grain field '" + field +
+                         "' is not in grain_snapshot_fields (written or not: say which)");
+}
+
+// The XDMF number type and precision of a dataset's values.
+template <class T>
+std::pair<const char*, int> xdmf_number_type() {
+  if constexpr (std::is_floating_point_v<T>) return {"Float", static_cast<int>(sizeof(T))};
+  if constexpr (std::is_same_v<T, std::uint8_t>) return {"UChar", 1};
+  return {"Int", static_cast<int>(sizeof(T))};
+}
+
+// A host View of n rows (and 3 columns) as a row-major vector, whatever its layout.
+template <class HostView>
+std::vector<typename HostView::non_const_value_type> rows_of(const HostView& v, std::size_t n) {
+  std::vector<typename HostView::non_const_value_type> flat;
+  for (std::size_t i = 0; i < n; ++i) {
+    if constexpr (HostView::rank == 2)
+      for (std::size_t k = 0; k < v.extent(1); ++k) flat.push_back(v(i, k));
+    else
+      flat.push_back(v(i));
+  }
+  return flat;
+}
+
 void write_grains(const std::string& path, const DemEngine& dem, double time, long long step,
                   int index) {
-  const HostGrains g = dem.host_grains();
-  const std::size_t n = g.size();
-  auto rows = [&](const std::vector<std::array<double, 3>>& v) {
-    std::vector<double> flat;
-    flat.reserve(3 * n);
-    for (const auto& r : v) flat.insert(flat.end(), r.begin(), r.end());
-    return flat;
-  };
-  std::vector<std::int64_t> vertices(n);
-  for (std::size_t i = 0; i < n; ++i) vertices[i] = static_cast<std::int64_t>(i);
-  const std::vector<std::int32_t> tag(g.tag.begin(), g.tag.end());
-
+  const kernels::dem::HostGrainViews g = host_mirror(dem.grains());
+  const std::size_t n = static_cast<std::size_t>(g.count);
   Hdf5File file(path);
   write_header(file, "barchan grains snapshot 1", time, step, index);
   const DemSettings& s = dem.settings();
   file.attribute("box_lo", std::vector<double>(s.box_lo.begin(), s.box_lo.end()));
   file.attribute("box_hi", std::vector<double>(s.box_hi.begin(), s.box_hi.end()));
-  file.write("position", rows(g.x), {n, 3}, "m", "grain centre (x, y, z)");
-  file.write("velocity", rows(g.v), {n, 3}, "m/s", "grain velocity");
-  file.write("angular_velocity", rows(g.omega), {n, 3}, "rad/s", "grain angular velocity");
-  file.write("force", rows(g.force), {n, 3}, "N",
-             "total force on the grain at the last DEM step: gravity, contacts and, when coupled, "
-             "the fluid");
-  file.write("radius", g.radius, {n}, "m", "grain radius");
-  file.write("id", g.id, {n}, "", "global grain id, never reused");
-  file.write("tag", tag, {n}, "",
-             "origin tag: the insertion region (or the initial_state's tag) the grain came from");
-  file.write("fixed", g.fixed, {n}, "", "1: an immovable grain");
+  kernels::dem::for_each_grain_field(
+      [&](const char* name, const auto& view) {
+        const GrainSnapshotField& f = grain_snapshot_field(name);
+        if (!f.dataset) return;
+        std::vector<std::size_t> shape{n};
+        if (view.rank == 2) shape.push_back(view.extent(1));
+        file.write(f.dataset, rows_of(view, n), shape, f.unit, f.description);
+      },
+      g);
+  std::vector<std::uint8_t> fixed(n);
+  std::vector<std::int64_t> vertices(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    fixed[i] = g.inv_mass(i) == 0 ? 1 : 0;
+    vertices[i] = static_cast<std::int64_t>(i);
+  }
+  file.write("fixed", fixed, {n}, "", "1: an immovable grain");
   file.write("vertices", vertices, {n}, "",
              "0..N-1: the point indices of XDMF's Polyvertex topology");
   file.commit();
@@ -170,11 +223,19 @@ std::string grains_grid(int index, double time, long long n) {
       "        <Geometry GeometryType=\"XYZ\">\n{}        </Geometry>\n",
       index, time, n, data_item(column, "Int", 8, file, "vertices"),
       data_item(rows, "Float", 8, file, "position"));
-  for (const char* vector : {"velocity", "angular_velocity", "force"})
-    grid += attribute(vector, "Vector", "Node", data_item(rows, "Float", 8, file, vector));
-  grid += attribute("radius", "Scalar", "Node", data_item(column, "Float", 8, file, "radius"));
-  grid += attribute("id", "Scalar", "Node", data_item(column, "Int", 8, file, "id"));
-  grid += attribute("tag", "Scalar", "Node", data_item(column, "Int", 4, file, "tag"));
+  // The written grain fields after position (the geometry), as the HDF5 file holds them.
+  kernels::dem::HostGrainViews types;  // unallocated: only its View types are read
+  kernels::dem::for_each_grain_field(
+      [&](const char* name, const auto& view) {
+        const GrainSnapshotField& f = grain_snapshot_field(name);
+        if (!f.dataset || std::string(f.dataset) == "position") return;
+        using View = std::decay_t<decltype(view)>;
+        const auto [number, precision] = xdmf_number_type<typename View::non_const_value_type>();
+        const bool vector = View::rank == 2;
+        grid += attribute(f.dataset, vector ? "Vector" : "Scalar", "Node",
+                          data_item(vector ? rows : column, number, precision, file, f.dataset));
+      },
+      types);
   grid += attribute("fixed", "Scalar", "Node", data_item(column, "UChar", 1, file, "fixed"));
   return grid + "      </Grid>\n";
 }
