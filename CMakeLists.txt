@@ -12,7 +12,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
-option(BARCHAN_ENABLE_MPI "Build with MPI (domain decomposition, parallel HDF5)" ON)
+option(BARCHAN_ENABLE_MPI "Build with MPI (replicated runs, parallel HDF5)" ON)
 option(BARCHAN_ENABLE_HDF5 "Build with HDF5 snapshot output" ON)
 option(BARCHAN_ENABLE_TESTS "Build the Catch2 test suite" ON)
 option(BARCHAN_SANITIZE "Build with AddressSanitizer and UBSan" OFF)

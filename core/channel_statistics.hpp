@@ -1,6 +1,6 @@
 // Running plane-and-time averages of the channel flow: U(y), the rms of u, v, w and <u'v'>, and the
 // mean wall shear, sampled every few steps and written as fluid_statistics.csv (physical units and
-// wall units; perf/plot_channel.py plots them against the MKM DNS).
+// wall units; perf/channel_profiles.py compares them against the MKM DNS).
 #pragma once
 
 #include "core/fluid_solver.hpp"

@@ -25,7 +25,7 @@ double clamped_hertz_damping_factor(double restitution);
 // Rebound speed / impact speed of the clamped dimensionless contact for a given beta.
 double clamped_hertz_restitution(double beta);
 
-// The contact model of two materials (Y*, G* of PHYSICS.md section 2).
+// The contact model of two materials (Y*, G* of docs/physics.md section 2.1).
 kernels::dem::ContactModel make_contact_model(const GrainMaterial& a, const GrainMaterial& b,
                                               double restitution, double friction,
                                               double rolling_friction);

@@ -95,7 +95,7 @@ void add_run_and_domain_keys(std::vector<KeySpec>& k) {
   k.push_back(real_key("run", "progress_interval", 10.0, positive(), "s (wall)",
                        "wall time between progress lines when the output is not a terminal"));
 
-  // [domain] -- the paper's half channel by default (PHYSICS.md section 1)
+  // [domain] -- the paper's half channel by default (docs/physics.md section 1)
   k.push_back(real_key("domain", "lx", 0.4, positive(), "m", "streamwise length Lx"));
   k.push_back(real_key("domain", "ly", 0.025, positive(), "m",
                        "wall-normal height (the half-channel height delta)"));
@@ -112,7 +112,7 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                        "stored field (fluid_final.field of an earlier run, relative to the scene "
                        "file) to start from, interpolated when the grid differs; absent: laminar "
                        "profile plus perturbations"));
-  // The paper-size wall-resolved grid (PHYSICS.md section 3): dx+ 31, dz+ 14, first cell y+ 0.6.
+  // The paper-size wall-resolved grid (docs/physics.md section 3.3): dx+ 31, dz+ 14, first cell y+ 0.6.
   k.push_back(integer_key("fluid", "nx", 208, at_least(1), "cells", "cells along x (uniform)"));
   k.push_back(integer_key("fluid", "ny", 48, at_least(2), "cells",
                           "cells along y (stretched towards the no-slip walls)"));

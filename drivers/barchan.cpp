@@ -1,4 +1,4 @@
-// barchan: the command-line driver. Parses the CLI of DESIGN.md, starts MPI and Kokkos, and hands
+// barchan: the command-line driver. Parses the CLI of docs/running.md ("The driver"), starts MPI and Kokkos, and hands
 // over to core/: run, resume, info, params. Exit 0 on success, 2 on bad input, 1 when a run fails.
 #include "core/build_info.hpp"
 #include "core/errors.hpp"

@@ -13,7 +13,7 @@ that half in ten blocks). It is compared with the bedload laws (q* = q / sqrt((s
 mean diameter d):
   Wong & Parker (2006)         q* = 3.97 (theta - 0.0495)^1.5
   Meyer-Peter & Mueller (1948) q* = 8 (theta - 0.047)^1.5
-Both are calibrated on gravel rivers, so the comparison is one of order of magnitude (PHYSICS.md).
+Both are calibrated on gravel rivers, so the comparison is one of order of magnitude (docs/physics.md section 4.4).
 Writes OUT/bedload.json, OUT/bedload_flux.png and one JSON line last.
 
 With --cost-only T it measures the coupled step's cost instead: T simulated seconds of the same

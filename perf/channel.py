@@ -108,7 +108,7 @@ def run_one(case, grid):
 
 reference = channel_profiles.read_mkm(args.mkm)
 if reference is None:
-    print("bench channel: MKM files not found (--mkm); U+ from PHYSICS.md's table, no u_rms+", file=sys.stderr)
+    print("bench channel: MKM files not found (--mkm); U+ from the table of docs/physics.md section 3.4, no u_rms+", file=sys.stderr)
 jobs = [(c, g) for c in args.cases for g in grids[c]]
 with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
     finished = list(pool.map(lambda job: run_one(*job), jobs))

@@ -15,8 +15,8 @@ import os
 import tomllib
 
 Y_PLUS = [1, 5, 10, 20, 30, 50, 100, 200]  # where the errors are taken
-MKM_U_PLUS = [0.998, 4.820, 8.440, 12.007, 13.493, 14.856, 16.534, 18.553]  # PHYSICS.md section 3
-MKM_U_RMS_PEAK = (14.2, 2.74)  # y+ and u_rms+ of MKM's peak (PHYSICS.md section 3)
+MKM_U_PLUS = [0.998, 4.820, 8.440, 12.007, 13.493, 14.856, 16.534, 18.553]  # docs/physics.md section 3.4
+MKM_U_RMS_PEAK = (14.2, 2.74)  # y+ and u_rms+ of MKM's peak (docs/physics.md section 3.4)
 
 
 def read_table(path):
@@ -71,7 +71,7 @@ def read_run(directory, closed=None):
 
 
 def evaluate(directory, mkm, closed=None):
-    """A run's figures against MKM (mkm from read_mkm, or None: U+ from PHYSICS.md, no rms):
+    """A run's figures against MKM (mkm from read_mkm, or None: U+ from docs/physics.md section 3.4, no rms):
     grid spacing in wall units, relative errors of U+ and u_rms+ at Y_PLUS, their largest
     magnitudes, and the error of u_rms+ at MKM's peak. Also returns the profile."""
     profile, summary = read_run(directory, closed)

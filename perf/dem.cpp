@@ -1,5 +1,5 @@
 // DEM throughput benchmark: a dense settled bed of the paper's grains in a closed box, built the
-// way the LIGGGHTS baseline builds it (../shared/peers/liggghts/README: five diameters 0.150-0.250
+// way the LIGGGHTS baseline builds it (docs/benchmarks.md, "scripts/bench dem": five diameters 0.150-0.250
 // mm, 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin 0.05 mm;
 // box L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part at solid
 // fraction 0.3 moving down at 0.2 m/s, settled for the fall time of the top layer + 15 ms).

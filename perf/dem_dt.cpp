@@ -25,7 +25,7 @@ using namespace barchan;
 
 namespace {
 
-const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // PHYSICS.md section 1
+const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // docs/physics.md section 1
 const GrainMaterial glass{5e6, 0.45, 2500};
 
 double rayleigh_of_smallest() {

@@ -291,7 +291,7 @@ TEST_CASE("one grain settling in still water reaches its drag law's terminal vel
           "expected approach",
           "[coupling]") {
   const double rho_p = 2500, rho_f = 1000, nu = 1e-6, gravity = 9.81;
-  // PHYSICS.md section 4: Di Felice 13.6 / 21.1 / 29.0 mm/s, Schiller-Naumann 14.6 / 22.9 / 31.5.
+  // docs/physics.md section 4.4: Di Felice 13.6 / 21.1 / 29.0 mm/s, Schiller-Naumann 14.6 / 22.9 / 31.5.
   struct Case {
     double d, di_felice, schiller_naumann;
   };
@@ -345,7 +345,7 @@ TEST_CASE("one grain settling in still water reaches its drag law's terminal vel
                   << " m/s, expected " << expected << ", worst approach error " << worst_approach);
       // One-way the grain sees the still water: its drag law's terminal velocity and approach.
       // Two-way its own reaction drags the water near it down (the self-induced velocity of the
-      // point-particle model, README "Coupling"), measured 3 to 6 % fast at these grids; the
+      // point-particle model, docs/physics.md section 6), measured 3 to 6 % fast at these grids; the
       // bound pins that down until the undisturbed-velocity correction exists.
       const double tolerance = two_way ? 0.07 : 0.02;
       CHECK(speed > expected * (1 - 0.02));
@@ -371,7 +371,7 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
   // Volume-averaged, the bed's force is its drag plus its pressure-gradient force (the fluid
   // carries the rest of the drive itself), and the fluid touches the wall on its fraction eps
   // there; the viscous force V div tau on the grains is off, because model A's fluid keeps its own
-  // div(eps tau) and the pair does not conserve momentum (README "Coupling").
+  // div(eps tau) and the pair does not conserve momentum (docs/physics.md section 4.3).
   const double d = 0.2e-3, spacing = 0.25e-3;
   for (const bool averaged : {false, true})
   for (const bool implicit : {false, true}) {

@@ -105,7 +105,7 @@ TEST_CASE("head-on sphere-wall impact rebounds with the input restitution", "[de
 }
 
 TEST_CASE("an elastic impact lasts the Hertz contact time", "[dem]") {
-  // PHYSICS.md: 40.5 us for d = 0.2 mm, E = 5 MPa, nu = 0.45 at 0.1 m/s.
+  // docs/physics.md section 2.5: 40.5 us for d = 0.2 mm, E = 5 MPa, nu = 0.45 at 0.1 m/s.
   const Impact impact = pair_impact(1.0, 1000);
   CHECK(impact.restitution == Approx(1.0).epsilon(0.001));
   CHECK(impact.contact_time == Approx(40.5e-6).epsilon(0.02));

@@ -16,7 +16,7 @@ using namespace barchan::testing;
 
 namespace {
 
-const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // PHYSICS.md section 1
+const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // docs/physics.md section 1
 
 // Flank angle [degrees] of the heap of free grains: the surface height (highest grain top) in
 // 0.25 mm bins along x, fitted by least squares between 20 % and 80 % of the heap height,
@@ -97,7 +97,7 @@ double repose_angle(kernels::dem::RollingResistance rolling, double rolling_fric
 TEST_CASE("a heap of the paper's grains stands at a physical angle of repose", "[repose]") {
   // With the rolling resistance of the pile scenes (EPSD2, mu_r = 0.1). Without any, the heap never
   // comes to rest on this time scale: spheres roll, and after 0.4 s grains still creep at 1 mm/s
-  // (its flank is at 21 degrees after 80 ms and sinking; README.md, "Angle of repose").
+  // (its flank is at 21 degrees after 80 ms and sinking; docs/running.md, "Angle of repose").
   const double angle = repose_angle(kernels::dem::RollingResistance::epsd2, 0.1);
   WARN("angle of repose at mu = 0.6, EPSD2 mu_r = 0.1: " << angle << " degrees");
   CHECK(angle > 20);

@@ -12,7 +12,7 @@ using namespace barchan;
 
 namespace {
 
-const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // PHYSICS.md section 1
+const DiameterDistribution paper{0.2e-3, 0.025e-3, 0.15e-3, 0.25e-3};  // docs/physics.md section 1
 
 void check_no_overlap(const HostGrains& g) {
   std::size_t overlapping = 0;

@@ -1,5 +1,5 @@
 // Grains settling in water at rest (grains.still_water): a single grain reaches the terminal
-// velocity PHYSICS.md section 4 gives for each drag law, and the drag laws stay finite at rest.
+// velocity docs/physics.md section 4.4 gives for each drag law, and the drag laws stay finite at rest.
 #include <catch2/catch.hpp>
 
 #include "dem_test_helpers.hpp"
@@ -35,7 +35,7 @@ double settling_speed(double d, StillWaterDrag law) {
 }  // namespace
 
 TEST_CASE("a grain in still water falls at the terminal velocity of its drag law", "[dem]") {
-  // PHYSICS.md section 4 (rho_p = 2500, rho_f = 1000 kg/m^3, nu = 1e-6 m^2/s, g = 9.81 m/s^2),
+  // docs/physics.md section 4.4 (rho_p = 2500, rho_f = 1000 kg/m^3, nu = 1e-6 m^2/s, g = 9.81 m/s^2),
   // given to three figures: 1 % covers their rounding.
   const double diameters[] = {0.15e-3, 0.20e-3, 0.25e-3};
   const double di_felice[] = {13.6e-3, 21.1e-3, 29.0e-3};

@@ -1,4 +1,4 @@
-// Drag on one grain in a fluid: Di Felice (1994) and Schiller-Naumann (1933), as PHYSICS.md section
+// Drag on one grain in a fluid: Di Felice (1994) and Schiller-Naumann (1933), as docs/physics.md section
 // 4 gives them. Each law returns F_d for the slip velocity u_rel = u_f - u_p; the forms below are
 // rearranged so that they stay finite as |u_rel| -> 0 (no 1/Re), and they compile for every
 // backend.

@@ -1,4 +1,4 @@
-// The fluid forces on every grain in one DEM substep (PHYSICS.md section 4):
+// The fluid forces on every grain in one DEM substep (docs/physics.md section 4.1):
 //   F_fp = F_drag + F_pressure + F_viscous + F_virtual-mass, plus buoyancy -rho_f V g.
 // The fluid is frozen over the fluid step, so everything that does not depend on the grain's own
 // velocity or acceleration (the pressure-gradient and viscous forces, and the fluid-acceleration

@@ -1,7 +1,7 @@
 // Contact laws: what a law is (the Law concept below), and barchan's one family, Hertz-Mindlin with
 // tangential history as LIGGGHTS' `hertz tangential history`, with its three rolling-resistance
 // variants (none, EPSD2, CDT). A law serves grain-grain and grain-wall contacts alike; formulas and
-// symbols as in PHYSICS.md section 2 (checked there against LIGGGHTS' source).
+// symbols as in docs/physics.md section 2.1 (checked there against LIGGGHTS' source).
 #pragma once
 
 #include "core/kokkos_compat.hpp"
