@@ -6,9 +6,9 @@
 // Times STEPS steady steps (settling excluded) several times and prints one JSON line last. With
 // --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
 // the very same bed (scripts/bench dem does that).
-#include "core/build_info.hpp"
-#include "core/dem_engine.hpp"
-#include "core/grain_insertion.hpp"
+#include "core/system/build_info.hpp"
+#include "core/dem/dem_engine.hpp"
+#include "core/dem/grain_insertion.hpp"
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>

@@ -4,8 +4,8 @@
 // steps REPEATS times. One "cell-step" is one full RK3 step (three substeps, three projections) of
 // one cell. Prints one JSON line last: the median cell-steps/s, the phase split and the bytes per
 // cell-step our kernels move at the least (the traffic model below), for the roofline fraction.
-#include "core/build_info.hpp"
-#include "core/fluid_solver.hpp"
+#include "core/system/build_info.hpp"
+#include "core/fluid/fluid_solver.hpp"
 
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>

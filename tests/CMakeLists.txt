@@ -1,15 +1,19 @@
 # The test suite: Catch2 v2 unit tests (custom main: MPI + Kokkos once) and command-line tests that
-# run the built executables. Labels: unit, scene, mpi, slow.
+# run the built executables, in folders that match the code's rooms. Labels: unit, scene, mpi, slow.
 find_package(Catch2 2.13 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 include(BarchanTesting)
 
-add_executable(barchan_unit_tests main.cpp test_dem_contact.cpp test_dem_engine.cpp test_dem_repose.cpp test_still_water.cpp
-                                  test_fluid_poisson.cpp test_fluid_solver.cpp
-                                  test_grain_insertion.cpp test_kokkos.cpp test_output_files.cpp
-                                  test_parallel.cpp test_scene.cpp test_coupling.cpp test_checkpoint.cpp
-                                  test_dune_morphology.cpp test_outputs.cpp
-                                  test_dispatch.cpp)
+add_executable(barchan_unit_tests main.cpp
+  analysis/test_dune_morphology.cpp
+  coupling/test_coupling.cpp
+  dem/test_dem_contact.cpp dem/test_dem_engine.cpp dem/test_dem_repose.cpp
+  dem/test_grain_insertion.cpp dem/test_still_water.cpp
+  fluid/test_fluid_poisson.cpp fluid/test_fluid_solver.cpp
+  input/test_scene.cpp
+  io/test_checkpoint.cpp io/test_output_files.cpp
+  output/test_outputs.cpp
+  system/test_dispatch.cpp system/test_kokkos.cpp system/test_parallel.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2 Eigen3::Eigen
                                                  barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
@@ -24,7 +28,7 @@ if(BARCHAN_ENABLE_MPI)
   list(JOIN BARCHAN_MPIEXEC_FLAGS " " _mpiexec_flags)
   set(BARCHAN_MPIEXEC_COMMAND "${BARCHAN_MPIEXEC} ${_mpiexec_flags}")
 endif()
-add_executable(barchan_cli_tests cli_main.cpp test_cli.cpp)
+add_executable(barchan_cli_tests cli/cli_main.cpp cli/test_cli.cpp)
 target_link_libraries(barchan_cli_tests PRIVATE nlohmann_json::nlohmann_json Catch2::Catch2
                                                 barchan_warnings)
 target_compile_definitions(barchan_cli_tests PRIVATE

@@ -3,7 +3,7 @@
 #define CATCH_CONFIG_RUNNER
 #include <catch2/catch.hpp>
 
-#include "core/parallel.hpp"
+#include "core/system/parallel.hpp"
 
 #include <Kokkos_Core.hpp>
 

@@ -7,7 +7,7 @@
 // An interval of 0 (or less) is never due.
 #pragma once
 
-#include "core/archive.hpp"
+#include "core/io/archive.hpp"
 
 #include <string>
 

@@ -1,12 +1,11 @@
 // Checkpoint and final-state outputs (see checkpoints.hpp).
 #include "core/output/checkpoints.hpp"
 
-#include "core/fluid_field.hpp"
-#include "core/grain_scene.hpp"
-#include "core/parallel.hpp"
-#include "core/run.hpp"
-#include "core/run_log.hpp"
-#include "core/simulation.hpp"
+#include "core/fluid/fluid_field.hpp"
+#include "core/input/grain_scene.hpp"
+#include "core/system/parallel.hpp"
+#include "core/io/run_log.hpp"
+#include "core/simulation/simulation.hpp"
 
 #include <fmt/format.h>
 

@@ -15,6 +15,10 @@ namespace barchan {
 
 using OutputList = std::vector<std::unique_ptr<Output>>;
 
+// The latest checkpoint of a run in DIR, and the one before it.
+inline constexpr const char* checkpoint_file = "checkpoint.bin";
+inline constexpr const char* previous_checkpoint_file = "checkpoint.previous.bin";
+
 // The records of a checkpoint after its header: the Simulation, then each output in list order.
 void serialize_run_state(Archive& a, Simulation& simulation, const OutputList& outputs);
 

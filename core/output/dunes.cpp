@@ -1,9 +1,9 @@
 // The dunes.csv output (see dunes.hpp).
 #include "core/output/dunes.hpp"
 
-#include "core/parallel.hpp"
-#include "core/run_log.hpp"
-#include "core/simulation.hpp"
+#include "core/system/parallel.hpp"
+#include "core/io/run_log.hpp"
+#include "core/simulation/simulation.hpp"
 
 #include <fmt/format.h>
 

@@ -3,9 +3,9 @@
 // summary.json's results.dunes.
 #pragma once
 
-#include "core/dune_morphology.hpp"
+#include "core/analysis/dune_morphology.hpp"
 #include "core/output/output.hpp"
-#include "core/output_files.hpp"
+#include "core/io/output_files.hpp"
 
 #include <vector>
 

@@ -5,7 +5,7 @@
 // are due, in the list's order, charging each to its timer phase.
 #pragma once
 
-#include "core/archive.hpp"
+#include "core/io/archive.hpp"
 #include "core/output/cadence.hpp"
 
 #include <nlohmann/json.hpp>

@@ -1,13 +1,13 @@
 // Snapshot files and their XDMF series (see snapshots.hpp).
 #include "core/output/snapshots.hpp"
 
-#include "core/coupling.hpp"
-#include "core/errors.hpp"
-#include "core/hdf5_file.hpp"
-#include "core/output_files.hpp"
-#include "core/parallel.hpp"
-#include "core/run_log.hpp"
-#include "core/simulation.hpp"
+#include "core/coupling/coupling.hpp"
+#include "base/errors.hpp"
+#include "core/io/hdf5_file.hpp"
+#include "core/io/output_files.hpp"
+#include "core/system/parallel.hpp"
+#include "core/io/run_log.hpp"
+#include "core/simulation/simulation.hpp"
 
 #include <fmt/format.h>
 

@@ -1,7 +1,7 @@
 // The channel statistics output (see statistics.hpp).
 #include "core/output/statistics.hpp"
 
-#include "core/parallel.hpp"
+#include "core/system/parallel.hpp"
 
 #include <filesystem>
 

@@ -3,7 +3,7 @@
 // the end (when it has samples), and the time-averaged wall units added to results.fluid.
 #pragma once
 
-#include "core/channel_statistics.hpp"
+#include "core/analysis/channel_statistics.hpp"
 #include "core/output/output.hpp"
 
 #include <string>

@@ -1,9 +1,9 @@
 // The timeseries.csv output (see timeseries.hpp).
 #include "core/output/timeseries.hpp"
 
-#include "core/parallel.hpp"
-#include "core/run_log.hpp"
-#include "core/simulation.hpp"
+#include "core/system/parallel.hpp"
+#include "core/io/run_log.hpp"
+#include "core/simulation/simulation.hpp"
 #include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>

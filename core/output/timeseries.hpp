@@ -4,7 +4,7 @@
 #pragma once
 
 #include "core/output/output.hpp"
-#include "core/output_files.hpp"
+#include "core/io/output_files.hpp"
 
 #include <string>
 #include <vector>

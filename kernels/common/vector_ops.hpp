@@ -2,8 +2,8 @@
 // figure), and the global sum and max-abs reductions that diagnostics are built from.
 #pragma once
 
-#include "core/kokkos_compat.hpp"
-#include "core/types.hpp"
+#include "base/kokkos_compat.hpp"
+#include "base/types.hpp"
 
 namespace barchan::kernels {
 

@@ -4,8 +4,8 @@
 // backend.
 #pragma once
 
-#include "core/kokkos_compat.hpp"
-#include "kernels/common/vec3.hpp"
+#include "base/kokkos_compat.hpp"
+#include "base/vec3.hpp"
 
 namespace barchan::kernels::coupling {
 

@@ -15,8 +15,8 @@
 // packing it averages.
 #pragma once
 
-#include "core/kokkos_compat.hpp"
-#include "core/types.hpp"
+#include "base/kokkos_compat.hpp"
+#include "base/types.hpp"
 
 namespace barchan::kernels::coupling {
 

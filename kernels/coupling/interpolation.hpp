@@ -7,7 +7,7 @@
 // (derived fields without ghosts).
 #pragma once
 
-#include "kernels/common/vec3.hpp"
+#include "base/vec3.hpp"
 #include "kernels/coupling/filter.hpp"
 #include "kernels/fluid/grid.hpp"
 

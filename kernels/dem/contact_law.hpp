@@ -4,9 +4,9 @@
 // symbols as in docs/physics.md section 2.1 (checked there against LIGGGHTS' source).
 #pragma once
 
-#include "core/kokkos_compat.hpp"
-#include "core/types.hpp"
-#include "kernels/common/vec3.hpp"
+#include "base/kokkos_compat.hpp"
+#include "base/types.hpp"
+#include "base/vec3.hpp"
 
 namespace barchan::kernels::dem {
 
@@ -55,7 +55,7 @@ struct ContactSprings {
 //   KOKKOS_INLINE_FUNCTION static ContactForces forces(const Parameters&, const ContactGeometry&,
 //                                                      real dt, ContactSprings&);
 // forces() advances the contact's springs by dt and returns the forces on both sides. A new law
-// is such a type, and one more case where the engine picks the law (core/dem_engine.cpp).
+// is such a type, and one more case where the engine picks the law (core/dem/dem_engine.cpp).
 
 // Hertz-Mindlin: Fn = kn delta - gamma_n v_n, clamped at 0 (never attractive); Ft = -kt shear -
 // gamma_t v_t, capped at mu Fn by rescaling the spring (Coulomb); and the rolling resistance.

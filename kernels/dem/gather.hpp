@@ -3,7 +3,7 @@
 // the contact history with it, through this one kernel.
 #pragma once
 
-#include "core/types.hpp"
+#include "base/types.hpp"
 
 namespace barchan::kernels::dem {
 

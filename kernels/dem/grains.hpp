@@ -1,10 +1,10 @@
 // The grain arrays as the DEM kernels see them: a plain struct of Views (one per field, struct of
 // arrays) with its host-mirror twin and the one list of its fields, the periodic box, and the
-// minimum-image convention. core/grain_set.hpp owns them.
+// minimum-image convention. core/dem/grain_set.hpp owns them.
 #pragma once
 
-#include "core/types.hpp"
-#include "kernels/common/vec3.hpp"
+#include "base/types.hpp"
+#include "base/vec3.hpp"
 
 #include <cstdint>
 

@@ -1,5 +1,5 @@
 // The staggered (MAC) grid as the fluid kernels see it: sizes, the uniform x and z spacings and the
-// wall-normal metrics of the stretched y grid, as device Views. Built by core/fluid_grid.hpp.
+// wall-normal metrics of the stretched y grid, as device Views. Built by core/fluid/fluid_grid.hpp.
 //
 // Storage: every field is a View3D (i, j, k) = (x, y, z) with one ghost layer on each side, so an
 // interior index runs 1..n. Cell (i, j, k) spans x in [(i-1) dx, i dx], y in [y_face(j-1), y_face(j)],
@@ -9,8 +9,8 @@
 // top boundaries (zero: no penetration).
 #pragma once
 
-#include "core/kokkos_compat.hpp"
-#include "core/types.hpp"
+#include "base/kokkos_compat.hpp"
+#include "base/types.hpp"
 
 namespace barchan::kernels::fluid {
 

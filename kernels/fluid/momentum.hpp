@@ -15,7 +15,7 @@
 // Volume-averaged form (CFDEM model A, Zhou et al. 2010, J. Fluid Mech. 661, 482; Weighted): the
 // stage evaluates the right-hand side of d(eps u)/dt = -div(eps u u) + div(eps 2 nu_eff S) + eps G
 // + source, with the fluid volume fraction eps at the cell centres and on the faces
-// (core/fluid_solver.hpp): the advecting mass fluxes become eps u on the faces (the same
+// (core/fluid/fluid_solver.hpp): the advecting mass fluxes become eps u on the faces (the same
 // area-weighted sums, so the operator keeps its skew-symmetric structure), each stress is weighted
 // by eps where it lives (centres for the normal stresses, the mean of the four cells on an edge for
 // the shear stresses, as nu_sgs), the body force by the face's eps; the source (the grains'

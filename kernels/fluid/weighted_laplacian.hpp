@@ -1,6 +1,6 @@
 // The variable-coefficient pressure operator div(b grad phi) on the staggered grid, b given on the
 // faces (the fluid volume fraction of the volume-averaged equations, CFDEM's model A), with the
-// pieces of its preconditioned conjugate-gradient solve (core/weighted_poisson.hpp): periodic in
+// pieces of its preconditioned conjugate-gradient solve (core/fluid/weighted_poisson.hpp): periodic in
 // x and z, no flux through the walls, as the constant-coefficient operator of poisson_solver.hpp.
 #pragma once
 

@@ -1,0 +1,324 @@
+// Dune detection, tracking and measures (see dune_morphology.hpp).
+#include "core/analysis/dune_morphology.hpp"
+
+#include "core/io/archive.hpp"
+#include "base/errors.hpp"
+#include "core/analysis/pile_shape.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+
+namespace barchan {
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+// `d` moved into (-period/2, period/2] when the axis is periodic.
+double minimal_image(double d, double period, bool periodic) {
+  if (!periodic) return d;
+  return d - period * std::round(d / period);
+}
+
+// The dune with the most votes (its grains), -1 when there are none.
+int most_voted(const std::map<int, long long>& votes) {
+  const auto best = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
+    return a.second < b.second;
+  });
+  return best == votes.end() ? -1 : best->first;
+}
+
+// `v` moved into [lo, lo + period).
+double wrap_into(double v, double lo, double period) {
+  const double r = std::fmod(v - lo, period);
+  return lo + (r < 0 ? r + period : r);
+}
+
+}  // namespace
+
+DuneTracker::DuneTracker(const DuneMapSettings& settings) : settings_(settings) {
+  if (!(settings.cell > 0) || !(settings.min_height > 0))
+    throw InputError(fmt::format("dune map: the cell ({:g} m) and the minimum height ({:g} m) must "
+                                 "be positive",
+                                 settings.cell, settings.min_height));
+  set_cells();
+}
+
+void DuneTracker::set_cells() {
+  const double lx = settings_.box_hi[0] - settings_.box_lo[0];
+  const double lz = settings_.box_hi[2] - settings_.box_lo[2];
+  cells_x_ = std::max(1, static_cast<int>(std::ceil(lx / settings_.cell - 1e-9)));
+  cells_z_ = std::max(1, static_cast<int>(std::ceil(lz / settings_.cell - 1e-9)));
+}
+
+std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g) const {
+  const DuneMapSettings& s = settings_;
+  const auto cells = static_cast<std::size_t>(cells_x_) * static_cast<std::size_t>(cells_z_);
+  auto cell_of = [&](std::size_t i) -> long {
+    const int cx = std::clamp(static_cast<int>(std::floor((g.x[i][0] - s.box_lo[0]) / s.cell)), 0,
+                              cells_x_ - 1);
+    const int cz = std::clamp(static_cast<int>(std::floor((g.x[i][2] - s.box_lo[2]) / s.cell)), 0,
+                              cells_z_ - 1);
+    return static_cast<long>(cx) * cells_z_ + cz;
+  };
+  std::vector<double> top(cells, -std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (!g.fixed[i]) {
+      double& t = top[static_cast<std::size_t>(cell_of(i))];
+      t = std::max(t, g.x[i][1] + g.radius[i] - s.floor);
+    }
+
+  // 4-connected components of the dune cells, by a flood fill with wrap on periodic axes.
+  std::vector<int> component(cells, -1);
+  int count = 0;
+  std::vector<long> stack;
+  for (std::size_t c0 = 0; c0 < cells; ++c0) {
+    if (component[c0] >= 0 || top[c0] < s.min_height) continue;
+    component[c0] = count;
+    stack.assign(1, static_cast<long>(c0));
+    while (!stack.empty()) {
+      const long c = stack.back();
+      stack.pop_back();
+      const int cx = static_cast<int>(c / cells_z_), cz = static_cast<int>(c % cells_z_);
+      const int step[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+      for (const auto& d : step) {
+        int nx = cx + d[0], nz = cz + d[1];
+        if (nx < 0 || nx >= cells_x_) {
+          if (!s.periodic_x) continue;
+          nx = (nx + cells_x_) % cells_x_;
+        }
+        if (nz < 0 || nz >= cells_z_) {
+          if (!s.periodic_z) continue;
+          nz = (nz + cells_z_) % cells_z_;
+        }
+        const auto n = static_cast<std::size_t>(nx) * cells_z_ + static_cast<std::size_t>(nz);
+        if (component[n] < 0 && top[n] >= s.min_height) {
+          component[n] = count;
+          stack.push_back(static_cast<long>(n));
+        }
+      }
+    }
+    ++count;
+  }
+
+  std::vector<Component> found(static_cast<std::size_t>(count));
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (!g.fixed[i])
+      if (const int c = component[static_cast<std::size_t>(cell_of(i))]; c >= 0)
+        found[static_cast<std::size_t>(c)].members.push_back(i);
+  found.erase(std::remove_if(found.begin(), found.end(),
+                             [&](const Component& c) {
+                               return static_cast<long long>(c.members.size()) < s.min_grains;
+                             }),
+              found.end());
+  return found;
+}
+
+void DuneTracker::name_initial_dunes(const HostGrains& g, std::vector<Component>& found) {
+  const std::vector<PileShape> piles = pile_shapes(g);
+  std::vector<std::size_t> by_x(piles.size());
+  std::iota(by_x.begin(), by_x.end(), 0);
+  std::sort(by_x.begin(), by_x.end(),
+            [&](std::size_t a, std::size_t b) { return piles[a].centroid_x < piles[b].centroid_x; });
+  std::map<int, int> name_of_tag;
+  for (std::size_t k = 0; k < by_x.size(); ++k) {
+    const PileShape& p = piles[by_x[k]];
+    names_.push_back(piles.size() == 1   ? std::string("dune")
+                     : piles.size() == 2 ? std::string(k == 0 ? "up" : "down")
+                                         : fmt::format("dune_{}", k));
+    pile_tag_.push_back(p.tag);
+    origin_.push_back({p.centroid_x, p.centroid_z});
+    initial_count_.push_back(p.grains);
+    name_of_tag[p.tag] = static_cast<int>(k);
+  }
+  // A component is the pile most of its grains came from.
+  for (Component& c : found) {
+    std::map<int, long long> votes;
+    for (const std::size_t i : c.members)
+      if (const auto t = name_of_tag.find(g.tag[i]); t != name_of_tag.end()) ++votes[t->second];
+    c.name = most_voted(votes);
+  }
+}
+
+void DuneTracker::name_by_previous_labels(const HostGrains& g, std::vector<Component>& found) {
+  for (Component& c : found) {
+    std::map<int, long long> votes;
+    for (const std::size_t i : c.members)
+      if (const auto l = label_of_id_.find(g.id[i]); l != label_of_id_.end()) ++votes[l->second];
+    c.name = most_voted(votes);
+  }
+}
+
+DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component& c, int dune) const {
+  const DuneMapSettings& s = settings_;
+  const double lx = s.box_hi[0] - s.box_lo[0], lz = s.box_hi[2] - s.box_lo[2];
+  DuneMeasure m;
+  m.name = names_[static_cast<std::size_t>(dune)];
+  m.pile_tag = pile_tag_[static_cast<std::size_t>(dune)];
+  m.grains = static_cast<long long>(c.members.size());
+  // Positions relative to the members' circular mean on a periodic axis, moved to the nearest
+  // image: a dune that straddles the boundary stays whole (as long as it is narrower than the box).
+  auto reference = [&](int axis, double period, bool periodic) {
+    if (!periodic) return 0.0;
+    double cos_sum = 0, sin_sum = 0;
+    for (const std::size_t i : c.members) {
+      const double angle = 2 * pi * g.x[i][axis] / period;
+      cos_sum += std::cos(angle);
+      sin_sum += std::sin(angle);
+    }
+    return std::atan2(sin_sum, cos_sum) / (2 * pi) * period;
+  };
+  const double ref_x = reference(0, lx, s.periodic_x), ref_z = reference(2, lz, s.periodic_z);
+  double sx = 0, sz = 0, lo_x = INFINITY, hi_x = -INFINITY, lo_z = INFINITY, hi_z = -INFINITY;
+  double top = -INFINITY;
+  for (const std::size_t i : c.members) {
+    const double r = g.radius[i], mass = s.density * 4.0 / 3.0 * pi * r * r * r;
+    const double dx = minimal_image(g.x[i][0] - ref_x, lx, s.periodic_x);
+    const double dz = minimal_image(g.x[i][2] - ref_z, lz, s.periodic_z);
+    m.mass += mass;
+    sx += mass * dx;
+    sz += mass * dz;
+    lo_x = std::min(lo_x, dx - r);
+    hi_x = std::max(hi_x, dx + r);
+    lo_z = std::min(lo_z, dz - r);
+    hi_z = std::max(hi_z, dz + r);
+    top = std::max(top, g.x[i][1] + r);
+  }
+  m.centroid_x = ref_x + sx / m.mass;
+  m.centroid_z = ref_z + sz / m.mass;
+  if (s.periodic_x) m.centroid_x = wrap_into(m.centroid_x, s.box_lo[0], lx);
+  if (s.periodic_z) m.centroid_z = wrap_into(m.centroid_z, s.box_lo[2], lz);
+  const auto& origin = origin_[static_cast<std::size_t>(dune)];
+  m.displacement_x = minimal_image(m.centroid_x - origin[0], lx, s.periodic_x);
+  m.displacement_z = minimal_image(m.centroid_z - origin[1], lz, s.periodic_z);
+  m.length = hi_x - lo_x;
+  m.width = hi_z - lo_z;
+  m.height = top - s.floor;
+  return m;
+}
+
+std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
+  std::vector<Component> found = components(g);
+  if (!started_) {
+    name_initial_dunes(g, found);
+    started_ = true;
+  } else {
+    name_by_previous_labels(g, found);
+  }
+  // One component per name: the largest claimant keeps it.
+  const std::size_t dunes = names_.size();
+  std::vector<int> holder(dunes, -1);
+  auto claim = [&](std::size_t k, int n) {
+    int& h = holder[static_cast<std::size_t>(n)];
+    if (h < 0 || found[k].members.size() > found[static_cast<std::size_t>(h)].members.size())
+      h = static_cast<int>(k);
+  };
+  for (std::size_t k = 0; k < found.size(); ++k)
+    if (found[k].name >= 0) claim(k, found[k].name);
+  // A name left without a component (its dune merged with the other for a while, or fell below
+  // min_grains) goes back to a component nobody holds whose grains mostly came from its pile, so
+  // two dunes that touched and parted get both their names again.
+  std::map<int, int> name_of_tag;
+  for (std::size_t n = 0; n < dunes; ++n) name_of_tag[pile_tag_[n]] = static_cast<int>(n);
+  for (std::size_t k = 0; k < found.size(); ++k) {
+    const bool held = found[k].name >= 0 &&
+                      holder[static_cast<std::size_t>(found[k].name)] == static_cast<int>(k);
+    if (held) continue;
+    std::map<int, long long> votes;
+    for (const std::size_t i : found[k].members)
+      if (const auto t = name_of_tag.find(g.tag[i]); t != name_of_tag.end()) ++votes[t->second];
+    const int n = most_voted(votes);
+    if (n >= 0 && holder[static_cast<std::size_t>(n)] < 0) claim(k, n);
+  }
+
+  std::vector<int> grain_dune(g.size(), -1);
+  label_of_id_.clear();
+  for (std::size_t n = 0; n < dunes; ++n)
+    if (holder[n] >= 0)
+      for (const std::size_t i : found[static_cast<std::size_t>(holder[n])].members) {
+        grain_dune[i] = static_cast<int>(n);
+        label_of_id_[g.id[i]] = static_cast<int>(n);
+      }
+
+  std::map<int, long long> count_of_tag;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (!g.fixed[i]) ++count_of_tag[g.tag[i]];
+  std::vector<DuneMeasure> out;
+  for (std::size_t n = 0; n < dunes; ++n) {
+    DuneMeasure m;
+    if (holder[n] >= 0) {
+      m = measure_component(g, found[static_cast<std::size_t>(holder[n])], static_cast<int>(n));
+    } else {
+      m.name = names_[n];
+      m.pile_tag = pile_tag_[n];
+      m.centroid_x = m.centroid_z = m.displacement_x = m.displacement_z = nan;
+      m.length = m.width = m.height = nan;
+    }
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      if (g.fixed[i]) continue;
+      const int d = grain_dune[i];
+      const bool own_pile = g.tag[i] == m.pile_tag;
+      if (d == static_cast<int>(n) && !own_pile &&
+          std::find(pile_tag_.begin(), pile_tag_.end(), g.tag[i]) != pile_tag_.end())
+        ++m.received_from_other_piles;
+      if (own_pile && d >= 0 && d != static_cast<int>(n)) ++m.lost_to_other_dunes;
+    }
+    m.lost_at_outlet = std::max(0LL, initial_count_[n] - count_of_tag[m.pile_tag]);
+    out.push_back(m);
+  }
+  return out;
+}
+
+void DuneTracker::serialize(Archive& a) {
+  // The map's scales came from the scene's grains at the start: a resume keeps them even if the
+  // initial_state file has changed since.
+  a.value("dunes.cell", settings_.cell);
+  a.value("dunes.min_height", settings_.min_height);
+  if (a.loading()) set_cells();
+  a.value("dunes.started", started_);
+  a.lines("dunes.names", names_);
+  a.values("dunes.pile_tags", pile_tag_);
+  a.values("dunes.origins", origin_);
+  a.values("dunes.initial_counts", initial_count_);
+  // The labels in id order, so the file does not depend on the hash map's iteration order.
+  std::vector<std::int64_t> ids;
+  std::vector<int> dunes;
+  if (a.saving()) {
+    std::vector<std::pair<std::int64_t, int>> labels(label_of_id_.begin(), label_of_id_.end());
+    std::sort(labels.begin(), labels.end());
+    for (const auto& [id, dune] : labels) {
+      ids.push_back(id);
+      dunes.push_back(dune);
+    }
+  }
+  a.values("dunes.labelled_ids", ids);
+  a.values("dunes.labels", dunes);
+  if (a.loading()) {
+    label_of_id_.clear();
+    for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k) label_of_id_[ids[k]] = dunes[k];
+  }
+}
+
+std::string DuneTracker::csv_header() {
+  return "time_s,dune,pile_tag,grains,mass_kg,centroid_x_m,centroid_z_m,displacement_x_m,"
+         "displacement_z_m,length_m,width_m,height_m,received_from_other_piles,"
+         "lost_to_other_dunes,lost_at_outlet\n";
+}
+
+std::string DuneTracker::csv_rows(double time, const std::vector<DuneMeasure>& measures) {
+  std::string rows;
+  for (const DuneMeasure& m : measures)
+    rows += fmt::format("{:.12g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n",
+                        time, m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z,
+                        m.displacement_x, m.displacement_z, m.length, m.width, m.height,
+                        m.received_from_other_piles, m.lost_to_other_dunes, m.lost_at_outlet);
+  return rows;
+}
+
+}  // namespace barchan

@@ -1,0 +1,435 @@
+// Coupling (see coupling.hpp).
+#include "core/coupling/coupling.hpp"
+
+#include "core/io/archive.hpp"
+#include "base/errors.hpp"
+#include "base/dispatch.hpp"
+#include "kernels/coupling/sampling.hpp"
+#include "kernels/fluid/momentum.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <type_traits>
+#include <vector>
+
+namespace barchan {
+
+using kernels::Vec3;
+using namespace kernels::coupling;
+namespace fluid = kernels::fluid;
+
+namespace {
+
+// The most control volumes a kernel of half width h covers on a uniform axis of spacing d.
+int uniform_span(double h, double d) { return static_cast<int>(std::floor(2 * h / d)) + 2; }
+
+// ... and on the y axis with control-volume edges `edges`: the most volumes any window of width
+// 2h overlaps.
+int edges_span(double h, const std::vector<double>& edges) {
+  int most = 0;
+  for (std::size_t m = 0; m + 1 < edges.size(); ++m) {
+    std::size_t last = m;
+    while (last + 1 < edges.size() && edges[last] < edges[m] + 2 * h) ++last;
+    most = std::max(most, static_cast<int>(last - m) + 1);
+  }
+  return most;
+}
+
+}  // namespace
+
+FilterGrid make_filter_grid(const FluidGrid& grid, double half_width) {
+  // The v faces' control-volume edges (projection.hpp): 0, y_centre(2), ..., y_centre(ny-1), ly.
+  const fluid::GridViews& g = grid.views();
+  const std::vector<double>& yc = grid.y_centre();
+  FilterGrid f;
+  f.g = g;
+  f.half_width = half_width;
+  f.v_edges = View1D<real>("coupling::v_edges", g.ny);
+  auto edges = Kokkos::create_mirror_view(f.v_edges);
+  edges(0) = 0;
+  for (int m = 1; m <= g.ny - 2; ++m) edges(m) = yc[m + 1];
+  edges(g.ny - 1) = g.ly;
+  Kokkos::deep_copy(f.v_edges, edges);
+  return f;
+}
+
+Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngine& dem)
+    : settings_(settings), fluid_(fluid), dem_(dem) {
+  if (settings.two_way && !fluid.settings().momentum_source)
+    throw std::logic_error("Coupling needs a FluidSolver built with a momentum source");
+  if (settings.two_way && settings.implicit_drag && !fluid.settings().implicit_source)
+    throw std::logic_error("Coupling's implicit drag needs a FluidSolver with an implicit source");
+  if (settings.two_way && settings.volume_averaged != fluid.settings().volume_averaged)
+    throw std::logic_error("Coupling's formulation differs from its FluidSolver's");
+  feeds_fraction_ = settings.two_way && settings.volume_averaged;
+  const fluid::GridViews& g = fluid.grid().views();
+  const DemSettings& ds = dem.settings();
+  const double extent[3] = {g.lx, g.ly, g.lz};
+  for (int a = 0; a < 3; ++a)
+    if (std::abs(ds.box_lo[a]) > 1e-12 * extent[a] ||
+        std::abs(ds.box_hi[a] - extent[a]) > 1e-12 * extent[a])
+      throw InputError(fmt::format("coupling: the grains' box [{:g}, {:g}] differs from the "
+                                   "fluid's [0, {:g}] along {}",
+                                   ds.box_lo[a], ds.box_hi[a], extent[a], "xyz"[a]));
+  if (g.ny < 3) throw InputError("coupling: fluid.ny must be at least 3");
+  if (!(settings.filter_half_width > 0))
+    throw InputError("coupling.filter_half_width must be positive");
+
+  filter_ = make_filter_grid(fluid.grid(), settings.filter_half_width);
+  const auto v_edges_host = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), filter_.v_edges);
+  const std::vector<double> v_edges(v_edges_host.data(), v_edges_host.data() + v_edges_host.size());
+
+  // The filter must fit the grid: below the channel height, and within max_filter_span volumes.
+  const HostGrains grains = dem.host_grains();
+  const double d_max = 2 * *std::max_element(grains.radius.begin(), grains.radius.end());
+  const double h = settings.filter_half_width * d_max;
+  const int span = std::max({uniform_span(h, g.dx), uniform_span(h, g.dz),
+                             edges_span(h, fluid.grid().y_face()), edges_span(h, v_edges)});
+  if (h >= g.ly || span > max_filter_span)
+    throw InputError(fmt::format(
+        "coupling.filter_half_width = {:g} diameters (h = {:g} m for the largest grain) covers {} "
+        "control volumes along an axis (at most {}) or exceeds the channel height {:g} m; use a "
+        "smaller filter or a coarser grid",
+        settings.filter_half_width, h, span, max_filter_span, g.ly));
+
+  parameters_.density = fluid.settings().density;
+  parameters_.viscosity = fluid.settings().viscosity;
+  parameters_.added_mass = settings.added_mass_coefficient;
+  parameters_.gravity = Vec3(ds.gravity[0], ds.gravity[1], ds.gravity[2]);
+  settings_.implicit_drag = settings.implicit_drag && settings.two_way;
+  const bool voidage = settings.voidage && settings.drag == DragLaw::di_felice;
+  settings_.voidage = voidage;
+  // The force kernel for this drag law and these switches (32 instances, chosen once).
+  force_kernel_ = dispatch(
+      [](auto drag, auto with_voidage, auto virtual_mass, auto buoyancy,
+         auto implicit) -> ForceKernel {
+        using Drag = std::conditional_t<decltype(drag)::value == DragLaw::di_felice, DiFeliceDrag,
+                                        SchillerNaumannDrag>;
+        return add_fluid_forces<Drag, decltype(with_voidage)::value, decltype(virtual_mass)::value,
+                                decltype(buoyancy)::value, decltype(implicit)::value>;
+      },
+      one_of<DragLaw::di_felice, DragLaw::schiller_naumann>{settings.drag}, voidage,
+      settings.virtual_mass, settings.buoyancy, settings_.implicit_drag);
+
+  if (voidage || feeds_fraction_) solid_ = fluid::make_field("coupling::solid_fraction", g);
+  if (settings.viscous_force || settings.virtual_mass) {
+    stress_ = fluid::make_velocity("coupling::stress_divergence", g);
+    scratch_ = fluid::make_velocity("coupling::advection", g);
+  }
+  if (settings.virtual_mass) {
+    acceleration_ = fluid::make_velocity("coupling::fluid_acceleration", g);
+    previous_velocity_ = fluid::make_velocity("coupling::previous_velocity", g);
+    dem.set_added_mass(settings.added_mass_coefficient, parameters_.density);
+  }
+  if (voidage || feeds_fraction_) add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
+  if (feeds_fraction_) fluid.set_solid_fraction(solid_);
+  sample_grains(dem.grains());
+}
+
+View3D<real> Coupling::current_solid_fraction() const {
+  const View3D<real> solid = fluid::make_field("coupling::current_solid_fraction", filter_.g);
+  add_solid_fraction(dem_.grains(), filter_, solid);
+  return solid;
+}
+
+void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
+  if (grains.count == 0 || !settings_.two_way) return;
+  if (state_.unexchanged.extent(0) > 0) {
+    const Vec3 removed = remove_unexchanged(state_, substeps_in_exchanged_, grains.count);
+    pending_unexchanged_[0] += removed.x;
+    pending_unexchanged_[1] += removed.y;
+    pending_unexchanged_[2] += removed.z;
+  }
+  substeps_in_exchanged_ = 0;
+  const Vec3 sum = grain_sum(state_.exchanged, grains.count);
+  pending_grain_force_[0] += sum.x;
+  pending_grain_force_[1] += sum.y;
+  pending_grain_force_[2] += sum.z;
+  if (with_solid) Kokkos::deep_copy(solid_, 0.0);
+  const View3D<real> solid = with_solid ? solid_ : View3D<real>();
+  if (settings_.implicit_drag) {
+    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(),
+                    state_.drag_coefficient_sum, 1, fluid_.source_coefficient(), solid);
+    Kokkos::deep_copy(state_.drag_coefficient_sum, 0.0);
+  } else {
+    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(), {}, 0, {}, solid);
+  }
+  Kokkos::deep_copy(state_.exchanged, 0.0);
+  solid_current_ = with_solid;
+}
+
+void Coupling::feed_fluid() {
+  if (!settings_.two_way) {  // one-way: the fluid gets nothing
+    substeps_ = 0;
+    return;
+  }
+  if (substeps_ == 0) return;  // nothing exchanged yet (the first step)
+  const fluid::Velocity& source = fluid_.source();
+  {
+    auto phase = timer_.scope("projection");
+    // The grains do not move during the fluid step: their volume fraction for the next sample is
+    // projected in the same pass.
+    flush(dem_.grains(), settings_.voidage || feeds_fraction_);
+    if (feeds_fraction_) fluid_.set_solid_fraction(solid_);
+    // The summed force densities of every substep -> the mean momentum source per unit mass.
+    scale_fields(source, -1 / (parameters_.density * substeps_));
+    if (settings_.implicit_drag)  // summed beta -> the mean B = beta / (rho_f V) per cell
+      scale_field(fluid_.source_coefficient(), 1 / (parameters_.density * substeps_));
+  }
+  auto phase = timer_.scope("balance");
+  const Vec3 fluid = face_integral(source, fluid_.grid().views()) * parameters_.density;
+  fluid_force_ = {fluid.x, fluid.y, fluid.z};
+  double imbalance = 0, magnitude = 0;
+  for (int a = 0; a < 3; ++a) {
+    unexchanged_force_[a] = pending_unexchanged_[a] / substeps_;
+    grain_force_[a] = pending_grain_force_[a] / substeps_;
+    imbalance += std::pow(grain_force_[a] + fluid_force_[a], 2);
+    magnitude += std::pow(grain_force_[a], 2);
+  }
+  if (magnitude > 0) worst_balance_ = std::max(worst_balance_, std::sqrt(imbalance / magnitude));
+  pending_grain_force_ = pending_unexchanged_ = {0, 0, 0};
+  substeps_ = 0;
+}
+
+void Coupling::compute_stress_and_acceleration(double dt_fluid) {
+  // Only the rows the grains can sample before the next fluid step: up to ten largest diameters
+  // above the highest grain (grains rise far less than that in one fluid step), plus the
+  // interpolation stencil. A bed in a deep channel pays for its own layer, not for the channel.
+  const kernels::dem::GrainViews& grains = dem_.grains();
+  const double reach = highest_grain_top(grains) + 10 * 2 * largest_radius(grains);
+  const std::vector<double>& yc = fluid_.grid().y_centre();
+  fluid::GridViews g = fluid_.grid().views();
+  int rows = 1;
+  while (rows < g.ny && yc[rows] <= reach) ++rows;
+  g.ny = std::min(fluid_.grid().views().ny, rows + 2);
+  const fluid::Velocity& vel = fluid_.velocity();
+  const fluid::RK3Coefficients plain{1, 0, 0, 0};  // the stage then writes H(u) itself
+  // The momentum stage's own discretisation, so that the grains see the fluid's terms: once
+  // without viscosity (H = -advection), once with it (H = -advection + div(2 nu_eff S)). Passing
+  // one View as both `previous` and `delta` leaves H in it. (With g.ny lowered the stage masks v
+  // on face g.ny, above every grain's stencil.)
+  fluid::MomentumStage<false, false, false> advection{
+      g, vel, View3D<real>(), fluid::Velocity(), scratch_, scratch_, 0, {}, plain, 1, {}, {}};
+  fluid::run_momentum_stage(advection);
+  dispatch(
+      [&](auto subgrid) {  // nu_sgs is read only with a subgrid model
+        fluid::MomentumStage<false, decltype(subgrid)::value, false> full{
+            g,
+            vel,
+            fluid_.subgrid_viscosity(),
+            fluid::Velocity(),
+            stress_,
+            stress_,
+            fluid_.settings().viscosity,
+            fluid::BodyForce(),
+            plain,
+            1,
+            View3D<real>(),
+            fluid::Velocity()};
+        fluid::run_momentum_stage(full);
+      },
+      fluid_.settings().subgrid.model != fluid::SubgridModel::none);
+  // Du/Dt = du/dt + (u . grad) u, du/dt over the fluid step just taken (0 at the first sample).
+  const bool virtual_mass = settings_.virtual_mass;
+  const real inv_dt = have_previous_velocity_ && dt_fluid > 0 ? 1 / dt_fluid : 0;
+  finish_stress_and_acceleration(g, vel, scratch_, stress_, acceleration_, previous_velocity_, inv_dt,
+                                 virtual_mass);
+  if (virtual_mass) {  // every row, so that rows the grains reach later have the right du/dt
+    Kokkos::deep_copy(previous_velocity_.u, vel.u);
+    Kokkos::deep_copy(previous_velocity_.v, vel.v);
+    Kokkos::deep_copy(previous_velocity_.w, vel.w);
+  }
+  have_previous_velocity_ = virtual_mass;
+}
+
+void Coupling::sample_fluid(double dt_fluid) {
+  {
+    auto phase = timer_.scope("projection");
+    if (settings_.two_way) zero_fields(fluid_.source());  // consumed by the fluid step just taken
+    if (settings_.implicit_drag) {
+      // What the implicit part added: -rho_f B (u^{n+1} - u^n) over the faces.
+      const Vec3 f = implicit_source_integral(fluid_.source_coefficient(), fluid_.velocity(),
+                                              fluid_.step_start_velocity(), filter_.g) *
+                     (-parameters_.density);
+      implicit_force_ = {f.x, f.y, f.z};
+      const double grain = std::hypot(grain_force_[0], grain_force_[1], grain_force_[2]);
+      if (grain > 0)
+        worst_implicit_ratio_ =
+            std::max(worst_implicit_ratio_, std::hypot(f.x, f.y, f.z) / grain);
+      Kokkos::deep_copy(fluid_.source_coefficient(), 0.0);
+    }
+    if (settings_.voidage && !solid_current_) {  // not projected by feed_fluid (first step, one-way)
+      Kokkos::deep_copy(solid_, 0.0);
+      add_solid_fraction(dem_.grains(), filter_, solid_);
+    }
+    solid_current_ = false;
+  }
+  auto phase = timer_.scope("interpolation");
+  if (settings_.viscous_force || settings_.virtual_mass) compute_stress_and_acceleration(dt_fluid);
+  sample_grains(dem_.grains());
+}
+
+void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
+  const int n = grains.count;
+  if (static_cast<int>(state_.u_fluid.extent(0)) != n) {
+    state_.u_fluid = kernels::dem::Vec3View("coupling::u_fluid", n);
+    state_.fixed = kernels::dem::Vec3View("coupling::fixed_force", n);
+    state_.exchanged = kernels::dem::Vec3View("coupling::exchanged_force", n);
+    if (settings_.implicit_drag)
+      state_.drag_coefficient_sum = kernels::dem::RealView("coupling::drag_coefficient_sum", n);
+    if (feeds_fraction_ && (settings_.pressure_force || settings_.viscous_force))
+      state_.unexchanged = kernels::dem::Vec3View("coupling::unexchanged_force", n);
+    if (settings_.voidage) {
+      state_.voidage = kernels::dem::RealView("coupling::voidage", n);
+      state_.drag_root = kernels::dem::RealView("coupling::drag_root", n);
+      state_.drag_scale = kernels::dem::RealView("coupling::drag_scale", n);
+    }
+  }
+  FrozenFluid frozen{filter_.g, fluid_.velocity(), stress_, acceleration_, fluid_.pressure(), solid_,
+                     fluid_.mean_pressure_gradient() / parameters_.density};
+  ForceSwitches on{settings_.drag == DragLaw::di_felice, settings_.voidage, settings_.pressure_force,
+                   settings_.viscous_force, settings_.virtual_mass};
+  sample_frozen_fluid(grains, frozen, on, parameters_, state_);
+  substeps_in_exchanged_ = 0;
+  const DragTimeScales t = drag_time_scales(grains, state_, on, parameters_, feeds_fraction_);
+  if (t.shortest_response > 0 &&
+      (shortest_drag_time_ == 0 || t.shortest_response < shortest_drag_time_))
+    shortest_drag_time_ = t.shortest_response;
+  fluid_drag_rate_ = t.largest_fluid_rate;
+  smallest_voidage_ = std::min(smallest_voidage_, static_cast<double>(t.smallest_voidage));
+}
+
+double Coupling::stable_dt() const {
+  return settings_.two_way && !settings_.implicit_drag && fluid_drag_rate_ > 0 ? 0.5 / fluid_drag_rate_
+                                                   : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+// The per-grain Views of `state` (some unallocated: the switches that need them are off) to
+// `each(name, view)`; they follow the grain count, so their shape may change.
+template <class State, class Each>
+void grain_state_views(State& state, Each&& each) {
+  each("coupling.u_fluid", state.u_fluid);
+  each("coupling.fixed", state.fixed);
+  each("coupling.voidage", state.voidage);
+  each("coupling.drag_root", state.drag_root);
+  each("coupling.drag_scale", state.drag_scale);
+  each("coupling.exchanged", state.exchanged);
+  each("coupling.drag_coefficient_sum", state.drag_coefficient_sum);
+  each("coupling.unexchanged", state.unexchanged);
+}
+}  // namespace
+
+nlohmann::ordered_json Coupling::report() const {
+  const CouplingSettings& cs = settings_;
+  auto seconds = [](const PhaseTimer& t, const char* name) {
+    const auto found = t.phases().find(name);
+    return found == t.phases().end() ? 0.0 : found->second.seconds;
+  };
+  auto total = [](const PhaseTimer& t) {
+    double sum = 0;
+    for (const auto& [name, p] : t.phases()) sum += p.seconds;
+    return sum;
+  };
+  const PhaseTimer& ct = timer_;
+  // The DEM's phases include the coupling's force kernel and its layout-change work.
+  const double inside_dem = seconds(ct, "forces") + seconds(ct, "layout_change");
+  const double coupling_s = total(ct), dem_s = total(dem_.timer()) - inside_dem;
+  const double fluid_s = total(fluid_.timer());
+  const double step_s = coupling_s + dem_s + fluid_s;
+  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+  for (const auto& [name, t] : ct.phases()) phases[name] = t.seconds;
+  nlohmann::ordered_json r = {{"formulation", cs.volume_averaged ? "volume_averaged" : "paper"},
+          {"drag", cs.drag == DragLaw::di_felice ? "di_felice" : "schiller_naumann"},
+          {"voidage", cs.voidage},
+          {"pressure_force", cs.pressure_force},
+          {"viscous_force", cs.viscous_force},
+          {"virtual_mass", cs.virtual_mass},
+          {"buoyancy", cs.buoyancy},
+          {"filter_half_width_diameters", cs.filter_half_width},
+          {"two_way", cs.two_way},
+          {"dem_substeps_per_fluid_step",  // the mean: the adaptive fluid step varies
+           fluid_.steps() > 0 ? static_cast<double>(dem_.steps()) / fluid_.steps() : 0.0},
+          {"fluid_force_on_grains_n", grain_force()},
+          {"worst_momentum_balance_error", worst_balance_error()},
+          {"smallest_voidage", smallest_voidage()},
+          {"implicit_drag", cs.implicit_drag},
+          {"implicit_drag_force_n", implicit_drag_force()},
+          {"worst_implicit_drag_ratio", worst_implicit_drag_ratio()},
+          {"shortest_drag_time_s", shortest_drag_time()},
+          {"fluid_dt_limit_of_drag_exchange_s",
+           std::isfinite(stable_dt()) ? nlohmann::ordered_json(stable_dt()) : nullptr},
+          {"dem_dt_over_shortest_drag_time",
+           shortest_drag_time() > 0 ? dem_.settings().dt / shortest_drag_time()
+                                               : 0.0},
+          {"phase_seconds", phases},
+          {"cost_split_s",
+           {{"dem", dem_s},
+            {"fluid", fluid_s},
+            {"projection", seconds(ct, "projection") + seconds(ct, "layout_change")},
+            {"interpolation", seconds(ct, "interpolation")},
+            {"forces", seconds(ct, "forces")},
+            {"balance_check", seconds(ct, "balance")}}},
+          {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+  if (fluid_.settings().volume_averaged) {
+    // The grains' pressure and viscous forces, which the volume-averaged fluid carries itself,
+    // and its variable-coefficient pressure solves (three per fluid step).
+    const PressureSolveStatistics& p = fluid_.pressure_solves();
+    r["unexchanged_force_on_grains_n"] = grain_unexchanged_force();
+    r["pressure_solve"] = {
+        {"solves", p.solves},
+        {"mean_iterations", p.solves > 0 ? static_cast<double>(p.iterations) / p.solves : 0.0},
+        {"most_iterations", p.most_iterations},
+        {"worst_relative_residual", p.worst_residual},
+        {"tolerance", fluid_.settings().pressure_tolerance}};
+  }
+  return r;
+}
+
+void Coupling::serialize(Archive& a) {
+  grain_state_views(state_, [&](const std::string& name, auto& view) { a.view(name, view); });
+  a.velocity("coupling.stress", stress_);
+  a.velocity("coupling.acceleration", acceleration_);
+  a.velocity("coupling.advection", scratch_);
+  a.velocity("coupling.previous_velocity", previous_velocity_);
+  a.view("coupling.solid_fraction", solid_, Archive::Extents::fixed);
+  a.value("coupling.have_previous_velocity", have_previous_velocity_);
+  a.value("coupling.solid_current", solid_current_);
+  a.value("coupling.substeps", substeps_);
+  a.value("coupling.pending_grain_force", pending_grain_force_);
+  a.value("coupling.grain_force", grain_force_);
+  a.value("coupling.fluid_force", fluid_force_);
+  a.value("coupling.worst_balance", worst_balance_);
+  a.value("coupling.implicit_force", implicit_force_);
+  a.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
+  a.value("coupling.shortest_drag_time", shortest_drag_time_);
+  a.value("coupling.fluid_drag_rate", fluid_drag_rate_);
+  a.value("coupling.smallest_voidage", smallest_voidage_);
+  a.value("coupling.substeps_in_exchanged", substeps_in_exchanged_);
+  a.value("coupling.pending_unexchanged", pending_unexchanged_);
+  a.value("coupling.unexchanged_force", unexchanged_force_);
+}
+
+kernels::dem::OverlapReport Coupling::add_forces(const DemForceState& dem) {
+  auto phase = timer_.scope("forces");
+  ++substeps_;
+  ++substeps_in_exchanged_;
+  force_kernel_(dem.grains, state_, parameters_);
+  return {};
+}
+
+void Coupling::before_layout_change(const kernels::dem::GrainViews& grains) {
+  auto phase = timer_.scope("layout_change");
+  flush(grains, false);
+}
+
+void Coupling::after_layout_change(const kernels::dem::GrainViews& grains) {
+  auto phase = timer_.scope("layout_change");
+  sample_grains(grains);
+}
+
+}  // namespace barchan

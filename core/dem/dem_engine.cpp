@@ -1,0 +1,319 @@
+// The DEM step and its bookkeeping (see dem_engine.hpp).
+#include "core/dem/dem_engine.hpp"
+
+#include "core/io/archive.hpp"
+#include "base/errors.hpp"
+#include "kernels/dem/gather.hpp"
+#include "kernels/dem/integrate.hpp"
+#include "kernels/dem/open_boundaries.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <type_traits>
+
+namespace barchan {
+
+using namespace kernels::dem;
+using kernels::Vec3;
+
+namespace {
+
+const char* axis_name(int a) {
+  return a == 0 ? "x" : (a == 1 ? "y" : "z");
+}
+
+WallPlane plane(int axis, double position, double direction) {
+  WallPlane p{{0, 0, 0}, {0, 0, 0}};
+  p.point[axis] = position;
+  p.normal[axis] = direction;
+  return p;
+}
+
+// Half lists where memory is the host's (CPU backends: half the contact work, and the atomics are
+// cheap or absent), full lists on devices (no atomic contention on the forces).
+bool full_list_for(NeighbourListKind kind) {
+  if (kind != NeighbourListKind::automatic) return kind == NeighbourListKind::full;
+  return !Kokkos::SpaceAccessibility<Kokkos::HostSpace, MemSpace>::accessible;
+}
+
+}  // namespace
+
+DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : settings_(settings) {
+  if (grains.size() == 0) throw InputError("grains: no grains to simulate");
+  if (!(settings.dt > 0)) throw InputError("grains.dt must be positive");
+  if (!(settings.skin > 0)) throw InputError("grains.skin must be positive");
+  const double r_max = *std::max_element(grains.radius.begin(), grains.radius.end());
+  const double r_min = *std::min_element(grains.radius.begin(), grains.radius.end());
+  if (!(r_min > 0)) throw InputError("grains: every radius must be positive");
+
+  // Stability guard: the time step against the Rayleigh time of the smallest grain.
+  const double t_rayleigh = rayleigh_time(r_min, settings.material);
+  if (settings.dt > settings.max_dt_over_rayleigh * t_rayleigh && !settings.allow_large_dt)
+    throw InputError(fmt::format(
+        "grains.dt = {:g} s is {:.3f} x the Rayleigh time of the smallest grain (t_R = {:g} s "
+        "at d = {:g} m); the limit is {:g} t_R (grains.allow_large_dt = true runs anyway)",
+        settings.dt, settings.dt / t_rayleigh, t_rayleigh, 2 * r_min,
+        settings.max_dt_over_rayleigh));
+
+  const double reach = 2 * r_max + settings.skin;
+  for (int a = 0; a < 3; ++a) {
+    box_.lo[a] = settings.box_lo[a];
+    box_.hi[a] = settings.box_hi[a];
+    box_.periodic[a] = settings.boundary[a] == GrainBoundary::periodic;
+    if (!(box_.hi[a] > box_.lo[a]))
+      throw InputError(fmt::format("grains: the box is empty along {}", axis_name(a)));
+    if (box_.periodic[a] && box_.length(a) < 2 * reach)
+      throw InputError(fmt::format(
+          "grains: periodic {} length {:g} m is less than twice the neighbour reach {:g} m",
+          axis_name(a), box_.length(a), reach));
+    any_open_ = any_open_ || settings.boundary[a] == GrainBoundary::open;
+  }
+
+  std::vector<WallPlane> planes = settings.extra_walls;
+  for (int a = 0; a < 3; ++a) {
+    if (settings.boundary[a] != GrainBoundary::wall) continue;
+    planes.push_back(plane(a, box_.lo[a], +1));
+    if (a != 1 || settings.top_wall) planes.push_back(plane(a, box_.hi[a], -1));
+  }
+  if (planes.size() > static_cast<std::size_t>(WallSet::max_walls))
+    throw InputError(fmt::format("grains: {} walls, at most {} are supported", planes.size(),
+                                 WallSet::max_walls));
+  walls_.count = static_cast<int>(planes.size());
+  std::copy(planes.begin(), planes.end(), walls_.planes);
+
+  const bool full = full_list_for(settings.list_kind);
+  // The force contributions, in the order of accumulation.
+  const Vec3 gravity(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+  const ContactModel model =
+      make_contact_model(settings.material, settings.material, settings.restitution,
+                         settings.friction, settings.rolling_friction);
+  own_forces_.push_back(make_gravity(gravity));
+  if (settings.still_water != StillWaterDrag::none)
+    own_forces_.push_back(make_still_water(settings.still_water, settings.water, gravity));
+  own_forces_.push_back(make_grain_contacts(settings.rolling, full, model));
+  if (walls_.count > 0) own_forces_.push_back(make_wall_contacts(settings.rolling, model));
+  for (const auto& own : own_forces_) forces_.push_back(own.get());
+
+  grains_ = make_grain_views(grains, settings.material.density);
+  reach_ = reach;
+  const int n = grains_.count;
+  list_.capacity = std::max(1, settings.initial_capacity);
+  list_.skin = settings.skin;
+  list_.full = full;
+  history_ = ContactHistory(n, list_.capacity);
+  wall_history_.shear = decltype(wall_history_.shear)("dem::wall_shear", n, planes.size());
+  wall_history_.roll = decltype(wall_history_.roll)("dem::wall_roll", n, planes.size());
+  if (any_open_) remove_outside_open_axes();
+  rebuild(false);
+  // Forces at t = 0 for the first half kick; dt = 0 leaves the contact history as it is.
+  const double dt = settings_.dt;
+  settings_.dt = 0;
+  compute_forces();
+  settings_.dt = dt;
+}
+
+void DemEngine::add_force_contribution(GrainForceContribution& contribution) {
+  forces_.push_back(&contribution);
+}
+
+std::vector<std::string> DemEngine::force_contribution_names() const {
+  std::vector<std::string> names;
+  for (const GrainForceContribution* contribution : forces_)
+    names.emplace_back(contribution->name());
+  return names;
+}
+
+void DemEngine::permute(const IntView& order, int rows) {
+  for (GrainForceContribution* contribution : forces_) contribution->before_layout_change(grains_);
+  const auto gather = [&](const char*, auto& view) { view = gather_rows(view, order, rows); };
+  for_each_grain_field(gather, grains_);
+  grains_.count = rows;
+  for_each_contact_history_field(gather, history_);
+  for_each_wall_history_field(gather, wall_history_);
+  for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
+}
+
+void DemEngine::set_added_mass(double coefficient, double fluid_density) {
+  const auto mass = grains_.mass, inv_mass = grains_.inv_mass, radius = grains_.radius;
+  const real added_per_volume = coefficient * fluid_density;
+  Kokkos::parallel_for(
+      "dem::added_mass", RangePolicy(0, grains_.count), KOKKOS_LAMBDA(const int i) {
+        const real r = radius(i);
+        const real volume = real(4) / 3 * real(M_PI) * r * r * r;
+        if (inv_mass(i) > 0) inv_mass(i) = 1 / (mass(i) + added_per_volume * volume);
+      });
+}
+
+void DemEngine::rebuild(bool reorder) {
+  const CellGrid grid = make_cell_grid(grains_, box_, reach_);
+  bin_grains(grains_, grid, bins_);
+  const int n = grains_.count;
+  if (reorder) {
+    permute(bins_.sorted, n);
+    bin_grains(grains_, grid, bins_);
+  }
+  for (;;) {
+    if (static_cast<int>(list_.partner.extent(0)) != n ||
+        static_cast<int>(list_.partner.extent(1)) != list_.capacity) {
+      list_.partner = Kokkos::View<int**, MemSpace>("dem::partner", n, list_.capacity);
+      list_.count = IntView("dem::partner_count", n);
+    }
+    const int largest = build_neighbour_list(grains_, box_, bins_, list_);
+    if (largest <= list_.capacity) break;
+    list_.capacity = largest + largest / 4 + 2;  // overflow: grow and build again
+  }
+  ContactHistory fresh(n, list_.capacity);
+  rematch_history(grains_, list_, history_, fresh);
+  history_ = fresh;
+  x_at_build_ = Vec3View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), n);
+  Kokkos::deep_copy(x_at_build_, grains_.x);
+  ++rebuilds_;
+}
+
+void DemEngine::remove_outside_open_axes() {
+  OpenAxes axes;
+  for (int a = 0; a < 3; ++a) axes.open[a] = settings_.boundary[a] == GrainBoundary::open;
+  const Departures left = count_departures(grains_, box_, axes);
+  if (left.count == 0) return;
+  const int kept = grains_.count - left.count;
+  if (kept == 0) throw RunError("grains: every grain has left the domain");
+  permute(staying_grains(grains_, box_, axes, kept), kept);
+  removed_grains_ += left.count;
+  removed_mass_ += left.mass;
+}
+
+void DemEngine::compute_forces() {
+  const DemForceState state{grains_, box_, walls_, list_, history_, wall_history_, settings_.dt};
+  OverlapReport worst;
+  for (GrainForceContribution* contribution : forces_) {
+    const OverlapReport found = contribution->add_forces(state);
+    if (found.ratio > worst.ratio) worst = found;
+  }
+  last_overlap_ratio_ = worst.ratio;
+  if (worst.ratio > settings_.overlap_limit)
+    throw RunError(fmt::format(
+        "grains: at step {} grain {} overlaps by {:.2f} % of the smaller diameter (limit {:g} "
+        "%): the time step is too large for these grains or they were placed overlapping",
+        steps_, worst.grain_id, 100 * worst.ratio, 100 * settings_.overlap_limit));
+}
+
+void DemEngine::step() {
+  const real dt = settings_.dt;
+  {
+    auto phase = timer_.scope("integrate");
+    half_kick_and_drift(grains_, box_, dt);
+  }
+  bool must_rebuild = false;
+  if (any_open_) {
+    auto phase = timer_.scope("boundaries");
+    const long long before = removed_grains_;
+    remove_outside_open_axes();
+    must_rebuild = removed_grains_ != before;
+  }
+  {
+    auto phase = timer_.scope("neighbours");
+    const real half_skin = real(0.5) * settings_.skin;
+    if (must_rebuild ||
+        max_displacement_squared(grains_, box_, x_at_build_) > half_skin * half_skin) {
+      const bool reorder =
+          settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
+      rebuild(reorder);
+    }
+  }
+  {
+    auto phase = timer_.scope("contacts");
+    compute_forces();
+  }
+  {
+    auto phase = timer_.scope("integrate");
+    half_kick(grains_, dt);
+  }
+  ++steps_;
+  auto phase = timer_.scope("checks");
+  const int bad = first_non_finite(grains_);
+  if (bad >= 0) {
+    std::int64_t bad_id = 0;
+    Kokkos::deep_copy(bad_id, Kokkos::subview(grains_.id, bad));
+    throw RunError(fmt::format("grains: at step {} grain {} has a non-finite position or velocity",
+                               steps_, bad_id));
+  }
+}
+
+// The Views of the DEM's state, named once for save and restore (Self: the engine, const or not).
+template <class Self, class Each>
+void DemEngine::state_views(Self& self, Each&& each) {
+  const auto prefixed = [&](const char* prefix) {
+    return [&each, prefix](const char* name, auto& v) { each(prefix + std::string(name), v); };
+  };
+  for_each_grain_field(prefixed("dem."), self.grains_);
+  each("dem.list_partner", self.list_.partner);
+  each("dem.list_count", self.list_.count);
+  each("dem.x_at_build", self.x_at_build_);
+  for_each_contact_history_field(prefixed("dem.history_"), self.history_);
+  for_each_wall_history_field(prefixed("dem.wall_"), self.wall_history_);
+}
+
+void DemEngine::serialize(Archive& a) {
+  a.value("dem.count", grains_.count);
+  a.value("dem.list_capacity", list_.capacity);
+  state_views(*this, [&](const std::string& name, auto& view) { a.view(name, view); });
+  if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
+                      static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
+    throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
+                                 "scene's {} walls",
+                                 a.path(), grains_.count, wall_history_.shear.extent(1),
+                                 walls_.count));
+  a.value("dem.steps", steps_);
+  a.value("dem.rebuilds", rebuilds_);
+  a.value("dem.removed_grains", removed_grains_);
+  a.value("dem.removed_mass", removed_mass_);
+  a.value("dem.last_overlap_ratio", last_overlap_ratio_);
+}
+
+nlohmann::ordered_json DemEngine::report() const {
+  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+  for (const auto& [name, t] : timer_.phases()) phases[name] = t.seconds;
+  return {{"count", grains_.count},
+          {"removed", removed_grains_},
+          {"removed_mass_kg", removed_mass_},
+          {"dem_dt_s", settings_.dt},
+          {"dem_steps", steps_},
+          {"kinetic_energy_j", kinetic_energy(grains_)},
+          {"neighbour_rebuilds", rebuilds_},
+          {"phase_seconds", phases}};
+}
+
+double DemEngine::bytes_per_grain() const {
+  std::size_t bytes = 0;
+  const auto add = [&bytes](const auto& view) {
+    bytes += view.span() * sizeof(typename std::decay_t<decltype(view)>::value_type);
+  };
+  const auto add_field = [&add](const char*, const auto& view) { add(view); };
+  for_each_grain_field(add_field, grains_);
+  add(x_at_build_);
+  add(list_.partner);
+  add(list_.count);
+  for_each_contact_history_field(add_field, history_);
+  for_each_wall_history_field(add_field, wall_history_);
+  add(bins_.cell_of);
+  add(bins_.sorted);
+  add(bins_.cell_start);
+  add(bins_.fill);
+  return grains_.count > 0 ? static_cast<double>(bytes) / grains_.count : 0;
+}
+
+std::vector<std::pair<std::int64_t, std::int64_t>> DemEngine::listed_pairs_by_id() const {
+  const auto partner = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.partner);
+  const auto count = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), list_.count);
+  const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), grains_.id);
+  std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+  for (int i = 0; i < grains_.count; ++i)
+    for (int s = 0; s < std::min(count(i), list_.capacity); ++s)
+      pairs.emplace_back(id(i), id(partner(i, s)));
+  return pairs;
+}
+
+}  // namespace barchan

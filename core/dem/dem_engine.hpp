@@ -1,0 +1,125 @@
+// DemEngine: the grain half of barchan. Owns the grains, the Verlet list with its contact history,
+// the walls and the boundaries, and advances them one DEM step at a time (velocity Verlet with
+// Hertz-Mindlin contacts). Each force evaluation runs an ordered list of force contributions
+// (grain_forces.hpp): gravity, still water, grain contacts, wall contacts, then those appended
+// from outside (the coupling's fluid forces). The rolling-resistance model is chosen once at
+// construction; the inner loops never test it. Stability guards: the time step against the
+// Rayleigh time at start, and the overlap and finiteness of every step.
+#pragma once
+
+#include "core/dem/contact_model.hpp"
+#include "core/dem/grain_forces.hpp"
+#include "core/dem/grain_set.hpp"
+#include "core/system/phase_timer.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace barchan {
+
+class Archive;
+
+enum class GrainBoundary { periodic, wall, open };
+// Half or full Verlet list; automatic: half on host backends, full on devices.
+enum class NeighbourListKind { automatic, half, full };
+
+struct DemSettings {
+  GrainMaterial material{5e6, 0.45, 2500};
+  double restitution = 0.1;
+  double friction = 0.6;
+  double rolling_friction = 0;
+  kernels::dem::RollingResistance rolling = kernels::dem::RollingResistance::none;
+  double dt = 1e-6;                                        // [s]
+  double skin = 5e-5;                                      // Verlet skin [m]
+  std::array<double, 3> gravity{0, -9.81, 0};              // [m/s^2]
+  std::array<double, 3> box_lo{0, 0, 0}, box_hi{1, 1, 1};  // [m]
+  // Per axis: periodic, wall (planes at both ends), or open (grains leaving are removed).
+  std::array<GrainBoundary, 3> boundary{GrainBoundary::open, GrainBoundary::wall,
+                                        GrainBoundary::periodic};
+  bool top_wall = true;  // with boundary[1] == wall: the plane at box_hi[1]
+  std::vector<kernels::dem::WallPlane> extra_walls;   // further planes
+  StillWaterDrag still_water = StillWaterDrag::none;  // buoyancy and drag of water at rest
+  kernels::dem::StillWater water;                     // its density and viscosity
+  double overlap_limit = 0.05;  // largest overlap / smaller diameter before the run stops
+  double max_dt_over_rayleigh = 0.3;
+  bool allow_large_dt = false;  // accept dt above max_dt_over_rayleigh x t_R
+  NeighbourListKind list_kind = NeighbourListKind::automatic;
+  int reorder_every = 20;     // spatial reorder every this many rebuilds (0: never)
+  int initial_capacity = 12;  // neighbour slots per grain to start with (grows on demand)
+};
+
+class DemEngine {
+ public:
+  // Throws InputError when the settings are inconsistent (dt guard, box too small, ...).
+  DemEngine(const DemSettings& settings, const HostGrains& grains);
+
+  void step();  // one DEM step of settings.dt
+  // Appends a force contribution from outside the DEM (the coupling's fluid forces) after the
+  // DEM's own, from the next force evaluation on. Not owned: it must outlive the engine's steps.
+  void add_force_contribution(GrainForceContribution& contribution);
+  // The contributions' names in the order every force evaluation adds them: "gravity",
+  // "still_water" (with still water), "grain_contacts", "wall_contacts" (with walls), then those
+  // appended.
+  std::vector<std::string> force_contribution_names() const;
+  // Translational inertia m + coefficient rho_f V for every moving grain (virtual mass integrated
+  // implicitly); fixed grains stay fixed. Gravity and contacts keep the grain's own mass.
+  void set_added_mass(double coefficient, double fluid_density);
+  void rebuild(bool reorder);  // neighbour list now (and a reorder), history kept
+
+  // Checkpoint (archive.hpp): every piece of state a step reads, saved whole: the grains in
+  // their current order, the Verlet list and the positions it was built from, the contact and wall
+  // history slots, the counters. A restored engine steps bit for bit as the saved one would.
+  void serialize(Archive& a);  // loading throws InputError when it does not fit
+
+  const kernels::dem::GrainViews& grains() const { return grains_; }
+  HostGrains host_grains() const { return copy_to_host(grains_); }
+  const DemSettings& settings() const { return settings_; }
+  long long steps() const { return steps_; }
+  long long rebuilds() const { return rebuilds_; }
+  long long removed_grains() const { return removed_grains_; }
+  double removed_mass() const { return removed_mass_; }
+  int neighbour_capacity() const { return list_.capacity; }
+  bool full_list() const { return list_.full; }
+  double max_overlap_ratio() const { return last_overlap_ratio_; }
+  // Time per phase of step(): integrate, boundaries, neighbours, contacts, checks.
+  const PhaseTimer& timer() const { return timer_; }
+  // summary.json's results.grains: counts, removals, steps, energy, rebuilds, phase seconds.
+  nlohmann::ordered_json report() const;
+  // Device memory held per grain: grain arrays, neighbour slots, contact and wall history [bytes].
+  double bytes_per_grain() const;
+
+  // Listed pairs (id of i, id of its partner) within reach r_i + r_j + skin, for tests: each pair
+  // once (smaller id first) in a half list, in both orders in a full list.
+  std::vector<std::pair<std::int64_t, std::int64_t>> listed_pairs_by_id() const;
+
+ private:
+  template <class Self, class Each>
+  static void state_views(Self& self, Each&& each);
+  void compute_forces();
+  void remove_outside_open_axes();
+  void permute(const kernels::dem::IntView& order, int rows);
+
+  DemSettings settings_;
+  kernels::dem::Box box_;
+  kernels::dem::GrainViews grains_;
+  kernels::dem::CellBins bins_;
+  double reach_ = 0;  // largest contact distance plus skin: the smallest cell
+  kernels::dem::NeighbourList list_;
+  kernels::dem::ContactHistory history_;
+  kernels::dem::WallHistory wall_history_;
+  kernels::dem::WallSet walls_;
+  kernels::dem::Vec3View x_at_build_;
+  std::vector<std::unique_ptr<GrainForceContribution>> own_forces_;  // the DEM's own
+  std::vector<GrainForceContribution*> forces_;  // what compute_forces() adds, in order
+  bool any_open_ = false;
+  long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0;
+  double removed_mass_ = 0;
+  double last_overlap_ratio_ = 0;
+  PhaseTimer timer_;
+};
+
+}  // namespace barchan

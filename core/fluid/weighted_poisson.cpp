@@ -1,0 +1,98 @@
+// WeightedPoissonSolver (see weighted_poisson.hpp).
+#include "core/fluid/weighted_poisson.hpp"
+
+#include "base/errors.hpp"
+#include "kernels/fluid/boundaries.hpp"
+#include "kernels/fluid/diagnostics.hpp"
+#include "kernels/fluid/weighted_laplacian.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+namespace barchan {
+
+using namespace kernels::fluid;
+
+
+WeightedPoissonSolver::WeightedPoissonSolver(const FluidGrid& grid)
+    : grid_(grid), fft_(make_poisson_solver(grid)) {
+  const GridViews& g = grid.views();
+  r_ = make_field("weighted_poisson::r", g);
+  z_ = make_field("weighted_poisson::z", g);
+  p_ = make_field("weighted_poisson::p", g);
+  ap_ = make_field("weighted_poisson::ap", g);
+  scratch_ = make_field("weighted_poisson::scratch", g);
+  plane_mean_ = View1D<real>("weighted_poisson::plane_mean", g.ny + 1);
+  for (auto& p : profile_) p.assign(g.ny + 1, 1.0);  // the FFT solver starts at b = 1
+}
+
+void WeightedPoissonSolver::precondition(const View3D<real>& r, const View3D<real>& z) {
+  const GridViews& g = grid_.views();
+  divide_by_volume(r, -1, g, scratch_);
+  fft_->solve(scratch_, z);
+}
+
+void WeightedPoissonSolver::update_profile(const Velocity& b) {
+  const GridViews& g = grid_.views();
+  bool changed = false;
+  const View3D<real>* faces[3] = {&b.u, &b.v, &b.w};
+  for (int a = 0; a < 3; ++a) {
+    plane_means(*faces[a], g, plane_mean_);
+    const auto host = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), plane_mean_);
+    for (int j = 1; j <= g.ny; ++j) {
+      const double m = a == 1 && j == g.ny ? 1.0 : host(j);  // no v face above the top row
+      changed = changed || m != profile_[a][j];
+      profile_[a][j] = m;
+    }
+  }
+  if (changed) fft_->set_coefficient_profile(profile_[0], profile_[1], profile_[2]);
+}
+
+WeightedPoissonResult WeightedPoissonSolver::solve(const Velocity& b, const View3D<real>& rhs,
+                                                   const View3D<real>& phi, double tolerance,
+                                                   int max_iterations) {
+  const GridViews& g = grid_.views();
+  for (const View3D<real>* f : {&b.u, &b.v, &b.w}) fill_periodic_ghosts(*f, g);
+  update_profile(b);
+
+  // f = -V (rhs - mean(rhs)), into r_ for now: the right-hand side of the symmetric system.
+  const double mean_rhs = volume_mean(rhs, g);
+  times_volume(rhs, -mean_rhs, -1, g, r_);
+  const double f_norm = std::sqrt(interior_dot(r_, r_, g));
+  WeightedPoissonResult result;
+  if (f_norm == 0) {
+    Kokkos::deep_copy(phi, 0.0);
+    return result;
+  }
+  // r = f - A phi
+  fill_periodic_ghosts(phi, g);
+  apply_weighted_laplacian(phi, b, g, ap_);
+  interior_axpy(-1, ap_, r_, g);
+  precondition(r_, z_);
+  Kokkos::deep_copy(p_, z_);
+  double rz = interior_dot(r_, z_, g);
+  for (int it = 1; it <= max_iterations; ++it) {
+    fill_periodic_ghosts(p_, g);
+    apply_weighted_laplacian(p_, b, g, ap_);
+    const double alpha = rz / interior_dot(p_, ap_, g);
+    interior_axpy(alpha, p_, phi, g);
+    interior_axpy(-alpha, ap_, r_, g);
+    result.iterations = it;
+    result.relative_residual = std::sqrt(interior_dot(r_, r_, g)) / f_norm;
+    if (result.relative_residual <= tolerance) break;
+    precondition(r_, z_);
+    const double rz_next = interior_dot(r_, z_, g);
+    interior_xpby(z_, rz_next / rz, p_, g);
+    rz = rz_next;
+  }
+  add_constant(phi, -volume_mean(phi, g), g);
+  fill_scalar_ghosts(phi, g);
+  if (!(result.relative_residual <= tolerance))
+    throw RunError(fmt::format("fluid: the weighted pressure solve reached a residual of {:.3g} "
+                               "after {} iterations (tolerance {:.3g})",
+                               result.relative_residual, result.iterations, tolerance));
+  return result;
+}
+
+}  // namespace barchan

@@ -1,0 +1,81 @@
+// Scene -> FluidSettings and the initial fluid field (see fluid_scene.hpp).
+#include "core/input/fluid_scene.hpp"
+
+#include "base/errors.hpp"
+#include "core/fluid/fluid_field.hpp"
+
+#include <fmt/format.h>
+
+namespace barchan {
+
+using kernels::fluid::SubgridModel;
+using kernels::fluid::WallType;
+
+namespace {
+WallType wall_type(const std::string& name) {
+  return name == "no_slip" ? WallType::no_slip : WallType::free_slip;
+}
+}  // namespace
+
+FluidSettings fluid_settings_from_scene(const Scene& scene) {
+  FluidSettings s;
+  s.grid.nx = static_cast<int>(scene.integer("fluid.nx"));
+  s.grid.ny = static_cast<int>(scene.integer("fluid.ny"));
+  s.grid.nz = static_cast<int>(scene.integer("fluid.nz"));
+  s.grid.lx = scene.real("domain.lx");
+  s.grid.ly = scene.real("domain.ly");
+  s.grid.lz = scene.real("domain.lz");
+  s.grid.stretching = scene.real("fluid.stretching");
+  s.grid.bottom = wall_type(scene.text("fluid.bottom"));
+  s.grid.top = wall_type(scene.text("fluid.top"));
+  s.grid.top_velocity = scene.real("fluid.top_velocity");
+  s.viscosity = scene.real("fluid.viscosity");
+  s.density = scene.real("fluid.density");
+  const std::string& model = scene.text("fluid.subgrid_model");
+  s.subgrid.model = model == "wale"          ? SubgridModel::wale
+                    : model == "smagorinsky" ? SubgridModel::smagorinsky
+                                             : SubgridModel::none;
+  s.subgrid.wale_constant = scene.real("fluid.wale_constant");
+  s.subgrid.smagorinsky_constant = scene.real("fluid.smagorinsky_constant");
+  s.subgrid.van_driest_a_plus = scene.real("fluid.van_driest_a_plus");
+  s.subgrid.nu = s.viscosity;
+  const std::string& forcing = scene.text("fluid.forcing");
+  s.forcing = forcing == "flow_rate"           ? FluidForcing::flow_rate
+              : forcing == "pressure_gradient" ? FluidForcing::pressure_gradient
+                                               : FluidForcing::none;
+  s.bulk_velocity = scene.real("fluid.bulk_velocity");
+  s.pressure_gradient = scene.real("fluid.pressure_gradient");
+  s.cfl = scene.real("fluid.cfl");
+  s.diffusion_number = scene.real("fluid.diffusion_number");
+  s.implicit_diffusion = scene.boolean("fluid.implicit_diffusion");
+  s.divergence_every = static_cast<int>(scene.integer("fluid.divergence_every"));
+  s.divergence_limit = scene.real("fluid.divergence_limit");
+  // The grains' reaction, when the coupling is two-way.
+  s.momentum_source = scene.enabled("coupling") && scene.boolean("coupling.two_way");
+  s.implicit_source = s.momentum_source && scene.boolean("coupling.implicit_drag");
+  // The volume-averaged form needs the grains' volume, which only a two-way coupling gives.
+  s.volume_averaged =
+      s.momentum_source && scene.text("coupling.formulation") == "volume_averaged";
+  if (s.volume_averaged) {
+    s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
+    s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
+  }
+  return s;
+}
+
+std::unique_ptr<FluidSolver> fluid_solver_from_scene(const Scene& scene) {
+  auto solver = std::make_unique<FluidSolver>(fluid_settings_from_scene(scene));
+  const double floor = scene.real("fluid.laminar_floor");
+  if (floor >= scene.real("domain.ly"))
+    throw InputError(fmt::format("{}: fluid.laminar_floor = {:g} m is not below domain.ly = {:g} m",
+                                 scene.origin("fluid.laminar_floor"), floor, scene.real("domain.ly")));
+  if (const auto file = scene.path("fluid.initial_field"))
+    load_fluid_field(*file, *solver);
+  else
+    solver->set_laminar_perturbed(scene.real("fluid.perturbation"),
+                                  static_cast<unsigned>(scene.integer("fluid.seed")),
+                                  floor);
+  return solver;
+}
+
+}  // namespace barchan

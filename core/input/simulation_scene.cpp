@@ -1,0 +1,94 @@
+// Scene -> the Simulation's modules and the outputs' settings (see simulation_scene.hpp).
+#include "core/input/simulation_scene.hpp"
+
+#include "core/input/coupling_scene.hpp"
+#include "base/errors.hpp"
+#include "core/input/fluid_scene.hpp"
+#include "core/input/grain_scene.hpp"
+#include "core/system/parallel.hpp"
+
+#include <fmt/format.h>
+
+namespace barchan {
+
+SimulationSetup simulation_setup_from_scene(const Scene& scene) {
+  SimulationSetup setup;
+  RunTiming& t = setup.timing;
+  t.end_time = scene.real("run.end_time");
+  t.dt = scene.real("run.dt");
+  t.max_steps = scene.integer("run.max_steps");
+  if (t.dt > t.end_time)
+    throw InputError(fmt::format("{}: run.dt ({:g} s) is larger than run.end_time ({:g} s)",
+                                 scene.origin("run.dt"), t.dt, t.end_time));
+  if (scene.enabled("grains")) {
+    const HostGrains grains = initial_grains_from_scene(scene);
+    setup.dem_substeps = dem_substeps(scene, grains);
+    setup.dem = std::make_unique<DemEngine>(dem_settings_from_scene(scene, grains), grains);
+    t.settled_speed = scene.real("grains.settled_speed");
+    t.settled_window = scene.real("grains.settled_window");
+  }
+  if (scene.enabled("fluid")) {
+    // The fluid is not decomposed yet: more ranks would each compute the whole channel.
+    if (parallel::size() > 1)
+      throw InputError(fmt::format("{}: [fluid] runs on one MPI rank in this build (no domain "
+                                   "decomposition yet); run it without mpiexec or with -n 1",
+                                   scene.origin("fluid.enabled")));
+    setup.fluid = fluid_solver_from_scene(scene);
+  }
+  if (scene.enabled("coupling")) {
+    if (!setup.dem || !setup.fluid)
+      throw InputError(fmt::format("{}: [coupling] needs both [grains] and [fluid] enabled",
+                                   scene.origin("coupling.enabled")));
+    setup.coupling = coupling_settings_from_scene(scene);
+  }
+  if (scene.enabled("dunes") && !setup.dem)
+    throw InputError(
+        fmt::format("{}: [dunes] needs [grains] enabled", scene.origin("dunes.enabled")));
+  return setup;
+}
+
+OutputSettings output_settings_from_scene(const Scene& scene) {
+  OutputSettings s;
+  s.timeseries_every = scene.integer("output.timeseries_every");
+  s.checkpoint_every_s = scene.real("output.checkpoint_every");
+  s.checkpoint_every_steps = scene.integer("output.checkpoint_every_steps");
+  s.snapshot_every = scene.real("output.snapshot_every");
+  s.snapshot_every_origin = scene.origin("output.snapshot_every");
+  s.progress_interval_s = scene.real("run.progress_interval");
+  if (scene.enabled("fluid")) {
+    s.statistics_from = scene.real("fluid.statistics_from");
+    s.statistics_every = scene.integer("fluid.statistics_every");
+  }
+  s.dunes = scene.enabled("dunes");
+  if (s.dunes) s.dunes_every = scene.real("dunes.every");
+  return s;
+}
+
+DuneMapSettings dune_map_settings_from_scene(const Scene& scene, const DemEngine& dem) {
+  const HostGrains g = dem.host_grains();
+  double diameters = 0;
+  long long free_grains = 0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (!g.fixed[i]) {
+      diameters += 2 * g.radius[i];
+      ++free_grains;
+    }
+  if (free_grains == 0)
+    throw InputError(fmt::format("{}: [dunes] needs free grains, and the scene has none",
+                                 scene.origin("dunes.enabled")));
+  const double d = diameters / static_cast<double>(free_grains);
+  const DemSettings& dem_settings = dem.settings();
+  DuneMapSettings s;
+  s.cell = scene.real("dunes.cell") * d;
+  s.min_height = scene.real("dunes.min_height") * d;
+  s.min_grains = scene.integer("dunes.min_grains");
+  s.floor = dem_settings.box_lo[1];
+  s.box_lo = dem_settings.box_lo;
+  s.box_hi = dem_settings.box_hi;
+  s.periodic_x = dem_settings.boundary[0] == GrainBoundary::periodic;
+  s.periodic_z = dem_settings.boundary[2] == GrainBoundary::periodic;
+  s.density = dem_settings.material.density;
+  return s;
+}
+
+}  // namespace barchan

@@ -1,0 +1,60 @@
+// Wall-clock time per named phase of the loop (DEM, fluid, projection, output, ...), accumulated
+// over a run for summary.json's timing table. A phase fences Kokkos when it ends, so asynchronous
+// backends (CUDA) are charged to the phase that launched the work.
+#pragma once
+
+#include "base/kokkos_compat.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <map>
+#include <string>
+
+namespace barchan {
+
+class PhaseTimer {
+ public:
+  struct Totals {
+    double seconds = 0;
+    long long calls = 0;
+  };
+
+  class Scope {
+   public:
+    Scope(PhaseTimer& owner, std::string name)
+        : owner_(owner), name_(std::move(name)), start_(std::chrono::steady_clock::now()) {}
+    ~Scope() {
+      compat::fence("barchan::phase_end");
+      const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start_;
+      Totals& t = owner_.phases_[name_];
+      t.seconds += elapsed.count();
+      ++t.calls;
+    }
+    Scope(const Scope&) = delete;
+    Scope& operator=(const Scope&) = delete;
+
+   private:
+    PhaseTimer& owner_;
+    std::string name_;
+    std::chrono::steady_clock::time_point start_;
+  };
+
+  Scope scope(std::string name) { return Scope(*this, std::move(name)); }
+  const std::map<std::string, Totals>& phases() const { return phases_; }
+
+  // {"name": {"seconds": s, "calls": n, "fraction": s / total_wall_s}, ...}
+  nlohmann::ordered_json to_json(double total_wall_s) const {
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    for (const auto& [name, t] : phases_)
+      j[name] = {{"seconds", t.seconds},
+                 {"calls", t.calls},
+                 {"fraction", total_wall_s > 0 ? t.seconds / total_wall_s : 0.0}};
+    return j;
+  }
+
+ private:
+  std::map<std::string, Totals> phases_;
+};
+
+}  // namespace barchan

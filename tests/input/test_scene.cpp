@@ -1,0 +1,214 @@
+// Scene parsing against the schema: every error kind names file:line and the key; overrides,
+// defaults, modules and the schema reference.
+#include <catch2/catch.hpp>
+
+#include "base/errors.hpp"
+#include "core/input/scene.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+using namespace barchan;
+using Catch::Matchers::Contains;
+
+namespace {
+
+const char* minimal = R"([run]
+end_time = 1e-3
+dt = 1e-4
+)";
+
+std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    Scene::parse(text, "cases/test.toml", ".", overrides);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("a minimal scene takes defaults and leaves modules off", "[scene]") {
+  const Scene scene = Scene::parse(minimal, "cases/tiny.toml", ".");
+  CHECK(scene.name() == "tiny");
+  CHECK(scene.real("run.end_time") == 1e-3);
+  CHECK(scene.real("domain.lx") == 0.4);
+  CHECK(scene.integer("output.timeseries_every") == 1);
+  CHECK_FALSE(scene.enabled("fluid"));
+  CHECK_FALSE(scene.enabled("grains"));
+  CHECK_FALSE(scene.enabled("coupling"));
+}
+
+TEST_CASE("a present module section is enabled unless it says otherwise", "[scene]") {
+  CHECK(Scene::parse(std::string(minimal) + "[fluid]\n", "s.toml", ".").enabled("fluid"));
+  CHECK_FALSE(Scene::parse(std::string(minimal) + "[fluid]\nenabled = false\n", "s.toml", ".")
+                  .enabled("fluid"));
+}
+
+TEST_CASE("unknown key names file:line, the key and a suggestion", "[scene]") {
+  const auto message = error_of(std::string(minimal) + "[fluid]\nviscosty = 1e-6\n");
+  CHECK_THAT(message, Contains("cases/test.toml:5:"));
+  CHECK_THAT(message, Contains("unknown key 'fluid.viscosty'"));
+  CHECK_THAT(message, Contains("did you mean 'fluid.viscosity'?"));
+}
+
+TEST_CASE("unknown section and keys outside sections are errors", "[scene]") {
+  const auto section = error_of(std::string(minimal) + "[fluidd]\n");
+  CHECK_THAT(section, Contains("cases/test.toml:4:"));
+  CHECK_THAT(section, Contains("unknown section [fluidd] (did you mean [fluid]?)"));
+  const auto loose = error_of(std::string("dt = 1\n") + minimal);
+  CHECK_THAT(loose, Contains("cases/test.toml:1:"));
+  CHECK_THAT(loose, Contains("outside any section"));
+}
+
+TEST_CASE("wrong type names the key, the expected and the given type", "[scene]") {
+  const auto message = error_of("[run]\nend_time = \"long\"\ndt = 1e-4\n");
+  CHECK_THAT(message, Contains("cases/test.toml:2:"));
+  CHECK_THAT(message, Contains("run.end_time"));
+  CHECK_THAT(message, Contains("expected a real number (s), got string \"long\""));
+  CHECK_THAT(error_of(std::string(minimal) + "[output]\ntimeseries_every = 1.5\n"),
+             Contains("expected an integer"));
+  CHECK_THAT(error_of(std::string(minimal) + "[fluid]\nenabled = 1\n"),
+             Contains("expected true or false, got integer 1"));
+  CHECK_THAT(error_of(std::string(minimal) + "[fluid]\ndensity = [1, 2]\n"),
+             Contains("got an array"));
+}
+
+TEST_CASE("integer literals are accepted for real keys", "[scene]") {
+  const Scene scene = Scene::parse("[run]\nend_time = 2\ndt = 1\n", "s.toml", ".");
+  CHECK(scene.real("run.end_time") == 2.0);
+}
+
+TEST_CASE("out of range names the key, the value and the range", "[scene]") {
+  const auto message = error_of("[run]\nend_time = 1e-3\ndt = -1e-4\n");
+  CHECK_THAT(message, Contains("cases/test.toml:3:"));
+  CHECK_THAT(message, Contains("run.dt: -0.0001 is out of range (0, 1] s"));
+  CHECK_THAT(error_of(std::string(minimal) + "[coupling]\ndrag = \"stokes\"\n"),
+             Contains("'stokes' is not allowed, expected one of: di_felice, schiller_naumann"));
+}
+
+TEST_CASE("missing required key or section is named with where it belongs", "[scene]") {
+  const auto key = error_of("# a comment\n[run]\nend_time = 1e-3\n");
+  CHECK_THAT(key, Contains("cases/test.toml:2:"));
+  CHECK_THAT(key, Contains("missing required key 'run.dt'"));
+  const auto section = error_of("[domain]\nlx = 1\n");
+  CHECK_THAT(section, Contains("cases/test.toml:1:"));
+  CHECK_THAT(section, Contains("missing required section [run]"));
+}
+
+TEST_CASE("a file the scene names must exist, relative to the scene", "[scene]") {
+  const auto dir = std::filesystem::temp_directory_path() / "barchan_test_scene_files";
+  std::filesystem::create_directories(dir);
+  { std::ofstream(dir / "field.h5") << "x"; }
+  const std::string text = std::string(minimal) + "[fluid]\nenabled = false\ninitial_field = ";
+  const Scene ok = Scene::parse(text + "\"field.h5\"\n", "s.toml", dir.string());
+  CHECK(*ok.path("fluid.initial_field") == (dir / "field.h5").string());
+  std::string message;
+  try {
+    Scene::parse(text + "\"nothere.h5\"\n", "cases/test.toml", dir.string());
+  } catch (const InputError& e) {
+    message = e.what();
+  }
+  CHECK_THAT(message, Contains("cases/test.toml:6:"));
+  CHECK_THAT(message, Contains("fluid.initial_field: file '"));
+  CHECK_THAT(message, Contains("nothere.h5' does not exist"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("TOML syntax errors give file:line:column", "[scene]") {
+  const auto message = error_of("[run]\nend_time = = 1\n");
+  CHECK_THAT(message, Contains("cases/test.toml:2:"));
+  CHECK_THAT(message, Contains("TOML syntax error"));
+}
+
+TEST_CASE("--set overrides are applied and checked like the file", "[scene]") {
+  const Scene scene = Scene::parse(minimal, "s.toml", ".",
+                                   {"run.dt=2e-4", "run.name=renamed", "fluid.enabled=false"});
+  CHECK(scene.real("run.dt") == 2e-4);
+  CHECK(scene.name() == "renamed");
+  CHECK_THAT(scene.origin("run.dt"), Contains("--set run.dt=2e-4"));
+  CHECK_THAT(error_of(minimal, {"run.dtt=1"}),
+             Contains("--set run.dtt=1: unknown key 'run.dtt' (did you mean 'run.dt'?)"));
+  CHECK_THAT(error_of(minimal, {"run.dt=abc"}),
+             Contains("--set run.dt=abc: run.dt: expected a real number (s), got 'abc'"));
+  CHECK_THAT(error_of(minimal, {"run.dt=5"}),
+             Contains("--set run.dt=5: run.dt: 5 is out of range"));
+  CHECK_THAT(error_of(minimal, {"rundt=5"}), Contains("expected section.key=value"));
+}
+
+TEST_CASE("cross-key relations are checked", "[scene]") {
+  const auto message = error_of(std::string(minimal) + "[grains]\ndiameter_mean = 3e-4\n");
+  CHECK_THAT(message, Contains("cases/test.toml:5:"));
+  CHECK_THAT(message, Contains("grains.diameter_mean"));
+}
+
+TEST_CASE("the resolved scene reads back to the same values", "[scene]") {
+  const Scene scene = Scene::parse(std::string(minimal) + "[grains]\ndensity = 2650\n", "s.toml",
+                                   ".", {"run.dt=1.25e-4"});
+  const Scene again = Scene::parse(scene.resolved_toml(), "resolved.toml", ".");
+  CHECK(again.real("run.dt") == 1.25e-4);
+  CHECK(again.real("grains.density") == 2650.0);
+  CHECK(again.enabled("grains"));
+  CHECK_FALSE(again.enabled("fluid"));
+  CHECK(again.name() == "s");
+}
+
+TEST_CASE("repeated [[insert]] tables are read, defaulted, overridden and checked each",
+          "[scene]") {
+  const std::string two = std::string(minimal) +
+                          "[grains]\n"
+                          "[[insert]]\ncount = 10\nshape = \"cone\"\nradius = 1e-3\n"  // lines 5-8
+                          "[[insert]]\ncount = 20\nfixed = true\n";                    // lines 9-11
+  const Scene scene = Scene::parse(two, "s.toml", ".", {"insert[2].count=25"});
+  REQUIRE(scene.instances("insert") == 2);
+  CHECK(scene.integer("insert[1].count") == 10);
+  CHECK(scene.text("insert[1].shape") == "cone");
+  CHECK(scene.text("insert[2].shape") == "box");  // default, per table
+  CHECK(scene.integer("insert[2].count") == 25);
+  CHECK(scene.boolean("insert[2].fixed"));
+  CHECK_FALSE(scene.boolean("insert[1].fixed"));
+  CHECK(scene.origin("insert[1].radius") == "s.toml:8");
+  CHECK(scene.origin("insert[2]") == "s.toml:9");
+
+  // The resolved scene keeps the tables apart and in order.
+  const Scene again = Scene::parse(scene.resolved_toml(), "resolved.toml", ".");
+  REQUIRE(again.instances("insert") == 2);
+  CHECK(again.integer("insert[2].count") == 25);
+  CHECK(again.real("insert[1].radius") == 1e-3);
+
+  CHECK_THAT(
+      error_of(two, {"insert[3].count=1"}),
+      Contains("--set insert[3].count=1: say which [[insert]] table") && Contains("from 1 to 2"));
+  CHECK_THAT(error_of(two, {"insert.count=1"}), Contains("say which [[insert]] table"));
+  CHECK_THAT(error_of(minimal, {"insert[1].count=1"}),
+             Contains("--set insert[1].count=1: the scene has no [[insert]] table to set"));
+  CHECK_THAT(error_of(two, {"grains[1].density=1"}), Contains("[grains] is a single table"));
+  CHECK_THAT(error_of(two, {"insert[1].cont=1"}),
+             Contains("unknown key 'insert[1].cont' (did you mean 'insert[1].count'?)"));
+  CHECK_THAT(error_of(std::string(minimal) + "[grains]\n[[insert]]\nshape = \"box\"\n"),
+             Contains("cases/test.toml:5: missing required key 'insert[1].count' in [[insert]] "
+                      "table 1"));
+  CHECK_THAT(error_of(std::string(minimal) + "[grains]\n[[insert]]\ncount = 0\n"),
+             Contains("cases/test.toml:6: insert[1].count: 0 is out of range >= 1"));
+  CHECK_THAT(error_of(std::string(minimal) + "[insert]\ncount = 3\n"),
+             Contains("cases/test.toml:4: [insert] is a list of tables: write each one as "
+                      "[[insert]]"));
+  CHECK_THAT(error_of(std::string(minimal) + "[[grains]]\n"),
+             Contains("[grains] is a single table"));
+  CHECK_THAT(error_of(std::string(minimal) + "[[insert]]\ncount = 3\n"),
+             Contains("cases/test.toml:4: [[insert]] places grains but [grains] is absent"));
+}
+
+TEST_CASE("did_you_mean finds close names only", "[scene]") {
+  CHECK(did_you_mean("viscosty", {"density", "viscosity"}) == std::string("viscosity"));
+  CHECK_FALSE(did_you_mean("temperature", {"density", "viscosity"}));
+}
+
+TEST_CASE("the schema reference documents every key", "[scene]") {
+  const std::string doc = schema_reference_markdown(scene_schema());
+  for (const auto& key : scene_schema().keys) {
+    CHECK_THAT(doc, Contains("`" + key.name + "`"));
+    CHECK_FALSE(key.doc.empty());
+  }
+}
