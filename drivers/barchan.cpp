@@ -1,12 +1,13 @@
-// barchan: the command-line driver. Parses the CLI of docs/running.md ("The driver"), starts MPI and Kokkos, and hands
-// over to core/: run, resume, info, params. Exit 0 on success, 2 on bad input, 1 when a run fails.
-#include "core/system/build_info.hpp"
+// barchan: the command-line driver. Parses the CLI of docs/running.md ("The driver"), starts MPI
+// and Kokkos, and hands over to core/: run, resume, info, params. Exit 0 on success, 2 on bad
+// input, 1 when a run fails.
 #include "base/errors.hpp"
 #include "base/kokkos_compat.hpp"
-#include "core/system/parallel.hpp"
-#include "core/run/run.hpp"
 #include "core/input/scene.hpp"
 #include "core/input/scene_schema.hpp"
+#include "core/run/run.hpp"
+#include "core/system/build_info.hpp"
+#include "core/system/parallel.hpp"
 
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>

@@ -1,14 +1,15 @@
 // DEM throughput benchmark: a dense settled bed of the paper's grains in a closed box, built the
-// way the LIGGGHTS baseline builds it (docs/benchmarks.md, "scripts/bench dem": five diameters 0.150-0.250
-// mm, 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin 0.05 mm;
-// box L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part at solid
-// fraction 0.3 moving down at 0.2 m/s, settled for the fall time of the top layer + 15 ms).
-// Times STEPS steady steps (settling excluded) several times and prints one JSON line last. With
+// way the LIGGGHTS baseline builds it (docs/benchmarks.md, "scripts/bench dem": five diameters
+// 0.150-0.250 mm, 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin
+// 0.05 mm; box L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part
+// at solid fraction 0.3 moving down at 0.2 m/s, settled for the fall time of the top layer + 15
+// ms). Times STEPS steady steps (settling excluded) several times and prints one JSON line last.
+// With
 // --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
 // the very same bed (scripts/bench dem does that).
-#include "core/system/build_info.hpp"
 #include "core/dem/dem_engine.hpp"
 #include "core/dem/grain_insertion.hpp"
+#include "core/system/build_info.hpp"
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>

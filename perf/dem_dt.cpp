@@ -6,9 +6,9 @@
 // radius of a settled pile of the paper's grains (a 1000-grain cone falling onto a flat wall, e =
 // 0.1, mu = 0.6, EPSD2 mu_r = 0.1, as the pile scenes), with the wall time of each settling. The
 // pile's reference is the smallest dt. Prints one CSV row per dt to --csv and one JSON line last.
+#include "core/analysis/pile_shape.hpp"
 #include "core/dem/dem_engine.hpp"
 #include "core/dem/grain_insertion.hpp"
-#include "core/analysis/pile_shape.hpp"
 #include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>

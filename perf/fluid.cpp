@@ -1,15 +1,16 @@
 // Fluid throughput benchmark: the turbulent half channel of the paper (WALE, flow-rate forcing,
-// implicit wall-normal diffusion, adaptive CFL 0.5) on an NX x NY x NZ grid. Starts from the laminar
-// profile with perturbations, runs warm-up steps so the flow is no longer laminar, then times STEPS
-// steps REPEATS times. One "cell-step" is one full RK3 step (three substeps, three projections) of
-// one cell. Prints one JSON line last: the median cell-steps/s, the phase split and the bytes per
-// cell-step our kernels move at the least (the traffic model below), for the roofline fraction.
-#include "core/system/build_info.hpp"
+// implicit wall-normal diffusion, adaptive CFL 0.5) on an NX x NY x NZ grid. Starts from the
+// laminar profile with perturbations, runs warm-up steps so the flow is no longer laminar, then
+// times STEPS steps REPEATS times. One "cell-step" is one full RK3 step (three substeps, three
+// projections) of one cell. Prints one JSON line last: the median cell-steps/s, the phase split and
+// the bytes per cell-step our kernels move at the least (the traffic model below), for the roofline
+// fraction.
 #include "core/fluid/fluid_solver.hpp"
+#include "core/system/build_info.hpp"
 
+#include <fmt/format.h>
 #include <CLI/CLI.hpp>
 #include <Kokkos_Core.hpp>
-#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -22,7 +23,8 @@ using namespace barchan;
 namespace {
 
 // Array sweeps (8-byte values per cell, reads + writes) of one RK3 step as the kernels are written,
-// counting each array once per kernel that touches it (ideal caching within a kernel). Once per step:
+// counting each array once per kernel that touches it (ideal caching within a kernel). Once per
+// step:
 //   subgrid        u v w -> nu_sgs                                   4
 // Per substep:
 //   momentum       u v w nu_sgs H_prev -> H_prev delta               13
@@ -44,13 +46,15 @@ int main(int argc, char** argv) {
   CLI::App app{"Fluid (LES) throughput on the turbulent half channel"};
   app.add_option("--grid", grid, "NXxNYxNZ cells");
   app.add_option("--steps", steps, "timed steps per repeat")->check(CLI::Range(1, 1000000));
-  app.add_option("--repeats", repeats, "timed repeats (median reported)")->check(CLI::Range(1, 100));
+  app.add_option("--repeats", repeats, "timed repeats (median reported)")
+      ->check(CLI::Range(1, 100));
   app.add_option("--warmup", warmup, "untimed steps first")->check(CLI::Range(0, 1000000));
   CLI11_PARSE(app, argc, argv);
   FluidSettings s;
-  if (std::sscanf(grid.c_str(), "%dx%dx%d", &s.grid.nx, &s.grid.ny, &s.grid.nz) != 3 || s.grid.nx < 1 ||
-      s.grid.ny < 2 || s.grid.nz < 1) {
-    std::cerr << "bench fluid: --grid must be NXxNYxNZ with NX, NZ >= 1 and NY >= 2 (got '" << grid << "')\n";
+  if (std::sscanf(grid.c_str(), "%dx%dx%d", &s.grid.nx, &s.grid.ny, &s.grid.nz) != 3 ||
+      s.grid.nx < 1 || s.grid.ny < 2 || s.grid.nz < 1) {
+    std::cerr << "bench fluid: --grid must be NXxNYxNZ with NX, NZ >= 1 and NY >= 2 (got '" << grid
+              << "')\n";
     return 2;
   }
   s.grid.stretching = 2.5;
@@ -63,7 +67,8 @@ int main(int argc, char** argv) {
     const auto start = std::chrono::steady_clock::now();
     for (int n = 0; n < steps; ++n) fluid.step(fluid.stable_dt(0.01));
     Kokkos::fence();
-    seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    seconds.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   std::vector<double> sorted = seconds;
   std::sort(sorted.begin(), sorted.end());

@@ -1,9 +1,9 @@
 // STREAM triad benchmark (McCalpin): a = b + s c on Views far larger than the caches, in the
 // default execution space. Prints one JSON line last: {"bench": "stream", "gb_per_s": median, ...}.
 // Its bandwidth is the reference of every roofline fraction the other benchmarks report.
-#include "core/system/build_info.hpp"
 #include "base/kokkos_compat.hpp"
 #include "base/types.hpp"
+#include "core/system/build_info.hpp"
 #include "kernels/common/vector_ops.hpp"
 
 #include <CLI/CLI.hpp>

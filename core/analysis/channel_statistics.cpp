@@ -37,13 +37,15 @@ void ChannelStatistics::write_csv(const std::string& path, double nu) const {
   auto sums = Kokkos::create_mirror_view(sums_);
   Kokkos::deep_copy(sums, sums_);
   const auto& s = grid_.spec();
-  const double per_sample = 1.0 / (static_cast<double>(s.nx) * s.nz * std::max<long long>(samples_, 1));
+  const double per_sample =
+      1.0 / (static_cast<double>(s.nx) * s.nz * std::max<long long>(samples_, 1));
   const double ut = friction_velocity(nu);
   const double ut_safe = ut > 0 ? ut : 1;
   std::string out;
   {
-    out += fmt::format("# plane-and-time averages over {} samples; u_tau = {:.6g} m/s, nu = {:g} m^2/s\n",
-                       samples_, ut, nu);
+    out += fmt::format(
+        "# plane-and-time averages over {} samples; u_tau = {:.6g} m/s, nu = {:g} m^2/s\n",
+        samples_, ut, nu);
     out += "y,y_plus,U,u_rms,v_rms,w_rms,uv,U_plus,u_rms_plus,v_rms_plus,w_rms_plus,uv_plus\n";
     for (int j = 1; j <= s.ny; ++j) {
       double m[plane_moment_count];
@@ -54,9 +56,10 @@ void ChannelStatistics::write_csv(const std::string& path, double nu) const {
       const double w_rms = std::sqrt(std::max(0.0, m[5] - m[2] * m[2]));
       const double uv = m[6] - m[0] * m[1];
       const double y = grid_.y_centre()[j];
-      out += fmt::format("{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g}\n",
-                         y, y * ut / nu, U, u_rms, v_rms, w_rms, uv, U / ut_safe, u_rms / ut_safe,
-                         v_rms / ut_safe, w_rms / ut_safe, uv / (ut_safe * ut_safe));
+      out += fmt::format(
+          "{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g},{:.8g}\n",
+          y, y * ut / nu, U, u_rms, v_rms, w_rms, uv, U / ut_safe, u_rms / ut_safe, v_rms / ut_safe,
+          w_rms / ut_safe, uv / (ut_safe * ut_safe));
     }
   }
   write_file_atomically(path, out);

@@ -1,9 +1,9 @@
 // Dune detection, tracking and measures (see dune_morphology.hpp).
 #include "core/analysis/dune_morphology.hpp"
 
-#include "core/io/archive.hpp"
 #include "base/errors.hpp"
 #include "core/analysis/pile_shape.hpp"
+#include "core/io/archive.hpp"
 
 #include <fmt/format.h>
 
@@ -28,9 +28,8 @@ double minimal_image(double d, double period, bool periodic) {
 
 // The dune with the most votes (its grains), -1 when there are none.
 int most_voted(const std::map<int, long long>& votes) {
-  const auto best = std::max_element(votes.begin(), votes.end(), [](const auto& a, const auto& b) {
-    return a.second < b.second;
-  });
+  const auto best = std::max_element(
+      votes.begin(), votes.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
   return best == votes.end() ? -1 : best->first;
 }
 
@@ -44,9 +43,10 @@ double wrap_into(double v, double lo, double period) {
 
 DuneTracker::DuneTracker(const DuneMapSettings& settings) : settings_(settings) {
   if (!(settings.cell > 0) || !(settings.min_height > 0))
-    throw InputError(fmt::format("dune map: the cell ({:g} m) and the minimum height ({:g} m) must "
-                                 "be positive",
-                                 settings.cell, settings.min_height));
+    throw InputError(
+        fmt::format("dune map: the cell ({:g} m) and the minimum height ({:g} m) must "
+                    "be positive",
+                    settings.cell, settings.min_height));
   set_cells();
 }
 
@@ -124,8 +124,9 @@ void DuneTracker::name_initial_dunes(const HostGrains& g, std::vector<Component>
   const std::vector<PileShape> piles = pile_shapes(g);
   std::vector<std::size_t> by_x(piles.size());
   std::iota(by_x.begin(), by_x.end(), 0);
-  std::sort(by_x.begin(), by_x.end(),
-            [&](std::size_t a, std::size_t b) { return piles[a].centroid_x < piles[b].centroid_x; });
+  std::sort(by_x.begin(), by_x.end(), [&](std::size_t a, std::size_t b) {
+    return piles[a].centroid_x < piles[b].centroid_x;
+  });
   std::map<int, int> name_of_tag;
   for (std::size_t k = 0; k < by_x.size(); ++k) {
     const PileShape& p = piles[by_x[k]];
@@ -155,7 +156,8 @@ void DuneTracker::name_by_previous_labels(const HostGrains& g, std::vector<Compo
   }
 }
 
-DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component& c, int dune) const {
+DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component& c,
+                                           int dune) const {
   const DuneMapSettings& s = settings_;
   const double lx = s.box_hi[0] - s.box_lo[0], lz = s.box_hi[2] - s.box_lo[2];
   DuneMeasure m;
@@ -301,7 +303,8 @@ void DuneTracker::serialize(Archive& a) {
   a.values("dunes.labels", dunes);
   if (a.loading()) {
     label_of_id_.clear();
-    for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k) label_of_id_[ids[k]] = dunes[k];
+    for (std::size_t k = 0; k < ids.size() && k < dunes.size(); ++k)
+      label_of_id_[ids[k]] = dunes[k];
   }
 }
 
@@ -314,10 +317,11 @@ std::string DuneTracker::csv_header() {
 std::string DuneTracker::csv_rows(double time, const std::vector<DuneMeasure>& measures) {
   std::string rows;
   for (const DuneMeasure& m : measures)
-    rows += fmt::format("{:.12g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n",
-                        time, m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z,
-                        m.displacement_x, m.displacement_z, m.length, m.width, m.height,
-                        m.received_from_other_piles, m.lost_to_other_dunes, m.lost_at_outlet);
+    rows += fmt::format(
+        "{:.12g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n", time,
+        m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z, m.displacement_x,
+        m.displacement_z, m.length, m.width, m.height, m.received_from_other_piles,
+        m.lost_to_other_dunes, m.lost_at_outlet);
   return rows;
 }
 

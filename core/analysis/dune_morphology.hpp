@@ -7,19 +7,19 @@
 //
 // Identity: at the first call each dune takes the name of the pile (origin tag) most of its grains
 // came from: with two piles "up" (the smaller initial centroid x) and "down", with one "dune", with
-// more "dune_0", "dune_1", ... in x order. Afterwards each dune inherits the name most of its grains
-// carried at the previous call, so a dune keeps its name while it exchanges grains with the other
-// one. A name claimed by two components goes to the one with more grains (the rest, e.g. a detached
-// horn, are not followed); a name left without a component goes to an unfollowed component whose
-// grains mostly came from its pile (two dunes that touched and parted); a dune with no component is
-// reported absent (zero grains, NaN sizes).
+// more "dune_0", "dune_1", ... in x order. Afterwards each dune inherits the name most of its
+// grains carried at the previous call, so a dune keeps its name while it exchanges grains with the
+// other one. A name claimed by two components goes to the one with more grains (the rest, e.g. a
+// detached horn, are not followed); a name left without a component goes to an unfollowed component
+// whose grains mostly came from its pile (two dunes that touched and parted); a dune with no
+// component is reported absent (zero grains, NaN sizes).
 //
 // Measures (Lima et al. 2024, section 3 and its Figures 5-7): the displacement C_x, C_z of the
 // dune's mass centroid from its initial pile's centroid, its length L (streamwise extent of its
-// grains) and width W (spanwise extent), its height H (highest grain top above the floor), its mass,
-// and by origin tag: grains it holds that came from another pile, grains of its pile now in another
-// dune, and grains of its pile lost at the outlet (the grains of that tag that no longer exist:
-// grains leave a run only through an open boundary).
+// grains) and width W (spanwise extent), its height H (highest grain top above the floor), its
+// mass, and by origin tag: grains it holds that came from another pile, grains of its pile now in
+// another dune, and grains of its pile lost at the outlet (the grains of that tag that no longer
+// exist: grains leave a run only through an open boundary).
 #pragma once
 
 #include "core/dem/grain_set.hpp"
@@ -35,26 +35,26 @@ namespace barchan {
 class Archive;
 
 struct DuneMapSettings {
-  double cell = 0;          // edge of a square top-view cell [m]
-  double min_height = 0;    // a dune cell's grain top stands at least this high above the floor [m]
-  long long min_grains = 1; // smaller components are not dunes (loose grains, small patches)
-  double floor = 0;         // height of the channel floor [m]
+  double cell = 0;        // edge of a square top-view cell [m]
+  double min_height = 0;  // a dune cell's grain top stands at least this high above the floor [m]
+  long long min_grains = 1;  // smaller components are not dunes (loose grains, small patches)
+  double floor = 0;          // height of the channel floor [m]
   std::array<double, 3> box_lo{0, 0, 0}, box_hi{1, 1, 1};  // the grains' box [m]
   bool periodic_x = false, periodic_z = true;
   double density = 2500;  // grain density [kg/m^3]
 };
 
 struct DuneMeasure {
-  std::string name;  // "up", "down", "dune", "dune_k"
-  int pile_tag = 0;  // origin tag of the pile it started from
-  long long grains = 0;  // 0: absent at this instant (sizes NaN)
-  double mass = 0;  // [kg]
-  double centroid_x = 0, centroid_z = 0;  // mass centroid [m]
+  std::string name;                               // "up", "down", "dune", "dune_k"
+  int pile_tag = 0;                               // origin tag of the pile it started from
+  long long grains = 0;                           // 0: absent at this instant (sizes NaN)
+  double mass = 0;                                // [kg]
+  double centroid_x = 0, centroid_z = 0;          // mass centroid [m]
   double displacement_x = 0, displacement_z = 0;  // C_x, C_z from the initial pile centroid [m]
-  double length = 0, width = 0, height = 0;  // L, W, H [m]
-  long long received_from_other_piles = 0;  // grains in it whose origin tag is another pile's
-  long long lost_to_other_dunes = 0;        // grains of its pile now in another dune
-  long long lost_at_outlet = 0;             // grains of its pile that have left the run
+  double length = 0, width = 0, height = 0;       // L, W, H [m]
+  long long received_from_other_piles = 0;        // grains in it whose origin tag is another pile's
+  long long lost_to_other_dunes = 0;              // grains of its pile now in another dune
+  long long lost_at_outlet = 0;                   // grains of its pile that have left the run
 };
 
 class DuneTracker {
@@ -76,7 +76,7 @@ class DuneTracker {
  private:
   struct Component {
     std::vector<std::size_t> members;  // grain rows
-    int name = -1;                      // index into names_ (-1: not followed)
+    int name = -1;                     // index into names_ (-1: not followed)
   };
   void set_cells();  // the map's extent in cells from the box and the cell size
   std::vector<Component> components(const HostGrains& grains) const;
@@ -88,9 +88,9 @@ class DuneTracker {
   int cells_x_ = 0, cells_z_ = 0;
   bool started_ = false;
   std::vector<std::string> names_;
-  std::vector<int> pile_tag_;                 // per name
-  std::vector<std::array<double, 2>> origin_;  // initial pile centroid (x, z) per name
-  std::vector<long long> initial_count_;      // grains of that pile at the first call
+  std::vector<int> pile_tag_;                          // per name
+  std::vector<std::array<double, 2>> origin_;          // initial pile centroid (x, z) per name
+  std::vector<long long> initial_count_;               // grains of that pile at the first call
   std::unordered_map<std::int64_t, int> label_of_id_;  // the dune each grain was in last call
 };
 

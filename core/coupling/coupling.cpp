@@ -1,9 +1,9 @@
 // Coupling (see coupling.hpp).
 #include "core/coupling/coupling.hpp"
 
-#include "core/io/archive.hpp"
-#include "base/errors.hpp"
 #include "base/dispatch.hpp"
+#include "base/errors.hpp"
+#include "core/io/archive.hpp"
 #include "kernels/coupling/sampling.hpp"
 #include "kernels/fluid/momentum.hpp"
 
@@ -25,7 +25,9 @@ namespace fluid = kernels::fluid;
 namespace {
 
 // The most control volumes a kernel of half width h covers on a uniform axis of spacing d.
-int uniform_span(double h, double d) { return static_cast<int>(std::floor(2 * h / d)) + 2; }
+int uniform_span(double h, double d) {
+  return static_cast<int>(std::floor(2 * h / d)) + 2;
+}
 
 // ... and on the y axis with control-volume edges `edges`: the most volumes any window of width
 // 2h overlaps.
@@ -72,15 +74,17 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
   for (int a = 0; a < 3; ++a)
     if (std::abs(ds.box_lo[a]) > 1e-12 * extent[a] ||
         std::abs(ds.box_hi[a] - extent[a]) > 1e-12 * extent[a])
-      throw InputError(fmt::format("coupling: the grains' box [{:g}, {:g}] differs from the "
-                                   "fluid's [0, {:g}] along {}",
-                                   ds.box_lo[a], ds.box_hi[a], extent[a], "xyz"[a]));
+      throw InputError(
+          fmt::format("coupling: the grains' box [{:g}, {:g}] differs from the "
+                      "fluid's [0, {:g}] along {}",
+                      ds.box_lo[a], ds.box_hi[a], extent[a], "xyz"[a]));
   if (g.ny < 3) throw InputError("coupling: fluid.ny must be at least 3");
   if (!(settings.filter_half_width > 0))
     throw InputError("coupling.filter_half_width must be positive");
 
   filter_ = make_filter_grid(fluid.grid(), settings.filter_half_width);
-  const auto v_edges_host = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), filter_.v_edges);
+  const auto v_edges_host =
+      Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), filter_.v_edges);
   const std::vector<double> v_edges(v_edges_host.data(), v_edges_host.data() + v_edges_host.size());
 
   // The filter must fit the grid: below the channel height, and within max_filter_span volumes.
@@ -125,7 +129,8 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     previous_velocity_ = fluid::make_velocity("coupling::previous_velocity", g);
     dem.set_added_mass(settings.added_mass_coefficient, parameters_.density);
   }
-  if (voidage || feeds_fraction_) add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
+  if (voidage || feeds_fraction_)
+    add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
   if (feeds_fraction_) fluid.set_solid_fraction(solid_);
   sample_grains(dem.grains());
 }
@@ -236,8 +241,8 @@ void Coupling::compute_stress_and_acceleration(double dt_fluid) {
   // Du/Dt = du/dt + (u . grad) u, du/dt over the fluid step just taken (0 at the first sample).
   const bool virtual_mass = settings_.virtual_mass;
   const real inv_dt = have_previous_velocity_ && dt_fluid > 0 ? 1 / dt_fluid : 0;
-  finish_stress_and_acceleration(g, vel, scratch_, stress_, acceleration_, previous_velocity_, inv_dt,
-                                 virtual_mass);
+  finish_stress_and_acceleration(g, vel, scratch_, stress_, acceleration_, previous_velocity_,
+                                 inv_dt, virtual_mass);
   if (virtual_mass) {  // every row, so that rows the grains reach later have the right du/dt
     Kokkos::deep_copy(previous_velocity_.u, vel.u);
     Kokkos::deep_copy(previous_velocity_.v, vel.v);
@@ -258,11 +263,11 @@ void Coupling::sample_fluid(double dt_fluid) {
       implicit_force_ = {f.x, f.y, f.z};
       const double grain = std::hypot(grain_force_[0], grain_force_[1], grain_force_[2]);
       if (grain > 0)
-        worst_implicit_ratio_ =
-            std::max(worst_implicit_ratio_, std::hypot(f.x, f.y, f.z) / grain);
+        worst_implicit_ratio_ = std::max(worst_implicit_ratio_, std::hypot(f.x, f.y, f.z) / grain);
       Kokkos::deep_copy(fluid_.source_coefficient(), 0.0);
     }
-    if (settings_.voidage && !solid_current_) {  // not projected by feed_fluid (first step, one-way)
+    if (settings_.voidage &&
+        !solid_current_) {  // not projected by feed_fluid (first step, one-way)
       Kokkos::deep_copy(solid_, 0.0);
       add_solid_fraction(dem_.grains(), filter_, solid_);
     }
@@ -289,10 +294,15 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
       state_.drag_scale = kernels::dem::RealView("coupling::drag_scale", n);
     }
   }
-  FrozenFluid frozen{filter_.g, fluid_.velocity(), stress_, acceleration_, fluid_.pressure(), solid_,
+  FrozenFluid frozen{filter_.g,
+                     fluid_.velocity(),
+                     stress_,
+                     acceleration_,
+                     fluid_.pressure(),
+                     solid_,
                      fluid_.mean_pressure_gradient() / parameters_.density};
-  ForceSwitches on{settings_.drag == DragLaw::di_felice, settings_.voidage, settings_.pressure_force,
-                   settings_.viscous_force, settings_.virtual_mass};
+  ForceSwitches on{settings_.drag == DragLaw::di_felice, settings_.voidage,
+                   settings_.pressure_force, settings_.viscous_force, settings_.virtual_mass};
   sample_frozen_fluid(grains, frozen, on, parameters_, state_);
   substeps_in_exchanged_ = 0;
   const DragTimeScales t = drag_time_scales(grains, state_, on, parameters_, feeds_fraction_);
@@ -304,8 +314,9 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
 }
 
 double Coupling::stable_dt() const {
-  return settings_.two_way && !settings_.implicit_drag && fluid_drag_rate_ > 0 ? 0.5 / fluid_drag_rate_
-                                                   : std::numeric_limits<double>::infinity();
+  return settings_.two_way && !settings_.implicit_drag && fluid_drag_rate_ > 0
+             ? 0.5 / fluid_drag_rate_
+             : std::numeric_limits<double>::infinity();
 }
 
 namespace {
@@ -343,38 +354,38 @@ nlohmann::ordered_json Coupling::report() const {
   const double step_s = coupling_s + dem_s + fluid_s;
   nlohmann::ordered_json phases = nlohmann::ordered_json::object();
   for (const auto& [name, t] : ct.phases()) phases[name] = t.seconds;
-  nlohmann::ordered_json r = {{"formulation", cs.volume_averaged ? "volume_averaged" : "paper"},
-          {"drag", cs.drag == DragLaw::di_felice ? "di_felice" : "schiller_naumann"},
-          {"voidage", cs.voidage},
-          {"pressure_force", cs.pressure_force},
-          {"viscous_force", cs.viscous_force},
-          {"virtual_mass", cs.virtual_mass},
-          {"buoyancy", cs.buoyancy},
-          {"filter_half_width_diameters", cs.filter_half_width},
-          {"two_way", cs.two_way},
-          {"dem_substeps_per_fluid_step",  // the mean: the adaptive fluid step varies
-           fluid_.steps() > 0 ? static_cast<double>(dem_.steps()) / fluid_.steps() : 0.0},
-          {"fluid_force_on_grains_n", grain_force()},
-          {"worst_momentum_balance_error", worst_balance_error()},
-          {"smallest_voidage", smallest_voidage()},
-          {"implicit_drag", cs.implicit_drag},
-          {"implicit_drag_force_n", implicit_drag_force()},
-          {"worst_implicit_drag_ratio", worst_implicit_drag_ratio()},
-          {"shortest_drag_time_s", shortest_drag_time()},
-          {"fluid_dt_limit_of_drag_exchange_s",
-           std::isfinite(stable_dt()) ? nlohmann::ordered_json(stable_dt()) : nullptr},
-          {"dem_dt_over_shortest_drag_time",
-           shortest_drag_time() > 0 ? dem_.settings().dt / shortest_drag_time()
-                                               : 0.0},
-          {"phase_seconds", phases},
-          {"cost_split_s",
-           {{"dem", dem_s},
-            {"fluid", fluid_s},
-            {"projection", seconds(ct, "projection") + seconds(ct, "layout_change")},
-            {"interpolation", seconds(ct, "interpolation")},
-            {"forces", seconds(ct, "forces")},
-            {"balance_check", seconds(ct, "balance")}}},
-          {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+  nlohmann::ordered_json r = {
+      {"formulation", cs.volume_averaged ? "volume_averaged" : "paper"},
+      {"drag", cs.drag == DragLaw::di_felice ? "di_felice" : "schiller_naumann"},
+      {"voidage", cs.voidage},
+      {"pressure_force", cs.pressure_force},
+      {"viscous_force", cs.viscous_force},
+      {"virtual_mass", cs.virtual_mass},
+      {"buoyancy", cs.buoyancy},
+      {"filter_half_width_diameters", cs.filter_half_width},
+      {"two_way", cs.two_way},
+      {"dem_substeps_per_fluid_step",  // the mean: the adaptive fluid step varies
+       fluid_.steps() > 0 ? static_cast<double>(dem_.steps()) / fluid_.steps() : 0.0},
+      {"fluid_force_on_grains_n", grain_force()},
+      {"worst_momentum_balance_error", worst_balance_error()},
+      {"smallest_voidage", smallest_voidage()},
+      {"implicit_drag", cs.implicit_drag},
+      {"implicit_drag_force_n", implicit_drag_force()},
+      {"worst_implicit_drag_ratio", worst_implicit_drag_ratio()},
+      {"shortest_drag_time_s", shortest_drag_time()},
+      {"fluid_dt_limit_of_drag_exchange_s",
+       std::isfinite(stable_dt()) ? nlohmann::ordered_json(stable_dt()) : nullptr},
+      {"dem_dt_over_shortest_drag_time",
+       shortest_drag_time() > 0 ? dem_.settings().dt / shortest_drag_time() : 0.0},
+      {"phase_seconds", phases},
+      {"cost_split_s",
+       {{"dem", dem_s},
+        {"fluid", fluid_s},
+        {"projection", seconds(ct, "projection") + seconds(ct, "layout_change")},
+        {"interpolation", seconds(ct, "interpolation")},
+        {"forces", seconds(ct, "forces")},
+        {"balance_check", seconds(ct, "balance")}}},
+      {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
   if (fluid_.settings().volume_averaged) {
     // The grains' pressure and viscous forces, which the volume-averaged fluid carries itself,
     // and its variable-coefficient pressure solves (three per fluid step).

@@ -34,14 +34,14 @@ enum class DragLaw { di_felice, schiller_naumann };
 
 struct CouplingSettings {
   DragLaw drag = DragLaw::di_felice;
-  bool voidage = true;          // Di Felice's eps^(2 - chi) with the projected volume fraction
-  bool pressure_force = true;   // -V grad P (the mean driving gradient included)
-  bool viscous_force = true;    // V div tau
-  bool virtual_mass = true;     // C_vm rho_f V (Du_f/Dt - dv/dt), implicit
-  bool buoyancy = true;         // -rho_f V g
-  bool two_way = true;          // the fluid receives the grains' reaction (false: one-way)
-  bool implicit_drag = false;   // the fluid's drag reaction semi-implicit (two-way only)
-  bool volume_averaged = false; // CFDEM model A (two-way: the FluidSolver must be built for it)
+  bool voidage = true;           // Di Felice's eps^(2 - chi) with the projected volume fraction
+  bool pressure_force = true;    // -V grad P (the mean driving gradient included)
+  bool viscous_force = true;     // V div tau
+  bool virtual_mass = true;      // C_vm rho_f V (Du_f/Dt - dv/dt), implicit
+  bool buoyancy = true;          // -rho_f V g
+  bool two_way = true;           // the fluid receives the grains' reaction (false: one-way)
+  bool implicit_drag = false;    // the fluid's drag reaction semi-implicit (two-way only)
+  bool volume_averaged = false;  // CFDEM model A (two-way: the FluidSolver must be built for it)
   double added_mass_coefficient = 0.5;  // C_vm
   double filter_half_width = 2.0;       // the filter's half width h in grain diameters
 };
@@ -58,7 +58,7 @@ class Coupling final : public GrainForceContribution {
   Coupling(const Coupling&) = delete;
   Coupling& operator=(const Coupling&) = delete;
 
-  void feed_fluid();                 // step 1 of the loop
+  void feed_fluid();                   // step 1 of the loop
   void sample_fluid(double dt_fluid);  // step 3: dt_fluid is the fluid step just taken
 
   // GrainForceContribution (called by the DEM)
@@ -125,14 +125,14 @@ class Coupling final : public GrainForceContribution {
   kernels::coupling::FluidForceParameters parameters_;
   kernels::coupling::GrainFluidState state_;
   ForceKernel force_kernel_ = nullptr;
-  View3D<real> solid_;              // solid volume fraction (with the voidage)
+  View3D<real> solid_;                     // solid volume fraction (with the voidage)
   kernels::fluid::Velocity stress_;        // div(2 nu_eff S) on the faces (viscous or virtual mass)
   kernels::fluid::Velocity acceleration_;  // Du/Dt on the faces (virtual mass)
   kernels::fluid::Velocity scratch_, previous_velocity_;
   bool have_previous_velocity_ = false;
-  bool solid_current_ = false;  // solid_ projected by this step's feed_fluid()
-  bool feeds_fraction_ = false; // volume-averaged and two-way: the fluid gets the solid fraction
-  int substeps_ = 0;  // DEM substeps since the last feed_fluid()
+  bool solid_current_ = false;     // solid_ projected by this step's feed_fluid()
+  bool feeds_fraction_ = false;    // volume-averaged and two-way: the fluid gets the solid fraction
+  int substeps_ = 0;               // DEM substeps since the last feed_fluid()
   int substeps_in_exchanged_ = 0;  // ... since state_.exchanged was last zeroed
   std::array<double, 3> pending_unexchanged_{0, 0, 0}, unexchanged_force_{0, 0, 0};
   std::array<double, 3> pending_grain_force_{0, 0, 0};  // sums flushed since the last feed

@@ -1,8 +1,8 @@
 // The DEM step and its bookkeeping (see dem_engine.hpp).
 #include "core/dem/dem_engine.hpp"
 
-#include "core/io/archive.hpp"
 #include "base/errors.hpp"
+#include "core/io/archive.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
 #include "kernels/dem/open_boundaries.hpp"
@@ -262,10 +262,10 @@ void DemEngine::serialize(Archive& a) {
   state_views(*this, [&](const std::string& name, auto& view) { a.view(name, view); });
   if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
                       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
-    throw InputError(fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
-                                 "scene's {} walls",
-                                 a.path(), grains_.count, wall_history_.shear.extent(1),
-                                 walls_.count));
+    throw InputError(
+        fmt::format("checkpoint '{}': its {} grains and {} walls do not fit this "
+                    "scene's {} walls",
+                    a.path(), grains_.count, wall_history_.shear.extent(1), walls_.count));
   a.value("dem.steps", steps_);
   a.value("dem.rebuilds", rebuilds_);
   a.value("dem.removed_grains", removed_grains_);

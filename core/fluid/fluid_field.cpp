@@ -39,7 +39,8 @@ StoredField read_stored_field(const std::string& path) {
   char head[magic_size];
   in.read(head, magic_size);
   if (!in || std::string(head, magic_size) != magic)
-    throw InputError(fmt::format("{}: not a barchan fluid field (no '{}' header)", path, "BARCHAN-FLUID-1"));
+    throw InputError(
+        fmt::format("{}: not a barchan fluid field (no '{}' header)", path, "BARCHAN-FLUID-1"));
   StoredField f;
   auto read = [&](void* p, std::size_t bytes, const char* what) {
     in.read(static_cast<char*>(p), static_cast<std::streamsize>(bytes));
@@ -124,11 +125,14 @@ void load_fluid_field(const std::string& path, FluidSolver& solver) {
   const StoredField f = read_stored_field(path);
   const FluidGrid& grid = solver.grid();
   const auto& s = grid.spec();
-  const auto same = [](double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b)); };
+  const auto same = [](double a, double b) {
+    return std::abs(a - b) <= 1e-12 * std::max(std::abs(a), std::abs(b));
+  };
   if (!same(f.lx, s.lx) || !same(f.ly, s.ly) || !same(f.lz, s.lz))
-    throw InputError(fmt::format("{}: stored fluid field is for a {:g} x {:g} x {:g} m box, the scene's "
-                                 "domain is {:g} x {:g} x {:g} m",
-                                 path, f.lx, f.ly, f.lz, s.lx, s.ly, s.lz));
+    throw InputError(
+        fmt::format("{}: stored fluid field is for a {:g} x {:g} x {:g} m box, the scene's "
+                    "domain is {:g} x {:g} x {:g} m",
+                    path, f.lx, f.ly, f.lz, s.lx, s.ly, s.lz));
   HostVelocity h = solver.host_velocity();
   bool same_grid = f.nx == s.nx && f.ny == s.ny && f.nz == s.nz;
   for (std::size_t j = 0; same_grid && j < f.y_face.size(); ++j)
@@ -147,8 +151,9 @@ void load_fluid_field(const std::string& path, FluidSolver& solver) {
     const double dx = f.lx / f.nx, dz = f.lz / f.nz;
     std::vector<double> y_centre(f.ny);
     for (std::int64_t j = 0; j < f.ny; ++j) y_centre[j] = 0.5 * (f.y_face[j] + f.y_face[j + 1]);
-    auto sample = [&](const std::vector<double>& data, bool v_layout, double x_offset, double z_offset,
-                      const std::vector<double>& ys, double x, double y, double z) {
+    auto sample = [&](const std::vector<double>& data, bool v_layout, double x_offset,
+                      double z_offset, const std::vector<double>& ys, double x, double y,
+                      double z) {
       const Bracket bx = periodic_bracket(x, x_offset, dx, f.nx);
       const Bracket bz = periodic_bracket(z, z_offset, dz, f.nz);
       const Bracket by = sorted_bracket(y, ys);
@@ -156,7 +161,8 @@ void load_fluid_field(const std::string& path, FluidSolver& solver) {
       for (int a = 0; a < 2; ++a)
         for (int b = 0; b < 2; ++b)
           for (int c = 0; c < 2; ++c) {
-            const double weight = (a ? bx.t : 1 - bx.t) * (b ? by.t : 1 - by.t) * (c ? bz.t : 1 - bz.t);
+            const double weight =
+                (a ? bx.t : 1 - bx.t) * (b ? by.t : 1 - by.t) * (c ? bz.t : 1 - bz.t);
             if (weight == 0) continue;
             const std::int64_t i = a ? bx.hi : bx.lo, j = b ? by.hi : by.lo, k = c ? bz.hi : bz.lo;
             sum += weight * data[v_layout ? f.v_index(i, j, k) : f.u_index(i, j, k)];
@@ -169,11 +175,14 @@ void load_fluid_field(const std::string& path, FluidSolver& solver) {
     for (int i = 1; i <= s.nx; ++i)
       for (int k = 1; k <= s.nz; ++k) {
         for (int j = 1; j <= s.ny; ++j) {
-          h.u(i, j, k) = sample(f.u, false, dx, 0.5 * dz, y_centre, i * ndx, yc[j], (k - 0.5) * ndz);
-          h.w(i, j, k) = sample(f.w, false, 0.5 * dx, dz, y_centre, (i - 0.5) * ndx, yc[j], k * ndz);
+          h.u(i, j, k) =
+              sample(f.u, false, dx, 0.5 * dz, y_centre, i * ndx, yc[j], (k - 0.5) * ndz);
+          h.w(i, j, k) =
+              sample(f.w, false, 0.5 * dx, dz, y_centre, (i - 0.5) * ndx, yc[j], k * ndz);
         }
         for (int j = 1; j < s.ny; ++j)
-          h.v(i, j, k) = sample(f.v, true, 0.5 * dx, 0.5 * dz, f.y_face, (i - 0.5) * ndx, yf[j], (k - 0.5) * ndz);
+          h.v(i, j, k) = sample(f.v, true, 0.5 * dx, 0.5 * dz, f.y_face, (i - 0.5) * ndx, yf[j],
+                                (k - 0.5) * ndz);
       }
   }
   solver.set_velocity(h);

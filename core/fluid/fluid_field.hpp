@@ -1,8 +1,8 @@
 // The stored fluid field (fluid_final.field): what a precursor run leaves for the runs that start
 // from it (fluid.initial_field). A small binary file: the magic line "BARCHAN-FLUID-1\n", the grid
-// (nx, ny, nz as int64; lx, ly, lz, the simulated time and the ny + 1 face heights as float64), then
-// u (nx ny nz), v (nx (ny+1) nz, walls included) and w (nx ny nz) in (i, j, k) order, k fastest,
-// native byte order (little-endian on every machine we build for).
+// (nx, ny, nz as int64; lx, ly, lz, the simulated time and the ny + 1 face heights as float64),
+// then u (nx ny nz), v (nx (ny+1) nz, walls included) and w (nx ny nz) in (i, j, k) order, k
+// fastest, native byte order (little-endian on every machine we build for).
 #pragma once
 
 #include "core/fluid/fluid_solver.hpp"
@@ -16,8 +16,8 @@ void write_fluid_field(const std::string& path, const FluidSolver& solver);
 
 // Sets the solver's velocity from a stored field: copied when the grids are the same, otherwise
 // interpolated (linear in each direction, periodic in x and z; in y constant beyond the outermost
-// stored points) and projected onto the new grid's divergence-free fields. The box must be the same.
-// Throws InputError naming the file when it is unreadable, truncated or for another box.
+// stored points) and projected onto the new grid's divergence-free fields. The box must be the
+// same. Throws InputError naming the file when it is unreadable, truncated or for another box.
 void load_fluid_field(const std::string& path, FluidSolver& solver);
 
 }  // namespace barchan

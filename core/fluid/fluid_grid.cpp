@@ -33,7 +33,8 @@ std::vector<double> stretched_y_faces(const FluidGridSpec& spec) {
 
 FluidGrid::FluidGrid(const FluidGridSpec& spec) : spec_(spec) {
   const int nx = spec.nx, ny = spec.ny, nz = spec.nz;
-  if (nx < 1 || ny < 2 || nz < 1) throw std::invalid_argument("the fluid grid needs nx, nz >= 1 and ny >= 2");
+  if (nx < 1 || ny < 2 || nz < 1)
+    throw std::invalid_argument("the fluid grid needs nx, nz >= 1 and ny >= 2");
   y_face_ = stretched_y_faces(spec);
   // Cells 1..ny; ghost cells 0 and ny+1 mirror the first and last cell about the walls.
   dy_cell_.assign(ny + 2, 0);

@@ -1,9 +1,9 @@
 // FluidSolver (see fluid_solver.hpp).
 #include "core/fluid/fluid_solver.hpp"
 
-#include "core/io/archive.hpp"
-#include "base/errors.hpp"
 #include "base/dispatch.hpp"
+#include "base/errors.hpp"
+#include "core/io/archive.hpp"
 #include "kernels/fluid/boundaries.hpp"
 #include "kernels/fluid/diagnostics.hpp"
 #include "kernels/fluid/fluid_fraction.hpp"
@@ -22,7 +22,9 @@ namespace barchan {
 using namespace kernels::fluid;
 
 FluidSolver::FluidSolver(const FluidSettings& settings)
-    : settings_(settings), grid_(settings.grid), poisson_(make_poisson_solver(grid_)),
+    : settings_(settings),
+      grid_(settings.grid),
+      poisson_(make_poisson_solver(grid_)),
       poisson_name_(poisson_->name()) {
   const GridViews& g = grid_.views();
   velocity_ = make_velocity("fluid::velocity", g);
@@ -74,14 +76,16 @@ void FluidSolver::project(double factor, double u_shift) {
         r = weighted_poisson_->solve(face_fraction_, rhs_, phi_, settings_.pressure_tolerance,
                                      settings_.pressure_max_iterations);
       } catch (const RunError& e) {
-        throw RunError(fmt::format("{} at fluid step {} (t = {:g} s); raise "
-                                   "coupling.pressure_max_iterations or coupling.pressure_tolerance",
-                                   e.what(), steps_ + 1, time_));
+        throw RunError(
+            fmt::format("{} at fluid step {} (t = {:g} s); raise "
+                        "coupling.pressure_max_iterations or coupling.pressure_tolerance",
+                        e.what(), steps_ + 1, time_));
       }
       ++pressure_solves_.solves;
       pressure_solves_.iterations += r.iterations;
       pressure_solves_.most_iterations = std::max(pressure_solves_.most_iterations, r.iterations);
-      pressure_solves_.worst_residual = std::max(pressure_solves_.worst_residual, r.relative_residual);
+      pressure_solves_.worst_residual =
+          std::max(pressure_solves_.worst_residual, r.relative_residual);
     }
     auto phase = timer_.scope("projection");
     subtract_gradient(velocity_, phi_, g, factor, 0);
@@ -104,7 +108,7 @@ void FluidSolver::project(double factor, double u_shift) {
 
 HostVelocity FluidSolver::host_velocity() const {
   HostVelocity h{Kokkos::create_mirror(velocity_.u), Kokkos::create_mirror(velocity_.v),
-             Kokkos::create_mirror(velocity_.w)};
+                 Kokkos::create_mirror(velocity_.w)};
   Kokkos::deep_copy(h.u, velocity_.u);
   Kokkos::deep_copy(h.v, velocity_.v);
   Kokkos::deep_copy(h.w, velocity_.w);
@@ -168,9 +172,11 @@ void FluidSolver::set_laminar_perturbed(double amplitude, unsigned seed, double 
                                             (std::cos(2 * pi * rolls * z / spec.lz) + noise(rng));
         if (j < g.ny)
           h.v(i, j, k) = amplitude * ub * envelope(yf[j]) *
-                         (std::sin(2 * pi * rolls * z / spec.lz) * std::cos(2 * pi * xu / spec.lx) + noise(rng));
-        h.w(i, j, k) = amplitude * ub * envelope(yc[j]) *
-                       (std::cos(2 * pi * rolls * zw / spec.lz) * std::sin(2 * pi * x / spec.lx) + noise(rng));
+                         (std::sin(2 * pi * rolls * z / spec.lz) * std::cos(2 * pi * xu / spec.lx) +
+                          noise(rng));
+        h.w(i, j, k) =
+            amplitude * ub * envelope(yc[j]) *
+            (std::cos(2 * pi * rolls * zw / spec.lz) * std::sin(2 * pi * x / spec.lx) + noise(rng));
       }
   set_velocity(h);
 }
@@ -193,7 +199,7 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
   if (settings_.forcing == FluidForcing::pressure_gradient)
     body.x = settings_.pressure_gradient / settings_.density;
   MomentumStage<ImplicitY, Subgrid, Source, Weighted> stage{
-      g,    velocity_, nu_sgs_, source_, previous_,  delta_,        settings_.viscosity,
+      g,    velocity_, nu_sgs_, source_,   previous_,     delta_, settings_.viscosity,
       body, rk,        dt,      fraction_, face_fraction_};
   {
     auto phase = timer_.scope("momentum");
@@ -202,9 +208,9 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
   if constexpr (ImplicitY) {
     auto phase = timer_.scope("implicit_diffusion");
     const WallMirror bottom = tangential_mirror(g.bottom, 0), top = tangential_mirror(g.top, 0);
-    ImplicitDiffusion<Subgrid, Weighted> solve{g,           nu_sgs_,     delta_,   scratch_,
-                                               settings_.viscosity, rk.beta * dt, bottom.sign,
-                                               top.sign,    fraction_,   face_fraction_};
+    ImplicitDiffusion<Subgrid, Weighted> solve{
+        g,           nu_sgs_,  delta_,    scratch_,      settings_.viscosity, rk.beta * dt,
+        bottom.sign, top.sign, fraction_, face_fraction_};
     run_implicit_diffusion(solve);
   }
   double shift = 0;
@@ -221,9 +227,11 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
     auto phase = timer_.scope("forcing");
     // Weighted: the uniform shift s of u raises the superficial bulk by s mean(eps) (the flow rate
     // is what a flume holds; it is the plain bulk when eps = 1).
-    shift = Weighted ? (settings_.bulk_velocity - superficial_bulk_velocity(velocity_, face_fraction_, g)) /
-                           mean_u_face_fraction_
-                     : settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
+    shift =
+        Weighted
+            ? (settings_.bulk_velocity - superficial_bulk_velocity(velocity_, face_fraction_, g)) /
+                  mean_u_face_fraction_
+            : settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
   }
   step_shift_ += shift;
   project((rk.alpha + rk.beta) * dt, shift);
@@ -316,7 +324,8 @@ double FluidSolver::stable_dt(double dt_max) const {
   const GridViews& g = grid_.views();
   const double rate = advective_rate(velocity_, g);
   if (!std::isfinite(rate))
-    throw RunError(fmt::format("fluid: the velocity is not finite at step {} (t = {:g} s)", steps_, time_));
+    throw RunError(
+        fmt::format("fluid: the velocity is not finite at step {} (t = {:g} s)", steps_, time_));
   double dt = dt_max;
   if (rate > 0) dt = std::min(dt, settings_.cfl / rate);
   const double nu_max =
@@ -325,7 +334,8 @@ double FluidSolver::stable_dt(double dt_max) const {
   double inverse_squares = g.inv_dx * g.inv_dx + g.inv_dz * g.inv_dz;
   if (!settings_.implicit_diffusion) {
     double largest = 0;
-    for (int j = 1; j <= g.ny; ++j) largest = std::max(largest, 1 / (grid_.dy_cell()[j] * grid_.dy_cell()[j]));
+    for (int j = 1; j <= g.ny; ++j)
+      largest = std::max(largest, 1 / (grid_.dy_cell()[j] * grid_.dy_cell()[j]));
     inverse_squares += largest;
   }
   return std::min(dt, settings_.diffusion_number / (nu_max * inverse_squares));
@@ -345,11 +355,16 @@ void FluidSolver::set_solid_fraction(const View3D<real>& solid) {
 }
 
 double FluidSolver::bulk_velocity() const {
-  return settings_.volume_averaged ? superficial_bulk_velocity(velocity_, face_fraction_, grid_.views())
-                                   : kernels::fluid::bulk_velocity(velocity_, grid_.views());
+  return settings_.volume_averaged
+             ? superficial_bulk_velocity(velocity_, face_fraction_, grid_.views())
+             : kernels::fluid::bulk_velocity(velocity_, grid_.views());
 }
-double FluidSolver::kinetic_energy() const { return kernels::fluid::kinetic_energy(velocity_, grid_.views()); }
-double FluidSolver::cfl(double dt) const { return dt * advective_rate(velocity_, grid_.views()); }
+double FluidSolver::kinetic_energy() const {
+  return kernels::fluid::kinetic_energy(velocity_, grid_.views());
+}
+double FluidSolver::cfl(double dt) const {
+  return dt * advective_rate(velocity_, grid_.views());
+}
 double FluidSolver::max_divergence_now() const {
   return settings_.volume_averaged
              ? max_abs_continuity(velocity_, face_fraction_, fraction_rate_, grid_.views())
@@ -357,7 +372,8 @@ double FluidSolver::max_divergence_now() const {
 }
 
 double FluidSolver::friction_velocity() const {
-  return std::sqrt(settings_.viscosity * std::abs(mean_wall_gradients(velocity_, grid_.views()).bottom));
+  return std::sqrt(settings_.viscosity *
+                   std::abs(mean_wall_gradients(velocity_, grid_.views()).bottom));
 }
 
 }  // namespace barchan

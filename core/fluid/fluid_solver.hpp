@@ -1,7 +1,8 @@
-// FluidSolver: the incompressible LES of the channel on a FluidGrid. One step() is a low-storage RK3
-// step (momentum.hpp) with a pressure projection per substep (poisson_solver.hpp, projection.hpp),
-// optional implicit wall-normal diffusion (implicit_diffusion.hpp), a subgrid model (subgrid.hpp),
-// the mean-flow forcing and an optional momentum source field (the grains' reaction, per unit mass).
+// FluidSolver: the incompressible LES of the channel on a FluidGrid. One step() is a low-storage
+// RK3 step (momentum.hpp) with a pressure projection per substep (poisson_solver.hpp,
+// projection.hpp), optional implicit wall-normal diffusion (implicit_diffusion.hpp), a subgrid
+// model (subgrid.hpp), the mean-flow forcing and an optional momentum source field (the grains'
+// reaction, per unit mass).
 //
 // With settings.volume_averaged the step solves CFDEM model A's volume-averaged equations
 // (Zhou et al. 2010, J. Fluid Mech. 661, 482) in a fluid volume fraction eps set by the coupling
@@ -16,9 +17,9 @@
 #pragma once
 
 #include "core/fluid/fluid_grid.hpp"
-#include "core/system/phase_timer.hpp"
 #include "core/fluid/poisson_solver.hpp"
 #include "core/fluid/weighted_poisson.hpp"
+#include "core/system/phase_timer.hpp"
 #include "kernels/fluid/momentum.hpp"
 #include "kernels/fluid/subgrid.hpp"
 
@@ -49,10 +50,10 @@ struct FluidSettings {
   int divergence_every = 10;         // steps between divergence checks (0: never)
   double divergence_limit = 1e-8;    // largest dt max|div u| accepted after the projection
   bool momentum_source = false;      // allocate and apply the source field
-  bool implicit_source = false;      // and its implicit part -B (u - u_step_start) (needs the above)
-  bool volume_averaged = false;      // CFDEM model A in the fluid fraction of set_solid_fraction
-  double pressure_tolerance = 1e-10; // relative residual of the weighted pressure solve
-  int pressure_max_iterations = 200; // ... and its most iterations (RunError beyond)
+  bool implicit_source = false;  // and its implicit part -B (u - u_step_start) (needs the above)
+  bool volume_averaged = false;  // CFDEM model A in the fluid fraction of set_solid_fraction
+  double pressure_tolerance = 1e-10;  // relative residual of the weighted pressure solve
+  int pressure_max_iterations = 200;  // ... and its most iterations (RunError beyond)
 };
 
 // The weighted pressure solves of the volume-averaged form so far.
@@ -90,8 +91,9 @@ class FluidSolver {
   void set_laminar_perturbed(double amplitude, unsigned seed, double floor = 0);
 
   // Volume-averaged form: the fluid volume fraction is 1 - solid (solid at the cell centres,
-  // interior), from the next step on; RunError where it is not positive. Fluid fraction at the centres and on the faces, its rate
-  // d eps/dt in the last step (1/s), and the pressure solves so far.
+  // interior), from the next step on; RunError where it is not positive. Fluid fraction at the
+  // centres and on the faces, its rate d eps/dt in the last step (1/s), and the pressure solves so
+  // far.
   void set_solid_fraction(const View3D<real>& solid);
   const View3D<real>& fluid_fraction() const { return fraction_; }
   const kernels::fluid::Velocity& face_fraction() const { return face_fraction_; }
@@ -114,20 +116,26 @@ class FluidSolver {
   // The channel half height delta: the whole height under a free surface, half of it when closed.
   double half_height() const {
     return settings_.grid.top == kernels::fluid::WallType::no_slip ? 0.5 * settings_.grid.ly
-                                                                    : settings_.grid.ly;
+                                                                   : settings_.grid.ly;
   }
 
   double time() const { return time_; }
   long long steps() const { return steps_; }
-  double bulk_velocity() const;        // volume-averaged form: the superficial mean of eps u
-  double kinetic_energy() const;       // 1/2 integral of |u|^2, m^5/s^2
-  double cfl(double dt) const;         // dt max(|u|/dx + |v|/dy + |w|/dz)
-  double mean_pressure_gradient() const { return mean_pressure_gradient_; }  // -dP/dx of the last step, Pa/m
-  double friction_velocity() const;    // sqrt(nu |dU/dy|) at the bottom wall, m/s
-  double last_divergence() const { return last_divergence_; }  // dt max|div u| at the last check (-1: none yet)
-  double max_divergence_now() const;   // max|div u| now (volume-averaged: |div(eps u) + d eps/dt|), 1/s
+  double bulk_velocity() const;   // volume-averaged form: the superficial mean of eps u
+  double kinetic_energy() const;  // 1/2 integral of |u|^2, m^5/s^2
+  double cfl(double dt) const;    // dt max(|u|/dx + |v|/dy + |w|/dz)
+  double mean_pressure_gradient() const {
+    return mean_pressure_gradient_;
+  }                                  // -dP/dx of the last step, Pa/m
+  double friction_velocity() const;  // sqrt(nu |dU/dy|) at the bottom wall, m/s
+  double last_divergence() const {
+    return last_divergence_;
+  }  // dt max|div u| at the last check (-1: none yet)
+  double max_divergence_now()
+      const;  // max|div u| now (volume-averaged: |div(eps u) + d eps/dt|), 1/s
   const std::string& poisson_name() const { return poisson_name_; }
-  // Seconds per part of the step: subgrid, momentum, implicit_diffusion, forcing, poisson, projection.
+  // Seconds per part of the step: subgrid, momentum, implicit_diffusion, forcing, poisson,
+  // projection.
   const PhaseTimer& timer() const { return timer_; }
 
  private:

@@ -26,13 +26,19 @@ class FftwBackend {
   using execution_space = Kokkos::DefaultHostExecutionSpace;
   FftwBackend(int nx, int ny, int nz) {
     const int nzh = nz / 2 + 1, plane = nx * nz, modes = nx * nzh;
-    real_ = static_cast<double*>(fftw_malloc(sizeof(double) * static_cast<std::size_t>(plane) * ny));
-    spectrum_ = static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(modes) * ny));
-    if (!real_ || !spectrum_) throw std::runtime_error("poisson: out of memory for the FFT buffers");
+    real_ =
+        static_cast<double*>(fftw_malloc(sizeof(double) * static_cast<std::size_t>(plane) * ny));
+    spectrum_ = static_cast<fftw_complex*>(
+        fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(modes) * ny));
+    if (!real_ || !spectrum_)
+      throw std::runtime_error("poisson: out of memory for the FFT buffers");
     int n[2] = {nx, nz};
-    forward_ = fftw_plan_many_dft_r2c(2, n, ny, real_, nullptr, 1, plane, spectrum_, nullptr, 1, modes, FFTW_ESTIMATE);
-    backward_ = fftw_plan_many_dft_c2r(2, n, ny, spectrum_, nullptr, 1, modes, real_, nullptr, 1, plane, FFTW_ESTIMATE);
-    if (!forward_ || !backward_) throw std::runtime_error("poisson: FFTW could not plan the transforms");
+    forward_ = fftw_plan_many_dft_r2c(2, n, ny, real_, nullptr, 1, plane, spectrum_, nullptr, 1,
+                                      modes, FFTW_ESTIMATE);
+    backward_ = fftw_plan_many_dft_c2r(2, n, ny, spectrum_, nullptr, 1, modes, real_, nullptr, 1,
+                                       plane, FFTW_ESTIMATE);
+    if (!forward_ || !backward_)
+      throw std::runtime_error("poisson: FFTW could not plan the transforms");
   }
   ~FftwBackend() {
     fftw_destroy_plan(forward_);
@@ -65,8 +71,10 @@ class CufftBackend {
         spectrum_("poisson::spectrum", 2 * static_cast<std::size_t>(nx) * (nz / 2 + 1) * ny) {
     const int nzh = nz / 2 + 1, plane = nx * nz, modes = nx * nzh;
     int n[2] = {nx, nz};
-    if (cufftPlanMany(&forward_, 2, n, nullptr, 1, plane, nullptr, 1, modes, CUFFT_D2Z, ny) != CUFFT_SUCCESS ||
-        cufftPlanMany(&backward_, 2, n, nullptr, 1, modes, nullptr, 1, plane, CUFFT_Z2D, ny) != CUFFT_SUCCESS)
+    if (cufftPlanMany(&forward_, 2, n, nullptr, 1, plane, nullptr, 1, modes, CUFFT_D2Z, ny) !=
+            CUFFT_SUCCESS ||
+        cufftPlanMany(&backward_, 2, n, nullptr, 1, modes, nullptr, 1, plane, CUFFT_Z2D, ny) !=
+            CUFFT_SUCCESS)
       throw std::runtime_error("poisson: cuFFT could not plan the transforms");
     cufftSetStream(forward_, execution_space().cuda_stream());
     cufftSetStream(backward_, execution_space().cuda_stream());
@@ -79,8 +87,12 @@ class CufftBackend {
   CufftBackend& operator=(const CufftBackend&) = delete;
   double* real() { return real_.data(); }
   double* spectrum() { return spectrum_.data(); }
-  void forward() { check(cufftExecD2Z(forward_, real(), reinterpret_cast<cufftDoubleComplex*>(spectrum()))); }
-  void backward() { check(cufftExecZ2D(backward_, reinterpret_cast<cufftDoubleComplex*>(spectrum()), real())); }
+  void forward() {
+    check(cufftExecD2Z(forward_, real(), reinterpret_cast<cufftDoubleComplex*>(spectrum())));
+  }
+  void backward() {
+    check(cufftExecZ2D(backward_, reinterpret_cast<cufftDoubleComplex*>(spectrum()), real()));
+  }
   static std::string name() { return "cufft + thomas"; }
 
  private:
@@ -98,15 +110,22 @@ class SpectralPoissonSolver final : public PoissonSolver {
   using FftMem = typename FftExec::memory_space;
   using FftView = Kokkos::View<double*, FftMem>;
   using Packed = Kokkos::View<real***, Kokkos::LayoutRight, MemSpace>;
-  using PackedUnmanaged = Kokkos::View<real***, Kokkos::LayoutRight, FftMem, Kokkos::MemoryUnmanaged>;
+  using PackedUnmanaged =
+      Kokkos::View<real***, Kokkos::LayoutRight, FftMem, Kokkos::MemoryUnmanaged>;
   // The fields and the transforms share memory: pack straight into the transform buffer.
   static constexpr bool shared_memory = std::is_same<FftMem, MemSpace>::value;
 
  public:
   explicit SpectralPoissonSolver(const FluidGrid& grid)
-      : nx_(grid.spec().nx), ny_(grid.spec().ny), nz_(grid.spec().nz),
-        modes_(static_cast<std::size_t>(nx_) * (nz_ / 2 + 1)), fft_(nx_, ny_, nz_),
-        dy_(grid.dy_cell()), yc_(grid.y_centre()), dx_(grid.spec().lx / nx_), dz_(grid.spec().lz / nz_) {
+      : nx_(grid.spec().nx),
+        ny_(grid.spec().ny),
+        nz_(grid.spec().nz),
+        modes_(static_cast<std::size_t>(nx_) * (nz_ / 2 + 1)),
+        fft_(nx_, ny_, nz_),
+        dy_(grid.dy_cell()),
+        yc_(grid.y_centre()),
+        dx_(grid.spec().lx / nx_),
+        dz_(grid.spec().lz / nz_) {
     const std::vector<double> ones(ny_ + 1, 1.0);
     factorise(ones, ones, ones);
     if constexpr (shared_memory)
@@ -127,18 +146,24 @@ class SpectralPoissonSolver final : public PoissonSolver {
     using Policy = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3>>;
     Kokkos::parallel_for(
         "poisson::pack", Policy({0, 0, 0}, {ny_, nx_, nz_}),
-        KOKKOS_LAMBDA(const int j, const int i, const int k) { packed(j, i, k) = rhs(i + 1, j + 1, k + 1); });
-    if constexpr (!shared_memory) Kokkos::deep_copy(PackedUnmanaged(fft_.real(), ny_, nx_, nz_), packed);
+        KOKKOS_LAMBDA(const int j, const int i, const int k) {
+          packed(j, i, k) = rhs(i + 1, j + 1, k + 1);
+        });
+    if constexpr (!shared_memory)
+      Kokkos::deep_copy(PackedUnmanaged(fft_.real(), ny_, nx_, nz_), packed);
     Kokkos::fence();
     fft_.forward();
     solve_modes();
     fft_.backward();
     Kokkos::fence();
-    if constexpr (!shared_memory) Kokkos::deep_copy(packed, PackedUnmanaged(fft_.real(), ny_, nx_, nz_));
+    if constexpr (!shared_memory)
+      Kokkos::deep_copy(packed, PackedUnmanaged(fft_.real(), ny_, nx_, nz_));
     const real scale = 1.0 / (static_cast<double>(nx_) * nz_);  // FFTs are unnormalised
     Kokkos::parallel_for(
         "poisson::unpack", Policy({0, 0, 0}, {nx_, ny_, nz_}),
-        KOKKOS_LAMBDA(const int i, const int j, const int k) { phi(i + 1, j + 1, k + 1) = scale * packed(j, i, k); });
+        KOKKOS_LAMBDA(const int i, const int j, const int k) {
+          phi(i + 1, j + 1, k + 1) = scale * packed(j, i, k);
+        });
   }
 
   // The tridiagonal solve of every mode along y, in place on the interleaved complex spectrum
@@ -150,7 +175,8 @@ class SpectralPoissonSolver final : public PoissonSolver {
     double* const s = fft_.spectrum();
     const auto lower = lower_, cp = c_prime_, inv = inv_denominator_;
     Kokkos::parallel_for(
-        "poisson::tridiagonal", Kokkos::RangePolicy<FftExec>(0, modes), KOKKOS_LAMBDA(const std::size_t mode) {
+        "poisson::tridiagonal", Kokkos::RangePolicy<FftExec>(0, modes),
+        KOKKOS_LAMBDA(const std::size_t mode) {
           const std::size_t base = mode * ny;
           auto at = [=](int j) { return s + 2 * (static_cast<std::size_t>(j) * modes + mode); };
           double* x = at(0);
@@ -179,7 +205,8 @@ class SpectralPoissonSolver final : public PoissonSolver {
   // Thomas factors per mode of a(j) x(j-1) + b(j) x(j) + c(j) x(j+1) = r(j) for the coefficient
   // profile bx, by, bz (set_coefficient_profile); a and c depend on j only, b on the mode through
   // the modified wavenumbers.
-  void factorise(const std::vector<double>& bx, const std::vector<double>& by, const std::vector<double>& bz) {
+  void factorise(const std::vector<double>& bx, const std::vector<double>& by,
+                 const std::vector<double>& bz) {
     const auto& dy = dy_;
     const auto& yc = yc_;
     const int nzh = nz_ / 2 + 1;

@@ -1,10 +1,12 @@
 // The pressure Poisson solve of the projection: lap_h(phi) = rhs on the cells of a FluidGrid,
 // periodic in x and z, zero normal gradient at both walls, with lap_h the staggered grid's
 // div(grad) (projection.hpp's operators composed). Behind one interface so that the FFT library
-// (FFTW on the host, cuFFT on CUDA) is chosen once, when the solver is made, and callers never see it.
+// (FFTW on the host, cuFFT on CUDA) is chosen once, when the solver is made, and callers never see
+// it.
 //
-// Method: real-to-complex FFT in x and z of every y plane; per wavenumber pair (kx, kz) a tridiagonal
-// system in y, solved with precomputed Thomas factors, whose diagonal holds the modified wavenumbers
+// Method: real-to-complex FFT in x and z of every y plane; per wavenumber pair (kx, kz) a
+// tridiagonal system in y, solved with precomputed Thomas factors, whose diagonal holds the
+// modified wavenumbers
 // -(2 - 2 cos(kx dx)) / dx^2 - (2 - 2 cos(kz dz)) / dz^2 (exact eigenvalues of the discrete
 // operator, so the solve is exact to round-off); inverse FFT. The (0, 0) mode is singular (phi is
 // fixed up to a constant): its first row is replaced by phi = 0, which leaves the other rows exact

@@ -14,7 +14,6 @@ namespace barchan {
 
 using namespace kernels::fluid;
 
-
 WeightedPoissonSolver::WeightedPoissonSolver(const FluidGrid& grid)
     : grid_(grid), fft_(make_poisson_solver(grid)) {
   const GridViews& g = grid.views();
@@ -89,9 +88,10 @@ WeightedPoissonResult WeightedPoissonSolver::solve(const Velocity& b, const View
   add_constant(phi, -volume_mean(phi, g), g);
   fill_scalar_ghosts(phi, g);
   if (!(result.relative_residual <= tolerance))
-    throw RunError(fmt::format("fluid: the weighted pressure solve reached a residual of {:.3g} "
-                               "after {} iterations (tolerance {:.3g})",
-                               result.relative_residual, result.iterations, tolerance));
+    throw RunError(
+        fmt::format("fluid: the weighted pressure solve reached a residual of {:.3g} "
+                    "after {} iterations (tolerance {:.3g})",
+                    result.relative_residual, result.iterations, tolerance));
   return result;
 }
 

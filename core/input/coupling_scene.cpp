@@ -6,7 +6,8 @@ namespace barchan {
 CouplingSettings coupling_settings_from_scene(const Scene& scene) {
   CouplingSettings s;
   s.volume_averaged = scene.text("coupling.formulation") == "volume_averaged";
-  s.drag = scene.text("coupling.drag") == "di_felice" ? DragLaw::di_felice : DragLaw::schiller_naumann;
+  s.drag =
+      scene.text("coupling.drag") == "di_felice" ? DragLaw::di_felice : DragLaw::schiller_naumann;
   s.voidage = scene.boolean("coupling.voidage");
   s.pressure_force = scene.boolean("coupling.pressure_force");
   s.viscous_force = scene.boolean("coupling.viscous_force");

@@ -54,8 +54,7 @@ FluidSettings fluid_settings_from_scene(const Scene& scene) {
   s.momentum_source = scene.enabled("coupling") && scene.boolean("coupling.two_way");
   s.implicit_source = s.momentum_source && scene.boolean("coupling.implicit_drag");
   // The volume-averaged form needs the grains' volume, which only a two-way coupling gives.
-  s.volume_averaged =
-      s.momentum_source && scene.text("coupling.formulation") == "volume_averaged";
+  s.volume_averaged = s.momentum_source && scene.text("coupling.formulation") == "volume_averaged";
   if (s.volume_averaged) {
     s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
     s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
@@ -68,13 +67,13 @@ std::unique_ptr<FluidSolver> fluid_solver_from_scene(const Scene& scene) {
   const double floor = scene.real("fluid.laminar_floor");
   if (floor >= scene.real("domain.ly"))
     throw InputError(fmt::format("{}: fluid.laminar_floor = {:g} m is not below domain.ly = {:g} m",
-                                 scene.origin("fluid.laminar_floor"), floor, scene.real("domain.ly")));
+                                 scene.origin("fluid.laminar_floor"), floor,
+                                 scene.real("domain.ly")));
   if (const auto file = scene.path("fluid.initial_field"))
     load_fluid_field(*file, *solver);
   else
     solver->set_laminar_perturbed(scene.real("fluid.perturbation"),
-                                  static_cast<unsigned>(scene.integer("fluid.seed")),
-                                  floor);
+                                  static_cast<unsigned>(scene.integer("fluid.seed")), floor);
   return solver;
 }
 

@@ -379,17 +379,23 @@ class SceneBuilder {
   }
 
   void check_fluid_relations() const {
-    const auto text_of = [&](const char* k) { return std::get<std::string>(scene_.values_.at(k).value); };
-    const auto real_of = [&](const char* k) { return std::get<double>(scene_.values_.at(k).value); };
+    const auto text_of = [&](const char* k) {
+      return std::get<std::string>(scene_.values_.at(k).value);
+    };
+    const auto real_of = [&](const char* k) {
+      return std::get<double>(scene_.values_.at(k).value);
+    };
     if (real_of("fluid.top_velocity") != 0 && text_of("fluid.top") != "no_slip")
-      throw InputError(fmt::format("{}: fluid.top_velocity moves the top wall, which needs fluid.top = "
-                                   "\"no_slip\" (it is \"{}\")",
-                                   scene_.values_.at("fluid.top_velocity").origin, text_of("fluid.top")));
+      throw InputError(
+          fmt::format("{}: fluid.top_velocity moves the top wall, which needs fluid.top = "
+                      "\"no_slip\" (it is \"{}\")",
+                      scene_.values_.at("fluid.top_velocity").origin, text_of("fluid.top")));
     if (real_of("fluid.stretching") > 0 && text_of("fluid.top") != "no_slip" &&
         text_of("fluid.bottom") != "no_slip")
-      throw InputError(fmt::format("{}: fluid.stretching clusters cells at the no-slip walls, but both "
-                                   "fluid.bottom and fluid.top are free_slip (set stretching = 0)",
-                                   scene_.values_.at("fluid.stretching").origin));
+      throw InputError(
+          fmt::format("{}: fluid.stretching clusters cells at the no-slip walls, but both "
+                      "fluid.bottom and fluid.top are free_slip (set stretching = 0)",
+                      scene_.values_.at("fluid.stretching").origin));
   }
 
   void check_relations() const {

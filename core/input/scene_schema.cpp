@@ -112,13 +112,15 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                        "stored field (fluid_final.field of an earlier run, relative to the scene "
                        "file) to start from, interpolated when the grid differs; absent: laminar "
                        "profile plus perturbations"));
-  // The paper-size wall-resolved grid (docs/physics.md section 3.3): dx+ 31, dz+ 14, first cell y+ 0.6.
+  // The paper-size wall-resolved grid (docs/physics.md section 3.3): dx+ 31, dz+ 14, first cell y+
+  // 0.6.
   k.push_back(integer_key("fluid", "nx", 208, at_least(1), "cells", "cells along x (uniform)"));
   k.push_back(integer_key("fluid", "ny", 48, at_least(2), "cells",
                           "cells along y (stretched towards the no-slip walls)"));
   k.push_back(integer_key("fluid", "nz", 112, at_least(1), "cells", "cells along z (uniform)"));
-  k.push_back(real_key("fluid", "stretching", 2.5, at_least(0.0), "",
-                       "tanh stretching gamma of the y grid towards the no-slip walls (0: uniform)"));
+  k.push_back(
+      real_key("fluid", "stretching", 2.5, at_least(0.0), "",
+               "tanh stretching gamma of the y grid towards the no-slip walls (0: uniform)"));
   k.push_back(choice_key("fluid", "bottom", "no_slip", {"no_slip", "free_slip"},
                          "bottom boundary (y = 0)"));
   k.push_back(choice_key("fluid", "top", "free_slip", {"free_slip", "no_slip"},
@@ -126,14 +128,16 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                          "for a closed channel"));
   k.push_back(real_key("fluid", "top_velocity", 0.0, Range{-inf, inf, false, false}, "m/s",
                        "streamwise velocity of a no-slip top wall (Couette flow)"));
-  k.push_back(choice_key("fluid", "subgrid_model", "wale", {"wale", "smagorinsky", "none"},
-                         "subgrid viscosity: WALE, Smagorinsky with van Driest damping, or none (DNS)"));
+  k.push_back(
+      choice_key("fluid", "subgrid_model", "wale", {"wale", "smagorinsky", "none"},
+                 "subgrid viscosity: WALE, Smagorinsky with van Driest damping, or none (DNS)"));
   k.push_back(real_key("fluid", "wale_constant", 0.325, positive(), "", "WALE constant C_w"));
-  k.push_back(real_key("fluid", "smagorinsky_constant", 0.1, positive(), "",
-                       "Smagorinsky constant C_s"));
+  k.push_back(
+      real_key("fluid", "smagorinsky_constant", 0.1, positive(), "", "Smagorinsky constant C_s"));
   k.push_back(real_key("fluid", "van_driest_a_plus", 26.0, positive(), "",
                        "van Driest damping length A+ of the Smagorinsky model"));
-  k.push_back(choice_key("fluid", "forcing", "flow_rate", {"flow_rate", "pressure_gradient", "none"},
+  k.push_back(choice_key("fluid", "forcing", "flow_rate",
+                         {"flow_rate", "pressure_gradient", "none"},
                          "what drives the mean flow: a fixed bulk velocity, a fixed mean pressure "
                          "gradient, or nothing"));
   k.push_back(real_key("fluid", "bulk_velocity", 0.28, positive(), "m/s",
@@ -154,7 +158,8 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                        "the run stops when dt max|div u| exceeds this after a projection"));
   k.push_back(real_key("fluid", "perturbation", 0.2, at_least(0.0), "",
                        "amplitude of the laminar start's perturbations relative to bulk_velocity"));
-  k.push_back(integer_key("fluid", "seed", 1, at_least(0), "", "seed of the laminar start's noise"));
+  k.push_back(
+      integer_key("fluid", "seed", 1, at_least(0), "", "seed of the laminar start's noise"));
   k.push_back(real_key("fluid", "laminar_floor", 0.0, at_least(0.0), "m",
                        "height of the laminar start's bottom wall (the top of a bed; the fluid "
                        "below it starts at rest)"));
@@ -296,8 +301,8 @@ void add_coupling_keys(std::vector<KeySpec>& k) {
   k.push_back(boolean_key("coupling", "pressure_force", true,
                           "pressure-gradient force -V grad P on each grain (the mean driving "
                           "gradient included)"));
-  k.push_back(boolean_key("coupling", "viscous_force", true,
-                          "viscous force V div tau on each grain"));
+  k.push_back(
+      boolean_key("coupling", "viscous_force", true, "viscous force V div tau on each grain"));
   k.push_back(boolean_key("coupling", "virtual_mass", true,
                           "virtual mass C_vm rho_f V (Du_f/Dt - dv/dt), integrated implicitly"));
   k.push_back(real_key("coupling", "added_mass_coefficient", 0.5, at_least(0.0), "",
@@ -364,8 +369,9 @@ SceneSchema build_schema() {
       {"insert", "an insertion region of [grains]: `count` grains placed without overlap", false,
        false, true},
       {"coupling", "momentum exchange between water and grains", true, false},
-      {"dunes", "in-situ dune morphology: dunes found from the grains, tracked, written to dunes.csv",
-       true, false},
+      {"dunes",
+       "in-situ dune morphology: dunes found from the grains, tracked, written to dunes.csv", true,
+       false},
       {"output", "what the run writes and how often", false, false},
   };
 

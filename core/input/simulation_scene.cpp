@@ -1,8 +1,8 @@
 // Scene -> the Simulation's modules and the outputs' settings (see simulation_scene.hpp).
 #include "core/input/simulation_scene.hpp"
 
-#include "core/input/coupling_scene.hpp"
 #include "base/errors.hpp"
+#include "core/input/coupling_scene.hpp"
 #include "core/input/fluid_scene.hpp"
 #include "core/input/grain_scene.hpp"
 #include "core/system/parallel.hpp"
@@ -30,9 +30,10 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene) {
   if (scene.enabled("fluid")) {
     // The fluid is not decomposed yet: more ranks would each compute the whole channel.
     if (parallel::size() > 1)
-      throw InputError(fmt::format("{}: [fluid] runs on one MPI rank in this build (no domain "
-                                   "decomposition yet); run it without mpiexec or with -n 1",
-                                   scene.origin("fluid.enabled")));
+      throw InputError(
+          fmt::format("{}: [fluid] runs on one MPI rank in this build (no domain "
+                      "decomposition yet); run it without mpiexec or with -n 1",
+                      scene.origin("fluid.enabled")));
     setup.fluid = fluid_solver_from_scene(scene);
   }
   if (scene.enabled("coupling")) {

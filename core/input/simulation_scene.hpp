@@ -2,9 +2,9 @@
 // checked once here so that the classes they build take settings structs, never a Scene.
 #pragma once
 
+#include "core/analysis/dune_morphology.hpp"
 #include "core/coupling/coupling.hpp"
 #include "core/dem/dem_engine.hpp"
-#include "core/analysis/dune_morphology.hpp"
 #include "core/fluid/fluid_solver.hpp"
 #include "core/input/scene.hpp"
 
@@ -19,7 +19,8 @@ struct RunTiming {
   double end_time = 0;      // s
   double dt = 0;            // the outer step (the largest fluid step) [s]
   long long max_steps = 0;  // 0: no limit
-  double settled_speed = 0;   // every grain slower than this for settled_window ends the run (0: off)
+  double settled_speed =
+      0;  // every grain slower than this for settled_window ends the run (0: off)
   double settled_window = 0;  // s
 };
 
@@ -39,16 +40,16 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene);
 
 // What the outputs of a run read from [output], [fluid] and [dunes].
 struct OutputSettings {
-  long long timeseries_every = 1;       // steps
-  double checkpoint_every_s = 0;        // wall s (0: off)
+  long long timeseries_every = 1;        // steps
+  double checkpoint_every_s = 0;         // wall s (0: off)
   long long checkpoint_every_steps = 0;  // steps (0: off)
-  double snapshot_every = 0;            // simulated s (0: off)
-  std::string snapshot_every_origin;    // where the scene sets it (for messages)
-  double progress_interval_s = 0;       // wall s
-  double statistics_from = 0;           // simulated s: channel statistics sampled from then on
-  long long statistics_every = 1;       // steps
-  bool dunes = false;                   // [dunes] enabled
-  double dunes_every = 0;               // simulated s
+  double snapshot_every = 0;             // simulated s (0: off)
+  std::string snapshot_every_origin;     // where the scene sets it (for messages)
+  double progress_interval_s = 0;        // wall s
+  double statistics_from = 0;            // simulated s: channel statistics sampled from then on
+  long long statistics_every = 1;        // steps
+  bool dunes = false;                    // [dunes] enabled
+  double dunes_every = 0;                // simulated s
 };
 OutputSettings output_settings_from_scene(const Scene& scene);
 

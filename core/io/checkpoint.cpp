@@ -1,8 +1,8 @@
 // Writing and checking checkpoint files (see checkpoint.hpp for the layout).
 #include "core/io/checkpoint.hpp"
 
-#include "core/system/build_info.hpp"
 #include "base/errors.hpp"
+#include "core/system/build_info.hpp"
 
 #include <fmt/format.h>
 
@@ -122,9 +122,10 @@ CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
     fail("is truncated (shorter than its header)");
   const std::string identity(file_.data() + 16, identity_size);
   if (identity != checkpoint_build_identity())
-    fail(fmt::format("was written by another build ({}); this is {}: a checkpoint resumes bit "
-                     "for bit only on the build that wrote it",
-                     identity, checkpoint_build_identity()));
+    fail(
+        fmt::format("was written by another build ({}); this is {}: a checkpoint resumes bit "
+                    "for bit only on the build that wrote it",
+                    identity, checkpoint_build_identity()));
   position_ = 16 + identity_size;
   payload_end_ = file_.size() - trailer_size;
   std::uint64_t payload_bytes, checksum;
@@ -165,8 +166,8 @@ CheckpointReader::Record CheckpointReader::peek(std::size_t& at) const {
   return r;
 }
 
-CheckpointReader::Record CheckpointReader::next(const std::string& name,
-                                                std::uint32_t element_size, unsigned rank) {
+CheckpointReader::Record CheckpointReader::next(const std::string& name, std::uint32_t element_size,
+                                                unsigned rank) {
   if (position_ >= payload_end_)
     fail(fmt::format("ends before '{}': it was written by a run without that state", name));
   const Record r = peek(position_);
@@ -174,8 +175,8 @@ CheckpointReader::Record CheckpointReader::next(const std::string& name,
     fail(fmt::format("holds '{}' where this scene expects '{}': it does not belong to this scene",
                      r.name, name));
   if (r.element_size != element_size || r.extents.size() != rank)
-    fail(fmt::format("holds '{}' as {} of {}-byte values, expected rank {} of {}-byte values",
-                     name, describe(r.extents), r.element_size, rank, element_size));
+    fail(fmt::format("holds '{}' as {} of {}-byte values, expected rank {} of {}-byte values", name,
+                     describe(r.extents), r.element_size, rank, element_size));
   return r;
 }
 

@@ -103,15 +103,14 @@ class CheckpointReader {
       differs = differs || r.extents[k] != v.extent(k);
       static_differs = static_differs || (k >= View::rank_dynamic && r.extents[k] != v.extent(k));
     }
-    if (differs && (same_shape || static_differs))
-      refuse_shape(r, now);
+    if (differs && (same_shape || static_differs)) refuse_shape(r, now);
     if (differs) {  // the dynamic extents come first in a Kokkos View
       std::array<std::size_t, 8> e;
       e.fill(KOKKOS_IMPL_CTOR_DEFAULT_ARG);
       for (unsigned k = 0; k < View::rank_dynamic; ++k) e[k] = r.extents[k];
       const std::string label = v.label().empty() ? name : v.label();
-      v = View(Kokkos::view_alloc(Kokkos::WithoutInitializing, label), e[0], e[1], e[2], e[3],
-               e[4], e[5], e[6], e[7]);
+      v = View(Kokkos::view_alloc(Kokkos::WithoutInitializing, label), e[0], e[1], e[2], e[3], e[4],
+               e[5], e[6], e[7]);
     }
     const auto host = Kokkos::create_mirror_view(v);
     if (host.span() * sizeof(Value) != r.bytes) refuse_shape(r, now);

@@ -86,7 +86,8 @@ void AtomicFile::write(const void* data, std::size_t bytes) {
 
 void AtomicFile::commit(const std::string& previous) {
   if (::fsync(fd_) != 0)
-    throw RunError(fmt::format("cannot flush '{}' to the disk: {}", temporary_, std::strerror(errno)));
+    throw RunError(
+        fmt::format("cannot flush '{}' to the disk: {}", temporary_, std::strerror(errno)));
   const int fd = fd_;
   fd_ = -1;
   if (::close(fd) != 0) {
@@ -147,8 +148,8 @@ long long cut_rows_after(const std::string& path, const std::string& header, dou
   std::string found, line;
   std::getline(in, found);
   if (found != header)
-    throw InputError(fmt::format("'{}' has the columns '{}', this run writes '{}'", path, found,
-                                 header));
+    throw InputError(
+        fmt::format("'{}' has the columns '{}', this run writes '{}'", path, found, header));
   std::uintmax_t keep = found.size() + 1;
   long long dropped = 0;
   while (std::getline(in, line)) {
@@ -208,7 +209,7 @@ void CsvFile::open(const std::string& path, const std::string& header) {
 }
 
 long long CsvFile::open_after(const std::string& path, const std::string& header,
-                             double first_field) {
+                              double first_field) {
   std::string columns = header;
   if (!columns.empty() && columns.back() == '\n') columns.pop_back();
   const long long dropped = cut_rows_after(path, columns, first_field);

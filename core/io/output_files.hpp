@@ -18,7 +18,8 @@ void prepare_output_directory(const std::string& dir, bool overwrite);
 // A file written in pieces that appears at `path` whole or not at all: the bytes go to `path`.tmp,
 // commit() flushes them to the disk (fsync), renames the temporary over `path` and syncs the
 // directory. Destroyed without commit(), the temporary is removed and `path` is untouched. Every
-// failing write, fsync or rename (disk full, directory not writable) throws RunError naming the file.
+// failing write, fsync or rename (disk full, directory not writable) throws RunError naming the
+// file.
 class AtomicFile {
  public:
   explicit AtomicFile(const std::string& path);

@@ -22,8 +22,8 @@ bool Cadence::due(const RunMoment& now) const {
 
 void Cadence::passed(const RunMoment& now) {
   if (kind_ == Kind::simulated_time && enabled())
-    next_mark_ = std::max(next_mark_ + 1,
-                          static_cast<long long>(std::floor(now.time / every_ + 1e-9)) + 1);
+    next_mark_ =
+        std::max(next_mark_ + 1, static_cast<long long>(std::floor(now.time / every_ + 1e-9)) + 1);
   if (kind_ == Kind::wall_time) last_wall_s_ = now.wall_s;
 }
 

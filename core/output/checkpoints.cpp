@@ -3,9 +3,9 @@
 
 #include "core/fluid/fluid_field.hpp"
 #include "core/input/grain_scene.hpp"
-#include "core/system/parallel.hpp"
 #include "core/io/run_log.hpp"
 #include "core/simulation/simulation.hpp"
+#include "core/system/parallel.hpp"
 
 #include <fmt/format.h>
 

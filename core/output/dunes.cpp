@@ -1,9 +1,9 @@
 // The dunes.csv output (see dunes.hpp).
 #include "core/output/dunes.hpp"
 
-#include "core/system/parallel.hpp"
 #include "core/io/run_log.hpp"
 #include "core/simulation/simulation.hpp"
+#include "core/system/parallel.hpp"
 
 #include <fmt/format.h>
 
@@ -20,10 +20,11 @@ void DunesOutput::start(const Simulation&, const OutputStart& start) {
     return;
   }
   // dunes.csv prints its times to 12 digits: a relative slack far below one step.
-  const long long dropped = file_.open_after(path, DuneTracker::csv_header(), start.time * (1 + 1e-10));
+  const long long dropped =
+      file_.open_after(path, DuneTracker::csv_header(), start.time * (1 + 1e-10));
   if (dropped > 0)
-    start.log->line(fmt::format("dunes.csv: {} rows after step {} dropped (they are computed again)",
-                                dropped, start.step));
+    start.log->line(fmt::format(
+        "dunes.csv: {} rows after step {} dropped (they are computed again)", dropped, start.step));
 }
 
 bool DunesOutput::due(const Simulation& simulation, const RunMoment& now) const {

@@ -4,8 +4,8 @@
 #pragma once
 
 #include "core/analysis/dune_morphology.hpp"
-#include "core/output/output.hpp"
 #include "core/io/output_files.hpp"
+#include "core/output/output.hpp"
 
 #include <vector>
 

@@ -1,23 +1,23 @@
 // Snapshot files and their XDMF series (see snapshots.hpp).
 #include "core/output/snapshots.hpp"
 
-#include "core/coupling/coupling.hpp"
 #include "base/errors.hpp"
+#include "core/coupling/coupling.hpp"
 #include "core/io/hdf5_file.hpp"
 #include "core/io/output_files.hpp"
-#include "core/system/parallel.hpp"
 #include "core/io/run_log.hpp"
 #include "core/simulation/simulation.hpp"
+#include "core/system/parallel.hpp"
 
 #include <fmt/format.h>
 
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <stdexcept>
+#include <system_error>
 #include <type_traits>
 #include <utility>
-#include <filesystem>
-#include <system_error>
 
 namespace fs = std::filesystem;
 
@@ -61,7 +61,8 @@ constexpr GrainSnapshotField grain_snapshot_fields[] = {
     {"inv_mass", nullptr, "", ""},
     {"inv_inertia", nullptr, "", ""},
     {"id", "id", "", "global grain id, never reused"},
-    {"tag", "tag", "", "origin tag: the insertion region (or the initial_state's tag) the grain came from"},
+    {"tag", "tag", "",
+     "origin tag: the insertion region (or the initial_state's tag) the grain came from"},
 };
 
 const GrainSnapshotField& grain_snapshot_field(const std::string& field) {

@@ -1,9 +1,9 @@
 // The timeseries.csv output (see timeseries.hpp).
 #include "core/output/timeseries.hpp"
 
-#include "core/system/parallel.hpp"
 #include "core/io/run_log.hpp"
 #include "core/simulation/simulation.hpp"
+#include "core/system/parallel.hpp"
 #include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>
@@ -21,9 +21,10 @@ void TimeseriesOutput::start(const Simulation& simulation, const OutputStart& st
   }
   const long long dropped = file_.open_after_step(path, columns(simulation), start.step);
   if (dropped > 0)
-    start.log->line(fmt::format("timeseries.csv: {} rows after step {} dropped (they are "
-                                "computed again)",
-                                dropped, start.step));
+    start.log->line(
+        fmt::format("timeseries.csv: {} rows after step {} dropped (they are "
+                    "computed again)",
+                    dropped, start.step));
 }
 
 bool TimeseriesOutput::due(const Simulation& simulation, const RunMoment& now) const {
@@ -45,9 +46,9 @@ std::vector<std::string> TimeseriesOutput::columns(const Simulation& simulation)
                           "friction_velocity", "fluid_kinetic_energy", "divergence"})
       columns.emplace_back(c);
   if (simulation.coupling())
-    for (const char* c : {"sediment_flux_m2_s", "fluid_force_on_grains_x",
-                          "fluid_force_on_grains_y", "fluid_force_on_grains_z",
-                          "momentum_balance_error"})
+    for (const char* c :
+         {"sediment_flux_m2_s", "fluid_force_on_grains_x", "fluid_force_on_grains_y",
+          "fluid_force_on_grains_z", "momentum_balance_error"})
       columns.emplace_back(c);
   return columns;
 }

@@ -3,8 +3,8 @@
 // (grains, fluid, coupling; docs/outputs.md lists them).
 #pragma once
 
-#include "core/output/output.hpp"
 #include "core/io/output_files.hpp"
+#include "core/output/output.hpp"
 
 #include <string>
 #include <vector>

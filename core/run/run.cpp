@@ -2,23 +2,23 @@
 // writes them, and the final summary, for a fresh and for a resumed run.
 #include "core/run/run.hpp"
 
-#include "core/system/build_info.hpp"
-#include "core/io/archive.hpp"
 #include "base/errors.hpp"
-#include "core/io/output_files.hpp"
-#include "core/system/parallel.hpp"
-#include "core/system/phase_timer.hpp"
-#include "core/run/progress.hpp"
-#include "core/io/run_log.hpp"
 #include "core/input/scene.hpp"
-#include "core/system/signals.hpp"
+#include "core/input/simulation_scene.hpp"
+#include "core/io/archive.hpp"
+#include "core/io/output_files.hpp"
+#include "core/io/run_log.hpp"
 #include "core/output/checkpoints.hpp"
 #include "core/output/dunes.hpp"
 #include "core/output/snapshots.hpp"
 #include "core/output/statistics.hpp"
 #include "core/output/timeseries.hpp"
+#include "core/run/progress.hpp"
 #include "core/simulation/simulation.hpp"
-#include "core/input/simulation_scene.hpp"
+#include "core/system/build_info.hpp"
+#include "core/system/parallel.hpp"
+#include "core/system/phase_timer.hpp"
+#include "core/system/signals.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -101,7 +101,8 @@ class OutputSchedule {
 
   void write_due(const Simulation& simulation, const RunMoment& now, PhaseTimer& timer) {
     for (std::size_t i = 0; i < outputs_.size(); ++i)
-      if (last_step_[i] != now.step && outputs_[i]->due(simulation, now)) write(i, simulation, now, timer);
+      if (last_step_[i] != now.step && outputs_[i]->due(simulation, now))
+        write(i, simulation, now, timer);
   }
   void write_at_end(const Simulation& simulation, const RunMoment& now, PhaseTimer& timer) {
     for (std::size_t i = 0; i < outputs_.size(); ++i)
@@ -127,8 +128,8 @@ int time_loop(const Scene& scene, Simulation& simulation, const OutputList& outp
     return RunMoment{simulation.time(), simulation.steps(), log.elapsed_s()};
   };
   for (const auto& output : outputs)
-    output->start(simulation, {dir, &log, start.resumed(), start.same_directory, start.step,
-                               start.time});
+    output->start(simulation,
+                  {dir, &log, start.resumed(), start.same_directory, start.step, start.time});
   OutputSchedule schedule(outputs, start);
   if (!start.resumed()) schedule.write_due(simulation, now(), timer);  // the state at t = 0
   Progress progress(simulation.end_time(), output_settings_from_scene(scene).progress_interval_s,
@@ -154,8 +155,8 @@ int time_loop(const Scene& scene, Simulation& simulation, const OutputList& outp
 // Simulation's modules and the outputs report.
 nlohmann::ordered_json run_summary(const Scene& scene, const Simulation& simulation,
                                    const OutputList& outputs, const Start& start,
-                                   const PhaseTimer& timer, double wall_s,
-                                   long long particle_steps, long long cell_steps) {
+                                   const PhaseTimer& timer, double wall_s, long long particle_steps,
+                                   long long cell_steps) {
   nlohmann::ordered_json results = simulation.results();
   for (const auto& output : outputs) output->report(results);
   nlohmann::ordered_json summary = {
@@ -273,7 +274,8 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
     start.header.serialize(archive);
     const std::string& source = start.header.scene_source;
     try {
-      scene = Scene::parse(start.header.scene_text, source, fs::path(source).parent_path().string());
+      scene =
+          Scene::parse(start.header.scene_text, source, fs::path(source).parent_path().string());
     } catch (const InputError& e) {
       throw InputError(fmt::format("checkpoint '{}': its scene does not load in this build: {}",
                                    checkpoint, e.what()));
@@ -287,9 +289,10 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
   start.step = simulation->steps();
   start.time = simulation->time();
   if (simulation->finished())
-    throw InputError(fmt::format("checkpoint '{}' is of a run that ended at step {}, t = {:g} s: "
-                                 "nothing to resume",
-                                 checkpoint, start.step, start.time));
+    throw InputError(
+        fmt::format("checkpoint '{}' is of a run that ended at step {}, t = {:g} s: "
+                    "nothing to resume",
+                    checkpoint, start.step, start.time));
 
   if (!start.same_directory) {
     prepare_on_root(dir, false);
@@ -297,17 +300,20 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
   }
   // Continuing the checkpoint's own run: never over a finished run or another scene's files.
   if (summary_status(own) == "ok")
-    throw InputError(fmt::format("'{}' holds a finished run (summary.json: status ok) that "
-                                 "continued past this checkpoint; resume into a new directory "
-                                 "with --out",
-                                 own.string()));
+    throw InputError(
+        fmt::format("'{}' holds a finished run (summary.json: status ok) that "
+                    "continued past this checkpoint; resume into a new directory "
+                    "with --out",
+                    own.string()));
   if (fs::exists(own / "scene.toml", ec) && slurp(own / "scene.toml") != start.header.scene_text)
-    throw InputError(fmt::format("'{}' holds the output of another scene than checkpoint '{}' "
-                                 "(scene.toml differs); resume into a new directory with --out",
-                                 own.string(), checkpoint));
+    throw InputError(
+        fmt::format("'{}' holds the output of another scene than checkpoint '{}' "
+                    "(scene.toml differs); resume into a new directory with --out",
+                    own.string(), checkpoint));
   check_writable(own.string());
   // Resumed from an earlier checkpoint than the latest: the latest is of the run abandoned here,
-  // kept aside (not deleted) so the next checkpoint does not rotate it into checkpoint.previous.bin.
+  // kept aside (not deleted) so the next checkpoint does not rotate it into
+  // checkpoint.previous.bin.
   const fs::path latest = own / checkpoint_file;
   if (parallel::is_root() && fs::exists(latest, ec) &&
       !fs::equivalent(latest, fs::absolute(checkpoint), ec)) {

@@ -1,9 +1,9 @@
 // Simulation construction and stepping (see simulation.hpp).
 #include "core/simulation/simulation.hpp"
 
-#include "core/io/archive.hpp"
 #include "base/errors.hpp"
 #include "core/analysis/pile_shape.hpp"
+#include "core/io/archive.hpp"
 #include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>
@@ -113,9 +113,9 @@ nlohmann::ordered_json Simulation::results() const {
 
 std::string Simulation::module_names() const {
   std::string names;
-  for (const auto& [built, name] : {std::pair{dem_ != nullptr, "grains"},
-                                    std::pair{fluid_ != nullptr, "fluid"},
-                                    std::pair{coupling_ != nullptr, "coupling"}})
+  for (const auto& [built, name] :
+       {std::pair{dem_ != nullptr, "grains"}, std::pair{fluid_ != nullptr, "fluid"},
+        std::pair{coupling_ != nullptr, "coupling"}})
     if (built) names += (names.empty() ? "" : ",") + std::string(name);
   return names;
 }

@@ -7,9 +7,9 @@
 #include "core/coupling/coupling.hpp"
 #include "core/dem/dem_engine.hpp"
 #include "core/fluid/fluid_solver.hpp"
-#include "core/system/phase_timer.hpp"
 #include "core/input/scene.hpp"
 #include "core/input/simulation_scene.hpp"
+#include "core/system/phase_timer.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -39,7 +39,7 @@ class Simulation {
   double last_dt() const { return last_dt_; }  // the step just taken
 
   long long particle_steps() const { return particle_steps_; }  // grains x DEM steps so far
-  long long cell_steps() const { return cell_steps_; }  // fluid cells x fluid steps so far
+  long long cell_steps() const { return cell_steps_; }          // fluid cells x fluid steps so far
   // summary.json "results": each module's report, and "modules" (the outputs add their parts).
   nlohmann::ordered_json results() const;
 
@@ -54,7 +54,7 @@ class Simulation {
   void serialize(Archive& a);
 
  private:
-  double next_dt() const;  // the step to take now (adaptive with the fluid)
+  double next_dt() const;            // the step to take now (adaptive with the fluid)
   std::string module_names() const;  // "grains,fluid,coupling", those built
   void update_settled();
 

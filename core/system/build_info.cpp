@@ -2,10 +2,10 @@
 #include "core/system/build_info.hpp"
 
 #include "barchan_git_hash.hpp"
-#include "build_config.hpp"
 #include "base/kokkos_compat.hpp"
-#include "core/system/parallel.hpp"
 #include "base/types.hpp"
+#include "build_config.hpp"
+#include "core/system/parallel.hpp"
 
 #include <fmt/format.h>
 
@@ -83,10 +83,9 @@ std::vector<std::pair<std::string, std::string>> build_info() {
 }
 
 std::string checkpoint_build_identity() {
-  return fmt::format("{}; {} build by {}; Kokkos {} on {}; {} precision; FFT {}",
-                     version_string(), BARCHAN_BUILD_TYPE, BARCHAN_CXX_COMPILER,
-                     compat::kokkos_version_string(), ExecSpace::name(), precision_name,
-                     fft_description());
+  return fmt::format("{}; {} build by {}; Kokkos {} on {}; {} precision; FFT {}", version_string(),
+                     BARCHAN_BUILD_TYPE, BARCHAN_CXX_COMPILER, compat::kokkos_version_string(),
+                     ExecSpace::name(), precision_name, fft_description());
 }
 
 nlohmann::ordered_json build_info_json() {

@@ -1,7 +1,7 @@
-// Drag on one grain in a fluid: Di Felice (1994) and Schiller-Naumann (1933), as docs/physics.md section
-// 4 gives them. Each law returns F_d for the slip velocity u_rel = u_f - u_p; the forms below are
-// rearranged so that they stay finite as |u_rel| -> 0 (no 1/Re), and they compile for every
-// backend.
+// Drag on one grain in a fluid: Di Felice (1994) and Schiller-Naumann (1933), as docs/physics.md
+// section 4 gives them. Each law returns F_d for the slip velocity u_rel = u_f - u_p; the forms
+// below are rearranged so that they stay finite as |u_rel| -> 0 (no 1/Re), and they compile for
+// every backend.
 #pragma once
 
 #include "base/kokkos_compat.hpp"
@@ -41,8 +41,10 @@ struct DiFeliceDrag {
                                                              real nu, real eps, real factor) {
     return coefficient_from_parts(speed, viscous_root(d, nu, eps), scale(d, rho_f, factor));
   }
-  KOKKOS_INLINE_FUNCTION static real coefficient(real speed, real d, real rho_f, real nu, real eps) {
-    return coefficient_with_factor(speed, d, rho_f, nu, eps, voidage_factor(eps, eps * d * speed / nu));
+  KOKKOS_INLINE_FUNCTION static real coefficient(real speed, real d, real rho_f, real nu,
+                                                 real eps) {
+    return coefficient_with_factor(speed, d, rho_f, nu, eps,
+                                   voidage_factor(eps, eps * d * speed / nu));
   }
   KOKKOS_INLINE_FUNCTION static Vec3 force(const Vec3& u_rel, real d, real rho_f, real nu,
                                            real eps) {

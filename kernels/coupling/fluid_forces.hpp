@@ -14,9 +14,9 @@
 //
 // Virtual mass C_vm rho_f V (Du_f/Dt - dv/dt) is implicit in the grain's acceleration: the DEM
 // integrates with the inverse of m + C_vm rho_f V (DemEngine::set_added_mass), the force carries
-// C_vm rho_f V Du_f/Dt, and the fluid receives the full F_vm with dv/dt = (total force) / (m + m_a).
-// Implicit, it is stable at any density ratio (the explicit, lagged form diverges once
-// C_vm rho_f > rho_p).
+// C_vm rho_f V Du_f/Dt, and the fluid receives the full F_vm with dv/dt = (total force) / (m +
+// m_a). Implicit, it is stable at any density ratio (the explicit, lagged form diverges once C_vm
+// rho_f > rho_p).
 //
 // Buoyancy is the force of the hydrostatic pressure, which the fluid's own weight balances (the
 // solver works with P minus hydrostatic), so it is not fed back to the fluid; every other force is,
@@ -32,9 +32,9 @@ namespace barchan::kernels::coupling {
 // What the grains see of the fluid during one fluid step, one row per grain (rows follow the DEM's
 // grain order; coupling.cpp refreshes them when the DEM reorders or removes grains).
 struct GrainFluidState {
-  dem::Vec3View u_fluid;    // fluid velocity at the grain, m/s
-  dem::Vec3View fixed;      // forces independent of the grain's motion, N
-  dem::RealView voidage;    // fluid volume fraction eps at the grain (with the voidage function)
+  dem::Vec3View u_fluid;  // fluid velocity at the grain, m/s
+  dem::Vec3View fixed;    // forces independent of the grain's motion, N
+  dem::RealView voidage;  // fluid volume fraction eps at the grain (with the voidage function)
   // Di Felice with its voidage function, the speed-independent parts of beta at the sampled eps
   // and slip (DiFeliceDrag::coefficient_from_parts).
   dem::RealView drag_root, drag_scale;
@@ -47,9 +47,9 @@ struct GrainFluidState {
 };
 
 struct FluidForceParameters {
-  real density = 1000;      // rho_f, kg/m^3
-  real viscosity = 1e-6;    // nu, m^2/s
-  real added_mass = 0;      // C_vm (used when VirtualMass)
+  real density = 1000;    // rho_f, kg/m^3
+  real viscosity = 1e-6;  // nu, m^2/s
+  real added_mass = 0;    // C_vm (used when VirtualMass)
   Vec3 gravity{0, -9.81, 0};
 };
 

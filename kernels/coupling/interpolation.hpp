@@ -38,7 +38,8 @@ KOKKOS_INLINE_FUNCTION Bracket periodic_bracket(real x, real d, real shift, int 
 
 // Stretched axis with points(first..last) increasing; beyond the end points the end value holds.
 template <class Points>
-KOKKOS_INLINE_FUNCTION Bracket stretched_bracket(real y, const Points& points, int first, int last) {
+KOKKOS_INLINE_FUNCTION Bracket stretched_bracket(real y, const Points& points, int first,
+                                                 int last) {
   if (y <= points(first)) return {first, first + 1, 0};
   if (y >= points(last)) return {last - 1, last, 1};
   const int hi = upper_edge(points, first + 1, last, y);
@@ -87,7 +88,8 @@ KOKKOS_INLINE_FUNCTION real sample(const Field& field, Stagger at, const fluid::
 
 // A velocity-like field (three staggered components) at the point.
 template <class Fields>
-KOKKOS_INLINE_FUNCTION Vec3 sample_vector(const Fields& f, const PointBrackets& b, bool with_y_ghosts) {
+KOKKOS_INLINE_FUNCTION Vec3 sample_vector(const Fields& f, const PointBrackets& b,
+                                          bool with_y_ghosts) {
   return {sample(f.u, on_u_faces, b, with_y_ghosts), sample(f.v, on_v_faces, b, with_y_ghosts),
           sample(f.w, on_w_faces, b, with_y_ghosts)};
 }

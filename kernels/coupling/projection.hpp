@@ -40,7 +40,9 @@ void contribute_to(View3D<real> target, const Scatter& scatter) {
   Kokkos::Experimental::contribute(target, scatter);
 }
 
-KOKKOS_INLINE_FUNCTION real grain_volume(real r) { return real(4) / 3 * real(M_PI) * r * r * r; }
+KOKKOS_INLINE_FUNCTION real grain_volume(real r) {
+  return real(4) / 3 * real(M_PI) * r * r * r;
+}
 
 // Adds value * wx wy wz / height(j) to the control volumes the weights cover (value already
 // divided by the uniform dx dz), through a ScatterView access.
@@ -53,7 +55,8 @@ KOKKOS_INLINE_FUNCTION void spread(Access& access, real value, const AxisWeights
     for (int b = 0; b < wy.count; ++b) {
       const int j = wy.first + b;
       const real wxy = value * wx.w[a] * wy.w[b] * inv_height(j);
-      for (int n = 0; n < wz.count; ++n) access(i, j, wrap_index(wz.first + n, g.nz)) += wxy * wz.w[n];
+      for (int n = 0; n < wz.count; ++n)
+        access(i, j, wrap_index(wz.first + n, g.nz)) += wxy * wz.w[n];
     }
   }
 }
@@ -121,7 +124,8 @@ void add_face_forces(const dem::GrainViews& grains, const dem::Vec3View& force, 
   // Without a coefficient or a solid field their scatter views target a one-cell placeholder
   // (never written).
   const View3D<real> placeholder("coupling::none", 1, 1, 1);
-  auto sc = Kokkos::Experimental::create_scatter_view(with_coefficient ? coefficient_field : placeholder);
+  auto sc =
+      Kokkos::Experimental::create_scatter_view(with_coefficient ? coefficient_field : placeholder);
   auto ss = Kokkos::Experimental::create_scatter_view(with_solid ? solid : placeholder);
   Kokkos::parallel_for(
       "coupling::face_forces", RangePolicy(0, grains.count), KOKKOS_LAMBDA(const int p) {
@@ -168,7 +172,9 @@ inline Vec3 face_integral(const fluid::Velocity& f, const fluid::GridViews& g) {
   real sum[3] = {0, 0, 0};
   Kokkos::parallel_reduce(
       "coupling::face_integral_u", fluid::interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) { s += u(i, j, k) * dy_cell(j); },
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        s += u(i, j, k) * dy_cell(j);
+      },
       sum[0]);
   Kokkos::parallel_reduce(
       "coupling::face_integral_v", fluid::interior_cells(g),
@@ -178,7 +184,9 @@ inline Vec3 face_integral(const fluid::Velocity& f, const fluid::GridViews& g) {
       sum[1]);
   Kokkos::parallel_reduce(
       "coupling::face_integral_w", fluid::interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) { s += w(i, j, k) * dy_cell(j); },
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        s += w(i, j, k) * dy_cell(j);
+      },
       sum[2]);
   return Vec3(sum[0], sum[1], sum[2]) * area;
 }

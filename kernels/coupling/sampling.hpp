@@ -1,5 +1,5 @@
-// The frozen fluid at every grain, once per fluid step (coupling.hpp): velocity, and the forces that
-// do not depend on the grain's motion (-V grad P, V div tau, C_vm rho_f V Du_f/Dt), each from
+// The frozen fluid at every grain, once per fluid step (coupling.hpp): velocity, and the forces
+// that do not depend on the grain's motion (-V grad P, V div tau, C_vm rho_f V Du_f/Dt), each from
 // where it lives on the staggered grid (interpolation.hpp). Also the face fields behind them and
 // the helpers that scale and clear the momentum source.
 #pragma once
@@ -54,7 +54,8 @@ inline void sample_frozen_fluid(const dem::GrainViews& grains, const FrozenFluid
           const real d = 2 * radius(p);
           const real re = eps * d * norm(u - load3(v, p)) / fp.viscosity;
           s.drag_root(p) = DiFeliceDrag::viscous_root(d, fp.viscosity, eps);
-          s.drag_scale(p) = DiFeliceDrag::scale(d, fp.density, DiFeliceDrag::voidage_factor(eps, re));
+          s.drag_scale(p) =
+              DiFeliceDrag::scale(d, fp.density, DiFeliceDrag::voidage_factor(eps, re));
         }
         store3(s.u_fluid, p, u);
         store3(s.fixed, p, fixed);
@@ -84,8 +85,9 @@ inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const Grai
     const real speed = norm(load3(s.u_fluid, p) - load3(v, p));
     const Vec3 probe(speed > real(1e-6) ? speed : real(1e-6), 0, 0);
     const real d = 2 * radius(p);
-    const real drag = on.di_felice ? DiFeliceDrag::force(probe, d, fp.density, fp.viscosity, eps).x
-                                   : SchillerNaumannDrag::force(probe, d, fp.density, fp.viscosity, eps).x;
+    const real drag = on.di_felice
+                          ? DiFeliceDrag::force(probe, d, fp.density, fp.viscosity, eps).x
+                          : SchillerNaumannDrag::force(probe, d, fp.density, fp.viscosity, eps).x;
     return drag / probe.x;
   };
   DragTimeScales t;
@@ -129,9 +131,11 @@ inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const Grai
 // stress -= adv leaves div(2 nu_eff S); with the virtual mass, acceleration = (u - previous) inv_dt
 // + advection. Interior unknowns of the rows 1..g.ny only.
 inline void finish_stress_and_acceleration(const fluid::GridViews& g, const fluid::Velocity& vel,
-                                           const fluid::Velocity& adv, const fluid::Velocity& stress,
-                                           const fluid::Velocity& acc, const fluid::Velocity& previous,
-                                           real inv_dt, bool virtual_mass) {
+                                           const fluid::Velocity& adv,
+                                           const fluid::Velocity& stress,
+                                           const fluid::Velocity& acc,
+                                           const fluid::Velocity& previous, real inv_dt,
+                                           bool virtual_mass) {
   fluid::for_each_cell(
       "coupling::stress_and_acceleration", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         stress.u(i, j, k) -= adv.u(i, j, k);

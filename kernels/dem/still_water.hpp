@@ -1,7 +1,7 @@
 // The forces of water at rest on every grain, for settling piles without a fluid solver (one-way):
-// buoyancy -rho_f V g (docs/physics.md section 3.1: added explicitly to the grains) and the drag of the
-// chosen law at slip velocity -v. Virtual mass is neglected (it slows the first milliseconds of a
-// fall, not the settled state). Fixed grains get the forces too; they never move.
+// buoyancy -rho_f V g (docs/physics.md section 3.1: added explicitly to the grains) and the drag of
+// the chosen law at slip velocity -v. Virtual mass is neglected (it slows the first milliseconds of
+// a fall, not the settled state). Fixed grains get the forces too; they never move.
 #pragma once
 
 #include "kernels/coupling/drag_laws.hpp"

@@ -1,7 +1,8 @@
 // Ghost layers of the staggered fields: periodic copies in x and z, and the wall conditions in y.
 // No-slip: the ghost tangential velocity is the mirror image -u (2 U_wall - u for a moving wall),
 // which makes the linear interpolation to the wall exact because the ghost cell mirrors the first
-// cell. Free-slip: the ghost repeats the first cell (du/dy = 0). Normal velocity: v = 0 on the walls.
+// cell. Free-slip: the ghost repeats the first cell (du/dy = 0). Normal velocity: v = 0 on the
+// walls.
 #pragma once
 
 #include "kernels/fluid/grid.hpp"
@@ -23,12 +24,14 @@ inline void fill_periodic_ghosts(const View3D<real>& f, const GridViews& g) {
   const int nx = g.nx, ny = g.ny, nz = g.nz;
   using Policy2D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>;
   Kokkos::parallel_for(
-      "fluid::ghosts_x", Policy2D({0, 0}, {ny + 2, nz + 2}), KOKKOS_LAMBDA(const int j, const int k) {
+      "fluid::ghosts_x", Policy2D({0, 0}, {ny + 2, nz + 2}),
+      KOKKOS_LAMBDA(const int j, const int k) {
         f(0, j, k) = f(nx, j, k);
         f(nx + 1, j, k) = f(1, j, k);
       });
   Kokkos::parallel_for(
-      "fluid::ghosts_z", Policy2D({0, 0}, {nx + 2, ny + 2}), KOKKOS_LAMBDA(const int i, const int j) {
+      "fluid::ghosts_z", Policy2D({0, 0}, {nx + 2, ny + 2}),
+      KOKKOS_LAMBDA(const int i, const int j) {
         f(i, j, 0) = f(i, j, nz);
         f(i, j, nz + 1) = f(i, j, 1);
       });
@@ -66,7 +69,8 @@ inline void fill_velocity_ghosts(const Velocity& vel, const GridViews& g) {
   fill_periodic_ghosts(vel.u, g);
   fill_periodic_ghosts(vel.v, g);
   fill_periodic_ghosts(vel.w, g);
-  fill_wall_ghosts(vel.u, g, tangential_mirror(g.bottom, 0), tangential_mirror(g.top, g.top_velocity));
+  fill_wall_ghosts(vel.u, g, tangential_mirror(g.bottom, 0),
+                   tangential_mirror(g.top, g.top_velocity));
   fill_wall_ghosts(vel.w, g, tangential_mirror(g.bottom, 0), tangential_mirror(g.top, 0));
   fill_normal_wall_ghosts(vel.v, g);
 }

@@ -19,17 +19,22 @@ inline real volume_mean(const View3D<real>& f, const GridViews& g) {
 }
 
 // The bulk velocity U_b, the volume-weighted mean of u, m/s.
-inline real bulk_velocity(const Velocity& vel, const GridViews& g) { return volume_mean(vel.u, g); }
+inline real bulk_velocity(const Velocity& vel, const GridViews& g) {
+  return volume_mean(vel.u, g);
+}
 
 // The superficial bulk velocity of the volume-averaged form, the volume-weighted mean of eps u on
 // the u faces (the flow rate per unit area), m/s.
-inline real superficial_bulk_velocity(const Velocity& vel, const Velocity& eps_faces, const GridViews& g) {
+inline real superficial_bulk_velocity(const Velocity& vel, const Velocity& eps_faces,
+                                      const GridViews& g) {
   const auto u = vel.u, eu = eps_faces.u;
   const auto dy = g.dy_cell;
   real sum = 0;
   Kokkos::parallel_reduce(
       "fluid::superficial_bulk", interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) { s += eu(i, j, k) * u(i, j, k) * dy(j); },
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        s += eu(i, j, k) * u(i, j, k) * dy(j);
+      },
       sum);
   return sum / (static_cast<real>(g.nx) * g.nz * g.ly);
 }
@@ -59,9 +64,13 @@ inline real advective_rate(const Velocity& vel, const GridViews& g) {
   Kokkos::parallel_reduce(
       "fluid::advective_rate", interior_cells(g),
       KOKKOS_LAMBDA(const int i, const int j, const int k, real& most) {
-        const real r = compat::math::fmax(compat::math::fabs(u(i, j, k)), compat::math::fabs(u(i - 1, j, k))) * idx +
-                       compat::math::fmax(compat::math::fabs(v(i, j, k)), compat::math::fabs(v(i, j - 1, k))) * inv_dy(j) +
-                       compat::math::fmax(compat::math::fabs(w(i, j, k)), compat::math::fabs(w(i, j, k - 1))) * idz;
+        const real r =
+            compat::math::fmax(compat::math::fabs(u(i, j, k)), compat::math::fabs(u(i - 1, j, k))) *
+                idx +
+            compat::math::fmax(compat::math::fabs(v(i, j, k)), compat::math::fabs(v(i, j - 1, k))) *
+                inv_dy(j) +
+            compat::math::fmax(compat::math::fabs(w(i, j, k)), compat::math::fabs(w(i, j, k - 1))) *
+                idz;
         if (r > most) most = r;
       },
       Kokkos::Max<real>(largest));
@@ -116,8 +125,13 @@ inline void add_plane_moments(const Velocity& vel, const GridViews& g, const Vie
             const real uc = real(0.5) * (u(i, j, k) + u(i - 1, j, k));
             const real vc = real(0.5) * (v(i, j, k) + v(i, j - 1, k));
             const real wc = real(0.5) * (w(i, j, k) + w(i, j, k - 1));
-            m[0] += uc; m[1] += vc; m[2] += wc;
-            m[3] += uc * uc; m[4] += vc * vc; m[5] += wc * wc; m[6] += uc * vc;
+            m[0] += uc;
+            m[1] += vc;
+            m[2] += wc;
+            m[3] += uc * uc;
+            m[4] += vc * vc;
+            m[5] += wc * wc;
+            m[6] += uc * vc;
           }
         for (int c = 0; c < plane_moment_count; ++c) sums(j, c) += m[c];
       });

@@ -28,7 +28,8 @@ inline void fluid_fraction_from_solid(const View3D<real>& solid, const GridViews
         ev(i, j, k) = real(0.5) * (eps(i, j, k) + eps(i, j + 1, k));
         ew(i, j, k) = real(0.5) * (eps(i, j, k) + eps(i, j, k + 1));
       });
-  for (const View3D<real>* f : {&eps_faces.u, &eps_faces.v, &eps_faces.w}) fill_scalar_ghosts(*f, g);
+  for (const View3D<real>* f : {&eps_faces.u, &eps_faces.v, &eps_faces.w})
+    fill_scalar_ghosts(*f, g);
 }
 
 // The least value of a cell field over the interior cells.

@@ -2,11 +2,11 @@
 // wall-normal metrics of the stretched y grid, as device Views. Built by core/fluid/fluid_grid.hpp.
 //
 // Storage: every field is a View3D (i, j, k) = (x, y, z) with one ghost layer on each side, so an
-// interior index runs 1..n. Cell (i, j, k) spans x in [(i-1) dx, i dx], y in [y_face(j-1), y_face(j)],
-// z in [(k-1) dz, k dz]. Velocities live on the upper face of their cell along their own axis:
-// u(i, j, k) at x = i dx, v(i, j, k) at y = y_face(j), w(i, j, k) at z = k dz. Pressure, the subgrid
-// viscosity and volume fractions live at cell centres. v(., 0, .) and v(., ny, .) are the bottom and
-// top boundaries (zero: no penetration).
+// interior index runs 1..n. Cell (i, j, k) spans x in [(i-1) dx, i dx], y in [y_face(j-1),
+// y_face(j)], z in [(k-1) dz, k dz]. Velocities live on the upper face of their cell along their
+// own axis: u(i, j, k) at x = i dx, v(i, j, k) at y = y_face(j), w(i, j, k) at z = k dz. Pressure,
+// the subgrid viscosity and volume fractions live at cell centres. v(., 0, .) and v(., ny, .) are
+// the bottom and top boundaries (zero: no penetration).
 #pragma once
 
 #include "base/kokkos_compat.hpp"
@@ -23,7 +23,8 @@ struct GridViews {
   real lx = 0, ly = 0, lz = 0;
   // Indexed 0..ny+1 (ghost cells mirror the first and last cell about the wall):
   View1D<real> y_centre, dy_cell, inv_dy_cell;
-  View1D<real> inv_dy_centres;  // 1 / (y_centre(j+1) - y_centre(j-1)) for j = 1..ny (0 at the ghosts)
+  View1D<real>
+      inv_dy_centres;  // 1 / (y_centre(j+1) - y_centre(j-1)) for j = 1..ny (0 at the ghosts)
   // Indexed 0..ny: y_face(j) is the upper face of cell j; dy_face(j) = y_centre(j+1) - y_centre(j)
   // is the distance between the centres either side of that face (the v control volume's height).
   View1D<real> y_face, dy_face, inv_dy_face;
@@ -53,8 +54,9 @@ inline Velocity make_velocity(const std::string& label, const GridViews& g) {
 
 // The interior cells (one ghost layer): 1..n on each axis. v's unknowns are faces 1..ny-1 (faces
 // 0 and ny are the walls); kernels over cells mask or skip face ny.
-using Policy3D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<3, Kokkos::Iterate::Right,
-                                                               Kokkos::Iterate::Right>>;
+using Policy3D =
+    Kokkos::MDRangePolicy<ExecSpace,
+                          Kokkos::Rank<3, Kokkos::Iterate::Right, Kokkos::Iterate::Right>>;
 inline Policy3D interior_cells(const GridViews& g) {
   return Policy3D({1, 1, 1}, {g.nx + 1, g.ny + 1, g.nz + 1});
 }

@@ -1,10 +1,10 @@
 // Implicit (Crank-Nicolson within each RK3 substep) wall-normal diffusion: solves
-// (I - beta dt L) delta = rhs column by column, L = d/dy(nu_eff d/dy) discretised as in momentum.hpp,
-// with the Thomas algorithm. The increment delta obeys the homogeneous form of the wall conditions
-// (the wall velocities do not change within a step). Each (i, k) column is independent.
-// Weighted (the volume-averaged form, momentum.hpp): the rows solve (eps I - beta dt L_eps) delta =
-// rhs, rhs an increment of eps u, L_eps = d/dy(eps nu_eff d/dy) with eps weighted as in the
-// momentum stage, so that delta comes out as the increment of u itself.
+// (I - beta dt L) delta = rhs column by column, L = d/dy(nu_eff d/dy) discretised as in
+// momentum.hpp, with the Thomas algorithm. The increment delta obeys the homogeneous form of the
+// wall conditions (the wall velocities do not change within a step). Each (i, k) column is
+// independent. Weighted (the volume-averaged form, momentum.hpp): the rows solve (eps I - beta dt
+// L_eps) delta = rhs, rhs an increment of eps u, L_eps = d/dy(eps nu_eff d/dy) with eps weighted as
+// in the momentum stage, so that delta comes out as the increment of u itself.
 #pragma once
 
 #include "kernels/fluid/boundaries.hpp"
@@ -16,21 +16,25 @@ template <bool Subgrid, bool Weighted = false>
 struct ImplicitDiffusion {
   GridViews g;
   View3D<real> nu_sgs;
-  Velocity delta;         // in: right-hand sides; out: solutions
-  View3D<real> scratch;   // the Thomas algorithm's modified upper diagonal
+  Velocity delta;        // in: right-hand sides; out: solutions
+  View3D<real> scratch;  // the Thomas algorithm's modified upper diagonal
   real nu, beta_dt;
   real bottom_sign, top_sign;  // ghost increment = sign * first interior increment
   View3D<real> eps;    // fluid volume fraction at the centres, ghosts filled (read when Weighted)
   Velocity eps_faces;  // ... on the faces (read when Weighted)
 
   KOKKOS_INLINE_FUNCTION real nus(int i, int j, int k) const {
-    if constexpr (Subgrid) return nu_sgs(i, j, k);
-    else return 0;
+    if constexpr (Subgrid)
+      return nu_sgs(i, j, k);
+    else
+      return 0;
   }
   // eps at a centre or a face (1 unless Weighted).
   KOKKOS_INLINE_FUNCTION real at(const View3D<real>& f, int i, int j, int k) const {
-    if constexpr (Weighted) return f(i, j, k);
-    else return 1;
+    if constexpr (Weighted)
+      return f(i, j, k);
+    else
+      return 1;
   }
 
   // Coefficients of row j of (I - beta dt L): a x(j-1) + b x(j) + c x(j+1) for each component at
@@ -38,41 +42,59 @@ struct ImplicitDiffusion {
   struct UCoefficients {};
   struct VCoefficients {};
   struct WCoefficients {};
-  KOKKOS_INLINE_FUNCTION void coefficients(UCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
-    real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) + nus(i + 1, j, k));
-    real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) + nus(i + 1, j + 1, k));
+  KOKKOS_INLINE_FUNCTION void coefficients(UCoefficients, int i, int j, int k, real& a, real& b,
+                                           real& c) const {
+    real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) +
+                                   nus(i + 1, j, k));
+    real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) +
+                                   nus(i + 1, j + 1, k));
     if constexpr (Weighted) {
-      nu_s *= real(0.25) * (eps(i, j - 1, k) + eps(i + 1, j - 1, k) + eps(i, j, k) + eps(i + 1, j, k));
-      nu_n *= real(0.25) * (eps(i, j, k) + eps(i + 1, j, k) + eps(i, j + 1, k) + eps(i + 1, j + 1, k));
+      nu_s *=
+          real(0.25) * (eps(i, j - 1, k) + eps(i + 1, j - 1, k) + eps(i, j, k) + eps(i + 1, j, k));
+      nu_n *=
+          real(0.25) * (eps(i, j, k) + eps(i + 1, j, k) + eps(i, j + 1, k) + eps(i + 1, j + 1, k));
     }
     tangential(j, at(eps_faces.u, i, j, k), nu_s, nu_n, a, b, c);
   }
-  KOKKOS_INLINE_FUNCTION void coefficients(WCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
-    real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) + nus(i, j, k + 1));
-    real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) + nus(i, j + 1, k + 1));
+  KOKKOS_INLINE_FUNCTION void coefficients(WCoefficients, int i, int j, int k, real& a, real& b,
+                                           real& c) const {
+    real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) +
+                                   nus(i, j, k + 1));
+    real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) +
+                                   nus(i, j + 1, k + 1));
     if constexpr (Weighted) {
-      nu_s *= real(0.25) * (eps(i, j - 1, k) + eps(i, j - 1, k + 1) + eps(i, j, k) + eps(i, j, k + 1));
-      nu_n *= real(0.25) * (eps(i, j, k) + eps(i, j, k + 1) + eps(i, j + 1, k) + eps(i, j + 1, k + 1));
+      nu_s *=
+          real(0.25) * (eps(i, j - 1, k) + eps(i, j - 1, k + 1) + eps(i, j, k) + eps(i, j, k + 1));
+      nu_n *=
+          real(0.25) * (eps(i, j, k) + eps(i, j, k + 1) + eps(i, j + 1, k) + eps(i, j + 1, k + 1));
     }
     tangential(j, at(eps_faces.w, i, j, k), nu_s, nu_n, a, b, c);
   }
   // v: faces 1..ny-1, v = 0 on the walls (faces 0 and ny).
-  KOKKOS_INLINE_FUNCTION void coefficients(VCoefficients, int i, int j, int k, real& a, real& b, real& c) const {
-    const real lower = -beta_dt * (nu + nus(i, j, k)) * at(eps, i, j, k) * g.inv_dy_cell(j) * g.inv_dy_face(j);
-    const real upper =
-        -beta_dt * (nu + nus(i, j + 1, k)) * at(eps, i, j + 1, k) * g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
+  KOKKOS_INLINE_FUNCTION void coefficients(VCoefficients, int i, int j, int k, real& a, real& b,
+                                           real& c) const {
+    const real lower =
+        -beta_dt * (nu + nus(i, j, k)) * at(eps, i, j, k) * g.inv_dy_cell(j) * g.inv_dy_face(j);
+    const real upper = -beta_dt * (nu + nus(i, j + 1, k)) * at(eps, i, j + 1, k) *
+                       g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
     b = at(eps_faces.v, i, j, k) - lower - upper;
     a = j == 1 ? real(0) : lower;
     c = j == g.ny - 1 ? real(0) : upper;
   }
   // diagonal: 1, or the face's eps when Weighted.
-  KOKKOS_INLINE_FUNCTION void tangential(int j, real diagonal, real nu_s, real nu_n, real& a, real& b,
-                                         real& c) const {
+  KOKKOS_INLINE_FUNCTION void tangential(int j, real diagonal, real nu_s, real nu_n, real& a,
+                                         real& b, real& c) const {
     a = -beta_dt * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
     c = -beta_dt * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
     b = diagonal - a - c;
-    if (j == 1) { b += a * bottom_sign; a = 0; }
-    if (j == g.ny) { b += c * top_sign; c = 0; }
+    if (j == 1) {
+      b += a * bottom_sign;
+      a = 0;
+    }
+    if (j == g.ny) {
+      b += c * top_sign;
+      c = 0;
+    }
   }
 
   // One row j of the Thomas forward sweep at (i, k) (first row: no previous).
@@ -88,7 +110,8 @@ struct ImplicitDiffusion {
 
   // Device: one thread per (i, k) column.
   template <class Component>
-  KOKKOS_INLINE_FUNCTION void column(Component which, const View3D<real>& x, int i, int k, int last) const {
+  KOKKOS_INLINE_FUNCTION void column(Component which, const View3D<real>& x, int i, int k,
+                                     int last) const {
     for (int j = 1; j <= last; ++j) forward(which, x, i, j, k, j == 1);
     for (int j = last - 1; j >= 1; --j) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
   }

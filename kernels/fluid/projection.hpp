@@ -1,7 +1,7 @@
 // Pressure projection on the staggered grid: the cell divergence of the face velocities, and the
-// correction u -= c grad(phi) with the face-centred gradient. Divergence and gradient are adjoint in
-// the volume-weighted inner product (sum over cells of p div u = - sum over faces of V_face u grad p),
-// so the projection is orthogonal and removes no kinetic energy but the divergent part.
+// correction u -= c grad(phi) with the face-centred gradient. Divergence and gradient are adjoint
+// in the volume-weighted inner product (sum over cells of p div u = - sum over faces of V_face u
+// grad p), so the projection is orthogonal and removes no kinetic energy but the divergent part.
 // The volume-averaged form (CFDEM model A) constrains div(eps u) + d eps/dt = 0 instead, eps the
 // fluid volume fraction on the faces and its rate at the centres: flux_divergence below.
 #pragma once
@@ -18,7 +18,8 @@ KOKKOS_INLINE_FUNCTION real cell_divergence(const Velocity& vel, const GridViews
 }
 
 // out = scale * div(u) in every interior cell, 1/s times scale.
-inline void divergence(const Velocity& vel, const GridViews& g, real scale, const View3D<real>& out) {
+inline void divergence(const Velocity& vel, const GridViews& g, real scale,
+                       const View3D<real>& out) {
   for_each_cell(
       "fluid::divergence", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         out(i, j, k) = scale * cell_divergence(vel, g, i, j, k);
@@ -42,9 +43,12 @@ inline real max_abs_divergence(const Velocity& vel, const GridViews& g) {
 KOKKOS_INLINE_FUNCTION real cell_continuity(const Velocity& vel, const Velocity& eps_f,
                                             const View3D<real>& rate, const GridViews& g, int i,
                                             int j, int k) {
-  return (eps_f.u(i, j, k) * vel.u(i, j, k) - eps_f.u(i - 1, j, k) * vel.u(i - 1, j, k)) * g.inv_dx +
-         (eps_f.v(i, j, k) * vel.v(i, j, k) - eps_f.v(i, j - 1, k) * vel.v(i, j - 1, k)) * g.inv_dy_cell(j) +
-         (eps_f.w(i, j, k) * vel.w(i, j, k) - eps_f.w(i, j, k - 1) * vel.w(i, j, k - 1)) * g.inv_dz +
+  return (eps_f.u(i, j, k) * vel.u(i, j, k) - eps_f.u(i - 1, j, k) * vel.u(i - 1, j, k)) *
+             g.inv_dx +
+         (eps_f.v(i, j, k) * vel.v(i, j, k) - eps_f.v(i, j - 1, k) * vel.v(i, j - 1, k)) *
+             g.inv_dy_cell(j) +
+         (eps_f.w(i, j, k) * vel.w(i, j, k) - eps_f.w(i, j, k - 1) * vel.w(i, j, k - 1)) *
+             g.inv_dz +
          rate(i, j, k);
 }
 

@@ -20,8 +20,8 @@ struct SubgridParameters {
   real wale_constant = 0.325;
   real smagorinsky_constant = 0.1;
   real van_driest_a_plus = 26;
-  real nu = 1e-6;      // molecular viscosity, for y+
-  real u_tau = 0;      // friction velocity for the van Driest damping, m/s
+  real nu = 1e-6;  // molecular viscosity, for y+
+  real u_tau = 0;  // friction velocity for the van Driest damping, m/s
 };
 
 // The 3x3 velocity gradient at the centre of cell (i, j, k): g[a][b] = du_a/dx_b.
@@ -33,13 +33,25 @@ KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const Gr
   const real idx = g.inv_dx, idz = g.inv_dz;
   const real idy_centres = g.inv_dy_centres(j);
   grad[0][0] = (u(i, j, k) - u(i - 1, j, k)) * idx;
-  grad[0][1] = real(0.5) * ((u(i, j + 1, k) + u(i - 1, j + 1, k)) - (u(i, j - 1, k) + u(i - 1, j - 1, k))) * idy_centres;
-  grad[0][2] = real(0.25) * ((u(i, j, k + 1) + u(i - 1, j, k + 1)) - (u(i, j, k - 1) + u(i - 1, j, k - 1))) * idz;
-  grad[1][0] = real(0.25) * ((v(i + 1, j, k) + v(i + 1, j - 1, k)) - (v(i - 1, j, k) + v(i - 1, j - 1, k))) * idx;
+  grad[0][1] = real(0.5) *
+               ((u(i, j + 1, k) + u(i - 1, j + 1, k)) - (u(i, j - 1, k) + u(i - 1, j - 1, k))) *
+               idy_centres;
+  grad[0][2] = real(0.25) *
+               ((u(i, j, k + 1) + u(i - 1, j, k + 1)) - (u(i, j, k - 1) + u(i - 1, j, k - 1))) *
+               idz;
+  grad[1][0] = real(0.25) *
+               ((v(i + 1, j, k) + v(i + 1, j - 1, k)) - (v(i - 1, j, k) + v(i - 1, j - 1, k))) *
+               idx;
   grad[1][1] = (v(i, j, k) - v(i, j - 1, k)) * g.inv_dy_cell(j);
-  grad[1][2] = real(0.25) * ((v(i, j, k + 1) + v(i, j - 1, k + 1)) - (v(i, j, k - 1) + v(i, j - 1, k - 1))) * idz;
-  grad[2][0] = real(0.25) * ((w(i + 1, j, k) + w(i + 1, j, k - 1)) - (w(i - 1, j, k) + w(i - 1, j, k - 1))) * idx;
-  grad[2][1] = real(0.5) * ((w(i, j + 1, k) + w(i, j + 1, k - 1)) - (w(i, j - 1, k) + w(i, j - 1, k - 1))) * idy_centres;
+  grad[1][2] = real(0.25) *
+               ((v(i, j, k + 1) + v(i, j - 1, k + 1)) - (v(i, j, k - 1) + v(i, j - 1, k - 1))) *
+               idz;
+  grad[2][0] = real(0.25) *
+               ((w(i + 1, j, k) + w(i + 1, j, k - 1)) - (w(i - 1, j, k) + w(i - 1, j, k - 1))) *
+               idx;
+  grad[2][1] = real(0.5) *
+               ((w(i, j + 1, k) + w(i, j + 1, k - 1)) - (w(i, j - 1, k) + w(i, j - 1, k - 1))) *
+               idy_centres;
   grad[2][2] = (w(i, j, k) - w(i, j, k - 1)) * idz;
 }
 
@@ -105,7 +117,9 @@ inline void subgrid_viscosity(const Velocity& vel, const GridViews& g, const Sub
           if (bottom_wall) wall_distance = y_centre(j);
           if (top_wall) wall_distance = compat::math::fmin(wall_distance, ly - y_centre(j));
           const real y_plus = wall_distance * p.u_tau / p.nu;
-          const real damping = (bottom_wall || top_wall) ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus) : real(1);
+          const real damping = (bottom_wall || top_wall)
+                                   ? 1 - compat::math::exp(-y_plus / p.van_driest_a_plus)
+                                   : real(1);
           length = p.smagorinsky_constant * delta * damping;
         }
         length2(j) = length * length;

@@ -1,7 +1,8 @@
 // The variable-coefficient pressure operator div(b grad phi) on the staggered grid, b given on the
 // faces (the fluid volume fraction of the volume-averaged equations, CFDEM's model A), with the
-// pieces of its preconditioned conjugate-gradient solve (core/fluid/weighted_poisson.hpp): periodic in
-// x and z, no flux through the walls, as the constant-coefficient operator of poisson_solver.hpp.
+// pieces of its preconditioned conjugate-gradient solve (core/fluid/weighted_poisson.hpp): periodic
+// in x and z, no flux through the walls, as the constant-coefficient operator of
+// poisson_solver.hpp.
 #pragma once
 
 #include "kernels/fluid/grid.hpp"
@@ -24,10 +25,11 @@ inline void apply_weighted_laplacian(const View3D<real>& phi, const Velocity& b,
         const real top = bw(i, j, k) * (phi(i, j, k + 1) - p) * idz;
         const real bottom = bw(i, j, k - 1) * (p - phi(i, j, k - 1)) * idz;
         const real north = j < ny ? bv(i, j, k) * (phi(i, j + 1, k) - p) * inv_dy_face(j) : real(0);
-        const real south = j > 1 ? bv(i, j - 1, k) * (p - phi(i, j - 1, k)) * inv_dy_face(j - 1) : real(0);
+        const real south =
+            j > 1 ? bv(i, j - 1, k) * (p - phi(i, j - 1, k)) * inv_dy_face(j - 1) : real(0);
         // V div(flux) = dy (dz (east - west) + dx (top - bottom)) + dx dz (north - south)
-        out(i, j, k) = -(dy_cell(j) * (g.dz * (east - west) + g.dx * (top - bottom)) +
-                         area * (north - south));
+        out(i, j, k) =
+            -(dy_cell(j) * (g.dz * (east - west) + g.dx * (top - bottom)) + area * (north - south));
       });
 }
 
@@ -50,7 +52,9 @@ inline real interior_dot(const View3D<real>& a, const View3D<real>& b, const Gri
   real sum = 0;
   Kokkos::parallel_reduce(
       "fluid::interior_dot", interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) { s += a(i, j, k) * b(i, j, k); },
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        s += a(i, j, k) * b(i, j, k);
+      },
       sum);
   return sum;
 }
@@ -67,8 +71,9 @@ inline void interior_axpy(real alpha, const View3D<real>& x, const View3D<real>&
 inline void interior_xpby(const View3D<real>& z, real beta, const View3D<real>& p,
                           const GridViews& g) {
   for_each_cell(
-      "fluid::interior_xpby", g,
-      KOKKOS_LAMBDA(const int i, const int j, const int k) { p(i, j, k) = z(i, j, k) + beta * p(i, j, k); });
+      "fluid::interior_xpby", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        p(i, j, k) = z(i, j, k) + beta * p(i, j, k);
+      });
 }
 
 // out = scale * (f + shift) V on the interior cells (V the cell volume).
@@ -85,7 +90,8 @@ inline void times_volume(const View3D<real>& f, real shift, real scale, const Gr
 // f += c on the interior cells.
 inline void add_constant(const View3D<real>& f, real c, const GridViews& g) {
   for_each_cell(
-      "fluid::add_constant", g, KOKKOS_LAMBDA(const int i, const int j, const int k) { f(i, j, k) += c; });
+      "fluid::add_constant", g,
+      KOKKOS_LAMBDA(const int i, const int j, const int k) { f(i, j, k) += c; });
 }
 
 // out = scale * f / V on the interior cells (V the cell volume).

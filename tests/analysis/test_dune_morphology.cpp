@@ -1,7 +1,7 @@
-// DuneTracker on grain sets whose dunes are known by construction: rectangular blocks of grains on a
-// lattice, moved, split, exchanged and wrapped across the periodic boundary.
-#include "core/analysis/dune_morphology.hpp"
+// DuneTracker on grain sets whose dunes are known by construction: rectangular blocks of grains on
+// a lattice, moved, split, exchanged and wrapped across the periodic boundary.
 #include "base/errors.hpp"
+#include "core/analysis/dune_morphology.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -73,15 +73,16 @@ TEST_CASE("Two blocks are the up and down dunes with their exact sizes", "[dunes
   CHECK(up.received_from_other_piles == 0);
 }
 
-TEST_CASE("A dune keeps its name as it moves past the other, and exchanges are counted", "[dunes]") {
+TEST_CASE("A dune keeps its name as it moves past the other, and exchanges are counted",
+          "[dunes]") {
   HostGrains g;
   add_block(g, 0.010, 0.004, 10, 3, 10, 0);
   add_block(g, 0.020, 0.012, 10, 3, 10, 1);
   DuneTracker tracker(map_settings());
   tracker.measure(g);
 
-  // Up moves 15 mm downstream (past down's x, at another z); 30 of its grains are lost at the outlet
-  // (removed), and a column of 3 x 3 x 3 of down's grains moves onto up.
+  // Up moves 15 mm downstream (past down's x, at another z); 30 of its grains are lost at the
+  // outlet (removed), and a column of 3 x 3 x 3 of down's grains moves onto up.
   HostGrains later;
   later.next_id = g.next_id;
   for (std::size_t i = 0; i < g.size(); ++i) {

@@ -170,19 +170,22 @@ TEST_CASE("a coupling without grains and water is refused before anything is wri
   CHECK_FALSE(fs::exists(dir / "out"));
 }
 
-TEST_CASE("the volume-averaged formulation runs and reports its pressure solves, and a solve that "
-          "does not converge stops the run with exit 1",
-          "[cli]") {
+TEST_CASE(
+    "the volume-averaged formulation runs and reports its pressure solves, and a solve that "
+    "does not converge stops the run with exit 1",
+    "[cli]") {
   const auto dir = scratch("averaged");
-  write(dir / "averaged.toml", std::string(tiny_scene) +
-                                   "[domain]\nlx = 4e-3\nly = 4e-3\nlz = 4e-3\n"
-                                   "[fluid]\nnx = 8\nny = 8\nnz = 8\n[grains]\n[[insert]]\ncount = 10\n"
-                                   "hi_x = 4e-3\nlo_y = 1e-3\nhi_y = 3e-3\nhi_z = 4e-3\n"
-                                   "[coupling]\nformulation = \"volume_averaged\"\n");
+  write(dir / "averaged.toml",
+        std::string(tiny_scene) +
+            "[domain]\nlx = 4e-3\nly = 4e-3\nlz = 4e-3\n"
+            "[fluid]\nnx = 8\nny = 8\nnz = 8\n[grains]\n[[insert]]\ncount = 10\n"
+            "hi_x = 4e-3\nlo_y = 1e-3\nhi_y = 3e-3\nhi_z = 4e-3\n"
+            "[coupling]\nformulation = \"volume_averaged\"\n");
   const Result r = run(barchan() + " run averaged.toml --out ok", dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
-  const auto coupling = nlohmann::json::parse(slurp(dir / "ok" / "summary.json"))["results"]["coupling"];
+  const auto coupling =
+      nlohmann::json::parse(slurp(dir / "ok" / "summary.json"))["results"]["coupling"];
   CHECK(coupling["formulation"] == "volume_averaged");
   CHECK(coupling["worst_momentum_balance_error"].get<double>() < 1e-12);
   const auto& solves = coupling["pressure_solve"];
@@ -190,10 +193,11 @@ TEST_CASE("the volume-averaged formulation runs and reports its pressure solves,
   CHECK(solves["mean_iterations"].get<double>() >= 1);
   CHECK(solves["worst_relative_residual"].get<double>() <= 1e-10);
 
-  const Result bad = run(barchan() + " run averaged.toml --out failed --set coupling.pressure_max_iterations=1",
-                         dir);
+  const Result bad = run(
+      barchan() + " run averaged.toml --out failed --set coupling.pressure_max_iterations=1", dir);
   CHECK(bad.exit_code == 1);
-  CHECK_THAT(bad.err, Contains("weighted pressure solve") && Contains("coupling.pressure_max_iterations"));
+  CHECK_THAT(bad.err,
+             Contains("weighted pressure solve") && Contains("coupling.pressure_max_iterations"));
   CHECK(count_lines(bad.err) == 1);
 }
 
@@ -311,8 +315,8 @@ TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/
     // The finished run is not resumed again, nor continued over in its own directory.
     const Result finished = run(barchan() + " resume " + whole + "/checkpoint.bin", dir);
     CHECK(finished.exit_code == 2);
-    CHECK_THAT(finished.err, Contains("is of a run that ended at step 20") &&
-                                 Contains("nothing to resume"));
+    CHECK_THAT(finished.err,
+               Contains("is of a run that ended at step 20") && Contains("nothing to resume"));
     const Result over = run(barchan() + " resume " + whole + "/checkpoint.previous.bin", dir);
     CHECK(over.exit_code == 2);
     CHECK_THAT(over.err, Contains("holds a finished run (summary.json: status ok)"));
@@ -320,13 +324,14 @@ TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/
   }
 }
 
-TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninterrupted run", "[cli]") {
+TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninterrupted run",
+          "[cli]") {
   const auto dir = scratch("resume_sigterm");
   // Long enough to outlast the signal (about a second of stepping on one core); the signal is sent
   // once the time loop has begun (timeseries.csv exists).
-  write(dir / "long.toml",
-        falling_grains + "[dunes]\nevery = 1e-3\nmin_grains = 5\n"
-                         "[output]\ntimeseries_every = 10\ncheckpoint_every_steps = 100\n");
+  write(dir / "long.toml", falling_grains +
+                               "[dunes]\nevery = 1e-3\nmin_grains = 5\n"
+                               "[output]\ntimeseries_every = 10\ncheckpoint_every_steps = 100\n");
   const std::string steps = " --set run.max_steps=3000";
   for (const char* out : {"whole", "again"})
     REQUIRE(run(barchan() + " run long.toml --out " + out + steps, dir).exit_code == 0);
@@ -344,8 +349,8 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // From the checkpoint before the last one where there is one: the rows written after it are
   // cut from timeseries.csv and dunes.csv and computed again.
   const bool earlier = fs::exists(dir / "cut" / "checkpoint.previous.bin");
-  const Result r = run(barchan() + " resume cut/checkpoint" + (earlier ? ".previous" : "") + ".bin",
-                       dir);
+  const Result r =
+      run(barchan() + " resume cut/checkpoint" + (earlier ? ".previous" : "") + ".bin", dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "cut" / "summary.json"));
@@ -354,7 +359,8 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   const long long resumed_at = summary["resumed"]["at_step"];
   if (earlier) {
     // Rows (every 10 steps) written after the earlier checkpoint were cut and written again.
-    if (at - resumed_at >= 10) CHECK_THAT(slurp(dir / "cut" / "log.txt"), Contains("rows after step"));
+    if (at - resumed_at >= 10)
+      CHECK_THAT(slurp(dir / "cut" / "log.txt"), Contains("rows after step"));
     CHECK(fs::exists(dir / "cut" / "checkpoint.abandoned.bin"));  // the later one, kept aside
   }
   if (earlier)
@@ -392,8 +398,8 @@ TEST_CASE("resume refuses a torn or corrupt checkpoint and a bad output director
         std::pair{std::string("not a checkpoint at all"), "is not a barchan checkpoint"}}) {
     const Result r = refused(content, "--out second");
     CHECK(r.exit_code == 2);
-    CHECK_THAT(r.err, Contains("barchan: error: checkpoint 'copy/checkpoint.bin' ") &&
-                          Contains(message));
+    CHECK_THAT(r.err,
+               Contains("barchan: error: checkpoint 'copy/checkpoint.bin' ") && Contains(message));
     CHECK(count_lines(r.err) == 1);
     CHECK_FALSE(fs::exists(dir / "second"));
   }
@@ -489,12 +495,14 @@ TEST_CASE("the channel precursor runs and its stored field starts a later scene 
           16 + 8 * (3 + 4 + 13) + 8 * (16 * 12 * 8 * 2 + 16 * 13 * 8));
 
   // A later scene on a finer grid starts from it (interpolated and projected).
-  write(dir / "later.toml", "[run]\nend_time = 0.005\ndt = 0.005\n[fluid]\nenabled = true\n"
-                            "nx = 24\nny = 16\nnz = 12\ninitial_field = \"first/fluid_final.field\"\n");
+  write(dir / "later.toml",
+        "[run]\nend_time = 0.005\ndt = 0.005\n[fluid]\nenabled = true\n"
+        "nx = 24\nny = 16\nnz = 12\ninitial_field = \"first/fluid_final.field\"\n");
   const Result later = run(barchan() + " run later.toml --out second", dir);
   REQUIRE(later.exit_code == 0);
   const auto second = nlohmann::json::parse(slurp(dir / "second" / "summary.json"));
-  CHECK(second["results"]["fluid"]["bulk_velocity_m_s"].get<double>() == Approx(0.28).epsilon(1e-12));
+  CHECK(second["results"]["fluid"]["bulk_velocity_m_s"].get<double>() ==
+        Approx(0.28).epsilon(1e-12));
 
   // A damaged field is an input error naming the file; nothing is written.
   fs::resize_file(dir / "first" / "fluid_final.field", 1000);
@@ -504,9 +512,10 @@ TEST_CASE("the channel precursor runs and its stored field starts a later scene 
   CHECK_FALSE(fs::exists(dir / "third"));
 }
 
-TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as single_barchan "
-          "starts from the precursor and the settled pile",
-          "[cli]") {
+TEST_CASE(
+    "a pile in the turbulent channel runs two-way coupled end to end, as single_barchan "
+    "starts from the precursor and the settled pile",
+    "[cli]") {
   const auto dir = scratch("single_barchan");
   const std::string cases = std::string(BARCHAN_SOURCE_DIR) + "/cases/";
   const std::string grid = " --set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8";
@@ -514,7 +523,8 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
                   " --set run.end_time=0.05",
               dir)
               .exit_code == 0);
-  REQUIRE(run(barchan() + " run '" + cases + "pile_single.toml' --out pile --set insert[1].count=300 "
+  REQUIRE(run(barchan() + " run '" + cases +
+                  "pile_single.toml' --out pile --set insert[1].count=300 "
                   "--set insert[1].radius=1.5e-3 --set insert[1].height=3e-3",
               dir)
               .exit_code == 0);
@@ -530,15 +540,16 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
   const auto summary = nlohmann::json::parse(slurp(dir / "coupled" / "summary.json"));
   // Resumed from the step before the last, from another working directory: the same final state.
   fs::create_directories(dir / "elsewhere");
-  const Result resumed =
-      run(barchan() + " resume ../coupled/checkpoint.previous.bin --out ../resumed", dir / "elsewhere");
+  const Result resumed = run(
+      barchan() + " resume ../coupled/checkpoint.previous.bin --out ../resumed", dir / "elsewhere");
   INFO(resumed.err);
   REQUIRE(resumed.exit_code == 0);
   REQUIRE(run(coupled + " --out again", dir).exit_code == 0);
   for (const char* file : {"grains_final.csv", "fluid_final.field"})
     same_output(slurp(dir / "resumed" / file), slurp(dir / "coupled" / file),
                 slurp(dir / "again" / file), file);
-  CHECK(nlohmann::json::parse(slurp(dir / "resumed" / "summary.json"))["steps"] == summary["steps"]);
+  CHECK(nlohmann::json::parse(slurp(dir / "resumed" / "summary.json"))["steps"] ==
+        summary["steps"]);
   // The resumed run's dune rows are the uninterrupted run's last rows; its snapshots carry on the
   // numbering and end on the same last number.
   const std::string resumed_dunes = slurp(dir / "resumed" / "dunes.csv");
@@ -575,14 +586,17 @@ TEST_CASE("a pile in the turbulent channel runs two-way coupled end to end, as s
 TEST_CASE("quickstart runs from its settled pile and scripts/plot draws its figures", "[cli]") {
   const auto dir = scratch("quickstart");
   const std::string source = std::string(BARCHAN_SOURCE_DIR);
-  REQUIRE(run(barchan() + " run '" + source + "/cases/quickstart_pile.toml' --out pile"
+  REQUIRE(run(barchan() + " run '" + source +
+                  "/cases/quickstart_pile.toml' --out pile"
                   " --set insert[1].count=400 --set insert[1].radius=4e-3 --set run.end_time=0.02",
               dir)
               .exit_code == 0);
-  const Result r = run(barchan() + " run '" + source + "/cases/quickstart.toml' --out quick"
-                           " --set grains.initial_state=pile/grains_final.csv --set run.end_time=0.01"
-                           " --set dunes.every=0.005",
-                       dir);
+  const Result r =
+      run(barchan() + " run '" + source +
+              "/cases/quickstart.toml' --out quick"
+              " --set grains.initial_state=pile/grains_final.csv --set run.end_time=0.01"
+              " --set dunes.every=0.005",
+          dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto summary = nlohmann::json::parse(slurp(dir / "quick" / "summary.json"));

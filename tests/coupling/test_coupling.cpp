@@ -7,12 +7,12 @@
 // that fails loudly.
 #include "core/coupling/coupling.hpp"
 #include "core/dem/grain_set.hpp"
-#include "tests/dem/dem_test_helpers.hpp"
 #include "kernels/coupling/interpolation.hpp"
 #include "kernels/coupling/projection.hpp"
 #include "kernels/fluid/diagnostics.hpp"
 #include "kernels/fluid/projection.hpp"
 #include "kernels/fluid/weighted_laplacian.hpp"
+#include "tests/dem/dem_test_helpers.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -31,7 +31,8 @@ namespace {
 const double pi = std::acos(-1.0);
 
 // A channel box of water (no forcing, no subgrid model) carrying the grains' reaction.
-FluidSettings water_box(int nx, int ny, int nz, double lx, double ly, double lz, double stretching) {
+FluidSettings water_box(int nx, int ny, int nz, double lx, double ly, double lz,
+                        double stretching) {
   FluidSettings s;
   s.grid = {nx, ny, nz, lx, ly, lz, stretching, WallType::no_slip, WallType::free_slip, 0};
   s.viscosity = 1e-6;
@@ -54,7 +55,9 @@ DemSettings grains_in(const FluidSettings& f, double dt) {
   return s;
 }
 
-double sphere_volume(double r) { return 4.0 / 3.0 * pi * r * r * r; }
+double sphere_volume(double r) {
+  return 4.0 / 3.0 * pi * r * r * r;
+}
 
 // Random grains in [lo, hi) with radii in [r_min, r_max], reproducible from `seed`.
 HostGrains scattered_grains(int count, const std::array<double, 3>& lo,
@@ -85,9 +88,10 @@ double cell_integral(const View3D<real>& f, const FluidGrid& grid) {
 
 }  // namespace
 
-TEST_CASE("the filter conserves solid volume and force on a stretched grid, across the periodic "
-          "seams and at the wall",
-          "[coupling]") {
+TEST_CASE(
+    "the filter conserves solid volume and force on a stretched grid, across the periodic "
+    "seams and at the wall",
+    "[coupling]") {
   const FluidSettings fs = water_box(8, 24, 6, 4e-3, 3e-3, 3e-3, 2.0);
   const FluidGrid grid(fs.grid);
   const auto filter = make_filter_grid(grid, 1.5);
@@ -131,9 +135,10 @@ TEST_CASE("the filter conserves solid volume and force on a stretched grid, acro
   CHECK(spread.z == Approx(total.z).epsilon(1e-12));
 }
 
-TEST_CASE("a packed bed on the wall keeps a physical volume fraction on wall cells smaller than "
-          "its grains",
-          "[coupling]") {
+TEST_CASE(
+    "a packed bed on the wall keeps a physical volume fraction on wall cells smaller than "
+    "its grains",
+    "[coupling]") {
   // Simple cubic packing of d = 0.2 mm spheres (solid fraction pi/6 = 0.524) six layers deep, on a
   // grid whose first cells are 15 um tall.
   const double d = 0.2e-3;
@@ -270,7 +275,8 @@ TEST_CASE("every coupled step balances momentum between the grains and the fluid
   for (const DragLaw law : {DragLaw::di_felice, DragLaw::schiller_naumann}) {
     CouplingSettings cs;
     cs.drag = law;
-    Coupling coupling(cs, fluid, dem);  // explicit drag: the fluid gets exactly minus the grains' force
+    Coupling coupling(cs, fluid,
+                      dem);  // explicit drag: the fluid gets exactly minus the grains' force
     dem.add_force_contribution(coupling);
     const long long rebuilds = dem.rebuilds();
     for (int step = 0; step < 8; ++step) {
@@ -287,76 +293,83 @@ TEST_CASE("every coupled step balances momentum between the grains and the fluid
   }
 }
 
-TEST_CASE("one grain settling in still water reaches its drag law's terminal velocity along the "
-          "expected approach",
-          "[coupling]") {
+TEST_CASE(
+    "one grain settling in still water reaches its drag law's terminal velocity along the "
+    "expected approach",
+    "[coupling]") {
   const double rho_p = 2500, rho_f = 1000, nu = 1e-6, gravity = 9.81;
-  // docs/physics.md section 4.4: Di Felice 13.6 / 21.1 / 29.0 mm/s, Schiller-Naumann 14.6 / 22.9 / 31.5.
+  // docs/physics.md section 4.4: Di Felice 13.6 / 21.1 / 29.0 mm/s, Schiller-Naumann 14.6 / 22.9
+  // / 31.5.
   struct Case {
     double d, di_felice, schiller_naumann;
   };
   for (const Case c : {Case{0.15e-3, 13.6e-3, 14.6e-3}, Case{0.20e-3, 21.1e-3, 22.9e-3},
                        Case{0.25e-3, 29.0e-3, 31.5e-3}}) {
     for (const DragLaw law : {DragLaw::di_felice, DragLaw::schiller_naumann}) {
-    double one_way_speed = 0;
-    for (const bool two_way : {false, true}) {
-      const bool df = law == DragLaw::di_felice;
-      const double expected = df ? terminal_velocity<kernels::coupling::DiFeliceDrag>(c.d, rho_p, rho_f, nu, gravity)
-                                 : terminal_velocity<kernels::coupling::SchillerNaumannDrag>(c.d, rho_p, rho_f, nu, gravity);
-      CHECK(expected == Approx(df ? c.di_felice : c.schiller_naumann).epsilon(0.01));
+      double one_way_speed = 0;
+      for (const bool two_way : {false, true}) {
+        const bool df = law == DragLaw::di_felice;
+        const double expected =
+            df ? terminal_velocity<kernels::coupling::DiFeliceDrag>(c.d, rho_p, rho_f, nu, gravity)
+               : terminal_velocity<kernels::coupling::SchillerNaumannDrag>(c.d, rho_p, rho_f, nu,
+                                                                           gravity);
+        CHECK(expected == Approx(df ? c.di_felice : c.schiller_naumann).epsilon(0.01));
 
-      // Cells of 2.5 d across, the filter's default half width of 2 d.
-      FluidSettings fs = water_box(10, 16, 10, 25 * c.d, 40 * c.d, 25 * c.d, 0);
-      FluidSolver fluid(fs);
-      fluid.set_laminar_perturbed(0, 1);
-      HostGrains one;
-      one.add({12.5 * c.d, 32 * c.d, 12.5 * c.d}, c.d / 2);
-      DemEngine dem(grains_in(fs, 2e-6), one);
-      CouplingSettings cs;
-      cs.drag = law;
-      cs.two_way = two_way;
-      Coupling coupling(cs, fluid, dem);
-      dem.add_force_contribution(coupling);
+        // Cells of 2.5 d across, the filter's default half width of 2 d.
+        FluidSettings fs = water_box(10, 16, 10, 25 * c.d, 40 * c.d, 25 * c.d, 0);
+        FluidSolver fluid(fs);
+        fluid.set_laminar_perturbed(0, 1);
+        HostGrains one;
+        one.add({12.5 * c.d, 32 * c.d, 12.5 * c.d}, c.d / 2);
+        DemEngine dem(grains_in(fs, 2e-6), one);
+        CouplingSettings cs;
+        cs.drag = law;
+        cs.two_way = two_way;
+        Coupling coupling(cs, fluid, dem);
+        dem.add_force_contribution(coupling);
 
-      // The expected approach: (m + C_vm m_f) dv/dt = (m - m_f) g - F_d(v) (RK4, one-way).
-      const double volume = sphere_volume(c.d / 2), m = rho_p * volume, mf = rho_f * volume;
-      auto dvdt = [&](double v) {
-        const double drag = df ? kernels::coupling::DiFeliceDrag::force(Vec3(v, 0, 0), c.d, rho_f, nu, 1).x
-                               : kernels::coupling::SchillerNaumannDrag::force(Vec3(v, 0, 0), c.d, rho_f, nu, 1).x;
-        return ((m - mf) * gravity - drag) / (m + 0.5 * mf);
-      };
-      double v_ode = 0, worst_approach = 0;
-      const double dt_fluid = 2e-4;
-      double t = 0, speed = 0;
-      while (t < 0.04) {
-        coupled_step(coupling, fluid, dem, dt_fluid, 100);
-        for (int s = 0; s < 20; ++s) {
-          const double h = dt_fluid / 20;
-          const double k1 = dvdt(v_ode), k2 = dvdt(v_ode + h / 2 * k1), k3 = dvdt(v_ode + h / 2 * k2),
-                       k4 = dvdt(v_ode + h * k3);
-          v_ode += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+        // The expected approach: (m + C_vm m_f) dv/dt = (m - m_f) g - F_d(v) (RK4, one-way).
+        const double volume = sphere_volume(c.d / 2), m = rho_p * volume, mf = rho_f * volume;
+        auto dvdt = [&](double v) {
+          const double drag =
+              df ? kernels::coupling::DiFeliceDrag::force(Vec3(v, 0, 0), c.d, rho_f, nu, 1).x
+                 : kernels::coupling::SchillerNaumannDrag::force(Vec3(v, 0, 0), c.d, rho_f, nu, 1)
+                       .x;
+          return ((m - mf) * gravity - drag) / (m + 0.5 * mf);
+        };
+        double v_ode = 0, worst_approach = 0;
+        const double dt_fluid = 2e-4;
+        double t = 0, speed = 0;
+        while (t < 0.04) {
+          coupled_step(coupling, fluid, dem, dt_fluid, 100);
+          for (int s = 0; s < 20; ++s) {
+            const double h = dt_fluid / 20;
+            const double k1 = dvdt(v_ode), k2 = dvdt(v_ode + h / 2 * k1),
+                         k3 = dvdt(v_ode + h / 2 * k2), k4 = dvdt(v_ode + h * k3);
+            v_ode += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+          }
+          t += dt_fluid;
+          speed = -copy_to_host(dem.grains()).v[0][1];
+          worst_approach = std::max(worst_approach, std::abs(speed - v_ode) / expected);
         }
-        t += dt_fluid;
-        speed = -copy_to_host(dem.grains()).v[0][1];
-        worst_approach = std::max(worst_approach, std::abs(speed - v_ode) / expected);
+        INFO("d = " << c.d << (df ? " Di Felice" : " Schiller-Naumann")
+                    << (two_way ? " two-way" : " one-way") << ": terminal " << speed
+                    << " m/s, expected " << expected << ", worst approach error "
+                    << worst_approach);
+        // One-way the grain sees the still water: its drag law's terminal velocity and approach.
+        // Two-way its own reaction drags the water near it down (the self-induced velocity of the
+        // point-particle model, docs/physics.md section 6), measured 3 to 6 % fast at these grids;
+        // the bound pins that down until the undisturbed-velocity correction exists.
+        const double tolerance = two_way ? 0.07 : 0.02;
+        CHECK(speed > expected * (1 - 0.02));
+        CHECK(speed < expected * (1 + tolerance));
+        CHECK(worst_approach < tolerance);
+        // The reaction does reach the water: two-way falls measurably faster than one-way.
+        if (two_way)
+          CHECK(speed > 1.01 * one_way_speed);
+        else
+          one_way_speed = speed;
       }
-      INFO("d = " << c.d << (df ? " Di Felice" : " Schiller-Naumann")
-                  << (two_way ? " two-way" : " one-way") << ": terminal " << speed
-                  << " m/s, expected " << expected << ", worst approach error " << worst_approach);
-      // One-way the grain sees the still water: its drag law's terminal velocity and approach.
-      // Two-way its own reaction drags the water near it down (the self-induced velocity of the
-      // point-particle model, docs/physics.md section 6), measured 3 to 6 % fast at these grids; the
-      // bound pins that down until the undisturbed-velocity correction exists.
-      const double tolerance = two_way ? 0.07 : 0.02;
-      CHECK(speed > expected * (1 - 0.02));
-      CHECK(speed < expected * (1 + tolerance));
-      CHECK(worst_approach < tolerance);
-      // The reaction does reach the water: two-way falls measurably faster than one-way.
-      if (two_way)
-        CHECK(speed > 1.01 * one_way_speed);
-      else
-        one_way_speed = speed;
-    }
     }
   }
 }
@@ -374,59 +387,65 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
   // div(eps tau) and the pair does not conserve momentum (docs/physics.md section 4.3).
   const double d = 0.2e-3, spacing = 0.25e-3;
   for (const bool averaged : {false, true})
-  for (const bool implicit : {false, true}) {
-    FluidSettings fs = water_box(8, 32, 8, 2e-3, 2e-3, 2e-3, 1.0);
-    fs.viscosity = 1e-4;
-    fs.forcing = FluidForcing::pressure_gradient;
-    fs.pressure_gradient = 1000;  // Pa/m
-    fs.implicit_source = implicit;
-    fs.volume_averaged = averaged;
-    FluidSolver fluid(fs);
-    fluid.set_laminar_perturbed(0, 1);
-    HostGrains bed;
-    for (int i = 0; i < 8; ++i)
-      for (int j = 0; j < 4; ++j)
-        for (int k = 0; k < 8; ++k)
-          bed.add({(i + 0.5) * spacing, (j + 0.5) * spacing, (k + 0.5) * spacing}, d / 2, {}, {},
-                  0, true);
-    DemSettings ds = grains_in(fs, 1e-5);
-    ds.allow_large_dt = true;  // the grains never move
-    DemEngine dem(ds, bed);
-    CouplingSettings cs;
-    cs.implicit_drag = implicit;
-    cs.volume_averaged = averaged;
-    cs.viscous_force = !averaged;
-    Coupling coupling(cs, fluid, dem);
-    dem.add_force_contribution(coupling);
-    double t = 0, largest_dt = 0;
-    while (t < 0.04) {
-      const double dt = std::min(1e-4, coupling.stable_dt());
-      largest_dt = std::max(largest_dt, dt);
-      coupled_step(coupling, fluid, dem, dt, 1);
-      t += dt;
-    }
-    coupling.feed_fluid();
-    // Volume-averaged the bed damps u at that rate over eps (0.73 at the grains).
-    CHECK(largest_dt == Approx(implicit ? 1e-4 : averaged ? 1.5e-5 : 2e-5).epsilon(implicit ? 1e-12 : 0.3));
+    for (const bool implicit : {false, true}) {
+      FluidSettings fs = water_box(8, 32, 8, 2e-3, 2e-3, 2e-3, 1.0);
+      fs.viscosity = 1e-4;
+      fs.forcing = FluidForcing::pressure_gradient;
+      fs.pressure_gradient = 1000;  // Pa/m
+      fs.implicit_source = implicit;
+      fs.volume_averaged = averaged;
+      FluidSolver fluid(fs);
+      fluid.set_laminar_perturbed(0, 1);
+      HostGrains bed;
+      for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 4; ++j)
+          for (int k = 0; k < 8; ++k)
+            bed.add({(i + 0.5) * spacing, (j + 0.5) * spacing, (k + 0.5) * spacing}, d / 2, {}, {},
+                    0, true);
+      DemSettings ds = grains_in(fs, 1e-5);
+      ds.allow_large_dt = true;  // the grains never move
+      DemEngine dem(ds, bed);
+      CouplingSettings cs;
+      cs.implicit_drag = implicit;
+      cs.volume_averaged = averaged;
+      cs.viscous_force = !averaged;
+      Coupling coupling(cs, fluid, dem);
+      dem.add_force_contribution(coupling);
+      double t = 0, largest_dt = 0;
+      while (t < 0.04) {
+        const double dt = std::min(1e-4, coupling.stable_dt());
+        largest_dt = std::max(largest_dt, dt);
+        coupled_step(coupling, fluid, dem, dt, 1);
+        t += dt;
+      }
+      coupling.feed_fluid();
+      // Volume-averaged the bed damps u at that rate over eps (0.73 at the grains).
+      CHECK(largest_dt == Approx(implicit   ? 1e-4
+                                 : averaged ? 1.5e-5
+                                            : 2e-5)
+                              .epsilon(implicit ? 1e-12 : 0.3));
 
-    const double volume = fs.grid.lx * fs.grid.ly * fs.grid.lz, area = fs.grid.lx * fs.grid.lz;
-    const double driving = fs.pressure_gradient * volume;
-    // The lattice is as periodic as the cells: eps is uniform in x and z.
-    const double wall_fraction =
-        averaged ? Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), fluid.fluid_fraction())(1, 1, 1) : 1.0;
-    const double wall = wall_fraction * fs.density * std::pow(fluid.friction_velocity(), 2) * area;
-    const double bed_drag = coupling.grain_force()[0] + coupling.grain_unexchanged_force()[0];
-    INFO((averaged ? "volume-averaged " : "paper ")
-         << (implicit ? "implicit" : "explicit") << ": driving " << driving << " N, bed " << bed_drag
-         << " N (drag " << coupling.grain_force()[0] << " N), wall " << wall << " N, eps at the wall "
-         << wall_fraction);
-    CHECK(bed_drag > 0.8 * driving);
-    CHECK(bed_drag + wall == Approx(driving).epsilon(0.005));
-    if (averaged) CHECK(wall_fraction < 0.8);  // the bed does reach the wall
-    // At the steady state the implicit part has nothing left to add.
-    INFO("implicit part " << coupling.implicit_drag_force()[0] << " N");
-    CHECK(std::abs(coupling.implicit_drag_force()[0]) < 1e-4 * driving);
-  }
+      const double volume = fs.grid.lx * fs.grid.ly * fs.grid.lz, area = fs.grid.lx * fs.grid.lz;
+      const double driving = fs.pressure_gradient * volume;
+      // The lattice is as periodic as the cells: eps is uniform in x and z.
+      const double wall_fraction = averaged
+                                       ? Kokkos::create_mirror_view_and_copy(
+                                             Kokkos::HostSpace(), fluid.fluid_fraction())(1, 1, 1)
+                                       : 1.0;
+      const double wall =
+          wall_fraction * fs.density * std::pow(fluid.friction_velocity(), 2) * area;
+      const double bed_drag = coupling.grain_force()[0] + coupling.grain_unexchanged_force()[0];
+      INFO((averaged ? "volume-averaged " : "paper ")
+           << (implicit ? "implicit" : "explicit") << ": driving " << driving << " N, bed "
+           << bed_drag << " N (drag " << coupling.grain_force()[0] << " N), wall " << wall
+           << " N, eps at the wall " << wall_fraction);
+      CHECK(bed_drag > 0.8 * driving);
+      CHECK(bed_drag + wall == Approx(driving).epsilon(0.005));
+      if (averaged) CHECK(wall_fraction < 0.8);  // the bed does reach the wall
+      // At the steady state the implicit part has nothing left to add.
+      INFO("implicit part " << coupling.implicit_drag_force()[0] << " N");
+      CHECK(std::abs(coupling.implicit_drag_force()[0]) < 1e-4 * driving);
+    }
 }
 
 namespace {
@@ -456,9 +475,10 @@ std::array<double, 3> fixed_grain_force(FluidSettings fs, CouplingSettings cs, d
 
 }  // namespace
 
-TEST_CASE("in steady Poiseuille flow the pressure-gradient and viscous forces are -V grad P and "
-          "V div tau, and cancel",
-          "[coupling]") {
+TEST_CASE(
+    "in steady Poiseuille flow the pressure-gradient and viscous forces are -V grad P and "
+    "V div tau, and cancel",
+    "[coupling]") {
   // Laminar flow under a free surface driven by G = -dP/dx / rho_f, on a uniform grid where the
   // discrete Laplacian of the parabola is exact: nu d2u/dy2 = -G in the interior. A fixed grain at
   // mid-height feels +V rho_f G from the pressure gradient and -V rho_f G from the viscous stress;
@@ -512,7 +532,8 @@ namespace {
 
 // The largest |a - b| over the interior of two host copies of a face field, and the largest |a|.
 template <class HostField>
-std::array<double, 2> largest_difference(const HostField& a, const HostField& b, const FluidGrid& grid) {
+std::array<double, 2> largest_difference(const HostField& a, const HostField& b,
+                                         const FluidGrid& grid) {
   const auto& g = grid.views();
   double diff = 0, size = 0;
   for (int i = 1; i <= g.nx; ++i)
@@ -544,7 +565,8 @@ void fill_source(const FluidSolver& fluid, double amplitude, int step) {
     for (int i = 1; i <= g.nx; ++i)
       for (int j = 1; j < g.ny; ++j)
         for (int k = 1; k <= g.nz; ++k)
-          h(i, j, k) = amplitude * std::sin(0.7 * i + 1.3 * j + 0.4 * k + step + (f == &fluid.source().v));
+          h(i, j, k) =
+              amplitude * std::sin(0.7 * i + 1.3 * j + 0.4 * k + step + (f == &fluid.source().v));
     Kokkos::deep_copy(*f, h);
   }
 }
@@ -582,27 +604,30 @@ TEST_CASE("volume-averaged: with eps = 1 everywhere the fluid step is the paper'
     auto zero_mean_pressure = [](const FluidSolver& f) {
       View3D<real> p("pressure", f.pressure().layout());
       Kokkos::deep_copy(p, f.pressure());
-      kernels::fluid::add_constant(p, -kernels::fluid::volume_mean(p, f.grid().views()), f.grid().views());
+      kernels::fluid::add_constant(p, -kernels::fluid::volume_mean(p, f.grid().views()),
+                                   f.grid().views());
       return Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), p);
     };
-    const auto [diff, size] = largest_difference(zero_mean_pressure(paper), zero_mean_pressure(averaged),
-                                                 paper.grid());
+    const auto [diff, size] =
+        largest_difference(zero_mean_pressure(paper), zero_mean_pressure(averaged), paper.grid());
     INFO("pressure: largest difference " << diff << " of " << size);
     CHECK(diff <= 1e-12 * size);
     // The forcing's shift is U_b minus a bulk velocity within 1e-4 of it: the bulk's round-off
     // (1e-16 relative) is 1e-12 of the gradient.
-    INFO("mean pressure gradients " << std::setprecision(17) << paper.mean_pressure_gradient() << ", "
-                                    << averaged.mean_pressure_gradient());
-    CHECK(averaged.mean_pressure_gradient() == Approx(paper.mean_pressure_gradient()).epsilon(1e-10));
+    INFO("mean pressure gradients " << std::setprecision(17) << paper.mean_pressure_gradient()
+                                    << ", " << averaged.mean_pressure_gradient());
+    CHECK(averaged.mean_pressure_gradient() ==
+          Approx(paper.mean_pressure_gradient()).epsilon(1e-10));
     // The FFT preconditioner is exact for a uniform coefficient.
     CHECK(averaged.pressure_solves().solves == 1 + 5 * 3);  // the initial projection, 3 per step
     CHECK(averaged.pressure_solves().most_iterations == 1);
   }
 }
 
-TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and balances the "
-          "grains' drag and virtual mass",
-          "[coupling]") {
+TEST_CASE(
+    "volume-averaged: every coupled step conserves the fluid's volume and balances the "
+    "grains' drag and virtual mass",
+    "[coupling]") {
   // Falling grains in a sheared channel, every force on, the DEM reordering its grains at every
   // rebuild: after every step div(eps u) + d eps/dt vanishes to the pressure solve's tolerance
   // while div u alone does not, and the fluid receives exactly minus the grains' drag and virtual
@@ -619,8 +644,8 @@ TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and 
     fluid.set_laminar_perturbed(0.2, 5);
     DemSettings ds = grains_in(fs, 2e-6);
     ds.reorder_every = 1;
-    DemEngine dem(ds, testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3, 80e-6, 120e-6,
-                                              20e-6, 0.01, 9));
+    DemEngine dem(ds, testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3, 80e-6,
+                                              120e-6, 20e-6, 0.01, 9));
     CouplingSettings cs;
     cs.volume_averaged = true;
     cs.implicit_drag = implicit;
@@ -667,30 +692,32 @@ TEST_CASE("volume-averaged: every coupled step conserves the fluid's volume and 
   }
 }
 
-TEST_CASE("volume-averaged: a pressure solve that does not converge, or a cell with no fluid, "
-          "stops the run with an error naming the step",
-          "[coupling]") {
+TEST_CASE(
+    "volume-averaged: a pressure solve that does not converge, or a cell with no fluid, "
+    "stops the run with an error naming the step",
+    "[coupling]") {
   FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
   fs.volume_averaged = true;
   fs.pressure_max_iterations = 2;
   FluidSolver fluid(fs);
   fluid.set_laminar_perturbed(0, 1);
-  DemEngine dem(grains_in(fs, 2e-6), testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3,
-                                                             80e-6, 120e-6, 20e-6, 0.01, 9));
+  DemEngine dem(grains_in(fs, 2e-6),
+                testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3, 80e-6, 120e-6,
+                                        20e-6, 0.01, 9));
   CouplingSettings cs;
   cs.volume_averaged = true;
   Coupling coupling(cs, fluid, dem);
   dem.add_force_contribution(coupling);
   coupled_step(coupling, fluid, dem, 2e-4, 100);  // the grains start to move
   coupling.feed_fluid();
-  CHECK_THROWS_WITH(fluid.step(2e-4),
-                    Catch::Contains("weighted pressure solve") && Catch::Contains("fluid step 2") &&
-                        Catch::Contains("coupling.pressure_max_iterations"));
+  CHECK_THROWS_WITH(fluid.step(2e-4), Catch::Contains("weighted pressure solve") &&
+                                          Catch::Contains("fluid step 2") &&
+                                          Catch::Contains("coupling.pressure_max_iterations"));
 
   const View3D<real> packed = kernels::fluid::make_field("solid", fluid.grid().views());
   Kokkos::deep_copy(Kokkos::subview(packed, 3, 2, 4), 1.0);
-  CHECK_THROWS_WITH(fluid.set_solid_fraction(packed),
-                    Catch::Contains("solid fraction reaches 1") && Catch::Contains("filter_half_width"));
+  CHECK_THROWS_WITH(fluid.set_solid_fraction(packed), Catch::Contains("solid fraction reaches 1") &&
+                                                          Catch::Contains("filter_half_width"));
 }
 
 TEST_CASE("volume-averaged: one grain settling in still water reaches its terminal velocity",
@@ -699,7 +726,8 @@ TEST_CASE("volume-averaged: one grain settling in still water reaches its termin
   // fluid does not see the grain, as in the paper formulation); two-way within the same 7 %, and
   // faster than one-way (the reaction reaches the water).
   const double d = 0.2e-3, rho_p = 2500, rho_f = 1000, nu = 1e-6, gravity = 9.81;
-  const double expected = terminal_velocity<kernels::coupling::DiFeliceDrag>(d, rho_p, rho_f, nu, gravity);
+  const double expected =
+      terminal_velocity<kernels::coupling::DiFeliceDrag>(d, rho_p, rho_f, nu, gravity);
   double one_way_speed = 0;
   for (const bool two_way : {false, true}) {
     FluidSettings fs = water_box(10, 16, 10, 25 * d, 40 * d, 25 * d, 0);
@@ -721,7 +749,8 @@ TEST_CASE("volume-averaged: one grain settling in still water reaches its termin
       t += 2e-4;
     }
     speed = -copy_to_host(dem.grains()).v[0][1];
-    INFO((two_way ? "two-way" : "one-way") << ": terminal " << speed << " m/s, expected " << expected);
+    INFO((two_way ? "two-way" : "one-way")
+         << ": terminal " << speed << " m/s, expected " << expected);
     CHECK(speed > expected * (1 - 0.02));
     CHECK(speed < expected * (1 + (two_way ? 0.07 : 0.02)));
     if (two_way)

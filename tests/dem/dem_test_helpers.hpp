@@ -7,7 +7,8 @@
 
 namespace barchan::testing {
 
-// Glass-like grains of docs/physics.md section 2.4 (E = 5 MPa, nu = 0.45, rho = 2500), no gravity, walls far away.
+// Glass-like grains of docs/physics.md section 2.4 (E = 5 MPa, nu = 0.45, rho = 2500), no gravity,
+// walls far away.
 inline DemSettings isolated_settings(double restitution, double friction) {
   DemSettings s;
   s.restitution = restitution;

@@ -4,8 +4,8 @@
 #include <catch2/catch.hpp>
 
 #include "base/errors.hpp"
-#include "tests/dem/dem_test_helpers.hpp"
 #include "kernels/dem/integrate.hpp"
+#include "tests/dem/dem_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -369,7 +369,8 @@ TEST_CASE("the time step guard refuses dt above 0.3 Rayleigh times unless allowe
   g.add({0, 0, 0}, 0.075e-3);
   g.add({0.5e-3, 0, 0}, 0.1e-3);
   const double t_r = rayleigh_time(0.075e-3, s.material);
-  CHECK(t_r == Approx(9.44e-6).epsilon(0.005));  // docs/physics.md section 2.4: LIGGGHTS reports 9.44e-6 s
+  CHECK(t_r ==
+        Approx(9.44e-6).epsilon(0.005));  // docs/physics.md section 2.4: LIGGGHTS reports 9.44e-6 s
   s.dt = 0.31 * t_r;
   CHECK_THROWS_WITH(DemEngine(s, g), Catch::Contains("Rayleigh time") && Catch::Contains("0.310"));
   s.allow_large_dt = true;

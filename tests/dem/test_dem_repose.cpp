@@ -5,8 +5,8 @@
 #include <catch2/catch.hpp>
 
 #include "core/dem/grain_insertion.hpp"
-#include "tests/dem/dem_test_helpers.hpp"
 #include "kernels/dem/integrate.hpp"
+#include "tests/dem/dem_test_helpers.hpp"
 
 #include <cmath>
 #include <map>

@@ -1,9 +1,10 @@
 // Grains settling in water at rest (grains.still_water): a single grain reaches the terminal
-// velocity docs/physics.md section 4.4 gives for each drag law, and the drag laws stay finite at rest.
+// velocity docs/physics.md section 4.4 gives for each drag law, and the drag laws stay finite at
+// rest.
 #include <catch2/catch.hpp>
 
-#include "tests/dem/dem_test_helpers.hpp"
 #include "kernels/coupling/drag_laws.hpp"
+#include "tests/dem/dem_test_helpers.hpp"
 
 #include <cmath>
 
@@ -35,8 +36,8 @@ double settling_speed(double d, StillWaterDrag law) {
 }  // namespace
 
 TEST_CASE("a grain in still water falls at the terminal velocity of its drag law", "[dem]") {
-  // docs/physics.md section 4.4 (rho_p = 2500, rho_f = 1000 kg/m^3, nu = 1e-6 m^2/s, g = 9.81 m/s^2),
-  // given to three figures: 1 % covers their rounding.
+  // docs/physics.md section 4.4 (rho_p = 2500, rho_f = 1000 kg/m^3, nu = 1e-6 m^2/s, g = 9.81
+  // m/s^2), given to three figures: 1 % covers their rounding.
   const double diameters[] = {0.15e-3, 0.20e-3, 0.25e-3};
   const double di_felice[] = {13.6e-3, 21.1e-3, 29.0e-3};
   const double schiller_naumann[] = {14.6e-3, 22.9e-3, 31.5e-3};

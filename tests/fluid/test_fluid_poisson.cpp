@@ -1,6 +1,6 @@
-// The pressure Poisson solver (core/fluid/poisson_solver.hpp): against a direct sparse LU solve (Eigen) of
-// the same discrete system on stretched grids, and second-order convergence to a manufactured
-// solution.
+// The pressure Poisson solver (core/fluid/poisson_solver.hpp): against a direct sparse LU solve
+// (Eigen) of the same discrete system on stretched grids, and second-order convergence to a
+// manufactured solution.
 #include <catch2/catch.hpp>
 
 #include "core/fluid/poisson_solver.hpp"
@@ -37,7 +37,9 @@ int cell_index(const FluidGridSpec& s, int i, int j, int k) {  // 0-based interi
 }
 
 // The unit face coefficient: div(b grad) is then the plain Laplacian.
-double unit_coefficient(int /*axis*/, int /*i*/, int /*j*/, int /*k*/) { return 1; }
+double unit_coefficient(int /*axis*/, int /*i*/, int /*j*/, int /*k*/) {
+  return 1;
+}
 
 // The staggered operator div(b grad) of the interior cells as a sparse matrix (periodic x and z,
 // zero flux through the walls), row 0 replaced by phi_0 = 0. b(axis, i, j, k) is the coefficient
@@ -158,9 +160,11 @@ TEST_CASE("the FFT Poisson solve equals a direct sparse solve of the same system
   }
 }
 
-TEST_CASE("the Poisson solve converges at second order to a manufactured solution on a stretched grid",
-          "[fluid]") {
-  // phi = cos(2 pi x / lx) cos(2 pi z / lz) cos(pi y / ly): periodic, zero normal gradient at both walls.
+TEST_CASE(
+    "the Poisson solve converges at second order to a manufactured solution on a stretched grid",
+    "[fluid]") {
+  // phi = cos(2 pi x / lx) cos(2 pi z / lz) cos(pi y / ly): periodic, zero normal gradient at both
+  // walls.
   double previous_error = 0;
   for (const int n : {16, 32, 64}) {
     const FluidGrid grid(grid_spec(n, n, n / 2, 2.0, WallType::no_slip));
@@ -193,9 +197,10 @@ TEST_CASE("the Poisson solve converges at second order to a manufactured solutio
   }
 }
 
-TEST_CASE("the variable-coefficient pressure solve equals a direct sparse solve and converges in "
-          "few iterations",
-          "[fluid]") {
+TEST_CASE(
+    "the variable-coefficient pressure solve equals a direct sparse solve and converges in "
+    "few iterations",
+    "[fluid]") {
   // div(b grad phi) = rhs with b on the faces: uniform, or layered (a function of y, different on
   // the u, v and w faces: a flat bed; the preconditioner is exact for both), and random in
   // [0.35, 1] (the fluid volume fraction from a packed bed to clear water).
@@ -217,7 +222,9 @@ TEST_CASE("the variable-coefficient pressure solve equals a direct sparse solve 
           const double y = static_cast<double>(j) / s.ny;
           bu(i, j, k) = uniform_b ? 0.6 : layered ? 0.35 + 0.65 * y * y : 0.35 + 0.65 * unit(rng);
           bv(i, j, k) = uniform_b ? 0.6 : layered ? 1 - 0.6 * y : 0.35 + 0.65 * unit(rng);
-          bw(i, j, k) = uniform_b ? 0.6 : layered ? 0.4 + 0.5 * std::sqrt(y) : 0.35 + 0.65 * unit(rng);
+          bw(i, j, k) = uniform_b ? 0.6
+                        : layered ? 0.4 + 0.5 * std::sqrt(y)
+                                  : 0.35 + 0.65 * unit(rng);
         }
     Kokkos::deep_copy(b.u, bu);
     Kokkos::deep_copy(b.v, bv);
@@ -263,7 +270,8 @@ TEST_CASE("the variable-coefficient pressure solve equals a direct sparse solve 
       largest = std::max(largest, std::abs(direct[m]));
       difference = std::max(difference, std::abs(pcg[m] - direct[m]));
     }
-    CAPTURE(static_cast<int>(pattern), result.iterations, result.relative_residual, largest, difference);
+    CAPTURE(static_cast<int>(pattern), result.iterations, result.relative_residual, largest,
+            difference);
     CHECK(difference < 1e-9 * largest);
     if (uniform_b || layered)
       CHECK(result.iterations <= 2);

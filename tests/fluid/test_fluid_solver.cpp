@@ -1,12 +1,12 @@
-// The fluid solver (core/fluid/fluid_solver.hpp) against exact solutions: Taylor-Green decay (second order
-// in space), laminar Couette (exact) and Poiseuille (second order) on stretched grids, a flow driven
-// by a prescribed momentum source, kinetic-energy conservation of the inviscid scheme, divergence at
-// round-off after every projection, the wall conditions, the subgrid models, stored fields and the
-// channel statistics.
+// The fluid solver (core/fluid/fluid_solver.hpp) against exact solutions: Taylor-Green decay
+// (second order in space), laminar Couette (exact) and Poiseuille (second order) on stretched
+// grids, a flow driven by a prescribed momentum source, kinetic-energy conservation of the inviscid
+// scheme, divergence at round-off after every projection, the wall conditions, the subgrid models,
+// stored fields and the channel statistics.
 #include <catch2/catch.hpp>
 
-#include "core/analysis/channel_statistics.hpp"
 #include "base/errors.hpp"
+#include "core/analysis/channel_statistics.hpp"
 #include "core/fluid/fluid_field.hpp"
 #include "core/fluid/fluid_solver.hpp"
 
@@ -96,8 +96,9 @@ TEST_CASE("a Taylor-Green vortex decays as the exact solution, second order in s
     double error = 0;
     for (int i = 1; i <= n; ++i)
       for (int k = 1; k <= n; ++k)
-        error = std::max({error, std::abs(v.h.u(i, 1, k) - decay * std::sin(i * dx) * std::cos((k - 0.5) * dx)),
-                          std::abs(v.h.w(i, 2, k) + decay * std::cos((i - 0.5) * dx) * std::sin(k * dx))});
+        error = std::max(
+            {error, std::abs(v.h.u(i, 1, k) - decay * std::sin(i * dx) * std::cos((k - 0.5) * dx)),
+             std::abs(v.h.w(i, 2, k) + decay * std::cos((i - 0.5) * dx) * std::sin(k * dx))});
     error /= decay;
     CAPTURE(n, error);
     CHECK(error < 0.02);
@@ -157,7 +158,8 @@ TEST_CASE("laminar Poiseuille flow in the half and closed channels converges at 
       ChannelStatistics statistics(f.grid());
       statistics.sample(f);
       const double delta = top == WallType::free_slip ? 1.0 : 0.5;
-      CHECK(statistics.friction_velocity(1.0) == Approx(std::sqrt(G * delta)).epsilon(ny == 64 ? 2e-3 : 2e-2));
+      CHECK(statistics.friction_velocity(1.0) ==
+            Approx(std::sqrt(G * delta)).epsilon(ny == 64 ? 2e-3 : 2e-2));
       // The claim is the order; the bound only catches a gross error (measured at 64 cells with
       // gamma = 2: 1.05e-3 half channel, whose top cells are 14x the wall cell, less when closed).
       if (ny == 64) CHECK(error < 2e-3);
@@ -220,7 +222,8 @@ TEST_CASE("the inviscid scheme conserves kinetic energy up to the time-stepping 
   }
 }
 
-TEST_CASE("every projection leaves the field divergence free and the wall conditions hold", "[fluid]") {
+TEST_CASE("every projection leaves the field divergence free and the wall conditions hold",
+          "[fluid]") {
   for (const WallType top : {WallType::free_slip, WallType::no_slip}) {
     for (const SubgridModel model : {SubgridModel::wale, SubgridModel::smagorinsky}) {
       FluidSettings s;
@@ -267,12 +270,15 @@ TEST_CASE("WALE's eddy viscosity of a linear velocity field equals its formula",
   // nu_sgs = (C_w D)^2 (Sd:Sd)^(3/2) / ((S:S)^(5/2) + (Sd:Sd)^(5/4)) for that G.
   const double G[3][3] = {{0.3, 1.2, -0.4}, {0.5, -0.1, 0.7}, {-0.6, 0.2, -0.2}};
   const int n = 6;
-  const FluidGrid grid(FluidGridSpec{n, n, n, 1.0, 1.0, 1.0, 0, WallType::no_slip, WallType::no_slip, 0});
+  const FluidGrid grid(
+      FluidGridSpec{n, n, n, 1.0, 1.0, 1.0, 0, WallType::no_slip, WallType::no_slip, 0});
   const double h = 1.0 / n;
   Velocity vel = make_velocity("linear", grid.views());
   HostVelocity host{Kokkos::create_mirror_view(vel.u), Kokkos::create_mirror_view(vel.v),
                     Kokkos::create_mirror_view(vel.w)};
-  auto linear = [&](int a, double x, double y, double z) { return G[a][0] * x + G[a][1] * y + G[a][2] * z; };
+  auto linear = [&](int a, double x, double y, double z) {
+    return G[a][0] * x + G[a][1] * y + G[a][2] * z;
+  };
   for (int i = 0; i <= n + 1; ++i)
     for (int j = 0; j <= n + 1; ++j)
       for (int k = 0; k <= n + 1; ++k) {
@@ -303,14 +309,16 @@ TEST_CASE("WALE's eddy viscosity of a linear velocity field equals its formula",
       sdsd += std::pow(0.5 * (g2[a][b] + g2[b][a]) - (a == b ? trace : 0), 2);
     }
   const double cd = 0.325 * h;  // D = cube root of the cell volume
-  const double expected = cd * cd * std::pow(sdsd, 1.5) / (std::pow(ss, 2.5) + std::pow(sdsd, 1.25));
+  const double expected =
+      cd * cd * std::pow(sdsd, 1.5) / (std::pow(ss, 2.5) + std::pow(sdsd, 1.25));
   REQUIRE(expected > 0);
   for (int i = 1; i <= n; ++i)
     for (int j = 1; j <= n; ++j)
       for (int k = 1; k <= n; ++k) REQUIRE(result(i, j, k) == Approx(expected).epsilon(1e-10));
 }
 
-TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D f)^2 |S|", "[fluid]") {
+TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D f)^2 |S|",
+          "[fluid]") {
   for (const SubgridModel model : {SubgridModel::wale, SubgridModel::smagorinsky}) {
     FluidSettings s;
     s.grid = FluidGridSpec{4, 16, 4, 1.0, 1.0, 1.0, 0, WallType::no_slip, WallType::free_slip, 0};
@@ -339,14 +347,18 @@ TEST_CASE("subgrid models: WALE vanishes in pure shear, Smagorinsky gives (C_s D
   }
 }
 
-TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto another", "[fluid]") {
+TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto another",
+          "[fluid]") {
   const std::string file = "fluid_solver_test.field";
   FluidSettings s;
-  s.grid = FluidGridSpec{16, 12, 8, 0.4, 0.025, 0.1, 2.0, WallType::no_slip, WallType::free_slip, 0};
+  s.grid =
+      FluidGridSpec{16, 12, 8, 0.4, 0.025, 0.1, 2.0, WallType::no_slip, WallType::free_slip, 0};
   // A smooth divergence-free field: u(y) the laminar half-channel profile, w(x, y) a spanwise wave.
   const double pi = std::acos(-1.0);
   auto u_exact = [&](double y) { return 0.42 * (2 * y / 0.025 - y * y / (0.025 * 0.025)); };
-  auto w_exact = [&](double x, double y) { return 0.05 * std::sin(2 * pi * x / 0.4) * std::sin(pi * y / 0.05); };
+  auto w_exact = [&](double x, double y) {
+    return 0.05 * std::sin(2 * pi * x / 0.4) * std::sin(pi * y / 0.05);
+  };
   FluidSolver first(s);
   {
     HostCopy init(first);
@@ -388,10 +400,11 @@ TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto
     for (int j = 2; j <= 19; ++j)  // inside the stored grid's first and last centres
       for (int k = 1; k <= 12; ++k) {
         error_u = std::max(error_u, std::abs(c.h.u(i, j, k) - u_exact(yc[j])));
-        error_w = std::max(error_w, std::abs(c.h.w(i, j, k) - w_exact((i - 0.5) * 0.4 / 32, yc[j])));
+        error_w =
+            std::max(error_w, std::abs(c.h.w(i, j, k) - w_exact((i - 0.5) * 0.4 / 32, yc[j])));
       }
   CAPTURE(error_u, error_w);
-  CHECK(error_u < 0.01 * 0.42);   // linear interpolation of a resolved profile: h^2 u'' / 8
+  CHECK(error_u < 0.01 * 0.42);  // linear interpolation of a resolved profile: h^2 u'' / 8
   CHECK(error_w < 0.03 * 0.05);
   CHECK(other.max_divergence_now() * 1e-3 < 1e-12);  // projected on the new grid
 
@@ -399,7 +412,8 @@ TEST_CASE("a stored field restarts exactly on its own grid and interpolates onto
   FluidSettings wider = s;
   wider.grid.lz = 0.2;
   FluidSolver elsewhere(wider);
-  CHECK_THROWS_WITH(load_fluid_field(file, elsewhere), Catch::Contains(file) && Catch::Contains("box"));
+  CHECK_THROWS_WITH(load_fluid_field(file, elsewhere),
+                    Catch::Contains(file) && Catch::Contains("box"));
   std::remove(file.c_str());
 }
 
@@ -440,11 +454,11 @@ TEST_CASE("channel statistics give the plane means and rms of a known field", "[
     REQUIRE(c.size() == 12);
     CAPTURE(rows);
     CHECK(c[0] == Approx(yc[rows]).epsilon(1e-7));
-    CHECK(c[2] == Approx(yc[rows]).epsilon(1e-7));                 // U
-    CHECK(c[3] == Approx(A / std::sqrt(2.0)).epsilon(1e-6));      // u_rms
-    CHECK(std::abs(c[4]) < 1e-6);                                  // v_rms
-    CHECK(c[5] == Approx(B / std::sqrt(2.0)).epsilon(1e-6));      // w_rms
-    CHECK(std::abs(c[6]) < 1e-9);                                  // uv
+    CHECK(c[2] == Approx(yc[rows]).epsilon(1e-7));            // U
+    CHECK(c[3] == Approx(A / std::sqrt(2.0)).epsilon(1e-6));  // u_rms
+    CHECK(std::abs(c[4]) < 1e-6);                             // v_rms
+    CHECK(c[5] == Approx(B / std::sqrt(2.0)).epsilon(1e-6));  // w_rms
+    CHECK(std::abs(c[6]) < 1e-9);                             // uv
   }
   CHECK(rows == 6);
   std::remove(file.c_str());

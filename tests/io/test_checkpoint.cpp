@@ -5,20 +5,20 @@
 // write that fails.
 #include <catch2/catch.hpp>
 
-#include "core/system/build_info.hpp"
-#include "core/io/archive.hpp"
-#include "core/output/timeseries.hpp"
 #include "base/errors.hpp"
 #include "core/input/scene.hpp"
+#include "core/io/archive.hpp"
+#include "core/output/timeseries.hpp"
 #include "core/simulation/simulation.hpp"
+#include "core/system/build_info.hpp"
 
 #include <sys/resource.h>
 
 #include <csignal>
 #include <cstring>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -126,8 +126,9 @@ std::vector<std::string> differences(const Simulation& a, const Simulation& b) {
 // A restart can be exact only where two uninterrupted runs are: on parallel backends (OpenMP with
 // several threads, CUDA) the grains are binned and their forces summed with atomics, in an order
 // that varies from run to run, so there the test says so and compares nothing.
-void check_restart_is_exact(const std::string& text, const std::string& name, long long n,
-                            const std::function<void(const Simulation&, const Simulation&)>& between) {
+void check_restart_is_exact(
+    const std::string& text, const std::string& name, long long n,
+    const std::function<void(const Simulation&, const Simulation&)>& between) {
   const Scene scene = Scene::parse(text, name + ".toml", ".");
   Simulation whole(scene), again(scene);
   advance(whole, n);
@@ -162,24 +163,27 @@ void check_restart_is_exact(const std::string& text, const std::string& name, lo
 
 TEST_CASE("a DEM scene restarts bit for bit, through contacts and neighbour rebuilds",
           "[checkpoint]") {
-  check_restart_is_exact(dem_scene, "dem", 24, [](const Simulation& at_checkpoint,
-                                                  const Simulation& at_end) {
-    // The second half rebuilt the list and the grains touch: the history and the list mattered.
-    CHECK(at_end.dem()->rebuilds() > at_checkpoint.dem()->rebuilds());
-    CHECK(at_checkpoint.dem()->max_overlap_ratio() > 0);
-    CHECK(at_end.dem()->max_overlap_ratio() > 0);
-  });
+  check_restart_is_exact(dem_scene, "dem", 24,
+                         [](const Simulation& at_checkpoint, const Simulation& at_end) {
+                           // The second half rebuilt the list and the grains touch: the history and
+                           // the list mattered.
+                           CHECK(at_end.dem()->rebuilds() > at_checkpoint.dem()->rebuilds());
+                           CHECK(at_checkpoint.dem()->max_overlap_ratio() > 0);
+                           CHECK(at_end.dem()->max_overlap_ratio() > 0);
+                         });
 }
 
 TEST_CASE("a perturbed channel restarts bit for bit with its adaptive step", "[checkpoint]") {
-  check_restart_is_exact(fluid_scene, "fluid", 12, [](const Simulation& at_checkpoint,
-                                                      const Simulation& at_end) {
-    // The CFL limit, not run.dt, set the steps, and they changed along the run.
-    const double dt_half = TimeseriesOutput::row(at_checkpoint)[2], dt_end = TimeseriesOutput::row(at_end)[2];
-    CHECK(dt_half < 0.05);
-    CHECK(dt_end < 0.05);
-    CHECK(dt_half != dt_end);
-  });
+  check_restart_is_exact(fluid_scene, "fluid", 12,
+                         [](const Simulation& at_checkpoint, const Simulation& at_end) {
+                           // The CFL limit, not run.dt, set the steps, and they changed along the
+                           // run.
+                           const double dt_half = TimeseriesOutput::row(at_checkpoint)[2],
+                                        dt_end = TimeseriesOutput::row(at_end)[2];
+                           CHECK(dt_half < 0.05);
+                           CHECK(dt_end < 0.05);
+                           CHECK(dt_half != dt_end);
+                         });
 }
 
 TEST_CASE("a coupled scene restarts bit for bit", "[checkpoint]") {
@@ -251,7 +255,7 @@ TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one
     Simulation fluid(Scene::parse(fluid_scene, "fluid.toml", "."));
     CheckpointReader in(good.string());
     CHECK_THROWS_WITH(restore(fluid, in), Contains("holds the modules 'grains', this scene builds "
-                                                  "'fluid'"));
+                                                   "'fluid'"));
   }
   {
     Simulation fluid(Scene::parse(fluid_scene, "fluid.toml", "."));
@@ -259,7 +263,7 @@ TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one
     Simulation finer(Scene::parse(fluid_scene, "fluid.toml", ".", {"fluid.nx=10"}));
     CheckpointReader in((dir / "fluid.bin").string());
     CHECK_THROWS_WITH(restore(finer, in), Contains("holds 'fluid.velocity.u' of 10 x 10 x 10, this "
-                                                  "scene has 12 x 10 x 10 (a different grid"));
+                                                   "scene has 12 x 10 x 10 (a different grid"));
   }
 }
 

@@ -2,10 +2,10 @@
 // wall time, and across a checkpoint) and the Archive (one serialize() for save and load).
 #include <catch2/catch.hpp>
 
-#include "core/io/archive.hpp"
 #include "base/errors.hpp"
-#include "core/output/cadence.hpp"
 #include "base/types.hpp"
+#include "core/io/archive.hpp"
+#include "core/output/cadence.hpp"
 
 #include <filesystem>
 #include <string>
@@ -55,7 +55,8 @@ fs::path scratch(const std::string& name) {
 TEST_CASE("a simulated-time cadence is due at t = 0 and at the first step at or past each mark",
           "[outputs]") {
   // every = 0.25 s with dt = 0.1 s: marks 0, 0.25, 0.5, ... fall at steps 0, 3, 5, 8, 10.
-  CHECK(due_steps(Cadence::simulated_time(0.25), 0.1, 10) == std::vector<long long>{0, 3, 5, 8, 10});
+  CHECK(due_steps(Cadence::simulated_time(0.25), 0.1, 10) ==
+        std::vector<long long>{0, 3, 5, 8, 10});
   // A step that passes several marks writes once, and the grid is kept.
   CHECK(due_steps(Cadence::simulated_time(0.1), 0.25, 4) == std::vector<long long>{0, 1, 2, 3, 4});
   // n * every reached by rounding (0.1 + 0.1 + 0.1 < 0.3) still counts as reaching the mark.
@@ -65,8 +66,9 @@ TEST_CASE("a simulated-time cadence is due at t = 0 and at the first step at or 
   CHECK(due_steps(Cadence::simulated_time(0), 0.1, 10).empty());  // off
 }
 
-TEST_CASE("a step cadence is due at every multiple after step 0; a wall-time one after its interval",
-          "[outputs]") {
+TEST_CASE(
+    "a step cadence is due at every multiple after step 0; a wall-time one after its interval",
+    "[outputs]") {
   CHECK(due_steps(Cadence::steps(3), 0.1, 10) == std::vector<long long>{3, 6, 9});
   CHECK(due_steps(Cadence::steps(0), 0.1, 10).empty());
   Cadence wall = Cadence::wall_time(60);
