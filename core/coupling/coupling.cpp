@@ -319,22 +319,6 @@ double Coupling::stable_dt() const {
              : std::numeric_limits<double>::infinity();
 }
 
-namespace {
-// The per-grain Views of `state` (some unallocated: the switches that need them are off) to
-// `each(name, view)`; they follow the grain count, so their shape may change.
-template <class State, class Each>
-void grain_state_views(State& state, Each&& each) {
-  each("coupling.u_fluid", state.u_fluid);
-  each("coupling.fixed", state.fixed);
-  each("coupling.voidage", state.voidage);
-  each("coupling.drag_root", state.drag_root);
-  each("coupling.drag_scale", state.drag_scale);
-  each("coupling.exchanged", state.exchanged);
-  each("coupling.drag_coefficient_sum", state.drag_coefficient_sum);
-  each("coupling.unexchanged", state.unexchanged);
-}
-}  // namespace
-
 nlohmann::ordered_json Coupling::report() const {
   const CouplingSettings& cs = settings_;
   auto seconds = [](const PhaseTimer& t, const char* name) {
@@ -402,7 +386,16 @@ nlohmann::ordered_json Coupling::report() const {
 }
 
 void Coupling::serialize(Archive& a) {
-  grain_state_views(state_, [&](const std::string& name, auto& view) { a.view(name, view); });
+  // The per-grain Views (some unallocated: the switches that need them are off); they follow the
+  // grain count, so their shape may change.
+  a.view("coupling.u_fluid", state_.u_fluid);
+  a.view("coupling.fixed", state_.fixed);
+  a.view("coupling.voidage", state_.voidage);
+  a.view("coupling.drag_root", state_.drag_root);
+  a.view("coupling.drag_scale", state_.drag_scale);
+  a.view("coupling.exchanged", state_.exchanged);
+  a.view("coupling.drag_coefficient_sum", state_.drag_coefficient_sum);
+  a.view("coupling.unexchanged", state_.unexchanged);
   a.velocity("coupling.stress", stress_);
   a.velocity("coupling.acceleration", acceleration_);
   a.velocity("coupling.advection", scratch_);

@@ -242,24 +242,20 @@ void DemEngine::step() {
   }
 }
 
-// The Views of the DEM's state, named once for save and restore (Self: the engine, const or not).
-template <class Self, class Each>
-void DemEngine::state_views(Self& self, Each&& each) {
-  const auto prefixed = [&](const char* prefix) {
-    return [&each, prefix](const char* name, auto& v) { each(prefix + std::string(name), v); };
-  };
-  for_each_grain_field(prefixed("dem."), self.grains_);
-  each("dem.list_partner", self.list_.partner);
-  each("dem.list_count", self.list_.count);
-  each("dem.x_at_build", self.x_at_build_);
-  for_each_contact_history_field(prefixed("dem.history_"), self.history_);
-  for_each_wall_history_field(prefixed("dem.wall_"), self.wall_history_);
-}
-
 void DemEngine::serialize(Archive& a) {
   a.value("dem.count", grains_.count);
   a.value("dem.list_capacity", list_.capacity);
-  state_views(*this, [&](const std::string& name, auto& view) { a.view(name, view); });
+  // The Views, saved whole: the grains in their current order, the Verlet list and the positions
+  // it was built from, the contact and wall history slots.
+  const auto views = [&a](const char* prefix) {
+    return [&a, prefix](const char* name, auto& view) { a.view(prefix + std::string(name), view); };
+  };
+  for_each_grain_field(views("dem."), grains_);
+  a.view("dem.list_partner", list_.partner);
+  a.view("dem.list_count", list_.count);
+  a.view("dem.x_at_build", x_at_build_);
+  for_each_contact_history_field(views("dem.history_"), history_);
+  for_each_wall_history_field(views("dem.wall_"), wall_history_);
   if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
                       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
     throw InputError(

@@ -97,8 +97,6 @@ class DemEngine {
   std::vector<std::pair<std::int64_t, std::int64_t>> listed_pairs_by_id() const;
 
  private:
-  template <class Self, class Each>
-  static void state_views(Self& self, Each&& each);
   void compute_forces();
   void remove_outside_open_axes();
   void permute(const kernels::dem::IntView& order, int rows);
