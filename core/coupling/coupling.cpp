@@ -321,23 +321,12 @@ double Coupling::stable_dt() const {
 
 nlohmann::ordered_json Coupling::report() const {
   const CouplingSettings& cs = settings_;
-  auto seconds = [](const PhaseTimer& t, const char* name) {
-    const auto found = t.phases().find(name);
-    return found == t.phases().end() ? 0.0 : found->second.seconds;
-  };
-  auto total = [](const PhaseTimer& t) {
-    double sum = 0;
-    for (const auto& [name, p] : t.phases()) sum += p.seconds;
-    return sum;
-  };
   const PhaseTimer& ct = timer_;
   // The DEM's phases include the coupling's force kernel and its layout-change work.
-  const double inside_dem = seconds(ct, "forces") + seconds(ct, "layout_change");
-  const double coupling_s = total(ct), dem_s = total(dem_.timer()) - inside_dem;
-  const double fluid_s = total(fluid_.timer());
+  const double inside_dem = ct.seconds("forces") + ct.seconds("layout_change");
+  const double coupling_s = ct.total_seconds(), dem_s = dem_.timer().total_seconds() - inside_dem;
+  const double fluid_s = fluid_.timer().total_seconds();
   const double step_s = coupling_s + dem_s + fluid_s;
-  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
-  for (const auto& [name, t] : ct.phases()) phases[name] = t.seconds;
   nlohmann::ordered_json r = {
       {"formulation", cs.volume_averaged ? "volume_averaged" : "paper"},
       {"drag", cs.drag == DragLaw::di_felice ? "di_felice" : "schiller_naumann"},
@@ -361,14 +350,14 @@ nlohmann::ordered_json Coupling::report() const {
        std::isfinite(stable_dt()) ? nlohmann::ordered_json(stable_dt()) : nullptr},
       {"dem_dt_over_shortest_drag_time",
        shortest_drag_time() > 0 ? dem_.settings().dt / shortest_drag_time() : 0.0},
-      {"phase_seconds", phases},
+      {"phase_seconds", ct.seconds_json()},
       {"cost_split_s",
        {{"dem", dem_s},
         {"fluid", fluid_s},
-        {"projection", seconds(ct, "projection") + seconds(ct, "layout_change")},
-        {"interpolation", seconds(ct, "interpolation")},
-        {"forces", seconds(ct, "forces")},
-        {"balance_check", seconds(ct, "balance")}}},
+        {"projection", ct.seconds("projection") + ct.seconds("layout_change")},
+        {"interpolation", ct.seconds("interpolation")},
+        {"forces", ct.seconds("forces")},
+        {"balance_check", ct.seconds("balance")}}},
       {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
   if (fluid_.settings().volume_averaged) {
     // The grains' pressure and viscous forces, which the volume-averaged fluid carries itself,

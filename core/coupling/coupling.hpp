@@ -55,6 +55,7 @@ class Coupling final : public GrainForceContribution {
   // outlive it). Its forces reach the grains once it is appended to `dem`'s force contributions
   // (DemEngine::add_force_contribution). Throws InputError naming the setting.
   Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngine& dem);
+  ~Coupling() override { dem_.remove_force_contribution(*this); }  // no dangling entry
   Coupling(const Coupling&) = delete;
   Coupling& operator=(const Coupling&) = delete;
 

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 
@@ -116,7 +117,14 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
 }
 
 void DemEngine::add_force_contribution(GrainForceContribution& contribution) {
+  if (std::find(forces_.begin(), forces_.end(), &contribution) != forces_.end())
+    throw std::logic_error(std::string("DemEngine: the force contribution '") +
+                           contribution.name() + "' is already in the list");
   forces_.push_back(&contribution);
+}
+
+void DemEngine::remove_force_contribution(const GrainForceContribution& contribution) {
+  forces_.erase(std::remove(forces_.begin(), forces_.end(), &contribution), forces_.end());
 }
 
 std::vector<std::string> DemEngine::force_contribution_names() const {
@@ -270,8 +278,6 @@ void DemEngine::serialize(Archive& a) {
 }
 
 nlohmann::ordered_json DemEngine::report() const {
-  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
-  for (const auto& [name, t] : timer_.phases()) phases[name] = t.seconds;
   return {{"count", grains_.count},
           {"removed", removed_grains_},
           {"removed_mass_kg", removed_mass_},
@@ -279,7 +285,7 @@ nlohmann::ordered_json DemEngine::report() const {
           {"dem_steps", steps_},
           {"kinetic_energy_j", kinetic_energy(grains_)},
           {"neighbour_rebuilds", rebuilds_},
-          {"phase_seconds", phases}};
+          {"phase_seconds", timer_.seconds_json()}};
 }
 
 double DemEngine::bytes_per_grain() const {

@@ -60,7 +60,9 @@ class DemEngine {
   void step();  // one DEM step of settings.dt
   // Appends a force contribution from outside the DEM (the coupling's fluid forces) after the
   // DEM's own, from the next force evaluation on. Not owned: it must outlive the engine's steps.
-  void add_force_contribution(GrainForceContribution& contribution);
+  void add_force_contribution(GrainForceContribution& contribution);  // once (logic_error else)
+  // Takes an appended contribution out again (its owner is going away); no-op when absent.
+  void remove_force_contribution(const GrainForceContribution& contribution);
   // The contributions' names in the order every force evaluation adds them: "gravity",
   // "still_water" (with still water), "grain_contacts", "wall_contacts" (with walls), then those
   // appended.

@@ -304,8 +304,6 @@ void FluidSolver::serialize(Archive& a) {
 nlohmann::ordered_json FluidSolver::report() const {
   const auto& g = settings_.grid;
   const bool closed = g.top == kernels::fluid::WallType::no_slip;
-  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
-  for (const auto& [name, t] : timer_.phases()) phases[name] = t.seconds;
   return {{"grid", {g.nx, g.ny, g.nz}},
           {"top", closed ? "no_slip" : "free_slip"},
           {"cells", grid_.cells()},
@@ -317,7 +315,7 @@ nlohmann::ordered_json FluidSolver::report() const {
           {"re_bulk", bulk_velocity() * 2 * half_height() / settings_.viscosity},
           {"last_divergence", last_divergence_},
           {"poisson", poisson_name()},
-          {"phase_seconds", phases}};
+          {"phase_seconds", timer_.seconds_json()}};
 }
 
 double FluidSolver::stable_dt(double dt_max) const {

@@ -124,15 +124,13 @@ class FluidSolver {
   double bulk_velocity() const;   // volume-averaged form: the superficial mean of eps u
   double kinetic_energy() const;  // 1/2 integral of |u|^2, m^5/s^2
   double cfl(double dt) const;    // dt max(|u|/dx + |v|/dy + |w|/dz)
-  double mean_pressure_gradient() const {
-    return mean_pressure_gradient_;
-  }                                  // -dP/dx of the last step, Pa/m
+  // -dP/dx of the last step, Pa/m
+  double mean_pressure_gradient() const { return mean_pressure_gradient_; }
   double friction_velocity() const;  // sqrt(nu |dU/dy|) at the bottom wall, m/s
-  double last_divergence() const {
-    return last_divergence_;
-  }  // dt max|div u| at the last check (-1: none yet)
-  double max_divergence_now()
-      const;  // max|div u| now (volume-averaged: |div(eps u) + d eps/dt|), 1/s
+  // dt max|div u| at the last check (-1: none yet)
+  double last_divergence() const { return last_divergence_; }
+  // max|div u| now (volume-averaged: |div(eps u) + d eps/dt|), 1/s
+  double max_divergence_now() const;
   const std::string& poisson_name() const { return poisson_name_; }
   // Seconds per part of the step: subgrid, momentum, implicit_diffusion, forcing, poisson,
   // projection.

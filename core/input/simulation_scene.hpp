@@ -19,8 +19,8 @@ struct RunTiming {
   double end_time = 0;      // s
   double dt = 0;            // the outer step (the largest fluid step) [s]
   long long max_steps = 0;  // 0: no limit
-  double settled_speed =
-      0;  // every grain slower than this for settled_window ends the run (0: off)
+  // Every grain slower than this for settled_window ends the run (0: off) [m/s].
+  double settled_speed = 0;
   double settled_window = 0;  // s
 };
 

@@ -25,7 +25,7 @@
 
 namespace barchan {
 
-inline constexpr std::uint32_t checkpoint_format_version = 1;
+inline constexpr std::uint32_t checkpoint_format_version = 2;  // 2: outputs serialize themselves
 
 // Writes a checkpoint through an AtomicFile: `path` holds the previous file until commit().
 class CheckpointWriter {

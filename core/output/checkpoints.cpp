@@ -32,7 +32,8 @@ void CheckpointOutput::start(const Simulation&, const OutputStart& start) {
 }
 
 bool CheckpointOutput::due(const Simulation& simulation, const RunMoment& now) const {
-  return !simulation.finished() && (steps_.due(now) || wall_.due(now));
+  // Never at the start (the state of a new run is its scene), nor at the end (due_at_end).
+  return now.step > 0 && !simulation.finished() && (steps_.due(now) || wall_.due(now));
 }
 
 void CheckpointOutput::write(const Simulation& simulation, const RunMoment& now) {

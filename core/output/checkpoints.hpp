@@ -62,10 +62,8 @@ class CheckpointOutput final : public Output {
 // with grains, fluid_final.field with the fluid (what later scenes start from).
 class FinalStateOutput final : public Output {
  public:
-  const char* phase() const override { return "final_state"; }
+  const char* phase() const override { return "final_state"; }  // it only closes
   void start(const Simulation&, const OutputStart& start) override { dir_ = start.dir; }
-  bool due(const Simulation&, const RunMoment&) const override { return false; }
-  void write(const Simulation&, const RunMoment&) override {}
   void close(const Simulation& simulation) override;
 
  private:

@@ -34,7 +34,7 @@ bool DunesOutput::due(const Simulation& simulation, const RunMoment& now) const 
 void DunesOutput::write(const Simulation& simulation, const RunMoment& now) {
   last_ = tracker_.measure(simulation.dem()->host_grains());
   file_.append(DuneTracker::csv_rows(now.time, last_));
-  cadence_.passed(now);
+  if (cadence_.due(now)) cadence_.passed(now);  // a row only for the finish keeps the grid
 }
 
 void DunesOutput::serialize(Archive& a) {

@@ -36,8 +36,8 @@ class Output {
   // first step, after any checkpoint was restored.
   virtual void start(const Simulation&, const OutputStart&) {}
   // Whether it writes after the step just taken (or at the start, before the first step).
-  virtual bool due(const Simulation& simulation, const RunMoment& now) const = 0;
-  virtual void write(const Simulation& simulation, const RunMoment& now) = 0;
+  virtual bool due(const Simulation&, const RunMoment&) const { return false; }
+  virtual void write(const Simulation&, const RunMoment&) {}
   // Whether it writes once more after the last step, finished or interrupted (`written_now`:
   // write() already ran at this step).
   virtual bool due_at_end(bool /*written_now*/) const { return false; }

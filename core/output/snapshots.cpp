@@ -306,7 +306,7 @@ void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) 
   if (parallel::is_root()) {
     try {
       write_on_root(simulation);
-    } catch (const RunError& e) {
+    } catch (const std::exception& e) {  // any failure reaches every rank
       failure = e.what();
     }
   }

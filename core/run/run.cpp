@@ -59,25 +59,26 @@ struct Start {
   bool same_directory = false;  // continuing in the checkpoint's own directory
   long long step = 0;
   double time = 0;
+  double progress_interval_s = 10;  // run.progress_interval
   bool resumed() const { return !checkpoint.empty(); }
 };
 
-// The outputs of a run, in the order they write after each step (checkpoints after the others,
-// so that a checkpoint holds their state at its step).
-void add_outputs(OutputList& outputs, const Scene& scene, Simulation& simulation,
-                 const CheckpointHeader& header) {
-  const OutputSettings s = output_settings_from_scene(scene);
+// The outputs of a run, in the order they write after each step and close at the end
+// (checkpoints after the others, so that a checkpoint holds their state at its step; the final
+// state before the statistics, so that it is written even when they cannot be).
+void add_outputs(OutputList& outputs, const OutputSettings& s, const Scene& scene,
+                 Simulation& simulation, const CheckpointHeader& header) {
   outputs.push_back(std::make_unique<TimeseriesOutput>(s.timeseries_every));
   if (s.dunes)
     outputs.push_back(std::make_unique<DunesOutput>(
         dune_map_settings_from_scene(scene, *simulation.dem()), s.dunes_every));
   outputs.push_back(std::make_unique<SnapshotsOutput>(s.snapshot_every, s.snapshot_every_origin));
+  outputs.push_back(std::make_unique<FinalStateOutput>());
   if (simulation.fluid())
     outputs.push_back(std::make_unique<StatisticsOutput>(*simulation.fluid(), s.statistics_from,
                                                          s.statistics_every));
   outputs.push_back(std::make_unique<CheckpointOutput>(
       simulation, outputs, header, s.checkpoint_every_s, s.checkpoint_every_steps));
-  outputs.push_back(std::make_unique<FinalStateOutput>());
 }
 
 // Opens log.txt with the run's identity, and writes scene.toml into a new run directory.
@@ -122,8 +123,8 @@ class OutputSchedule {
 
 // The time loop: step, then the outputs that are due, then the stop checks. Returns the signal
 // that stopped it (0: the run finished).
-int time_loop(const Scene& scene, Simulation& simulation, const OutputList& outputs,
-              const std::string& dir, const Start& start, RunLog& log, PhaseTimer& timer) {
+int time_loop(Simulation& simulation, const OutputList& outputs, const std::string& dir,
+              const Start& start, RunLog& log, PhaseTimer& timer) {
   const auto now = [&] {
     return RunMoment{simulation.time(), simulation.steps(), log.elapsed_s()};
   };
@@ -132,8 +133,7 @@ int time_loop(const Scene& scene, Simulation& simulation, const OutputList& outp
                   {dir, &log, start.resumed(), start.same_directory, start.step, start.time});
   OutputSchedule schedule(outputs, start);
   if (!start.resumed()) schedule.write_due(simulation, now(), timer);  // the state at t = 0
-  Progress progress(simulation.end_time(), output_settings_from_scene(scene).progress_interval_s,
-                    log, start.step, start.time);
+  Progress progress(simulation.end_time(), start.progress_interval_s, log, start.step, start.time);
   while (!simulation.finished() && !parallel::any(signals::stop_signal() != 0)) {
     simulation.step(timer);
     schedule.write_due(simulation, now(), timer);
@@ -194,7 +194,7 @@ int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outpu
   signals::install_stop_handlers();
   try {
     open_run(log, scene, dir, start);
-    if (const int sig = time_loop(scene, simulation, outputs, dir, start, log, timer); sig != 0) {
+    if (const int sig = time_loop(simulation, outputs, dir, start, log, timer); sig != 0) {
       status = "interrupted";
       exit_code = 128 + sig;
       log.line(fmt::format("interrupted by signal {} at step {}, t = {:g} s", sig,
@@ -254,7 +254,9 @@ int run_scene(const Scene& scene, const RunOptions& options) {
   Start start;
   start.header = {fs::absolute(scene.source()).string(), scene.resolved_toml(), 0};
   OutputList outputs;
-  add_outputs(outputs, scene, simulation, start.header);
+  const OutputSettings settings = output_settings_from_scene(scene);
+  start.progress_interval_s = settings.progress_interval_s;
+  add_outputs(outputs, settings, scene, simulation, start.header);
   prepare_on_root(dir, options.overwrite);
   return run_loop(scene, simulation, outputs, dir, start);
 }
@@ -282,7 +284,9 @@ int resume_run(const std::string& checkpoint, const std::optional<std::string>& 
     }
     start.checkpoint = fs::absolute(checkpoint).string();
     simulation.emplace(*scene);
-    add_outputs(outputs, *scene, *simulation, start.header);
+    const OutputSettings settings = output_settings_from_scene(*scene);
+    start.progress_interval_s = settings.progress_interval_s;
+    add_outputs(outputs, settings, *scene, *simulation, start.header);
     serialize_run_state(archive, *simulation, outputs);
     in.finish();
   }

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace barchan {
 
@@ -19,6 +20,7 @@ Simulation::Simulation(SimulationSetup setup)
       dem_substeps_(setup.dem_substeps),
       fluid_(std::move(setup.fluid)) {
   if (setup.coupling) {
+    if (!dem_ || !fluid_) throw std::logic_error("Simulation: a coupling needs grains and a fluid");
     coupling_ = std::make_unique<Coupling>(*setup.coupling, *fluid_, *dem_);
     dem_->add_force_contribution(*coupling_);  // the fluid forces, after the DEM's own
   }

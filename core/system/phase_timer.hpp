@@ -42,6 +42,21 @@ class PhaseTimer {
 
   Scope scope(std::string name) { return Scope(*this, std::move(name)); }
   const std::map<std::string, Totals>& phases() const { return phases_; }
+  double seconds(const std::string& name) const {  // 0 for a phase never entered
+    const auto found = phases_.find(name);
+    return found == phases_.end() ? 0.0 : found->second.seconds;
+  }
+  double total_seconds() const {
+    double sum = 0;
+    for (const auto& [name, t] : phases_) sum += t.seconds;
+    return sum;
+  }
+  // {"name": seconds, ...}: the modules' phase_seconds in summary.json.
+  nlohmann::ordered_json seconds_json() const {
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    for (const auto& [name, t] : phases_) j[name] = t.seconds;
+    return j;
+  }
 
   // {"name": {"seconds": s, "calls": n, "fraction": s / total_wall_s}, ...}
   nlohmann::ordered_json to_json(double total_wall_s) const {

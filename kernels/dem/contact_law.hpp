@@ -55,7 +55,7 @@ struct ContactSprings {
 //   KOKKOS_INLINE_FUNCTION static ContactForces forces(const Parameters&, const ContactGeometry&,
 //                                                      real dt, ContactSprings&);
 // forces() advances the contact's springs by dt and returns the forces on both sides. A new law
-// is such a type, and one more case where the engine picks the law (core/dem/dem_engine.cpp).
+// is such a type, and one more case where the engine picks the law (core/dem/grain_forces.cpp).
 
 // Hertz-Mindlin: Fn = kn delta - gamma_n v_n, clamped at 0 (never attractive); Ft = -kt shear -
 // gamma_t v_t, capped at mu Fn by rescaling the spring (Coulomb); and the rolling resistance.

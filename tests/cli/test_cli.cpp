@@ -298,6 +298,10 @@ TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/
     same_output(slurp(dir / half / final_file), slurp(dir / whole / final_file),
                 slurp(dir / again / final_file), final_file);
     CHECK(slurp(dir / half / "scene.toml") == slurp(dir / whole / "scene.toml"));
+    if (std::string(name) == "channel")  // sampled at steps 10 (before the checkpoint) and 20
+      same_output(slurp(dir / half / "fluid_statistics.csv"),
+                  slurp(dir / whole / "fluid_statistics.csv"),
+                  slurp(dir / again / "fluid_statistics.csv"), "fluid_statistics.csv");
     same_output(lines_from_step(slurp(dir / half / "timeseries.csv"), 0),
                 lines_from_step(slurp(dir / whole / "timeseries.csv"), 11),
                 lines_from_step(slurp(dir / again / "timeseries.csv"), 11), "timeseries rows");

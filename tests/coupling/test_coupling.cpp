@@ -275,8 +275,8 @@ TEST_CASE("every coupled step balances momentum between the grains and the fluid
   for (const DragLaw law : {DragLaw::di_felice, DragLaw::schiller_naumann}) {
     CouplingSettings cs;
     cs.drag = law;
-    Coupling coupling(cs, fluid,
-                      dem);  // explicit drag: the fluid gets exactly minus the grains' force
+    // Explicit drag: the fluid gets exactly minus the grains' force.
+    Coupling coupling(cs, fluid, dem);
     dem.add_force_contribution(coupling);
     const long long rebuilds = dem.rebuilds();
     for (int step = 0; step < 8; ++step) {

@@ -44,7 +44,8 @@ const std::string dem_scene =
     "[grains]\nboundary_x = \"wall\"\nboundary_y = \"wall\"\nboundary_z = \"periodic\"\n"
     "[[insert]]\ncount = 150\nhi_x = 2e-3\nhi_y = 1.2e-3\nhi_z = 2e-3\nvelocity_y = -0.2\n";
 
-// A perturbed channel with the WALE model: its step adapts to the CFL limit, the statistics sample.
+// A perturbed channel with the WALE model: its step adapts to the CFL limit (the channel statistics
+// are an output; tests/cli/test_cli.cpp resumes them).
 const std::string fluid_scene =
     "[run]\nend_time = 1.0\ndt = 0.05\nmax_steps = 12\n"
     "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
