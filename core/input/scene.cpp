@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -85,6 +86,8 @@ SceneValue convert(const KeySpec& key, const toml::node& node, const std::string
     return fail(fmt::format("{}, got {}", expected_phrase(key), describe_node(node)));
   };
   const auto check_range = [&](double x, const std::string& as_written) {
+    // No key takes an infinity or a NaN: an "unbounded" range means any finite value.
+    if (!std::isfinite(x)) throw fail(fmt::format("{} is not a finite number", as_written));
     if (!key.range.contains(x))
       throw fail(fmt::format("{} is out of range {}{}", as_written, key.range.describe(),
                              key.unit.empty() ? "" : " " + key.unit));

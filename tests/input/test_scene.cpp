@@ -4,6 +4,7 @@
 
 #include "base/errors.hpp"
 #include "core/input/scene.hpp"
+#include "core/input/scene_schema.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -86,6 +87,26 @@ TEST_CASE("out of range names the key, the value and the range", "[scene]") {
   CHECK_THAT(message, Contains("run.dt: -0.0001 is out of range (0, 1] s"));
   CHECK_THAT(error_of(std::string(minimal) + "[coupling]\ndrag = \"stokes\"\n"),
              Contains("'stokes' is not allowed, expected one of: di_felice, schiller_naumann"));
+}
+
+TEST_CASE("an infinity or a NaN is refused for every real key, in a file and by --set", "[scene]") {
+  const auto message = error_of("[run]\nend_time = inf\ndt = 1e-4\n");
+  CHECK_THAT(message, Contains("cases/test.toml:2:") &&
+                          Contains("run.end_time: inf is not a finite number"));
+  CHECK_THAT(error_of(minimal, {"domain.lx=-inf"}),
+             Contains("domain.lx: -inf is not a finite number"));
+  CHECK_THAT(error_of(minimal, {"fluid.density=nan"}),
+             Contains("fluid.density: nan is not a finite number"));
+  int real_keys = 0;
+  for (const KeySpec& key : scene_schema().keys) {
+    const SectionSpec* section = scene_schema().find_section(key.section);
+    if (key.type != ValueType::real_number || section->repeated) continue;
+    ++real_keys;
+    INFO(key.full_name());
+    CHECK_THAT(error_of(minimal, {key.full_name() + "=inf"}),
+               Contains(key.full_name() + ": inf is not a finite number"));
+  }
+  CHECK(real_keys >= 40);  // the loop did visit the schema's real keys (47 of them today)
 }
 
 TEST_CASE("missing required key or section is named with where it belongs", "[scene]") {
