@@ -310,6 +310,7 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
       (shortest_drag_time_ == 0 || t.shortest_response < shortest_drag_time_))
     shortest_drag_time_ = t.shortest_response;
   fluid_drag_rate_ = t.largest_fluid_rate;
+  largest_fluid_speed_ = t.largest_fluid_speed;
   smallest_voidage_ = std::min(smallest_voidage_, static_cast<double>(t.smallest_voidage));
 }
 
@@ -401,18 +402,18 @@ void Coupling::serialize(Archive& a) {
   a.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
   a.value("coupling.shortest_drag_time", shortest_drag_time_);
   a.value("coupling.fluid_drag_rate", fluid_drag_rate_);
+  a.value("coupling.largest_fluid_speed", largest_fluid_speed_);
   a.value("coupling.smallest_voidage", smallest_voidage_);
   a.value("coupling.substeps_in_exchanged", substeps_in_exchanged_);
   a.value("coupling.pending_unexchanged", pending_unexchanged_);
   a.value("coupling.unexchanged_force", unexchanged_force_);
 }
 
-kernels::dem::OverlapReport Coupling::add_forces(const DemForceState& dem) {
+void Coupling::add_forces(const DemForceState& dem) {
   auto phase = timer_.scope("forces");
   ++substeps_;
   ++substeps_in_exchanged_;
   force_kernel_(dem.grains, state_, parameters_);
-  return {};
 }
 
 void Coupling::before_layout_change(const kernels::dem::GrainViews& grains) {

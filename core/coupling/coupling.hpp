@@ -64,7 +64,8 @@ class Coupling final : public GrainForceContribution {
 
   // GrainForceContribution (called by the DEM)
   const char* name() const override { return "fluid"; }
-  kernels::dem::OverlapReport add_forces(const DemForceState& dem) override;
+  void add_forces(const DemForceState& dem) override;
+  double speed_limit() const override { return largest_fluid_speed_; }
   void before_layout_change(const kernels::dem::GrainViews& grains) override;
   void after_layout_change(const kernels::dem::GrainViews& grains) override;
 
@@ -142,7 +143,8 @@ class Coupling final : public GrainForceContribution {
   std::array<double, 3> implicit_force_{0, 0, 0};
   double worst_implicit_ratio_ = 0;
   double shortest_drag_time_ = 0;
-  double fluid_drag_rate_ = 0;  // 1/s, at the last sample
+  double largest_fluid_speed_ = 0;  // at the grains, at the last sampling [m/s]
+  double fluid_drag_rate_ = 0;      // 1/s, at the last sample
   double smallest_voidage_ = 1;
   PhaseTimer timer_;
 };

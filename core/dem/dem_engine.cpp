@@ -6,6 +6,7 @@
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
 #include "kernels/dem/open_boundaries.hpp"
+#include "kernels/dem/status.hpp"
 
 #include <fmt/format.h>
 
@@ -86,17 +87,17 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   std::copy(planes.begin(), planes.end(), walls_.planes);
 
   const bool full = full_list_for(settings.list_kind);
-  // The force contributions, in the order of accumulation.
+  // The body forces in the integrator, then the force contributions in the order of accumulation.
   const Vec3 gravity(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+  integrator_ = make_integrator(gravity, settings.still_water, settings.water);
   const ContactModel model =
       make_contact_model(settings.material, settings.material, settings.restitution,
                          settings.friction, settings.rolling_friction);
-  own_forces_.push_back(make_gravity(gravity));
-  if (settings.still_water != StillWaterDrag::none)
-    own_forces_.push_back(make_still_water(settings.still_water, settings.water, gravity));
-  own_forces_.push_back(make_grain_contacts(settings.rolling, full, model));
-  if (walls_.count > 0) own_forces_.push_back(make_wall_contacts(settings.rolling, model));
+  own_forces_.push_back(make_contacts(settings.rolling, full, model));
   for (const auto& own : own_forces_) forces_.push_back(own.get());
+  for (int a = 0; a < 3; ++a) open_.open[a] = settings.boundary[a] == GrainBoundary::open;
+  status_ = StatusView(std::string("dem::status"));
+  status_host_ = Kokkos::create_mirror(status_);
 
   grains_ = make_grain_views(grains, settings.material.density);
   reach_ = reach;
@@ -104,16 +105,20 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   list_.capacity = std::max(1, settings.initial_capacity);
   list_.skin = settings.skin;
   list_.full = full;
-  history_ = ContactHistory(n, list_.capacity);
   wall_history_.shear = decltype(wall_history_.shear)("dem::wall_shear", n, planes.size());
   wall_history_.roll = decltype(wall_history_.roll)("dem::wall_roll", n, planes.size());
   if (any_open_) remove_outside_open_axes();
   rebuild(false);
   // Forces at t = 0 for the first half kick; dt = 0 leaves the contact history as it is.
+  clear_status();
+  integrator_->set_body_forces(grains_);
   const double dt = settings_.dt;
   settings_.dt = 0;
-  compute_forces();
+  compute_forces(0);
   settings_.dt = dt;
+  read_status(0);
+  max_speed_ = max_speed(grains_);
+  clear_status();
 }
 
 void DemEngine::add_force_contribution(GrainForceContribution& contribution) {
@@ -136,11 +141,14 @@ std::vector<std::string> DemEngine::force_contribution_names() const {
 
 void DemEngine::permute(const IntView& order, int rows) {
   for (GrainForceContribution* contribution : forces_) contribution->before_layout_change(grains_);
-  const auto gather = [&](const char*, auto& view) { view = gather_rows(view, order, rows); };
-  for_each_grain_field(gather, grains_);
+  const auto gather = [&](const char*, auto& view, auto& spare) {
+    gather_rows(view, order, rows, spare);
+    std::swap(view, spare);
+  };
+  for_each_grain_field(gather, grains_, spare_grains_);
   grains_.count = rows;
-  for_each_contact_history_field(gather, history_);
-  for_each_wall_history_field(gather, wall_history_);
+  for_each_contact_history_field(gather, history_, spare_history_);
+  for_each_wall_history_field(gather, wall_history_, spare_wall_history_);
   for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
 }
 
@@ -156,7 +164,11 @@ void DemEngine::set_added_mass(double coefficient, double fluid_density) {
 }
 
 void DemEngine::rebuild(bool reorder) {
-  const CellGrid grid = make_cell_grid(grains_, box_, reach_);
+  rebuild_from(grain_span(grains_), reorder);
+}
+
+void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
+  const CellGrid grid = make_cell_grid(span, box_, reach_);
   bin_grains(grains_, grid, bins_);
   const int n = grains_.count;
   if (reorder) {
@@ -166,24 +178,29 @@ void DemEngine::rebuild(bool reorder) {
   for (;;) {
     if (static_cast<int>(list_.partner.extent(0)) != n ||
         static_cast<int>(list_.partner.extent(1)) != list_.capacity) {
-      list_.partner = Kokkos::View<int**, MemSpace>("dem::partner", n, list_.capacity);
-      list_.count = IntView("dem::partner_count", n);
+      list_.partner = Kokkos::View<int**, MemSpace>(
+          Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::partner"), n, list_.capacity);
+      list_.count =
+          IntView(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::partner_count"), n);
     }
     const int largest = build_neighbour_list(grains_, box_, bins_, list_);
     if (largest <= list_.capacity) break;
     list_.capacity = largest + largest / 4 + 2;  // overflow: grow and build again
   }
-  ContactHistory fresh(n, list_.capacity);
-  rematch_history(grains_, list_, history_, fresh);
-  history_ = fresh;
-  x_at_build_ = Vec3View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), n);
-  Kokkos::deep_copy(x_at_build_, grains_.x);
+  // The new slots in the spare history, then swapped: allocations only when the list grew.
+  if (spare_history_.rows() != n || spare_history_.capacity() != list_.capacity)
+    spare_history_ = ContactHistory(n, list_.capacity);
+  if (static_cast<int>(x_at_build_.extent(0)) != n)
+    x_at_build_ = Vec3View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), n);
+  rematch_history(grains_, list_, history_, spare_history_, x_at_build_);
+  std::swap(history_, spare_history_);
+  displacement_ = 0;
+  pending_rebuild_ = false;
   ++rebuilds_;
 }
 
 void DemEngine::remove_outside_open_axes() {
-  OpenAxes axes;
-  for (int a = 0; a < 3; ++a) axes.open[a] = settings_.boundary[a] == GrainBoundary::open;
+  const OpenAxes& axes = open_;
   const Departures left = count_departures(grains_, box_, axes);
   if (left.count == 0) return;
   const int kept = grains_.count - left.count;
@@ -191,62 +208,128 @@ void DemEngine::remove_outside_open_axes() {
   permute(staying_grains(grains_, box_, axes, kept), kept);
   removed_grains_ += left.count;
   removed_mass_ += left.mass;
+  pending_rebuild_ = true;  // the list still names the removed rows
 }
 
-void DemEngine::compute_forces() {
-  const DemForceState state{grains_, box_, walls_, list_, history_, wall_history_, settings_.dt};
-  OverlapReport worst;
-  for (GrainForceContribution* contribution : forces_) {
-    const OverlapReport found = contribution->add_forces(state);
-    if (found.ratio > worst.ratio) worst = found;
+void DemEngine::compute_forces(long long step) {
+  ContactGuard guard;
+  guard.target = {status_, static_cast<int>(batches_ % 2), step};
+  guard.overlap_limit = settings_.overlap_limit;
+  guard.open = open_;
+  guard.any_open = any_open_;
+  const DemForceState state{grains_,  box_,          walls_,       list_,
+                            history_, wall_history_, settings_.dt, guard};
+  for (GrainForceContribution* contribution : forces_) contribution->add_forces(state);
+}
+
+void DemEngine::clear_status() {
+  const StatusView status = status_;
+  Kokkos::parallel_for(
+      "dem::status_clear", RangePolicy(0, 2),
+      KOKKOS_LAMBDA(const int slot) { status(slot) = DemStatus::cleared(); });
+}
+
+// The Verlet rule read once per batch (docs/numerics.md, "The DEM batch"): within k substeps no
+// grain moves farther than k dt (margin v + |g| k dt), v the larger of the grains' largest speed at
+// the batch's start and the speeds the force contributions drive them to (the fluid's). The margin
+// covers what collisions add (a grain struck by a heavier one leaves with up to twice its speed);
+// the overrun guard catches the rest.
+constexpr double batch_speed_margin = 2;
+
+void DemEngine::advance(int substeps) {
+  const double half_skin = 0.5 * settings_.skin;
+  double speed = max_speed_;
+  for (const GrainForceContribution* contribution : forces_)
+    speed = std::max(speed, contribution->speed_limit());
+  const double g = std::hypot(settings_.gravity[0], settings_.gravity[1], settings_.gravity[2]);
+  const double dt = settings_.dt;
+  const auto reach = [&](int k) { return k * dt * (batch_speed_margin * speed + g * k * dt); };
+  while (substeps > 0) {
+    int k = substeps;
+    // Rebuild first when the list might not last the batch, and shorten the batch when even a
+    // fresh list would not.
+    const bool rebuild_first = pending_rebuild_ || displacement_ + reach(k) > half_skin;
+    if (rebuild_first)
+      while (k > 1 && reach(k) > half_skin) k = std::max(1, k / 2);
+    run_batch(k, rebuild_first);
+    substeps -= k;
+    speed = std::max(speed, max_speed_);
   }
-  last_overlap_ratio_ = worst.ratio;
-  if (worst.ratio > settings_.overlap_limit)
+}
+
+void DemEngine::run_batch(int substeps, bool rebuild_first) {
+  const real dt = settings_.dt;
+  const int slot = static_cast<int>(batches_ % 2);
+  const real half_skin = real(0.5) * settings_.skin;
+  IntegrationChecks checks;
+  checks.target = {status_, slot, steps_ + 1};
+  checks.x_at_build = x_at_build_;
+  checks.half_skin2 = half_skin * half_skin;
+  checks.overrun = !rebuild_first;  // the list is rebuilt after this first drift
+  checks.open = open_;
+  {
+    auto phase = timer_.scope("integrate");
+    integrator_->integrate(grains_, box_, dt, {false, true}, checks);
+  }
+  if (rebuild_first) {
+    auto phase = timer_.scope("neighbours");
+    const bool reorder =
+        settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
+    rebuild_from(span_, reorder);
+    checks.x_at_build = x_at_build_;
+  }
+  checks.overrun = true;
+  for (int s = 0; s < substeps; ++s) {
+    const long long step = steps_ + 1 + s;
+    {
+      auto phase = timer_.scope("contacts");
+      compute_forces(step);
+    }
+    const bool last = s + 1 == substeps;
+    checks.target.step = last ? step : step + 1;
+    checks.batch_end = last;
+    auto phase = timer_.scope("integrate");
+    integrator_->integrate(grains_, box_, dt, {true, !last}, checks);
+  }
+  steps_ += substeps;
+  ++batches_;
+  auto phase = timer_.scope("checks");
+  read_status(slot);
+  if (any_open_ && status_host_(slot).departures > 0) {
+    auto boundaries = timer_.scope("boundaries");
+    remove_outside_open_axes();
+  }
+}
+
+// The batch's status: its faults stop the run (the earliest first; an overlap before a non-finite
+// value it caused), the rest sizes the next batch.
+void DemEngine::read_status(int slot) {
+  Kokkos::deep_copy(status_host_, status_);
+  ++status_reads_;
+  const DemStatus& s = status_host_(slot);
+  last_overlap_ratio_ = s.worst_overlap;
+  const StatusFault* first = nullptr;
+  for (const StatusFault* f : {&s.overlap, &s.overrun, &s.non_finite})
+    if (f->step >= 0 && (!first || f->step < first->step)) first = f;
+  if (first == &s.overlap)
     throw RunError(fmt::format(
         "grains: at step {} grain {} overlaps by {:.2f} % of the smaller diameter (limit {:g} "
         "%): the time step is too large for these grains or they were placed overlapping",
-        steps_, worst.grain_id, 100 * worst.ratio, 100 * settings_.overlap_limit));
-}
-
-void DemEngine::step() {
-  const real dt = settings_.dt;
-  {
-    auto phase = timer_.scope("integrate");
-    half_kick_and_drift(grains_, box_, dt);
-  }
-  bool must_rebuild = false;
-  if (any_open_) {
-    auto phase = timer_.scope("boundaries");
-    const long long before = removed_grains_;
-    remove_outside_open_axes();
-    must_rebuild = removed_grains_ != before;
-  }
-  {
-    auto phase = timer_.scope("neighbours");
-    const real half_skin = real(0.5) * settings_.skin;
-    if (must_rebuild ||
-        max_displacement_squared(grains_, box_, x_at_build_) > half_skin * half_skin) {
-      const bool reorder =
-          settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
-      rebuild(reorder);
-    }
-  }
-  {
-    auto phase = timer_.scope("contacts");
-    compute_forces();
-  }
-  {
-    auto phase = timer_.scope("integrate");
-    half_kick(grains_, dt);
-  }
-  ++steps_;
-  auto phase = timer_.scope("checks");
-  const int bad = first_non_finite(grains_);
-  if (bad >= 0) {
-    std::int64_t bad_id = 0;
-    Kokkos::deep_copy(bad_id, Kokkos::subview(grains_.id, bad));
+        first->step, first->grain, 100 * first->value, 100 * settings_.overlap_limit));
+  if (first == &s.overrun)
+    throw RunError(fmt::format(
+        "grains: at step {} grain {} had moved {:.3g} m since the Verlet list was built, more "
+        "than half the skin ({:g} m), within a batch: a contact may have been missed; raise "
+        "grains.skin",
+        first->step, first->grain, first->value, 0.5 * settings_.skin));
+  if (first == &s.non_finite)
     throw RunError(fmt::format("grains: at step {} grain {} has a non-finite position or velocity",
-                               steps_, bad_id));
+                               first->step, first->grain));
+  if (s.max_displacement2 > 0) displacement_ = std::sqrt(s.max_displacement2);
+  if (s.max_speed2 > 0) max_speed_ = std::sqrt(s.max_speed2);
+  for (int a = 0; a < 3; ++a) {
+    span_.lo[a] = s.span_lo[a];
+    span_.hi[a] = s.span_hi[a];
   }
 }
 
@@ -275,6 +358,15 @@ void DemEngine::serialize(Archive& a) {
   a.value("dem.removed_grains", removed_grains_);
   a.value("dem.removed_mass", removed_mass_);
   a.value("dem.last_overlap_ratio", last_overlap_ratio_);
+  a.value("dem.batches", batches_);
+  a.value("dem.displacement", displacement_);
+  a.value("dem.max_speed", max_speed_);
+  for (int axis = 0; axis < 3; ++axis) {
+    a.value(std::string("dem.span_lo_") + axis_name(axis), span_.lo[axis]);
+    a.value(std::string("dem.span_hi_") + axis_name(axis), span_.hi[axis]);
+  }
+  a.value("dem.pending_rebuild", pending_rebuild_);
+  if (a.loading()) clear_status();
 }
 
 nlohmann::ordered_json DemEngine::report() const {
@@ -295,11 +387,14 @@ double DemEngine::bytes_per_grain() const {
   };
   const auto add_field = [&add](const char*, const auto& view) { add(view); };
   for_each_grain_field(add_field, grains_);
+  for_each_grain_field(add_field, spare_grains_);
   add(x_at_build_);
   add(list_.partner);
   add(list_.count);
   for_each_contact_history_field(add_field, history_);
+  for_each_contact_history_field(add_field, spare_history_);
   for_each_wall_history_field(add_field, wall_history_);
+  for_each_wall_history_field(add_field, spare_wall_history_);
   add(bins_.cell_of);
   add(bins_.sorted);
   add(bins_.cell_start);

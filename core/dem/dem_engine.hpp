@@ -1,10 +1,12 @@
 // DemEngine: the grain half of barchan. Owns the grains, the Verlet list with its contact history,
-// the walls and the boundaries, and advances them one DEM step at a time (velocity Verlet with
-// Hertz-Mindlin contacts). Each force evaluation runs an ordered list of force contributions
-// (grain_forces.hpp): gravity, still water, grain contacts, wall contacts, then those appended
-// from outside (the coupling's fluid forces). The rolling-resistance model is chosen once at
+// the walls and the boundaries, and advances them in batches of DEM steps (velocity Verlet with
+// Hertz-Mindlin contacts). A substep launches the integration kernel (which also sets the body
+// forces) and each force contribution (grain_forces.hpp): the contacts, then those appended from
+// outside (the coupling's fluid forces). The rolling-resistance model is chosen once at
 // construction; the inner loops never test it. Stability guards: the time step against the
-// Rayleigh time at start, and the overlap and finiteness of every step.
+// Rayleigh time at start; the overlap, the finiteness and the Verlet list's validity of every
+// substep, which the kernels record in a device status that the host reads once per batch
+// (docs/numerics.md, "The DEM batch").
 #pragma once
 
 #include "core/dem/contact_model.hpp"
@@ -57,15 +59,17 @@ class DemEngine {
   // Throws InputError when the settings are inconsistent (dt guard, box too small, ...).
   DemEngine(const DemSettings& settings, const HostGrains& grains);
 
-  void step();  // one DEM step of settings.dt
+  void step() { advance(1); }  // one DEM step of settings.dt
+  // `substeps` DEM steps: one batch when the Verlet list is sure to last them (the status read once
+  // at its end), else several. A guard's fault stops it with RunError naming the step and grain.
+  void advance(int substeps);
   // Appends a force contribution from outside the DEM (the coupling's fluid forces) after the
   // DEM's own, from the next force evaluation on. Not owned: it must outlive the engine's steps.
   void add_force_contribution(GrainForceContribution& contribution);  // once (logic_error else)
   // Takes an appended contribution out again (its owner is going away); no-op when absent.
   void remove_force_contribution(const GrainForceContribution& contribution);
-  // The contributions' names in the order every force evaluation adds them: "gravity",
-  // "still_water" (with still water), "grain_contacts", "wall_contacts" (with walls), then those
-  // appended.
+  // The contributions' names in the order every force evaluation adds them to the body forces:
+  // "contacts" (grains and walls), then those appended.
   std::vector<std::string> force_contribution_names() const;
   // Translational inertia m + coefficient rho_f V for every moving grain (virtual mass integrated
   // implicitly); fixed grains stay fixed. Gravity and contacts keep the grain's own mass.
@@ -89,6 +93,7 @@ class DemEngine {
   double max_overlap_ratio() const { return last_overlap_ratio_; }
   // Time per phase of step(): integrate, boundaries, neighbours, contacts, checks.
   const PhaseTimer& timer() const { return timer_; }
+  long long status_reads() const { return status_reads_; }  // host reads of the device status
   // summary.json's results.grains: counts, removals, steps, energy, rebuilds, phase seconds.
   nlohmann::ordered_json report() const;
   // Device memory held per grain: grain arrays, neighbour slots, contact and wall history [bytes].
@@ -99,26 +104,40 @@ class DemEngine {
   std::vector<std::pair<std::int64_t, std::int64_t>> listed_pairs_by_id() const;
 
  private:
-  void compute_forces();
+  void compute_forces(long long step);
+  void run_batch(int substeps, bool rebuild_first);
+  void read_status(int slot);
+  void clear_status();
+  void rebuild_from(const kernels::dem::GrainSpan& span, bool reorder);
   void remove_outside_open_axes();
   void permute(const kernels::dem::IntView& order, int rows);
 
   DemSettings settings_;
   kernels::dem::Box box_;
   kernels::dem::GrainViews grains_;
+  kernels::dem::GrainViews spare_grains_;  // the target of reorders and removals, then swapped
   kernels::dem::CellBins bins_;
   double reach_ = 0;  // largest contact distance plus skin: the smallest cell
   kernels::dem::NeighbourList list_;
-  kernels::dem::ContactHistory history_;
-  kernels::dem::WallHistory wall_history_;
+  kernels::dem::ContactHistory history_, spare_history_;  // swapped at every rebuild
+  kernels::dem::WallHistory wall_history_, spare_wall_history_;
   kernels::dem::WallSet walls_;
   kernels::dem::Vec3View x_at_build_;
+  std::unique_ptr<GrainIntegrator> integrator_;                      // with the body forces
   std::vector<std::unique_ptr<GrainForceContribution>> own_forces_;  // the DEM's own
   std::vector<GrainForceContribution*> forces_;  // what compute_forces() adds, in order
   bool any_open_ = false;
-  long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0;
+  kernels::dem::OpenAxes open_;
+  kernels::dem::StatusView status_;                   // two slots, alternating by batch
+  kernels::dem::StatusView::HostMirror status_host_;  // a separate copy on every backend
+  long long steps_ = 0, rebuilds_ = 0, removed_grains_ = 0, batches_ = 0, status_reads_ = 0;
   double removed_mass_ = 0;
   double last_overlap_ratio_ = 0;
+  // From the last status read: the largest displacement since the build and the largest speed,
+  // which size the next batch; the positions' span for the next grid; a rebuild owed (removals).
+  double displacement_ = 0, max_speed_ = 0;
+  kernels::dem::GrainSpan span_{};
+  bool pending_rebuild_ = false;
   PhaseTimer timer_;
 };
 

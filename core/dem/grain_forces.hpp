@@ -1,11 +1,13 @@
-// The force contributions of a DEM step: the interface each implements (GrainForceContribution),
-// what they read of the DEM (DemForceState), and the DEM's own four: gravity, still water, grain
-// contacts and wall contacts. DemEngine::compute_forces runs its list in order; the coupling's
-// fluid forces are one more contribution, which whoever builds the pipeline appends.
+// The forces of a DEM step. The body forces (weight, and the still water's buoyancy and drag) are
+// set by the integration kernel right after each drift (GrainIntegrator); then an ordered list of
+// force contributions adds to them, each the interface GrainForceContribution and reading what
+// DemForceState gives: the DEM's own "contacts" (grain-grain and grain-wall in one kernel), then
+// those appended from outside (the coupling's fluid forces, which need every other force first).
 #pragma once
 
+#include "kernels/dem/body_forces.hpp"
 #include "kernels/dem/contact_forces.hpp"
-#include "kernels/dem/still_water.hpp"
+#include "kernels/dem/integrate.hpp"
 
 #include <memory>
 
@@ -20,17 +22,21 @@ struct DemForceState {
   const kernels::dem::ContactHistory& history;    // springs of the listed pairs
   const kernels::dem::WallHistory& wall_history;  // springs of the grain-wall contacts
   real dt;  // the step; 0 for the forces at t = 0 (the springs do not advance)
+  kernels::dem::ContactGuard guard;  // where contacts report overlaps (status.hpp)
 };
 
 // One contribution to the grains' forces and torques, called once per force evaluation (host
-// side: one virtual call per step; its kernels are templates chosen when it was made).
+// side: one virtual call per substep; its kernels are templates chosen when it was made). It may
+// launch kernels but must not wait for them or read their results on the host.
 class GrainForceContribution {
  public:
   virtual ~GrainForceContribution() = default;
   virtual const char* name() const = 0;
-  // Adds its forces and torques to dem.grains.force and .torque. Returns the largest overlap it
-  // found (contacts; the others none) for the overlap guard.
-  virtual kernels::dem::OverlapReport add_forces(const DemForceState& dem) = 0;
+  // Adds its forces and torques to dem.grains.force and .torque.
+  virtual void add_forces(const DemForceState& dem) = 0;
+  // A speed this contribution does not drive grains beyond (the fluid's largest at the grains; 0
+  // for none): with the grains' own speed it bounds how far they move within a batch.
+  virtual double speed_limit() const { return 0; }
   // Around every reorder or removal of grains (per-grain rows move): before, with the old rows;
   // after, with the new ones.
   virtual void before_layout_change(const kernels::dem::GrainViews&) {}
@@ -40,19 +46,26 @@ class GrainForceContribution {
 // The water at rest around settling grains (one-way, no fluid solver): off, or its drag law.
 enum class StillWaterDrag { none, di_felice, schiller_naumann };
 
-// The DEM's own contributions, in the order the step adds them.
-// "gravity": F = m g and T = 0. It starts the sum, so it comes first.
-std::unique_ptr<GrainForceContribution> make_gravity(const kernels::Vec3& gravity);
-// "still_water": buoyancy -rho_f V g and the drag of `drag` (not none) at slip velocity -v.
-std::unique_ptr<GrainForceContribution> make_still_water(StillWaterDrag drag,
-                                                         const kernels::dem::StillWater& water,
-                                                         const kernels::Vec3& gravity);
-// "grain_contacts": Hertz-Mindlin with `rolling` over the Verlet list (a full or a half list).
-std::unique_ptr<GrainForceContribution> make_grain_contacts(
-    kernels::dem::RollingResistance rolling, bool full_list,
-    const kernels::dem::ContactModel& model);
-// "wall_contacts": Hertz-Mindlin with `rolling` against DemForceState::walls.
-std::unique_ptr<GrainForceContribution> make_wall_contacts(kernels::dem::RollingResistance rolling,
-                                                           const kernels::dem::ContactModel& model);
+// The integration kernel (kernels/dem/integrate.hpp) with the body forces it sets after each drift,
+// its template instance picked once.
+class GrainIntegrator {
+ public:
+  virtual ~GrainIntegrator() = default;
+  virtual void integrate(const kernels::dem::GrainViews& grains, const kernels::dem::Box& box,
+                         real dt, kernels::dem::IntegrationPart part,
+                         const kernels::dem::IntegrationChecks& checks) const = 0;
+  // force = body force, torque = 0 (the start of the force evaluation at t = 0).
+  virtual void set_body_forces(const kernels::dem::GrainViews& grains) const = 0;
+};
+
+// Weight m g, and with `drag` not none the still water's buoyancy -rho_f V g and drag at slip -v.
+std::unique_ptr<GrainIntegrator> make_integrator(const kernels::Vec3& gravity, StillWaterDrag drag,
+                                                 const kernels::dem::StillWater& water);
+
+// "contacts": Hertz-Mindlin with `rolling` over the Verlet list (full or half) and against
+// DemForceState::walls, in one kernel.
+std::unique_ptr<GrainForceContribution> make_contacts(kernels::dem::RollingResistance rolling,
+                                                      bool full_list,
+                                                      const kernels::dem::ContactModel& model);
 
 }  // namespace barchan

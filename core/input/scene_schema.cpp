@@ -94,6 +94,10 @@ void add_run_and_domain_keys(std::vector<KeySpec>& k) {
                           "stop after this many steps even before end_time (0: no limit)"));
   k.push_back(real_key("run", "progress_interval", 10.0, positive(), "s (wall)",
                        "wall time between progress lines when the output is not a terminal"));
+  k.push_back(boolean_key("run", "profile", false,
+                          "fence at the end of every timed phase, so that summary.json's phase "
+                          "split is exact on asynchronous backends (CUDA); off, no phase waits "
+                          "for the device"));
 
   // [domain] -- the paper's half channel by default (docs/physics.md section 1)
   k.push_back(real_key("domain", "lx", 0.4, positive(), "m", "streamwise length Lx"));

@@ -25,7 +25,8 @@
 
 namespace barchan {
 
-inline constexpr std::uint32_t checkpoint_format_version = 2;  // 2: outputs serialize themselves
+// 2: outputs serialize themselves; 3: the DEM batch state (status-read results, pending rebuild)
+inline constexpr std::uint32_t checkpoint_format_version = 3;
 
 // Writes a checkpoint through an AtomicFile: `path` holds the previous file until commit().
 class CheckpointWriter {

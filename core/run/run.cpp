@@ -167,6 +167,7 @@ nlohmann::ordered_json run_summary(const Scene& scene, const Simulation& simulat
       {"sim_time", simulation.time()},
       {"wall_s", wall_s},
       {"phases", timer.to_json(wall_s)},
+      {"phases_fenced", PhaseTimer::fencing()},
       {"particle_steps_per_s", rate(particle_steps, wall_s)},
       {"cell_steps_per_s", rate(cell_steps, wall_s)},
       {"ranks", parallel::size()},
@@ -186,6 +187,7 @@ nlohmann::ordered_json run_summary(const Scene& scene, const Simulation& simulat
 int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outputs,
              const std::string& dir, const Start& start) {
   RunLog log;
+  PhaseTimer::set_fencing(scene.boolean("run.profile"));
   PhaseTimer timer;
   std::string status = "ok", error_message;
   int exit_code = 0;

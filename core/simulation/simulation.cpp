@@ -67,10 +67,9 @@ void Simulation::step(PhaseTimer& timer) {
         last_dt_ == timing_.dt
             ? dem_substeps_
             : std::max(1, static_cast<int>(std::ceil(last_dt_ / dem_->settings().dt - 1e-9)));
-    for (int k = 0; k < substeps; ++k) {
-      particle_steps_ += dem_->grains().count;
-      dem_->step();
-    }
+    // One batch: the DEM's status is read once, at its end (grains leave only then).
+    particle_steps_ += static_cast<long long>(dem_->grains().count) * substeps;
+    dem_->advance(substeps);
   }
   ++steps_;
   // Exact time from the step count while the step is run.dt, so no error accumulates; the sum of

@@ -1,6 +1,9 @@
 // Wall-clock time per named phase of the loop (DEM, fluid, projection, output, ...), accumulated
-// over a run for summary.json's timing table. A phase fences Kokkos when it ends, so asynchronous
-// backends (CUDA) are charged to the phase that launched the work.
+// over a run for summary.json's timing table. With fencing on (run.profile = true) a phase fences
+// Kokkos when it ends, so that asynchronous backends (CUDA) charge the work to the phase that
+// launched it; off (the default), a phase only reads the clock and never waits for the device, so
+// on such backends the split is that of the host's launches. Serial and OpenMP are exact either
+// way.
 #pragma once
 
 #include "base/kokkos_compat.hpp"
@@ -25,7 +28,7 @@ class PhaseTimer {
     Scope(PhaseTimer& owner, std::string name)
         : owner_(owner), name_(std::move(name)), start_(std::chrono::steady_clock::now()) {}
     ~Scope() {
-      compat::fence("barchan::phase_end");
+      if (fencing_) compat::fence("barchan::phase_end");
       const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start_;
       Totals& t = owner_.phases_[name_];
       t.seconds += elapsed.count();
@@ -41,6 +44,9 @@ class PhaseTimer {
   };
 
   Scope scope(std::string name) { return Scope(*this, std::move(name)); }
+  // For every timer of the process (the run sets it from run.profile before its first step).
+  static void set_fencing(bool on) { fencing_ = on; }
+  static bool fencing() { return fencing_; }
   const std::map<std::string, Totals>& phases() const { return phases_; }
   double seconds(const std::string& name) const {  // 0 for a phase never entered
     const auto found = phases_.find(name);
@@ -70,6 +76,7 @@ class PhaseTimer {
 
  private:
   std::map<std::string, Totals> phases_;
+  static inline bool fencing_ = false;
 };
 
 }  // namespace barchan

@@ -73,6 +73,9 @@ inline void sample_frozen_fluid(const dem::GrainViews& grains, const FrozenFluid
 struct DragTimeScales {
   real shortest_response = 0, largest_fluid_rate = 0;
   real smallest_voidage = 1;  // the least fluid volume fraction at a grain
+  // The largest fluid speed at a grain: the drag pulls a grain towards the fluid's velocity, so
+  // it bounds the speed the fluid can give a grain within the step (the DEM's batch length).
+  real largest_fluid_speed = 0;
 };
 
 inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const GrainFluidState& s,
@@ -122,6 +125,16 @@ inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const Grai
         Kokkos::Min<real>(least_eps));
     t.smallest_voidage = least_eps < 1 ? least_eps : real(1);
   }
+  real fastest2 = 0;
+  const auto u_fluid = s.u_fluid;
+  Kokkos::parallel_reduce(
+      "coupling::largest_fluid_speed", RangePolicy(0, grains.count),
+      KOKKOS_LAMBDA(const int p, real& most) {
+        const Vec3 u = load3(u_fluid, p);
+        if (dot(u, u) > most) most = dot(u, u);
+      },
+      Kokkos::Max<real>(fastest2));
+  t.largest_fluid_speed = fastest2 > 0 ? std::sqrt(fastest2) : real(0);
   t.shortest_response = grains.count > 0 && shortest < real(1e300) ? shortest : 0;
   t.largest_fluid_rate = grains.count > 0 ? largest : 0;
   return t;

@@ -1,13 +1,16 @@
-// Contact forces of one DEM step for a contact law Law (contact_law.hpp): grain-grain pairs over
-// the Verlet list (a half list adds the partner's share atomically; a full list computes each
-// pair from both sides and writes only its own grain, so either is race-free on every backend) and
-// grain-wall contacts with planes. Both set up a contact's geometry through contact_geometry()
-// (the partner a GrainPartner or a WallPartner) and its springs through resolve_contact(), and
-// reduce the largest overlap relative to the smaller diameter for the overlap guard.
+// Contact forces of one DEM step for a contact law Law (contact_law.hpp), in one kernel per grain:
+// grain-grain pairs over the Verlet list, then grain-wall contacts with planes. A half list adds
+// the partner's share atomically (and so its own sum too); a full list computes each pair from both
+// sides and writes only its own grain, so either is race-free on every backend. Both kinds of
+// contact set up their geometry through contact_geometry() (the partner a GrainPartner or a
+// WallPartner) and their springs through resolve_contact(). The overlap guard and the open
+// boundaries' rule that a departed grain touches nothing are folded in (status.hpp).
 #pragma once
 
 #include "kernels/dem/contact_history.hpp"
 #include "kernels/dem/contact_law.hpp"
+#include "kernels/dem/open_boundaries.hpp"
+#include "kernels/dem/status.hpp"
 
 namespace barchan::kernels::dem {
 
@@ -22,12 +25,6 @@ struct WallSet {
   static constexpr int max_walls = 16;
   int count = 0;
   WallPlane planes[max_walls];
-};
-
-// Largest overlap / smaller diameter found, and the global id of a grain involved.
-struct OverlapReport {
-  real ratio = 0;
-  std::int64_t grain_id = -1;
 };
 
 // A contact's springs in slot (i, slot) of a history: read, written back, and cleared when the
@@ -137,57 +134,65 @@ KOKKOS_INLINE_FUNCTION ContactForces resolve_contact(const typename Law::Paramet
   return out;
 }
 
-// The overlap guard's running maximum: overlap / smaller diameter, and the grain it was found at.
-template <class MaxLocValue>
-KOKKOS_INLINE_FUNCTION void note_overlap(MaxLocValue& most, real ratio, int i) {
-  if (ratio > most.val) {
-    most.val = ratio;
-    most.loc = i;
-  }
+// History of grain-wall contacts: (grain, wall) slots.
+struct WallHistory {
+  Kokkos::View<real** [3], MemSpace> shear;
+  Kokkos::View<real** [3], MemSpace> roll;
+};
+
+// The arrays of a WallHistory, named once (their rows are grains and move with them).
+template <class Each, class... Histories>
+void for_each_wall_history_field(Each&& each, Histories&... h) {
+  each("shear", h.shear...);
+  each("roll", h.roll...);
 }
 
-// From a MaxLoc result (which holds the reducer's identity, not 0, when no grain touched).
-inline OverlapReport make_overlap_report(real ratio, int index, const IdView& id) {
-  OverlapReport report;
-  if (!(ratio > 0) || index < 0 || index >= static_cast<int>(id.extent(0))) return report;
-  report.ratio = ratio;
-  Kokkos::deep_copy(report.grain_id, Kokkos::subview(id, index));
-  return report;
-}
+// What the contact kernel guards: overlaps past `overlap_limit` (overlap / smaller diameter) are
+// reported to `target`, and with open axes a grain outside them (departed, removed at the end of
+// the batch) touches nothing.
+struct ContactGuard {
+  StatusTarget target;
+  real overlap_limit = 0.05;
+  OpenAxes open;
+  bool any_open = false;
+};
 
 template <class Law, bool FullList>
-OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
-                          const ContactHistory& history, const typename Law::Parameters& law,
-                          real dt) {
+void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
+                    const ContactHistory& history, const WallSet& walls,
+                    const WallHistory& wall_history, const typename Law::Parameters& law, real dt,
+                    const ContactGuard& guard) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
   const auto radius = g.radius, mass = g.mass, inv_mass = g.inv_mass;
   const auto id = g.id;
   const auto partner = list.partner;
   const auto count = list.count;
   const int capacity = list.capacity;
-  const auto shear_h = history.shear;
-  const auto roll_h = history.roll;
-  using Loc = Kokkos::MaxLoc<real, int>;
-  typename Loc::value_type worst;
-  worst.val = 0;
-  worst.loc = -1;
-  Kokkos::parallel_reduce(
-      "dem::pair_forces", RangePolicy(0, g.count),
-      KOKKOS_LAMBDA(const int i, typename Loc::value_type& most) {
+  const auto shear_h = history.shear, roll_h = history.roll;
+  const auto wall_shear = wall_history.shear, wall_roll = wall_history.roll;
+  const int n_walls = walls.count;
+  const auto status = guard.target.status;
+  const int slot = guard.target.slot;
+  Kokkos::parallel_for(
+      "dem::contact_forces", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
         // nvcc refuses a lambda whose first capture of a variable is inside `if constexpr`.
         (void)force;
         (void)torque;
         const Vec3 xi = load3(x, i);
+        const bool departed = guard.any_open && guard.open.outside(box, xi.x, xi.y, xi.z);
         const ContactGrain grain{load3(v, i), load3(omega, i), radius(i), mass(i), inv_mass(i)};
         const real ri = grain.radius;
-        const int listed = count(i) < capacity ? count(i) : capacity;
+        const int listed = departed ? 0 : (count(i) < capacity ? count(i) : capacity);
         Vec3 f_i, t_i;
+        real worst = 0;  // largest overlap / smaller diameter of grain i's contacts
         for (int s = 0; s < listed; ++s) {
           const int j = partner(i, s);
-          const Vec3 d = box.minimum_image(xi - load3(x, j));
+          const Vec3 xj = load3(x, j);
+          const Vec3 d = box.minimum_image(xi - xj);
           const real rj = radius(j);
           const real dist2 = dot(d, d);
-          if (dist2 >= (ri + rj) * (ri + rj)) {
+          if (dist2 >= (ri + rj) * (ri + rj) ||
+              (guard.any_open && guard.open.outside(box, xj.x, xj.y, xj.z))) {
             end_springs<Law>(shear_h, roll_h, i, s);
             continue;
           }
@@ -202,53 +207,10 @@ OverlapReport pair_forces(const GrainViews& g, const Box& box, const NeighbourLi
             atomic_add3(force, j, -out.force_i);
             atomic_add3(torque, j, out.torque_j);
           }
-          note_overlap(most, overlap / (2 * other.smaller_radius(grain)), i);
+          const real ratio = overlap / (2 * other.smaller_radius(grain));
+          if (ratio > worst) worst = ratio;
         }
-        if constexpr (FullList) {  // only this thread writes grain i
-          store3(force, i, load3(force, i) + f_i);
-          store3(torque, i, load3(torque, i) + t_i);
-        } else {
-          atomic_add3(force, i, f_i);
-          atomic_add3(torque, i, t_i);
-        }
-      },
-      Loc(worst));
-  return make_overlap_report(worst.val, worst.loc, id);
-}
-
-// History of grain-wall contacts: (grain, wall) slots.
-struct WallHistory {
-  Kokkos::View<real** [3], MemSpace> shear;
-  Kokkos::View<real** [3], MemSpace> roll;
-};
-
-// The arrays of a WallHistory, named once (their rows are grains and move with them).
-template <class Each, class... Histories>
-void for_each_wall_history_field(Each&& each, Histories&... h) {
-  each("shear", h.shear...);
-  each("roll", h.roll...);
-}
-
-template <class Law>
-OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallHistory& history,
-                          const typename Law::Parameters& law, real dt) {
-  const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
-  const auto radius = g.radius, mass = g.mass, inv_mass = g.inv_mass;
-  const auto id = g.id;
-  const int n_walls = walls.count;
-  const auto shear_h = history.shear;
-  const auto roll_h = history.roll;
-  using Loc = Kokkos::MaxLoc<real, int>;
-  typename Loc::value_type worst;
-  worst.val = 0;
-  worst.loc = -1;
-  Kokkos::parallel_reduce(
-      "dem::wall_forces", RangePolicy(0, g.count),
-      KOKKOS_LAMBDA(const int i, typename Loc::value_type& most) {
-        const Vec3 xi = load3(x, i);
-        const real ri = radius(i);
-        Vec3 f_i, t_i;
-        for (int w = 0; w < n_walls; ++w) {
+        for (int w = 0; w < (departed ? 0 : n_walls); ++w) {
           const WallPlane& plane = walls.planes[w];
           const real gap = (xi.x - plane.point[0]) * plane.normal[0] +
                            (xi.y - plane.point[1]) * plane.normal[1] +
@@ -259,24 +221,30 @@ OverlapReport wall_forces(const GrainViews& g, const WallSet& walls, const WallH
             continue;
           }
           if (gap >= 0) {
-            end_springs<Law>(shear_h, roll_h, i, w);
+            end_springs<Law>(wall_shear, wall_roll, i, w);
             continue;
           }
           const real overlap = -gap;
-          const ContactGrain grain{load3(v, i), load3(omega, i), ri, mass(i), inv_mass(i)};
           const WallPartner wall{};
           const Vec3 normal(plane.normal[0], plane.normal[1], plane.normal[2]);
           const ContactGeometry c = contact_geometry(normal, overlap, grain, wall);
-          const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, w);
+          const ContactForces out = resolve_contact<Law>(law, c, dt, wall_shear, wall_roll, i, w);
           f_i += out.force_i;
           t_i += out.torque_i;
-          note_overlap(most, overlap / (2 * wall.smaller_radius(grain)), i);
+          const real ratio = overlap / (2 * wall.smaller_radius(grain));
+          if (ratio > worst) worst = ratio;
         }
-        store3(force, i, load3(force, i) + f_i);  // one thread per grain: no race
-        store3(torque, i, load3(torque, i) + t_i);
-      },
-      Loc(worst));
-  return make_overlap_report(worst.val, worst.loc, id);
+        if constexpr (FullList) {  // only this thread writes grain i
+          store3(force, i, load3(force, i) + f_i);
+          store3(torque, i, load3(torque, i) + t_i);
+        } else {
+          atomic_add3(force, i, f_i);
+          atomic_add3(torque, i, t_i);
+        }
+        DemStatus& st = status(slot);
+        raise_to(st.worst_overlap, worst);
+        if (worst > guard.overlap_limit) note_fault(st.overlap, guard.target.step, id(i), worst);
+      });
 }
 
 }  // namespace barchan::kernels::dem

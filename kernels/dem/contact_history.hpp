@@ -1,7 +1,8 @@
 // Contact history (tangential spring and rolling torque) in per-grain slots aligned with the
 // neighbour list: slot s of grain i belongs to the pair (i, partner(i, s)) and records the
 // partner's global id. After every rebuild the new slots are re-matched to the old ones by partner
-// id, so a rebuild or a reorder never loses a contact's history.
+// id, so a rebuild or a reorder never loses a contact's history. The engine keeps two histories and
+// swaps them at each rebuild, so a rebuild allocates only when the list's capacity grows.
 #pragma once
 
 #include "kernels/dem/neighbors.hpp"
@@ -14,13 +15,16 @@ struct ContactHistory {
   Kokkos::View<real** [3], MemSpace> roll;            // rolling spring torque         [N m]
 
   ContactHistory() = default;
+  // Unset slots, for rematch_history to fill: it writes every slot.
   ContactHistory(int grains, int capacity)
-      : partner_id("dem::history_partner", grains, capacity),
-        shear("dem::history_shear", grains, capacity),
-        roll("dem::history_roll", grains, capacity) {
-    Kokkos::deep_copy(partner_id, -1);
-  }
+      : partner_id(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_partner"), grains,
+                   capacity),
+        shear(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_shear"), grains,
+              capacity),
+        roll(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_roll"), grains,
+             capacity) {}
   int capacity() const { return static_cast<int>(partner_id.extent(1)); }
+  int rows() const { return static_cast<int>(partner_id.extent(0)); }
 };
 
 // The arrays of a ContactHistory, named once (their rows are grains and move with them).
@@ -31,9 +35,13 @@ void for_each_contact_history_field(Each&& each, Histories&... h) {
   each("roll", h.roll...);
 }
 
-// History for the new list `list` (fresh, sized like it) taken from `old` by partner id.
+// History for the new list `list` (fresh, sized like it, every slot overwritten) taken from `old`
+// by partner id (none when old has no rows: the first build), and the positions the list was built
+// from recorded in x_at_build, in the same pass over the grains.
 inline void rematch_history(const GrainViews& g, const NeighbourList& list,
-                            const ContactHistory& old, ContactHistory& fresh) {
+                            const ContactHistory& old, ContactHistory& fresh,
+                            const Vec3View& x_at_build) {
+  const auto x = g.x;
   const auto id = g.id;
   const auto partner = list.partner;
   const auto count = list.count;
@@ -47,6 +55,7 @@ inline void rematch_history(const GrainViews& g, const NeighbourList& list,
   const int new_capacity = fresh.capacity();
   Kokkos::parallel_for(
       "dem::rematch_history", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        for (int k = 0; k < 3; ++k) x_at_build(i, k) = x(i, k);
         const int listed = count(i) < new_capacity ? count(i) : new_capacity;
         for (int s = 0; s < new_capacity; ++s) {
           const std::int64_t pid = s < listed ? id(partner(i, s)) : -1;

@@ -19,11 +19,17 @@ ViewType allocate_like(const ViewType& in, int rows) {
     return ViewType(alloc, rows, in.extent(1), in.extent(2));
 }
 
+// out(k, ...) = in(order(k), ...) for k < rows, into `out` (a spare the caller keeps), which is
+// allocated like `in` only when its rows or columns differ: a reorder moves the rows without an
+// allocation. `out` must not alias `in`.
 template <class ViewType>
-ViewType gather_rows(const ViewType& in, const Kokkos::View<int*, MemSpace>& order, int rows) {
+void gather_rows(const ViewType& in, const Kokkos::View<int*, MemSpace>& order, int rows,
+                 ViewType& out) {
   constexpr int rank = static_cast<int>(ViewType::rank);
   static_assert(rank >= 1 && rank <= 3, "gather_rows handles Views of rank 1 to 3");
-  const ViewType out = allocate_like(in, rows);
+  bool fits = static_cast<int>(out.extent(0)) == rows && out.data() != nullptr;
+  for (int r = 1; r < rank; ++r) fits = fits && out.extent(r) == in.extent(r);
+  if (!fits) out = allocate_like(in, rows);
   if constexpr (rank == 1) {
     Kokkos::parallel_for(
         "dem::gather_rows1", RangePolicy(0, rows),
@@ -43,7 +49,6 @@ ViewType gather_rows(const ViewType& in, const Kokkos::View<int*, MemSpace>& ord
             for (int d = 0; d < depth; ++d) out(k, c, d) = in(order(k), c, d);
         });
   }
-  return out;
 }
 
 }  // namespace barchan::kernels::dem

@@ -1,64 +1,97 @@
 // Time integration of the grains: velocity Verlet for translation and rotation (spheres, isotropic
 // inertia, so no gyroscopic term), as LIGGGHTS' nve/sphere: half kick, drift, forces, half kick.
-// Also the per-step checks the stability guards need.
+// The checks of the stability guards ride along (status.hpp).
 #pragma once
 
 #include "kernels/dem/grains.hpp"
+#include "kernels/dem/open_boundaries.hpp"
+#include "kernels/dem/status.hpp"
 
 #include <cmath>
 
 namespace barchan::kernels::dem {
 
-// v += dt/2 F/m, omega += dt/2 T/I, then x += dt v (wrapped on periodic axes).
-inline void half_kick_and_drift(const GrainViews& g, const Box& box, real dt) {
+// What one integration kernel does. A substep of velocity Verlet is half kick, drift, forces,
+// half kick; inside a batch the second half kick of step n and the first half kick and drift of
+// step n + 1 run in one kernel, so a batch of k substeps launches k + 1 of them.
+struct IntegrationPart {
+  bool finish = false;  // v += dt/2 F/m, omega += dt/2 T/I with the forces of the finished step
+  bool start = false;   // then v += dt/2 F/m, omega += dt/2 T/I, x += dt v, F = body force, T = 0
+};
+
+// The checks folded into the integration kernel, reported to `target` (status.hpp):
+//  - after finishing a step (target.step - 1 when also starting, else target.step): a non-finite
+//    position or velocity; at the batch's end also the largest speed, the departures and the
+//    positions' span, and the next batch's slot is cleared;
+//  - after the drift of target.step: the displacement since the list was built, and an overrun
+//    past half the skin (unless the list is about to be rebuilt).
+struct IntegrationChecks {
+  StatusTarget target;
+  Vec3View x_at_build;
+  real half_skin2 = 0;  // (skin / 2)^2
+  bool overrun = true;  // report an overrun (false: the list is rebuilt before the forces)
+  bool batch_end = false;
+  OpenAxes open;
+};
+
+// One integration kernel over every grain (wrapping positions on periodic axes).
+template <class Body>
+void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart part, const Body& body,
+               const IntegrationChecks& checks) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
-  const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia;
+  const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia, mass = g.mass;
+  const auto radius = g.radius;
+  const auto id = g.id;
+  const auto x_at_build = checks.x_at_build;
+  const auto status = checks.target.status;
+  const int slot = checks.target.slot;
+  const long long step = checks.target.step;
+  const long long finished = part.start ? step - 1 : step;
   const real half = real(0.5) * dt;
   Kokkos::parallel_for(
-      "dem::half_kick_drift", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
-        const Vec3 vi = load3(v, i) + load3(force, i) * (half * inv_mass(i));
+      "dem::integrate", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        DemStatus& s = status(slot);
+        Vec3 vi = load3(v, i), wi = load3(omega, i), xi = load3(x, i);
+        const real im = inv_mass(i), ii = inv_inertia(i);
+        if (part.finish) {
+          const Vec3 fi = load3(force, i), ti = load3(torque, i);
+          vi = vi + fi * (half * im);
+          wi = wi + ti * (half * ii);
+          const real sum = xi.x + xi.y + xi.z + vi.x + vi.y + vi.z;
+          if (!(sum - sum == 0)) note_fault(s.non_finite, finished, id(i), 0);  // inf or NaN
+          if (part.start) {
+            vi = vi + fi * (half * im);
+            wi = wi + ti * (half * ii);
+          }
+        } else if (part.start) {
+          vi = vi + load3(force, i) * (half * im);
+          wi = wi + load3(torque, i) * (half * ii);
+        }
+        if (part.start) {
+          xi = box.wrap(xi + vi * dt);
+          store3(x, i, xi);
+          store3(force, i, body.force(mass(i), radius(i), vi));
+          store3(torque, i, Vec3());
+          const Vec3 d = box.minimum_image(xi - load3(x_at_build, i));
+          const real d2 = dot(d, d);
+          raise_to(s.max_displacement2, d2);
+          if (checks.overrun && d2 > checks.half_skin2)
+            note_fault(s.overrun, step, id(i), compat::math::sqrt(d2));
+        }
         store3(v, i, vi);
-        store3(omega, i, load3(omega, i) + load3(torque, i) * (half * inv_inertia(i)));
-        store3(x, i, box.wrap(load3(x, i) + vi * dt));
+        store3(omega, i, wi);
+        if (checks.batch_end) {
+          if (i == 0) status(1 - slot) = DemStatus::cleared();
+          raise_to(s.max_speed2, dot(vi, vi));
+          if (checks.open.outside(box, xi.x, xi.y, xi.z))
+            Kokkos::atomic_fetch_add(&s.departures, 1);
+          const real p[3] = {xi.x, xi.y, xi.z};
+          for (int a = 0; a < 3; ++a) {
+            lower_to(s.span_lo[a], p[a]);
+            raise_to(s.span_hi[a], p[a]);
+          }
+        }
       });
-}
-
-inline void half_kick(const GrainViews& g, real dt) {
-  const auto v = g.v, omega = g.omega, force = g.force, torque = g.torque;
-  const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia;
-  const real half = real(0.5) * dt;
-  Kokkos::parallel_for(
-      "dem::half_kick", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
-        store3(v, i, load3(v, i) + load3(force, i) * (half * inv_mass(i)));
-        store3(omega, i, load3(omega, i) + load3(torque, i) * (half * inv_inertia(i)));
-      });
-}
-
-// F = m g (the body force), T = 0: the start of each force evaluation.
-inline void reset_forces(const GrainViews& g, const Vec3& gravity) {
-  const auto force = g.force, torque = g.torque;
-  const auto mass = g.mass;
-  Kokkos::parallel_for(
-      "dem::reset_forces", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
-        store3(force, i, gravity * mass(i));
-        store3(torque, i, Vec3());
-      });
-}
-
-// Largest squared displacement since `x_at_build` (minimum image), for the Verlet rebuild rule.
-inline real max_displacement_squared(const GrainViews& g, const Box& box,
-                                     const Vec3View& x_at_build) {
-  const auto x = g.x;
-  real largest = 0;
-  Kokkos::parallel_reduce(
-      "dem::max_displacement", RangePolicy(0, g.count),
-      KOKKOS_LAMBDA(const int i, real& most) {
-        const Vec3 d = box.minimum_image(load3(x, i) - load3(x_at_build, i));
-        const real d2 = dot(d, d);
-        if (d2 > most) most = d2;
-      },
-      Kokkos::Max<real>(largest));
-  return largest > 0 ? largest : real(0);  // the Max identity is returned for no grains
 }
 
 // Kinetic energy of translation and rotation, sum of m v^2 / 2 + I w^2 / 2 [J].
@@ -106,21 +139,6 @@ inline real max_speed(const GrainViews& g) {
       },
       Kokkos::Max<real>(largest));
   return largest > 0 ? std::sqrt(largest) : real(0);  // on the host
-}
-
-// Index of a grain whose position or velocity is not finite, or -1.
-inline int first_non_finite(const GrainViews& g) {
-  const auto x = g.x, v = g.v;
-  int found = -1;
-  Kokkos::parallel_reduce(
-      "dem::non_finite", RangePolicy(0, g.count),
-      KOKKOS_LAMBDA(const int i, int& any) {
-        real s = 0;
-        for (int k = 0; k < 3; ++k) s += x(i, k) + v(i, k);
-        if (!(s - s == 0) && i > any) any = i;  // NaN or inf: s - s is NaN
-      },
-      Kokkos::Max<int>(found));
-  return found >= 0 ? found : -1;
 }
 
 }  // namespace barchan::kernels::dem

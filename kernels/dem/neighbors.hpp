@@ -26,27 +26,42 @@ struct CellGrid {
   }
 };
 
+// The extent of the grains' positions along each axis (a reduction read on the host: used outside
+// the substep loop, which takes the span from the DEM status instead).
+struct GrainSpan {
+  real lo[3], hi[3];
+};
+
+inline GrainSpan grain_span(const GrainViews& g) {
+  GrainSpan span;
+  const auto x = g.x;
+  for (int a = 0; a < 3; ++a) {
+    Kokkos::MinMaxScalar<real> extent;
+    Kokkos::parallel_reduce(
+        "dem::grain_span", RangePolicy(0, g.count),
+        KOKKOS_LAMBDA(const int i, Kokkos::MinMaxScalar<real>& e) {
+          if (x(i, a) < e.min_val) e.min_val = x(i, a);
+          if (x(i, a) > e.max_val) e.max_val = x(i, a);
+        },
+        Kokkos::MinMax<real>(extent));
+    span.lo[a] = extent.min_val;
+    span.hi[a] = extent.max_val;
+  }
+  return span;
+}
+
 // Cells at least `min_size` wide: the whole box along periodic axes, and along bounded axes the
 // span of the grains (grown by one cell, clipped to the box), so that a tall or long domain with
 // grains in one corner (the paper's piles) holds no empty cells. Rebuilt with every list; a grain
-// outside the span goes to the edge cell, which is still correct because the list only needs the
-// positions at build time.
-inline CellGrid make_cell_grid(const GrainViews& g, const Box& box, real min_size) {
+// outside the span goes to the edge cell, which is still correct (clamping merges cells, it never
+// separates neighbours), so a span a few steps old serves as well as a fresh one.
+inline CellGrid make_cell_grid(const GrainSpan& span, const Box& box, real min_size) {
   CellGrid grid;
   for (int a = 0; a < 3; ++a) {
     real lo = box.lo[a], hi = box.hi[a];
-    if (!box.periodic[a] && g.count > 0) {
-      const auto x = g.x;
-      Kokkos::MinMaxScalar<real> span;
-      Kokkos::parallel_reduce(
-          "dem::grain_span", RangePolicy(0, g.count),
-          KOKKOS_LAMBDA(const int i, Kokkos::MinMaxScalar<real>& s) {
-            if (x(i, a) < s.min_val) s.min_val = x(i, a);
-            if (x(i, a) > s.max_val) s.max_val = x(i, a);
-          },
-          Kokkos::MinMax<real>(span));
-      lo = span.min_val - min_size > lo ? span.min_val - min_size : lo;
-      hi = span.max_val + min_size < hi ? span.max_val + min_size : hi;
+    if (!box.periodic[a] && span.hi[a] >= span.lo[a]) {
+      lo = span.lo[a] - min_size > lo ? span.lo[a] - min_size : lo;
+      hi = span.hi[a] + min_size < hi ? span.hi[a] + min_size : hi;
       if (!(hi > lo)) hi = lo + min_size;  // grains outside the box: one cell, soon removed
     }
     const real l = hi - lo;
@@ -61,24 +76,30 @@ inline CellGrid make_cell_grid(const GrainViews& g, const Box& box, real min_siz
 // Grains sorted by cell: sorted(cell_start(c) .. cell_start(c+1)-1) are the grains in cell c.
 struct CellBins {
   CellGrid grid;
-  IntView cell_of;     // per grain
-  IntView cell_start;  // cells + 1
+  IntView cell_of;     // per grain (grow-only: may be longer)
+  IntView cell_start;  // cells + 1 used (grow-only: may be longer)
   IntView sorted;      // grain indices ordered by cell
-  IntView fill;        // cells + 1, scratch of the sort
+  IntView fill;        // cells + 1 used, scratch of the sort
 };
+
+// Grows a View to at least `size` rows (with headroom, so that a slowly changing size does not
+// allocate at every rebuild); never shrinks it.
+inline void grow_to(IntView& view, int size, const char* label) {
+  if (static_cast<int>(view.extent(0)) >= size) return;
+  view = IntView(Kokkos::view_alloc(Kokkos::WithoutInitializing, std::string(label)),
+                 size + size / 4 + 16);
+}
 
 inline void bin_grains(const GrainViews& g, const CellGrid& grid, CellBins& bins) {
   const int n = g.count, cells = grid.cells();
   bins.grid = grid;
-  if (static_cast<int>(bins.cell_of.extent(0)) < n) bins.cell_of = IntView("dem::cell_of", n);
-  if (static_cast<int>(bins.sorted.extent(0)) < n) bins.sorted = IntView("dem::sorted", n);
-  if (static_cast<int>(bins.cell_start.extent(0)) != cells + 1) {
-    bins.cell_start = IntView("dem::cell_start", cells + 1);
-    bins.fill = IntView("dem::cell_fill", cells + 1);
-  } else {
-    Kokkos::deep_copy(bins.fill, 0);
-  }
+  grow_to(bins.cell_of, n, "dem::cell_of");
+  grow_to(bins.sorted, n, "dem::sorted");
+  grow_to(bins.cell_start, cells + 1, "dem::cell_start");
+  grow_to(bins.fill, cells + 1, "dem::cell_fill");
   const auto counts = bins.fill;
+  Kokkos::parallel_for(
+      "dem::bin_clear", RangePolicy(0, cells + 1), KOKKOS_LAMBDA(const int c) { counts(c) = 0; });
   const auto x = g.x;
   const auto cell_of = bins.cell_of;
   Kokkos::parallel_for(
@@ -96,7 +117,8 @@ inline void bin_grains(const GrainViews& g, const CellGrid& grid, CellBins& bins
         if (final) start(c) = running;
         running += here;
       });
-  Kokkos::deep_copy(counts, 0);
+  Kokkos::parallel_for(
+      "dem::bin_clear", RangePolicy(0, cells + 1), KOKKOS_LAMBDA(const int c) { counts(c) = 0; });
   const auto sorted = bins.sorted;
   Kokkos::parallel_for(
       "dem::bin_scatter", RangePolicy(0, n), KOKKOS_LAMBDA(const int i) {

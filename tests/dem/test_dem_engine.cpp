@@ -180,13 +180,12 @@ TEST_CASE("a full Verlet list holds every pair from both sides and gives the hal
 class ConstantPush final : public GrainForceContribution {
  public:
   const char* name() const override { return "push"; }
-  kernels::dem::OverlapReport add_forces(const DemForceState& dem) override {
+  void add_forces(const DemForceState& dem) override {
     const auto force = dem.grains.force;
     Kokkos::parallel_for(
         "test::push", RangePolicy(0, dem.grains.count),
         KOKKOS_LAMBDA(const int i) { force(i, 0) += 1e-6; });
     ++calls;
-    return {};
   }
   void before_layout_change(const kernels::dem::GrainViews&) override { ++before; }
   void after_layout_change(const kernels::dem::GrainViews&) override { ++after; }
@@ -199,12 +198,8 @@ TEST_CASE("a step adds its force contributions in order, an appended one last", 
   HostGrains g;
   g.add({0, 0, 0}, 0.1e-3);
   g.add({1e-3, 0, 0}, 0.1e-3);
-  const std::vector<std::string> dry = {"gravity", "grain_contacts", "wall_contacts"};
+  const std::vector<std::string> dry = {"contacts"};
   CHECK(DemEngine(s, g).force_contribution_names() == dry);
-  s.still_water = StillWaterDrag::schiller_naumann;
-  s.boundary = {GrainBoundary::periodic, GrainBoundary::periodic, GrainBoundary::periodic};
-  const std::vector<std::string> wet = {"gravity", "still_water", "grain_contacts"};
-  CHECK(DemEngine(s, g).force_contribution_names() == wet);
 
   s.still_water = StillWaterDrag::none;
   DemEngine engine(s, g);
@@ -213,7 +208,8 @@ TEST_CASE("a step adds its force contributions in order, an appended one last", 
   CHECK(engine.force_contribution_names().back() == "push");
   for (int step = 0; step < 3; ++step) engine.step();
   CHECK(push.calls == 3);
-  // Apart, the grains feel gravity and the push alone: the push came after gravity's reset.
+  // Apart, the grains feel gravity and the push alone: the push came after the integration
+  // kernel set the body force.
   const HostGrains h = engine.host_grains();
   const double mass = s.material.density * 4.0 / 3.0 * M_PI * std::pow(0.1e-3, 3);
   CHECK(h.force[0][0] == 1e-6);
