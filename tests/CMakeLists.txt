@@ -13,9 +13,10 @@ add_executable(barchan_unit_tests main.cpp
   input/test_scene.cpp
   io/test_checkpoint.cpp io/test_output_files.cpp
   output/test_outputs.cpp
-  system/test_dispatch.cpp system/test_kokkos.cpp system/test_parallel.cpp)
-target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_mpi Catch2::Catch2 Eigen3::Eigen
-                                                 barchan_warnings)
+  system/test_dispatch.cpp system/test_kokkos.cpp system/test_launch_budget.cpp
+  system/test_parallel.cpp)
+target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_kokkos_counter barchan_mpi
+                                                 Catch2::Catch2 Eigen3::Eigen barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
 
 set(BARCHAN_TEST_SCRATCH ${CMAKE_BINARY_DIR}/test_scratch)
@@ -46,6 +47,7 @@ barchan_catch_test(NAME unit_scene TARGET barchan_unit_tests TAGS "[scene]" LABE
 barchan_catch_test(NAME unit_dem TARGET barchan_unit_tests TAGS "[dem]" LABELS unit)
 barchan_catch_test(NAME unit_fluid TARGET barchan_unit_tests TAGS "[fluid]" LABELS unit)
 barchan_catch_test(NAME unit_coupling TARGET barchan_unit_tests TAGS "[coupling]" LABELS unit)
+barchan_catch_test(NAME unit_budget TARGET barchan_unit_tests TAGS "[budget]" LABELS unit)
 barchan_catch_test(NAME unit_dunes TARGET barchan_unit_tests TAGS "[dunes]" LABELS unit)
 barchan_catch_test(NAME unit_repose TARGET barchan_unit_tests TAGS "[repose]" LABELS unit slow)
 barchan_catch_test(NAME unit_insertion TARGET barchan_unit_tests TAGS "[insertion]" LABELS unit)

@@ -107,6 +107,12 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   list_.full = full;
   wall_history_.shear = decltype(wall_history_.shear)("dem::wall_shear", n, planes.size());
   wall_history_.roll = decltype(wall_history_.roll)("dem::wall_roll", n, planes.size());
+  // The spares that reorders gather into, allocated once (a removal of grains reallocates them).
+  const auto spare = [n](const char*, const auto& view, auto& target) {
+    target = allocate_like(view, n);
+  };
+  for_each_grain_field(spare, grains_, spare_grains_);
+  for_each_wall_history_field(spare, wall_history_, spare_wall_history_);
   if (any_open_) remove_outside_open_axes();
   rebuild(false);
   // Forces at t = 0 for the first half kick; dt = 0 leaves the contact history as it is.
@@ -267,6 +273,8 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
   checks.half_skin2 = half_skin * half_skin;
   checks.overrun = !rebuild_first;  // the list is rebuilt after this first drift
   checks.open = open_;
+  // The substeps proper, named for tools (perf/kokkos_counter.hpp counts what happens inside).
+  Kokkos::Profiling::pushRegion("barchan::dem_substeps");
   {
     auto phase = timer_.scope("integrate");
     integrator_->integrate(grains_, box_, dt, {false, true}, checks);
@@ -291,6 +299,7 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
     auto phase = timer_.scope("integrate");
     integrator_->integrate(grains_, box_, dt, {true, !last}, checks);
   }
+  Kokkos::Profiling::popRegion();
   steps_ += substeps;
   ++batches_;
   auto phase = timer_.scope("checks");

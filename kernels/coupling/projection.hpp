@@ -192,19 +192,37 @@ inline Vec3 face_integral(const fluid::Velocity& f, const fluid::GridViews& g) {
 }
 
 // The integral of B (u - u0) over the solver's face volumes, per component (m^4/s^2), B at the
-// centres as fluid::apply_implicit_source reads it.
+// centres as fluid::apply_implicit_source reads it; face_integral's sums, with the product formed
+// in the kernel instead of in a field.
 inline Vec3 implicit_source_integral(const View3D<real>& centre_b, const fluid::Velocity& u,
                                      const fluid::Velocity& u0, const fluid::GridViews& g) {
-  const fluid::Velocity product = fluid::make_velocity("coupling::implicit_product", g);
-  const auto pu = product.u, pv = product.v, pw = product.w;
   const fluid::FaceCoefficients b{centre_b};
-  fluid::for_each_cell(
-      "coupling::implicit_product", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
-        pu(i, j, k) = b.u(i, j, k) * (u.u(i, j, k) - u0.u(i, j, k));
-        pv(i, j, k) = b.v(i, j, k) * (u.v(i, j, k) - u0.v(i, j, k));
-        pw(i, j, k) = b.w(i, j, k) * (u.w(i, j, k) - u0.w(i, j, k));
-      });
-  return face_integral(product, g);
+  const auto dy_cell = g.dy_cell, dy_face = g.dy_face;
+  const real area = g.dx * g.dz;
+  const int ny = g.ny;
+  real sum[3] = {0, 0, 0};
+  Kokkos::parallel_reduce(
+      "coupling::implicit_integral_u", fluid::interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        const real product = b.u(i, j, k) * (u.u(i, j, k) - u0.u(i, j, k));
+        s += product * dy_cell(j);
+      },
+      sum[0]);
+  Kokkos::parallel_reduce(
+      "coupling::implicit_integral_v", fluid::interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        const real product = b.v(i, j, k) * (u.v(i, j, k) - u0.v(i, j, k));
+        if (j < ny) s += product * dy_face(j);
+      },
+      sum[1]);
+  Kokkos::parallel_reduce(
+      "coupling::implicit_integral_w", fluid::interior_cells(g),
+      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
+        const real product = b.w(i, j, k) * (u.w(i, j, k) - u0.w(i, j, k));
+        s += product * dy_cell(j);
+      },
+      sum[2]);
+  return Vec3(sum[0], sum[1], sum[2]) * area;
 }
 
 // Sum over the grains of a per-grain vector.
