@@ -2,8 +2,8 @@
 // Kokkos Tools interface (impl/Kokkos_Profiling_C_Interface.h, the same in Kokkos 3.4 and 4.x).
 #include "perf/kokkos_counter.hpp"
 
-#include <Kokkos_Core.hpp>
 #include <impl/Kokkos_Profiling_C_Interface.h>
+#include <Kokkos_Core.hpp>
 
 #include <cstdio>
 #include <cstdlib>
@@ -43,7 +43,9 @@ void barchan_count_reduction(const char*, const uint32_t, uint64_t*) {
   count(&KokkosCounts::launches);
   count(&KokkosCounts::reductions);
 }
-void barchan_count_fence(const char*, const uint32_t, uint64_t*) { count(&KokkosCounts::fences); }
+void barchan_count_fence(const char*, const uint32_t, uint64_t*) {
+  count(&KokkosCounts::fences);
+}
 void barchan_count_deep_copy(Kokkos_Profiling_SpaceHandle, const char*, const void*,
                              Kokkos_Profiling_SpaceHandle, const char* source, const void*,
                              uint64_t) {
@@ -66,7 +68,9 @@ void barchan_pop_region() {
 }
 }
 
-bool fences_are_reported() { return KOKKOS_VERSION >= 30600; }
+bool fences_are_reported() {
+  return KOKKOS_VERSION >= 30600;
+}
 
 void install_kokkos_counter() {
   namespace tools = Kokkos::Tools::Experimental;
@@ -80,8 +84,12 @@ void install_kokkos_counter() {
   tools::set_pop_region_callback(barchan_pop_region);
 }
 
-KokkosCounts kokkos_counts() { return all; }
-KokkosCounts kokkos_counts_in_substeps() { return in_substeps; }
+KokkosCounts kokkos_counts() {
+  return all;
+}
+KokkosCounts kokkos_counts_in_substeps() {
+  return in_substeps;
+}
 
 nlohmann::ordered_json KokkosCounts::per(double n) const {
   const auto ratio = [n](long long c) { return n > 0 ? static_cast<double>(c) / n : 0.0; };

@@ -49,6 +49,10 @@ void kokkosp_allocate_data(const Kokkos_Profiling_SpaceHandle h, const char* n, 
                            const uint64_t size) {
   barchan_count_allocation(h, n, p, size);
 }
-void kokkosp_push_profile_region(const char* n) { barchan_push_region(n); }
-void kokkosp_pop_profile_region() { barchan_pop_region(); }
+void kokkosp_push_profile_region(const char* n) {
+  barchan_push_region(n);
+}
+void kokkosp_pop_profile_region() {
+  barchan_pop_region();
+}
 }

@@ -72,11 +72,12 @@ void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart par
           store3(x, i, xi);
           store3(force, i, body.force(mass(i), radius(i), vi));
           store3(torque, i, Vec3());
-          const Vec3 d = box.minimum_image(xi - load3(x_at_build, i));
-          const real d2 = dot(d, d);
-          raise_to(s.max_displacement2, d2);
-          if (checks.overrun && d2 > checks.half_skin2)
-            note_fault(s.overrun, step, id(i), compat::math::sqrt(d2));
+          if (checks.overrun) {  // else the list is rebuilt from these positions
+            const Vec3 d = box.minimum_image(xi - load3(x_at_build, i));
+            const real d2 = dot(d, d);
+            raise_to(s.max_displacement2, d2);
+            if (d2 > checks.half_skin2) note_fault(s.overrun, step, id(i), compat::math::sqrt(d2));
+          }
         }
         store3(v, i, vi);
         store3(omega, i, wi);
