@@ -759,3 +759,49 @@ TEST_CASE("volume-averaged: one grain settling in still water reaches its termin
       one_way_speed = speed;
   }
 }
+
+TEST_CASE(
+    "the drag at a fixed voidage of 0.5 and 0.7 is Di Felice's, on its own and in the "
+    "substep kernel",
+    "[coupling]") {
+  // docs/physics.md section 4.1, written out here independently of drag_laws.hpp.
+  const auto di_felice = [](double slip, double d, double rho, double nu, double eps) {
+    const double re = eps * d * slip / nu;
+    const double cd = std::pow(0.63 + 4.8 / std::sqrt(re), 2);
+    const double chi = 3.7 - 0.65 * std::exp(-std::pow(1.5 - std::log10(re), 2) / 2);
+    return 0.125 * cd * rho * M_PI * d * d * std::pow(eps, 2 - chi) * slip * slip;
+  };
+  const double d = 0.2e-3, rho = 1000, nu = 1e-6;
+  for (const double eps : {0.5, 0.7})
+    for (const double slip : {1e-3, 0.03, 0.2, 2.0}) {  // Re from 0.1 to 280: chi from 3.05 to 3.7
+      INFO("eps " << eps << ", slip " << slip << " m/s");
+      const double expected = di_felice(slip, d, rho, nu, eps);
+      const Vec3 direct = kernels::coupling::DiFeliceDrag::force(Vec3(slip, 0, 0), d, rho, nu, eps);
+      CHECK(direct.x == Approx(expected).epsilon(1e-12));
+      // The substep kernel: the speed-independent parts sampled at this slip, then the force.
+      HostGrains host;
+      host.add({0, 0, 0}, 0.5 * d);
+      const kernels::dem::GrainViews g = make_grain_views(host, 2500);
+      Kokkos::deep_copy(g.force, 0.0);
+      kernels::coupling::GrainFluidState state;
+      state.u_fluid = kernels::dem::Vec3View("u_fluid", 1);
+      state.fixed = kernels::dem::Vec3View("fixed", 1);
+      state.exchanged = kernels::dem::Vec3View("exchanged", 1);
+      state.voidage = kernels::dem::RealView("voidage", 1);
+      state.drag_root = kernels::dem::RealView("drag_root", 1);
+      state.drag_scale = kernels::dem::RealView("drag_scale", 1);
+      Kokkos::deep_copy(Kokkos::subview(state.u_fluid, 0, 0), slip);
+      Kokkos::deep_copy(state.voidage, eps);
+      using kernels::coupling::DiFeliceDrag;
+      Kokkos::deep_copy(state.drag_root, DiFeliceDrag::viscous_root(d, nu, eps));
+      Kokkos::deep_copy(
+          state.drag_scale,
+          DiFeliceDrag::scale(d, rho, DiFeliceDrag::voidage_factor(eps, eps * d * slip / nu)));
+      kernels::coupling::FluidForceParameters fp;
+      fp.density = rho;
+      fp.viscosity = nu;
+      kernels::coupling::add_fluid_forces<DiFeliceDrag, true, false, false, false>(g, state, fp);
+      const HostGrains out = copy_to_host(g);
+      CHECK(out.force[0][0] == Approx(expected).epsilon(1e-12));
+    }
+}

@@ -145,3 +145,86 @@ TEST_CASE("a sliding sphere is held to mu Fn and ends rolling at 5/7 of its spee
   CHECK(h.v[0][0] == Approx(5.0 / 7.0 * v0).epsilon(0.01));
   CHECK(-h.omega[0][2] * r == Approx(h.v[0][0]).epsilon(0.01));  // rolling without slip
 }
+
+TEST_CASE(
+    "a sticking spring follows a rolling contact's turning normal: it stays tangent and "
+    "its force is the closed form",
+    "[dem]") {
+  // Grain 1 rolls around the fixed grain 0 at orbital speed U with a small slip eps_t at the
+  // contact point; the normal turns through half a radian while the spring sticks. Projected onto
+  // each new tangent plane, the spring after N steps is eps_t dt sum_{m<N} cos(W dt)^m along the
+  // contact's tangent (docs/physics.md section 2.1), W = U / D the orbit's angular speed.
+  using namespace kernels::dem;
+  using kernels::Vec3;
+  const DemSettings s = isolated_settings(0.5, 0.6);
+  const double r = 0.1e-3, overlap = 2e-6, distance = 2 * r - overlap;
+  const double orbit_speed = 0.05, slip = 2e-4, dt = 1e-6;
+  const double w = orbit_speed / distance;         // orbit's angular speed
+  const int n = static_cast<int>(0.5 / (w * dt));  // the normal turns half a radian
+  HostGrains host;
+  host.add({0, 0, 0}, r, {}, {}, 0, /*is_fixed=*/true);
+  host.add({distance, 0, 0}, r);
+  GrainViews g = make_grain_views(host, s.material.density);
+  NeighbourList list;
+  list.capacity = 1;
+  list.partner = Kokkos::View<int**, MemSpace>("partner", 2, 1);
+  list.count = IntView("count", 2);
+  auto partner = Kokkos::create_mirror_view(list.partner);
+  auto count = Kokkos::create_mirror_view(list.count);
+  partner(0, 0) = 1;  // the half list's owner is the smaller id
+  count(0) = 1;
+  count(1) = 0;
+  Kokkos::deep_copy(list.partner, partner);
+  Kokkos::deep_copy(list.count, count);
+  ContactHistory history(2, 1);
+  Kokkos::deep_copy(history.shear, 0.0);
+  Kokkos::deep_copy(history.roll, 0.0);
+  WallHistory walls_history{Kokkos::View<real** [3], MemSpace>("wall_shear", 2, 0),
+                            Kokkos::View<real** [3], MemSpace>("wall_roll", 2, 0)};
+  ContactGuard guard;
+  guard.target.status = StatusView(std::string("status"));
+  guard.overlap_limit = 1;
+  Box box;
+  for (int a = 0; a < 3; ++a) box.lo[a] = -1, box.hi[a] = 1;
+  const ContactModel model =
+      make_contact_model(s.material, s.material, s.restitution, s.friction, s.rolling_friction);
+  const double arm = r - 0.5 * overlap;
+  HostGrainViews h = host_mirror(g);
+  for (int k = 1; k <= n; ++k) {
+    const double theta = k * w * dt;
+    const Vec3 radial(std::cos(theta), std::sin(theta), 0),
+        tangent(-std::sin(theta), std::cos(theta), 0);
+    for (int a = 0; a < 3; ++a) {
+      h.x(1, a) = distance * radial[a];
+      h.v(1, a) = orbit_speed * tangent[a];
+      h.force(0, a) = h.force(1, a) = h.torque(0, a) = h.torque(1, a) = 0;
+    }
+    // Spin that leaves `slip` of the orbital speed at the contact point.
+    h.omega(1, 2) = (orbit_speed - slip) / arm;
+    for_each_grain_field(
+        [](const char*, auto& view, auto& mirror) { Kokkos::deep_copy(view, mirror); }, g, h);
+    contact_forces<HertzMindlin<RollingResistance::none>, false>(g, box, list, history, WallSet{},
+                                                                 walls_history, model, dt, guard);
+  }
+  const double theta = n * w * dt;
+  const Vec3 normal(-std::cos(theta), -std::sin(theta), 0);  // grain 1 -> grain 0
+  const Vec3 tangent(-std::sin(theta), std::cos(theta), 0);  // grain 1's motion
+  const auto shear_h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), history.shear);
+  const Vec3 shear(shear_h(0, 0, 0), shear_h(0, 0, 1), shear_h(0, 0, 2));
+  const double c = std::cos(w * dt);
+  const double spring = slip * dt * (1 - std::pow(c, n)) / (1 - c);
+  CHECK(std::abs(dot(shear, normal)) <= 1e-12 * norm(shear));  // in the tangent plane
+  // The spring and the relative sliding of grain 0 against grain 1 point against grain 1's motion.
+  CHECK(shear.y * tangent.y + shear.x * tangent.x == Approx(-spring).epsilon(1e-9));
+  CHECK(norm(shear) == Approx(spring).epsilon(1e-9));
+  const double root_rd = std::sqrt(0.5 * r * overlap);  // R* = r / 2
+  const double k_n = 4.0 / 3.0 * model.y_eff * root_rd, k_t = 8 * model.g_eff * root_rd;
+  const double mass = s.material.density * 4.0 / 3.0 * M_PI * r * r * r;  // m* of a fixed partner
+  const double gamma_t = model.damping_tangential * std::sqrt(root_rd * mass);
+  const double f_t = k_t * spring + gamma_t * slip;  // along +tangent on grain 0
+  REQUIRE(f_t < s.friction * k_n * overlap);         // sticking throughout
+  Kokkos::deep_copy(h.force, g.force);
+  for (int a = 0; a < 3; ++a)
+    CHECK(h.force(0, a) ==
+          Approx(normal[a] * k_n * overlap + tangent[a] * f_t).margin(1e-9 * k_n * overlap));
+}
