@@ -3,13 +3,15 @@
 // 0.150-0.250 mm, 20 % each, E = 5 MPa, nu = 0.45, e = 0.5, mu = 0.6, dt = 1.9e-6 s = 0.2 t_R, skin
 // 0.05 mm; box L x L wide for a 4 mm bed at solid fraction 0.6; grains inserted in the lower part
 // at solid fraction 0.3 moving down at 0.2 m/s, settled for the fall time of the top layer + 15
-// ms). Times STEPS steady steps (settling excluded) several times and prints one JSON line last.
-// With
+// ms). Times STEPS steady steps (settling excluded) in batches of BATCH substeps (the DEM status
+// read once per batch, as a DEM-only scene reads it once per run step) several times, counts what
+// each substep asks of Kokkos (perf/kokkos_counter.hpp) and prints one JSON line last. With
 // --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
 // the very same bed (scripts/bench dem does that).
 #include "core/dem/dem_engine.hpp"
 #include "core/dem/grain_insertion.hpp"
 #include "core/system/build_info.hpp"
+#include "perf/kokkos_counter.hpp"
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
@@ -21,6 +23,8 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <unordered_map>
+#include <utility>
 
 using namespace barchan;
 
@@ -43,6 +47,39 @@ void write_liggghts_data(const HostGrains& g, const DemSettings& s, const std::s
                        g.omega[i][2]);
 }
 
+// Bytes a substep moves per grain, counted from what the two kernels read and write (a model,
+// not a measurement: every access counted once, as if nothing stayed in cache). Integration:
+// x, v, omega, force, torque read and written, the four per-grain scalars and x_at_build read.
+// Contacts: grain i's x, v, omega, radius, mass, inv_mass and list count, force and torque read
+// and written; per listed partner its index, x and radius and the slot's spring (3 reals) read;
+// per touching partner also its v, omega and inv_mass, the spring written, and in a half list the
+// partner's force and torque updated.
+double modelled_bytes_per_grain_step(double listed, double touching, bool half_list) {
+  const double r = sizeof(real), v3 = 3 * sizeof(real), index = sizeof(int);
+  const double integrate = 2 * 5 * v3 + 4 * r + v3;
+  const double own = 3 * v3 + 3 * r + index + 2 * 2 * v3;
+  const double per_listed = index + v3 + r + v3;
+  const double per_touching = 2 * v3 + r + v3 + (half_list ? 2 * 2 * v3 : 0);
+  return integrate + own + listed * per_listed + touching * per_touching;
+}
+
+// Listed partners and touching partners per grain in the current list (host copies).
+std::pair<double, double> list_occupancy(const DemEngine& engine) {
+  const HostGrains g = engine.host_grains();
+  std::unordered_map<std::int64_t, std::size_t> row;
+  for (std::size_t i = 0; i < g.size(); ++i) row[g.id[i]] = i;
+  const auto pairs = engine.listed_pairs_by_id();
+  double touching = 0;
+  for (const auto& [a, b] : pairs) {
+    const auto& xa = g.x[row[a]];
+    const auto& xb = g.x[row[b]];
+    const double d = std::hypot(xa[0] - xb[0], xa[1] - xb[1], xa[2] - xb[2]);
+    if (d < g.radius[row[a]] + g.radius[row[b]]) ++touching;
+  }
+  const double n = static_cast<double>(g.size());
+  return {pairs.size() / n, touching / n};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -59,6 +96,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100));
   app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
   app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
+  int batch = 50;
+  app.add_option("--batch", batch, "substeps per batch (one status read each)")
+      ->check(CLI::Range(1, 100000));
   std::string list = "auto";
   app.add_option("--list", list, "Verlet list: half, full, or auto (the backend's default)")
       ->check(CLI::IsMember({"auto", "half", "full"}));
@@ -102,7 +142,8 @@ int main(int argc, char** argv) {
   }
   DemEngine engine(s, grains);
   const auto t_settle = wall_clock();
-  for (long long i = 0; i < settle_steps; ++i) engine.step();
+  for (long long done = 0; done < settle_steps; done += batch)
+    engine.advance(static_cast<int>(std::min<long long>(batch, settle_steps - done)));
   const double settle_s = std::chrono::duration<double>(wall_clock() - t_settle).count();
   const double insert_s = std::chrono::duration<double>(t_settle - t_insert).count();
   if (!bed_file.empty()) write_liggghts_data(engine.host_grains(), s, bed_file);
@@ -114,10 +155,12 @@ int main(int argc, char** argv) {
   std::vector<double> rates;
   nlohmann::ordered_json phases;
   const long long rebuilds_before = engine.rebuilds();
+  perf::install_kokkos_counter();
+  const perf::KokkosCounts counts_before = perf::kokkos_counts();
   for (int r = 0; r < repeats; ++r) {
     const PhaseTimer before = engine.timer();
     const auto start = wall_clock();
-    for (int i = 0; i < steps; ++i) engine.step();
+    for (int done = 0; done < steps; done += batch) engine.advance(std::min(batch, steps - done));
     const double wall = std::chrono::duration<double>(wall_clock() - start).count();
     rates.push_back(static_cast<double>(particles) * steps / wall);
     if (r == repeats - 1) {
@@ -129,9 +172,12 @@ int main(int argc, char** argv) {
       }
     }
   }
+  const perf::KokkosCounts counts = perf::kokkos_counts() - counts_before;
+  const double substeps = static_cast<double>(steps) * repeats;
   std::vector<double> sorted = rates;
   std::sort(sorted.begin(), sorted.end());
   const auto pairs = engine.listed_pairs_by_id();
+  const auto [listed, touching] = list_occupancy(engine);
   nlohmann::ordered_json result = {
       {"bench", "dem"},
       {"particles", particles},
@@ -142,6 +188,16 @@ int main(int argc, char** argv) {
       {"neighbors_per_particle", (engine.full_list() ? 1.0 : 2.0) * pairs.size() / particles},
       {"neighbour_list", engine.full_list() ? "full" : "half"},
       {"bytes_per_particle", engine.bytes_per_grain()},
+      {"bytes_per_grain_step_modelled",
+       modelled_bytes_per_grain_step(listed, touching, !engine.full_list())},
+      {"touching_per_particle", (engine.full_list() ? 1.0 : 2.0) * touching},
+      {"batch", batch},
+      {"launches_per_substep", counts.launches / substeps},
+      {"fences_per_substep",
+       perf::fences_are_reported() ? nlohmann::ordered_json(counts.fences / substeps) : nullptr},
+      {"deep_copies_per_substep", counts.deep_copies / substeps},
+      {"allocations_per_substep", counts.allocations / substeps},
+      {"reductions_per_substep", counts.reductions / substeps},
       {"rebuilds_per_1000_steps",
        1000.0 * (engine.rebuilds() - rebuilds_before) / (static_cast<double>(steps) * repeats)},
       {"phases", phases},

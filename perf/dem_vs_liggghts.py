@@ -23,6 +23,8 @@ parser.add_argument("--particles", type=int, default=20000)
 parser.add_argument("--steps", type=int, default=1000)
 parser.add_argument("--repeats", type=int, default=3)
 parser.add_argument("--settle-steps", type=int)
+parser.add_argument("--batch", type=int, default=50,
+                    help="barchan's substeps per batch (one status read each)")
 parser.add_argument("--no-peer", action="store_true", help="skip LIGGGHTS")
 parser.add_argument("--list", choices=["auto", "half", "full"], default="auto",
                     help="barchan's Verlet list")
@@ -31,7 +33,7 @@ args = parser.parse_args()
 work = tempfile.mkdtemp(prefix="barchan_bench_dem_")
 bed = os.path.join(work, "bed.data")
 command = [args.bench_binary, "--particles", str(args.particles), "--steps", str(args.steps),
-           "--repeats", str(args.repeats), "--write-bed", bed, "--list", args.list]
+           "--repeats", str(args.repeats), "--write-bed", bed, "--list", args.list, "--batch", str(args.batch)]
 if args.settle_steps is not None:
     command += ["--settle-steps", str(args.settle_steps)]
 ours = json.loads(subprocess.run(command, check=True, stdout=subprocess.PIPE,
@@ -75,5 +77,7 @@ else:
                   ratio=ours["particle_steps_per_s"] / peer_rate)
 shutil.rmtree(work)
 order = ["bench", "particles", "steps", "particle_steps_per_s", "peer", "peer_particle_steps_per_s",
-         "ratio", "neighbors_per_particle", "bytes_per_particle", "phases"]
+         "ratio", "neighbors_per_particle", "bytes_per_particle", "bytes_per_grain_step_modelled",
+         "phases", "launches_per_substep", "fences_per_substep", "deep_copies_per_substep",
+         "allocations_per_substep"]
 print(json.dumps({**{k: result[k] for k in order if k in result}, **result}))
