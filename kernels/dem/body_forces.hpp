@@ -19,7 +19,9 @@ struct StillWater {
 // F = m g.
 struct Weight {
   Vec3 gravity;
-  KOKKOS_INLINE_FUNCTION Vec3 force(real mass, real, const Vec3&) const { return gravity * mass; }
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 force(real mass, real, const Vec3&) const {
+    return gravity * mass;
+  }
 };
 
 // F = m g - rho_f V g + F_drag(-v) in water at rest.
@@ -27,7 +29,7 @@ template <class DragLaw>
 struct WeightInStillWater {
   Vec3 gravity;
   StillWater water;
-  KOKKOS_INLINE_FUNCTION Vec3 force(real mass, real r, const Vec3& v) const {
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 force(real mass, real r, const Vec3& v) const {
     const real volume = real(4) / 3 * real(M_PI) * r * r * r;
     const Vec3 drag = DragLaw::force(-v, 2 * r, water.density, water.viscosity, 1);
     return gravity * mass + drag - gravity * (water.density * volume);

@@ -30,8 +30,9 @@ struct WallSet {
 // A contact's springs in slot (i, slot) of a history: read, written back, and cleared when the
 // contact has ended. The rolling spring is touched only by a Law that keeps one.
 template <class Law, class HistoryView>
-KOKKOS_INLINE_FUNCTION ContactSprings load_springs(const HistoryView& shear_h,
-                                                   const HistoryView& roll_h, int i, int slot) {
+KOKKOS_FORCEINLINE_FUNCTION ContactSprings load_springs(const HistoryView& shear_h,
+                                                        const HistoryView& roll_h, int i,
+                                                        int slot) {
   ContactSprings springs;
   springs.shear = Vec3(shear_h(i, slot, 0), shear_h(i, slot, 1), shear_h(i, slot, 2));
   if constexpr (Law::rolling_spring)
@@ -40,8 +41,9 @@ KOKKOS_INLINE_FUNCTION ContactSprings load_springs(const HistoryView& shear_h,
 }
 
 template <class Law, class HistoryView>
-KOKKOS_INLINE_FUNCTION void store_springs(const HistoryView& shear_h, const HistoryView& roll_h,
-                                          int i, int slot, const ContactSprings& springs) {
+KOKKOS_FORCEINLINE_FUNCTION void store_springs(const HistoryView& shear_h,
+                                               const HistoryView& roll_h, int i, int slot,
+                                               const ContactSprings& springs) {
   for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = springs.shear[k];
   if constexpr (Law::rolling_spring)
     for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = springs.roll[k];
@@ -49,8 +51,8 @@ KOKKOS_INLINE_FUNCTION void store_springs(const HistoryView& shear_h, const Hist
 
 // Not touching: a contact that has just ended loses its springs (written only when non-zero).
 template <class Law, class HistoryView>
-KOKKOS_INLINE_FUNCTION void end_springs(const HistoryView& shear_h, const HistoryView& roll_h,
-                                        int i, int slot) {
+KOKKOS_FORCEINLINE_FUNCTION void end_springs(const HistoryView& shear_h, const HistoryView& roll_h,
+                                             int i, int slot) {
   if (shear_h(i, slot, 0) != 0 || shear_h(i, slot, 1) != 0 || shear_h(i, slot, 2) != 0)
     for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = 0;
   if constexpr (Law::rolling_spring)
@@ -69,22 +71,26 @@ struct GrainPartner {
   Vec3 v, omega;
   real radius, inv_mass;
 
-  KOKKOS_INLINE_FUNCTION Vec3 relative_velocity(const ContactGrain& i) const { return i.v - v; }
-  KOKKOS_INLINE_FUNCTION real effective_radius(const ContactGrain& i) const {
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 relative_velocity(const ContactGrain& i) const {
+    return i.v - v;
+  }
+  KOKKOS_FORCEINLINE_FUNCTION real effective_radius(const ContactGrain& i) const {
     return i.radius * radius / (i.radius + radius);
   }
   // m* = 1 / (1/mi + 1/mj): a fixed grain (1/m = 0) acts as a wall does, m* = m of the other;
   // two fixed grains get no damping (neither moves).
-  KOKKOS_INLINE_FUNCTION real effective_mass(const ContactGrain& i) const {
+  KOKKOS_FORCEINLINE_FUNCTION real effective_mass(const ContactGrain& i) const {
     const real inv_sum = i.inv_mass + inv_mass;
     return inv_sum > 0 ? real(1) / inv_sum : real(0);
   }
-  KOKKOS_INLINE_FUNCTION real arm_of(const ContactGrain& i, real overlap) const {
+  KOKKOS_FORCEINLINE_FUNCTION real arm_of(const ContactGrain& i, real overlap) const {
     return i.radius - real(0.5) * overlap;
   }
-  KOKKOS_INLINE_FUNCTION real own_arm(real overlap) const { return radius - real(0.5) * overlap; }
-  KOKKOS_INLINE_FUNCTION Vec3 own_spin() const { return omega; }
-  KOKKOS_INLINE_FUNCTION real smaller_radius(const ContactGrain& i) const {
+  KOKKOS_FORCEINLINE_FUNCTION real own_arm(real overlap) const {
+    return radius - real(0.5) * overlap;
+  }
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 own_spin() const { return omega; }
+  KOKKOS_FORCEINLINE_FUNCTION real smaller_radius(const ContactGrain& i) const {
     return i.radius < radius ? i.radius : radius;
   }
 };
@@ -92,23 +98,25 @@ struct GrainPartner {
 // The partner of grain i: a wall, at rest and immovable (R* = Ri, m* = mi). The contact point
 // lies on the plane.
 struct WallPartner {
-  KOKKOS_INLINE_FUNCTION Vec3 relative_velocity(const ContactGrain& i) const { return i.v; }
-  KOKKOS_INLINE_FUNCTION real effective_radius(const ContactGrain& i) const { return i.radius; }
-  KOKKOS_INLINE_FUNCTION real effective_mass(const ContactGrain& i) const { return i.mass; }
-  KOKKOS_INLINE_FUNCTION real arm_of(const ContactGrain& i, real overlap) const {
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 relative_velocity(const ContactGrain& i) const { return i.v; }
+  KOKKOS_FORCEINLINE_FUNCTION real effective_radius(const ContactGrain& i) const {
+    return i.radius;
+  }
+  KOKKOS_FORCEINLINE_FUNCTION real effective_mass(const ContactGrain& i) const { return i.mass; }
+  KOKKOS_FORCEINLINE_FUNCTION real arm_of(const ContactGrain& i, real overlap) const {
     return i.radius - overlap;
   }
-  KOKKOS_INLINE_FUNCTION real own_arm(real) const { return 0; }
-  KOKKOS_INLINE_FUNCTION Vec3 own_spin() const { return Vec3(); }
-  KOKKOS_INLINE_FUNCTION real smaller_radius(const ContactGrain& i) const { return i.radius; }
+  KOKKOS_FORCEINLINE_FUNCTION real own_arm(real) const { return 0; }
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 own_spin() const { return Vec3(); }
+  KOKKOS_FORCEINLINE_FUNCTION real smaller_radius(const ContactGrain& i) const { return i.radius; }
 };
 
 // The one contact-geometry setup of both kernels: grain i touching `partner` with unit normal
 // `normal` (partner -> i) and overlap `overlap` > 0.
 template <class Partner>
-KOKKOS_INLINE_FUNCTION ContactGeometry contact_geometry(const Vec3& normal, real overlap,
-                                                        const ContactGrain& i,
-                                                        const Partner& partner) {
+KOKKOS_FORCEINLINE_FUNCTION ContactGeometry contact_geometry(const Vec3& normal, real overlap,
+                                                             const ContactGrain& i,
+                                                             const Partner& partner) {
   ContactGeometry c;
   c.normal = normal;
   c.overlap = overlap;
@@ -124,10 +132,11 @@ KOKKOS_INLINE_FUNCTION ContactGeometry contact_geometry(const Vec3& normal, real
 
 // A touching contact in history slot (i, slot): its springs, the law's forces, the springs back.
 template <class Law, class HistoryView>
-KOKKOS_INLINE_FUNCTION ContactForces resolve_contact(const typename Law::Parameters& law,
-                                                     const ContactGeometry& c, real dt,
-                                                     const HistoryView& shear_h,
-                                                     const HistoryView& roll_h, int i, int slot) {
+KOKKOS_FORCEINLINE_FUNCTION ContactForces resolve_contact(const typename Law::Parameters& law,
+                                                          const ContactGeometry& c, real dt,
+                                                          const HistoryView& shear_h,
+                                                          const HistoryView& roll_h, int i,
+                                                          int slot) {
   ContactSprings springs = load_springs<Law>(shear_h, roll_h, i, slot);
   const ContactForces out = Law::forces(law, c, dt, springs);
   store_springs<Law>(shear_h, roll_h, i, slot, springs);

@@ -52,7 +52,8 @@ struct ContactSprings {
 // The Law concept: pair_forces and wall_forces (contact_forces.hpp) take a type Law with
 //   using Parameters = ...;                // its constants, copied by value into the kernels
 //   static constexpr bool rolling_spring;  // whether it reads and writes ContactSprings::roll
-//   KOKKOS_INLINE_FUNCTION static ContactForces forces(const Parameters&, const ContactGeometry&,
+//   KOKKOS_FORCEINLINE_FUNCTION static ContactForces forces(const Parameters&, const
+//   ContactGeometry&,
 //                                                      real dt, ContactSprings&);
 // forces() advances the contact's springs by dt and returns the forces on both sides. A new law
 // is such a type, and one more case where the engine picks the law (core/dem/grain_forces.cpp).
@@ -64,16 +65,16 @@ struct HertzMindlin {
   using Parameters = ContactModel;
   static constexpr bool rolling_spring = Rolling != RollingResistance::none;  // CDT: kept at 0
 
-  KOKKOS_INLINE_FUNCTION static ContactForces forces(const ContactModel& model,
-                                                     const ContactGeometry& c, real dt,
-                                                     ContactSprings& springs);
+  KOKKOS_FORCEINLINE_FUNCTION static ContactForces forces(const ContactModel& model,
+                                                          const ContactGeometry& c, real dt,
+                                                          ContactSprings& springs);
 };
 
 template <RollingResistance Rolling>
-KOKKOS_INLINE_FUNCTION ContactForces HertzMindlin<Rolling>::forces(const ContactModel& model,
-                                                                   const ContactGeometry& c,
-                                                                   real dt,
-                                                                   ContactSprings& springs) {
+KOKKOS_FORCEINLINE_FUNCTION ContactForces HertzMindlin<Rolling>::forces(const ContactModel& model,
+                                                                        const ContactGeometry& c,
+                                                                        real dt,
+                                                                        ContactSprings& springs) {
   Vec3& shear = springs.shear;
   Vec3& roll = springs.roll;
   const real sqrt_rd = compat::math::sqrt(c.r_eff * c.overlap);

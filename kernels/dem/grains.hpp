@@ -66,10 +66,10 @@ struct Box {
   real hi[3] = {1, 1, 1};
   bool periodic[3] = {false, false, false};
 
-  KOKKOS_INLINE_FUNCTION real length(int axis) const { return hi[axis] - lo[axis]; }
+  KOKKOS_FORCEINLINE_FUNCTION real length(int axis) const { return hi[axis] - lo[axis]; }
 
   // The shortest separation vector between two points under the periodic axes.
-  KOKKOS_INLINE_FUNCTION Vec3 minimum_image(Vec3 d) const {
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 minimum_image(Vec3 d) const {
     real c[3] = {d.x, d.y, d.z};
     for (int a = 0; a < 3; ++a) {
       if (!periodic[a]) continue;
@@ -81,7 +81,7 @@ struct Box {
   }
 
   // Wraps a position into [lo, hi) along the periodic axes.
-  KOKKOS_INLINE_FUNCTION Vec3 wrap(Vec3 p) const {
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 wrap(Vec3 p) const {
     real c[3] = {p.x, p.y, p.z};
     for (int a = 0; a < 3; ++a) {
       if (!periodic[a]) continue;

@@ -9,7 +9,7 @@ namespace barchan::kernels::dem {
 struct OpenAxes {
   bool open[3] = {false, false, false};
 
-  KOKKOS_INLINE_FUNCTION bool outside(const Box& box, real x, real y, real z) const {
+  KOKKOS_FORCEINLINE_FUNCTION bool outside(const Box& box, real x, real y, real z) const {
     const real p[3] = {x, y, z};
     for (int a = 0; a < 3; ++a)
       if (open[a] && (p[a] < box.lo[a] || p[a] >= box.hi[a])) return true;

@@ -30,7 +30,7 @@ struct DemStatus {
   StatusFault overrun;     // moved more than half the skin since the build: a contact may be missed
 
   // The cleared record a batch starts from (the spans at their reduction identity).
-  KOKKOS_INLINE_FUNCTION static DemStatus cleared() {
+  KOKKOS_FORCEINLINE_FUNCTION static DemStatus cleared() {
     DemStatus s;
     for (int a = 0; a < 3; ++a) {
       s.span_lo[a] = Kokkos::reduction_identity<real>::min();
@@ -51,8 +51,8 @@ struct StatusTarget {
 
 // Keeps the first fault: the first thread to claim the slot writes the grain and the value (the
 // host reads them only after the batch's last kernel).
-KOKKOS_INLINE_FUNCTION void note_fault(StatusFault& fault, long long step, std::int64_t grain,
-                                       real value) {
+KOKKOS_FORCEINLINE_FUNCTION void note_fault(StatusFault& fault, long long step, std::int64_t grain,
+                                            real value) {
   if (Kokkos::atomic_compare_exchange(&fault.step, -1LL, step) == -1LL) {
     fault.grain = grain;
     fault.value = value;
@@ -61,10 +61,10 @@ KOKKOS_INLINE_FUNCTION void note_fault(StatusFault& fault, long long step, std::
 
 // Running maxima and minima shared by every thread: the plain read first spares the atomic (and
 // its contention on one address) for every value that cannot raise the maximum.
-KOKKOS_INLINE_FUNCTION void raise_to(real& target, real value) {
+KOKKOS_FORCEINLINE_FUNCTION void raise_to(real& target, real value) {
   if (value > target) Kokkos::atomic_fetch_max(&target, value);
 }
-KOKKOS_INLINE_FUNCTION void lower_to(real& target, real value) {
+KOKKOS_FORCEINLINE_FUNCTION void lower_to(real& target, real value) {
   if (value < target) Kokkos::atomic_fetch_min(&target, value);
 }
 
