@@ -302,10 +302,12 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
   Kokkos::Profiling::popRegion();
   steps_ += substeps;
   ++batches_;
-  auto phase = timer_.scope("checks");
-  read_status(slot);
+  {
+    auto phase = timer_.scope("checks");
+    read_status(slot);
+  }
   if (any_open_ && status_host_(slot).departures > 0) {
-    auto boundaries = timer_.scope("boundaries");
+    auto phase = timer_.scope("boundaries");
     remove_outside_open_axes();
   }
 }

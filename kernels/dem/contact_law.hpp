@@ -49,7 +49,7 @@ struct ContactSprings {
   Vec3 roll;   // rolling spring torque                                                  [N m]
 };
 
-// The Law concept: pair_forces and wall_forces (contact_forces.hpp) take a type Law with
+// The Law concept: contact_forces (contact_forces.hpp) takes a type Law with
 //   using Parameters = ...;                // its constants, copied by value into the kernels
 //   static constexpr bool rolling_spring;  // whether it reads and writes ContactSprings::roll
 //   KOKKOS_FORCEINLINE_FUNCTION static ContactForces forces(const Parameters&, const
