@@ -96,7 +96,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100));
   app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
   app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
-  int batch = 50;
+  int batch = 20;
   app.add_option("--batch", batch, "substeps per batch (one status read each)")
       ->check(CLI::Range(1, 100000));
   std::string list = "auto";

@@ -23,7 +23,7 @@ parser.add_argument("--particles", type=int, default=20000)
 parser.add_argument("--steps", type=int, default=1000)
 parser.add_argument("--repeats", type=int, default=3)
 parser.add_argument("--settle-steps", type=int)
-parser.add_argument("--batch", type=int, default=50,
+parser.add_argument("--batch", type=int, default=20,
                     help="barchan's substeps per batch (one status read each)")
 parser.add_argument("--no-peer", action="store_true", help="skip LIGGGHTS")
 parser.add_argument("--list", choices=["auto", "half", "full"], default="auto",
