@@ -229,10 +229,7 @@ void DemEngine::compute_forces(long long step) {
 }
 
 void DemEngine::clear_status() {
-  const StatusView status = status_;
-  Kokkos::parallel_for(
-      "dem::status_clear", RangePolicy(0, 2),
-      KOKKOS_LAMBDA(const int slot) { status(slot) = DemStatus::cleared(); });
+  clear_status_slots(status_);
 }
 
 // The Verlet rule read once per batch (docs/numerics.md, "The DEM batch"): within k substeps no

@@ -49,6 +49,13 @@ struct StatusTarget {
   long long step = 0;  // the step (1-based) whose forces, drift or kick this kernel computes
 };
 
+// Both slots cleared (at the start, and after a checkpoint is loaded).
+inline void clear_status_slots(const StatusView& status) {
+  Kokkos::parallel_for(
+      "dem::status_clear", RangePolicy(0, 2),
+      KOKKOS_LAMBDA(const int slot) { status(slot) = DemStatus::cleared(); });
+}
+
 // Keeps the first fault: the first thread to claim the slot writes the grain and the value (the
 // host reads them only after the batch's last kernel).
 KOKKOS_FORCEINLINE_FUNCTION void note_fault(StatusFault& fault, long long step, std::int64_t grain,
