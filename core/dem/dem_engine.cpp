@@ -93,7 +93,7 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   const ContactModel model =
       make_contact_model(settings.material, settings.material, settings.restitution,
                          settings.friction, settings.rolling_friction);
-  own_forces_.push_back(make_contacts(settings.rolling, full, model));
+  own_forces_.push_back(make_contacts(settings.rolling, full, any_open_, model));
   for (const auto& own : own_forces_) forces_.push_back(own.get());
   for (int a = 0; a < 3; ++a) open_.open[a] = settings.boundary[a] == GrainBoundary::open;
   status_ = StatusView(std::string("dem::status"));
@@ -222,7 +222,6 @@ void DemEngine::compute_forces(long long step) {
   guard.target = {status_, static_cast<int>(batches_ % 2), step};
   guard.overlap_limit = settings_.overlap_limit;
   guard.open = open_;
-  guard.any_open = any_open_;
   const DemForceState state{grains_,  box_,          walls_,       list_,
                             history_, wall_history_, settings_.dt, guard};
   for (GrainForceContribution* contribution : forces_) contribution->add_forces(state);

@@ -29,14 +29,14 @@ class Integrator final : public GrainIntegrator {
   Body body_;
 };
 
-template <class Law, bool FullList>
+template <class Law, bool FullList, bool AnyOpen>
 class Contacts final : public GrainForceContribution {
  public:
   explicit Contacts(const typename Law::Parameters& law) : law_(law) {}
   const char* name() const override { return "contacts"; }
   void add_forces(const DemForceState& dem) override {
-    contact_forces<Law, FullList>(dem.grains, dem.box, dem.list, dem.history, dem.walls,
-                                  dem.wall_history, law_, dem.dt, dem.guard);
+    contact_forces<Law, FullList, AnyOpen>(dem.grains, dem.box, dem.list, dem.history, dem.walls,
+                                           dem.wall_history, law_, dem.dt, dem.guard);
   }
 
  private:
@@ -61,15 +61,15 @@ std::unique_ptr<GrainIntegrator> make_integrator(const Vec3& gravity, StillWater
 }
 
 std::unique_ptr<GrainForceContribution> make_contacts(RollingResistance rolling, bool full_list,
-                                                      const ContactModel& model) {
+                                                      bool any_open, const ContactModel& model) {
   using RollingChoice =
       one_of<RollingResistance::none, RollingResistance::epsd2, RollingResistance::cdt>;
   return dispatch(
-      [&](auto rolling_model, auto full) -> std::unique_ptr<GrainForceContribution> {
+      [&](auto rolling_model, auto full, auto open) -> std::unique_ptr<GrainForceContribution> {
         using Law = HertzMindlin<decltype(rolling_model)::value>;
-        return std::make_unique<Contacts<Law, decltype(full)::value>>(model);
+        return std::make_unique<Contacts<Law, decltype(full)::value, decltype(open)::value>>(model);
       },
-      RollingChoice{rolling}, full_list);
+      RollingChoice{rolling}, full_list, any_open);
 }
 
 }  // namespace barchan

@@ -63,9 +63,9 @@ std::unique_ptr<GrainIntegrator> make_integrator(const kernels::Vec3& gravity, S
                                                  const kernels::dem::StillWater& water);
 
 // "contacts": Hertz-Mindlin with `rolling` over the Verlet list (full or half) and against
-// DemForceState::walls, in one kernel.
+// DemForceState::walls, in one kernel; with `any_open`, grains past an open axis touch nothing.
 std::unique_ptr<GrainForceContribution> make_contacts(kernels::dem::RollingResistance rolling,
-                                                      bool full_list,
+                                                      bool full_list, bool any_open,
                                                       const kernels::dem::ContactModel& model);
 
 }  // namespace barchan

@@ -162,10 +162,10 @@ void add_face_forces(const dem::GrainViews& grains, const dem::Vec3View& force, 
   if (with_coefficient) contribute_to(coefficient_field, sc);
 }
 
-// The integral of a face field over the solver's control volumes, per component: for a momentum
-// source per unit mass, the force it adds to the fluid divided by rho_f (m^4/s^2).
-inline Vec3 face_integral(const fluid::Velocity& f, const fluid::GridViews& g) {
-  const auto u = f.u, v = f.v, w = f.w;
+// The integral over the solver's control volumes of face values given by u(i, j, k), v(i, j, k)
+// and w(i, j, k) (Views, or functors that form the value in the kernel), per component.
+template <class U, class V, class W>
+Vec3 face_integral_of(const U& u, const V& v, const W& w, const fluid::GridViews& g) {
   const auto dy_cell = g.dy_cell, dy_face = g.dy_face;
   const real area = g.dx * g.dz;
   const int ny = g.ny;
@@ -191,38 +191,28 @@ inline Vec3 face_integral(const fluid::Velocity& f, const fluid::GridViews& g) {
   return Vec3(sum[0], sum[1], sum[2]) * area;
 }
 
+// The integral of a face field over the solver's control volumes, per component: for a momentum
+// source per unit mass, the force it adds to the fluid divided by rho_f (m^4/s^2).
+inline Vec3 face_integral(const fluid::Velocity& f, const fluid::GridViews& g) {
+  return face_integral_of(f.u, f.v, f.w, g);
+}
+
 // The integral of B (u - u0) over the solver's face volumes, per component (m^4/s^2), B at the
-// centres as fluid::apply_implicit_source reads it; face_integral's sums, with the product formed
-// in the kernel instead of in a field.
+// centres as fluid::apply_implicit_source reads it; the product is formed in the kernel.
 inline Vec3 implicit_source_integral(const View3D<real>& centre_b, const fluid::Velocity& u,
                                      const fluid::Velocity& u0, const fluid::GridViews& g) {
   const fluid::FaceCoefficients b{centre_b};
-  const auto dy_cell = g.dy_cell, dy_face = g.dy_face;
-  const real area = g.dx * g.dz;
-  const int ny = g.ny;
-  real sum[3] = {0, 0, 0};
-  Kokkos::parallel_reduce(
-      "coupling::implicit_integral_u", fluid::interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
-        const real product = b.u(i, j, k) * (u.u(i, j, k) - u0.u(i, j, k));
-        s += product * dy_cell(j);
+  return face_integral_of(
+      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        return b.u(i, j, k) * (u.u(i, j, k) - u0.u(i, j, k));
       },
-      sum[0]);
-  Kokkos::parallel_reduce(
-      "coupling::implicit_integral_v", fluid::interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
-        const real product = b.v(i, j, k) * (u.v(i, j, k) - u0.v(i, j, k));
-        if (j < ny) s += product * dy_face(j);
+      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        return b.v(i, j, k) * (u.v(i, j, k) - u0.v(i, j, k));
       },
-      sum[1]);
-  Kokkos::parallel_reduce(
-      "coupling::implicit_integral_w", fluid::interior_cells(g),
-      KOKKOS_LAMBDA(const int i, const int j, const int k, real& s) {
-        const real product = b.w(i, j, k) * (u.w(i, j, k) - u0.w(i, j, k));
-        s += product * dy_cell(j);
+      KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        return b.w(i, j, k) * (u.w(i, j, k) - u0.w(i, j, k));
       },
-      sum[2]);
-  return Vec3(sum[0], sum[1], sum[2]) * area;
+      g);
 }
 
 // Sum over the grains of a per-grain vector.

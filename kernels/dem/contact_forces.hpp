@@ -157,16 +157,15 @@ void for_each_wall_history_field(Each&& each, Histories&... h) {
 }
 
 // What the contact kernel guards: overlaps past `overlap_limit` (overlap / smaller diameter) are
-// reported to `target`, and with open axes a grain outside them (departed, removed at the end of
-// the batch) touches nothing.
+// reported to `target`, and with open axes (the kernel's AnyOpen) a grain outside them (departed,
+// removed at the end of the batch) touches nothing.
 struct ContactGuard {
   StatusTarget target;
   real overlap_limit = 0.05;
   OpenAxes open;
-  bool any_open = false;
 };
 
-template <class Law, bool FullList>
+template <class Law, bool FullList, bool AnyOpen>
 void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
                     const ContactHistory& history, const WallSet& walls,
                     const WallHistory& wall_history, const typename Law::Parameters& law, real dt,
@@ -188,7 +187,8 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
         (void)force;
         (void)torque;
         const Vec3 xi = load3(x, i);
-        const bool departed = guard.any_open && guard.open.outside(box, xi.x, xi.y, xi.z);
+        // Plain `if` on the template flag: it folds away (see the captures above).
+        const bool departed = AnyOpen && guard.open.outside(box, xi.x, xi.y, xi.z);
         const ContactGrain grain{load3(v, i), load3(omega, i), radius(i), mass(i), inv_mass(i)};
         const real ri = grain.radius;
         const int listed = departed ? 0 : (count(i) < capacity ? count(i) : capacity);
@@ -201,7 +201,7 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           const real rj = radius(j);
           const real dist2 = dot(d, d);
           if (dist2 >= (ri + rj) * (ri + rj) ||
-              (guard.any_open && guard.open.outside(box, xj.x, xj.y, xj.z))) {
+              (AnyOpen && guard.open.outside(box, xj.x, xj.y, xj.z))) {
             end_springs<Law>(shear_h, roll_h, i, s);
             continue;
           }

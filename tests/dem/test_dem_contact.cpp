@@ -203,8 +203,8 @@ TEST_CASE(
     h.omega(1, 2) = (orbit_speed - slip) / arm;
     for_each_grain_field(
         [](const char*, auto& view, auto& mirror) { Kokkos::deep_copy(view, mirror); }, g, h);
-    contact_forces<HertzMindlin<RollingResistance::none>, false>(g, box, list, history, WallSet{},
-                                                                 walls_history, model, dt, guard);
+    contact_forces<HertzMindlin<RollingResistance::none>, false, false>(
+        g, box, list, history, WallSet{}, walls_history, model, dt, guard);
   }
   const double theta = n * w * dt;
   const Vec3 normal(-std::cos(theta), -std::sin(theta), 0);  // grain 1 -> grain 0

@@ -43,7 +43,7 @@ class PushOneGrain final : public GrainForceContribution {
   double force_;
 };
 
-// Grains in a walled box with random velocities at `speed`: collisions all along.
+// A walled box without gravity for a gas of grains: collisions all along, no settling.
 DemSettings gas_settings() {
   DemSettings s;
   s.restitution = 0.9;
