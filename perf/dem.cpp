@@ -7,7 +7,8 @@
 // read once per batch, as a DEM-only scene reads it once per run step) several times, counts what
 // each substep asks of Kokkos (perf/kokkos_counter.hpp) and prints one JSON line last. With
 // --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
-// the very same bed (scripts/bench dem does that).
+// the very same bed (scripts/bench dem does that); --bed FILE times such a bed without settling,
+// so that two builds step the same grains.
 #include "core/dem/dem_engine.hpp"
 #include "core/dem/grain_insertion.hpp"
 #include "core/system/build_info.hpp"
@@ -23,6 +24,8 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <sstream>
+#include <stdexcept>
 #include <unordered_map>
 #include <utility>
 
@@ -47,19 +50,85 @@ void write_liggghts_data(const HostGrains& g, const DemSettings& s, const std::s
                        g.omega[i][2]);
 }
 
+// The bed a --write-bed wrote (positions, velocities, spins, radii and box; the contact springs are
+// not in the format and start at zero). Throws std::runtime_error naming the file on a bad line.
+HostGrains read_liggghts_data(const std::string& path, DemSettings& s) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("bench_dem: cannot read the bed '{}'", path));
+  std::string line;
+  long long announced = -1;
+  std::unordered_map<long long, std::size_t> at;
+  HostGrains g;
+  const auto bad = [&](const std::string& what) {
+    return std::runtime_error(fmt::format("bench_dem: bed '{}': {}", path, what));
+  };
+  enum class Section { header, atoms, velocities } section = Section::header;
+  std::vector<std::array<double, 3>> x, v, w;
+  std::vector<double> radius;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    if (line.empty()) continue;
+    if (line == "Atoms") {
+      section = Section::atoms;
+      continue;
+    }
+    if (line == "Velocities") {
+      section = Section::velocities;
+      continue;
+    }
+    if (section == Section::header) {
+      double lo, hi;
+      std::string a, b;
+      if (line.find("atoms") != std::string::npos && !(fields >> announced))
+        throw bad("unreadable atom count");
+      if (std::istringstream(line) >> lo >> hi >> a >> b) {
+        const int axis = a == "xlo" ? 0 : (a == "ylo" ? 1 : (a == "zlo" ? 2 : -1));
+        if (axis >= 0) s.box_lo[axis] = lo, s.box_hi[axis] = hi;
+      }
+    } else if (section == Section::atoms) {
+      long long id;
+      int type;
+      double d, density;
+      std::array<double, 3> p;
+      if (!(fields >> id >> type >> d >> density >> p[0] >> p[1] >> p[2]))
+        throw bad("unreadable atom line '" + line + "'");
+      at[id] = radius.size();
+      radius.push_back(0.5 * d);
+      x.push_back(p);
+    } else {
+      long long id;
+      std::array<double, 3> vi, wi;
+      if (!(fields >> id >> vi[0] >> vi[1] >> vi[2] >> wi[0] >> wi[1] >> wi[2]) || !at.count(id))
+        throw bad("unreadable velocity line '" + line + "'");
+      v.resize(radius.size());
+      w.resize(radius.size());
+      v[at[id]] = vi;
+      w[at[id]] = wi;
+    }
+  }
+  if (announced < 0 || static_cast<long long>(radius.size()) != announced ||
+      v.size() != radius.size())
+    throw bad(fmt::format("{} atoms announced, {} read with {} velocities", announced,
+                          radius.size(), v.size()));
+  for (std::size_t i = 0; i < radius.size(); ++i) g.add(x[i], radius[i], v[i], w[i]);
+  return g;
+}
+
 // Bytes a substep moves per grain, counted from what the two kernels read and write (a model,
 // not a measurement: every access counted once, as if nothing stayed in cache). Integration:
 // x, v, omega, force, torque read and written, the four per-grain scalars and x_at_build read.
 // Contacts: grain i's x, v, omega, radius, mass, inv_mass and list count, force and torque read
-// and written; per listed partner its index, x and radius and the slot's spring (3 reals) read;
-// per touching partner also its v, omega and inv_mass, the spring written, and in a half list the
-// partner's force and torque updated.
-double modelled_bytes_per_grain_step(double listed, double touching, bool half_list) {
+// and written; per listed partner its index, x and radius and the slot's spring (3 values of
+// `spring_bytes`) read; per touching partner also its v, omega and inv_mass, the spring written,
+// and in a half list the partner's force and torque updated.
+double modelled_bytes_per_grain_step(double listed, double touching, bool half_list,
+                                     double spring_bytes) {
   const double r = sizeof(real), v3 = 3 * sizeof(real), index = sizeof(int);
+  const double spring = 3 * spring_bytes;
   const double integrate = 2 * 5 * v3 + 4 * r + v3;
   const double own = 3 * v3 + 3 * r + index + 2 * 2 * v3;
-  const double per_listed = index + v3 + r + v3;
-  const double per_touching = 2 * v3 + r + v3 + (half_list ? 2 * 2 * v3 : 0);
+  const double per_listed = index + v3 + r + spring;
+  const double per_touching = 2 * v3 + r + spring + (half_list ? 2 * 2 * v3 : 0);
   return integrate + own + listed * per_listed + touching * per_touching;
 }
 
@@ -96,9 +165,17 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100));
   app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
   app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
+  std::string read_bed;
+  app.add_option("--bed", read_bed,
+                 "time this bed (a file --write-bed wrote, springs at zero) instead of settling "
+                 "one: the same steps across builds")
+      ->check(CLI::ExistingFile);
   int batch = 20;
   app.add_option("--batch", batch, "substeps per batch (one status read each)")
       ->check(CLI::Range(1, 100000));
+  std::string history = "double";
+  app.add_option("--history", history, "contact springs stored in double or float")
+      ->check(CLI::IsMember({"double", "float"}));
   std::string list = "auto";
   app.add_option("--list", list, "Verlet list: half, full, or auto (the backend's default)")
       ->check(CLI::IsMember({"auto", "half", "full"}));
@@ -109,6 +186,7 @@ int main(int argc, char** argv) {
   s.friction = 0.6;
   s.dt = 1.9e-6;
   s.skin = 5e-5;
+  s.float_history = history == "float";
   s.list_kind = list == "half"   ? NeighbourListKind::half
                 : list == "full" ? NeighbourListKind::full
                                  : NeighbourListKind::automatic;
@@ -116,7 +194,7 @@ int main(int argc, char** argv) {
   double mean_d3 = 0;  // five diameters, 20 % of the number each
   for (int k = 0; k < 5; ++k) mean_d3 += std::pow((0.15 + 0.025 * k) * 1e-3, 3) / 5;
   const double solid_volume = particles * M_PI / 6 * mean_d3;
-  const double width = std::sqrt(solid_volume / (packing * bed_height));
+  double width = std::sqrt(solid_volume / (packing * bed_height));
   const double insertion_height = packing * bed_height / insertion_fraction;
   s.box_lo = {0, 0, 0};
   s.box_hi = {width, insertion_height + 1e-3, width};
@@ -131,7 +209,18 @@ int main(int argc, char** argv) {
   HostGrains grains;
   const auto wall_clock = [] { return std::chrono::steady_clock::now(); };
   const auto t_insert = wall_clock();
-  for (int k = 0; k < 5; ++k) {  // the five sizes, inserted largest first
+  if (!read_bed.empty()) {
+    try {
+      grains = read_liggghts_data(read_bed, s);
+    } catch (const std::runtime_error& e) {
+      std::cerr << e.what() << "\n";
+      return 1;
+    }
+    particles = static_cast<long long>(grains.size());
+    width = s.box_hi[0] - s.box_lo[0];
+    settle_steps = 0;
+  }
+  for (int k = 0; k < 5 && read_bed.empty(); ++k) {  // the five sizes, inserted largest first
     const double d = (0.25 - 0.025 * k) * 1e-3;
     InsertionRequest request{
         particles / 5 + (k < particles % 5 ? 1 : 0), {d, 0, d, d}, {}, {0, -v0, 0}, 0,
@@ -187,9 +276,11 @@ int main(int argc, char** argv) {
       {"particle_steps_per_s_best", sorted.back()},
       {"neighbors_per_particle", (engine.full_list() ? 1.0 : 2.0) * pairs.size() / particles},
       {"neighbour_list", engine.full_list() ? "full" : "half"},
+      {"history_precision", history},
       {"bytes_per_particle", engine.bytes_per_grain()},
       {"bytes_per_grain_step_modelled",
-       modelled_bytes_per_grain_step(listed, touching, !engine.full_list())},
+       modelled_bytes_per_grain_step(listed, touching, !engine.full_list(),
+                                     s.float_history ? sizeof(float) : sizeof(double))},
       {"touching_per_particle", (engine.full_list() ? 1.0 : 2.0) * touching},
       {"batch", batch},
       {"launches_per_substep", counts.launches / substeps},

@@ -86,7 +86,7 @@ add_test(NAME bench_script_dem_dt
 set_tests_properties(bench_script_dem_dt PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
-  PASS_REGULAR_EXPRESSION "\\{\"bench\":\"dem-dt\",.*\"rows\":\\[\\{\"dt_over_rayleigh\":0.3,")
+  PASS_REGULAR_EXPRESSION "\\{\"bench\":\"dem-dt\",.*\"rows\":\\[\\{\"dt_over_rayleigh\":0.3,.*\"float_against_double\":\\[\\{\"dt_over_rayleigh\":0.3,")
 add_test(NAME bench_script_fluid
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench fluid --grid 8x6x8 --steps 2 --repeats 1 --no-peer)
 set_tests_properties(bench_script_fluid PROPERTIES

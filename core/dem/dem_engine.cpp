@@ -93,7 +93,8 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   const ContactModel model =
       make_contact_model(settings.material, settings.material, settings.restitution,
                          settings.friction, settings.rolling_friction);
-  own_forces_.push_back(make_contacts(settings.rolling, full, any_open_, model));
+  own_forces_.push_back(
+      make_contacts(settings.rolling, full, any_open_, settings.float_history, model));
   for (const auto& own : own_forces_) forces_.push_back(own.get());
   for (int a = 0; a < 3; ++a) open_.open[a] = settings.boundary[a] == GrainBoundary::open;
   status_ = StatusView(std::string("dem::status"));
@@ -153,7 +154,9 @@ void DemEngine::permute(const IntView& order, int rows) {
   };
   for_each_grain_field(gather, grains_, spare_grains_);
   grains_.count = rows;
-  for_each_contact_history_field(gather, history_, spare_history_);
+  with_history([&](auto& history) {
+    for_each_contact_history_field(gather, history.current, history.spare);
+  });
   for_each_wall_history_field(gather, wall_history_, spare_wall_history_);
   for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
 }
@@ -193,13 +196,16 @@ void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
     if (largest <= list_.capacity) break;
     list_.capacity = largest + largest / 4 + 2;  // overflow: grow and build again
   }
-  // The new slots in the spare history, then swapped: allocations only when the list grew.
-  if (spare_history_.rows() != n || spare_history_.capacity() != list_.capacity)
-    spare_history_ = ContactHistory(n, list_.capacity);
   if (static_cast<int>(x_at_build_.extent(0)) != n)
     x_at_build_ = Vec3View(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), n);
-  rematch_history(grains_, list_, history_, spare_history_, x_at_build_);
-  std::swap(history_, spare_history_);
+  // The new slots in the spare history, then swapped: allocations only when the list grew.
+  with_history([&](auto& history) {
+    using History = std::decay_t<decltype(history.current)>;
+    if (history.spare.rows() != n || history.spare.capacity() != list_.capacity)
+      history.spare = History(n, list_.capacity);
+    rematch_history(grains_, list_, history.current, history.spare, x_at_build_);
+    std::swap(history.current, history.spare);
+  });
   displacement_ = 0;
   pending_rebuild_ = false;
   ++rebuilds_;
@@ -222,8 +228,9 @@ void DemEngine::compute_forces(long long step) {
   guard.target = {status_, static_cast<int>(batches_ % 2), step};
   guard.overlap_limit = settings_.overlap_limit;
   guard.open = open_;
-  const DemForceState state{grains_,  box_,          walls_,       list_,
-                            history_, wall_history_, settings_.dt, guard};
+  const DemForceState state{
+      grains_,       box_,         walls_, list_, history_.current, float_history_.current,
+      wall_history_, settings_.dt, guard};
   for (GrainForceContribution* contribution : forces_) contribution->add_forces(state);
 }
 
@@ -352,7 +359,17 @@ void DemEngine::serialize(Archive& a) {
   a.view("dem.list_partner", list_.partner);
   a.view("dem.list_count", list_.count);
   a.view("dem.x_at_build", x_at_build_);
-  for_each_contact_history_field(views("dem.history_"), history_);
+  bool float_history = settings_.float_history;
+  a.value("dem.float_history", float_history);
+  if (float_history != settings_.float_history)
+    throw InputError(
+        fmt::format("checkpoint '{}' holds the contact history in {}, the scene asks for {} "
+                    "(grains.history_precision)",
+                    a.path(), float_history ? "float" : "double",
+                    settings_.float_history ? "float" : "double"));
+  with_history([&](auto& history) {
+    for_each_contact_history_field(views("dem.history_"), history.current);
+  });
   for_each_wall_history_field(views("dem.wall_"), wall_history_);
   if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
                       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
@@ -398,8 +415,10 @@ double DemEngine::bytes_per_grain() const {
   add(x_at_build_);
   add(list_.partner);
   add(list_.count);
-  for_each_contact_history_field(add_field, history_);
-  for_each_contact_history_field(add_field, spare_history_);
+  with_history([&](const auto& history) {
+    for_each_contact_history_field(add_field, history.current);
+    for_each_contact_history_field(add_field, history.spare);
+  });
   for_each_wall_history_field(add_field, wall_history_);
   for_each_wall_history_field(add_field, spare_wall_history_);
   add(bins_.cell_of);

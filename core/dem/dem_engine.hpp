@@ -50,8 +50,9 @@ struct DemSettings {
   double max_dt_over_rayleigh = 0.3;
   bool allow_large_dt = false;  // accept dt above max_dt_over_rayleigh x t_R
   NeighbourListKind list_kind = NeighbourListKind::automatic;
-  int reorder_every = 20;     // spatial reorder every this many rebuilds (0: never)
-  int initial_capacity = 12;  // neighbour slots per grain to start with (grows on demand)
+  int reorder_every = 20;      // spatial reorder every this many rebuilds (0: never)
+  int initial_capacity = 12;   // neighbour slots per grain to start with (grows on demand)
+  bool float_history = false;  // the pairs' springs stored in float (arithmetic in real)
 };
 
 class DemEngine {
@@ -119,7 +120,29 @@ class DemEngine {
   kernels::dem::CellBins bins_;
   double reach_ = 0;  // largest contact distance plus skin: the smallest cell
   kernels::dem::NeighbourList list_;
-  kernels::dem::ContactHistory history_, spare_history_;  // swapped at every rebuild
+  // The contact history and its spare, swapped at every rebuild, in the precision of
+  // settings_.float_history; the pair of the other precision stays empty.
+  template <class Spring>
+  struct HistoryPair {
+    kernels::dem::ContactHistory<Spring> current, spare;
+  };
+  HistoryPair<double> history_;
+  HistoryPair<float> float_history_;
+  // each(pair) on the pair in use.
+  template <class Each>
+  void with_history(Each&& each) {
+    if (settings_.float_history)
+      each(float_history_);
+    else
+      each(history_);
+  }
+  template <class Each>
+  void with_history(Each&& each) const {
+    if (settings_.float_history)
+      each(float_history_);
+    else
+      each(history_);
+  }
   kernels::dem::WallHistory wall_history_, spare_wall_history_;
   kernels::dem::WallSet walls_;
   kernels::dem::Vec3View x_at_build_;

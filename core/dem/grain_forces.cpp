@@ -29,13 +29,19 @@ class Integrator final : public GrainIntegrator {
   Body body_;
 };
 
-template <class Law, bool FullList, bool AnyOpen>
+template <class Law, bool FullList, bool AnyOpen, class Spring>
 class Contacts final : public GrainForceContribution {
  public:
   explicit Contacts(const typename Law::Parameters& law) : law_(law) {}
   const char* name() const override { return "contacts"; }
   void add_forces(const DemForceState& dem) override {
-    contact_forces<Law, FullList, AnyOpen>(dem.grains, dem.box, dem.list, dem.history, dem.walls,
+    const auto& history = [&]() -> const ContactHistory<Spring>& {
+      if constexpr (std::is_same_v<Spring, float>)
+        return dem.float_history;
+      else
+        return dem.history;
+    }();
+    contact_forces<Law, FullList, AnyOpen>(dem.grains, dem.box, dem.list, history, dem.walls,
                                            dem.wall_history, law_, dem.dt, dem.guard);
   }
 
@@ -61,15 +67,19 @@ std::unique_ptr<GrainIntegrator> make_integrator(const Vec3& gravity, StillWater
 }
 
 std::unique_ptr<GrainForceContribution> make_contacts(RollingResistance rolling, bool full_list,
-                                                      bool any_open, const ContactModel& model) {
+                                                      bool any_open, bool float_history,
+                                                      const ContactModel& model) {
   using RollingChoice =
       one_of<RollingResistance::none, RollingResistance::epsd2, RollingResistance::cdt>;
   return dispatch(
-      [&](auto rolling_model, auto full, auto open) -> std::unique_ptr<GrainForceContribution> {
+      [&](auto rolling_model, auto full, auto open,
+          auto narrow) -> std::unique_ptr<GrainForceContribution> {
         using Law = HertzMindlin<decltype(rolling_model)::value>;
-        return std::make_unique<Contacts<Law, decltype(full)::value, decltype(open)::value>>(model);
+        using Spring = std::conditional_t<decltype(narrow)::value, float, double>;
+        return std::make_unique<
+            Contacts<Law, decltype(full)::value, decltype(open)::value, Spring>>(model);
       },
-      RollingChoice{rolling}, full_list, any_open);
+      RollingChoice{rolling}, full_list, any_open, float_history);
 }
 
 }  // namespace barchan

@@ -19,7 +19,9 @@ struct DemForceState {
   const kernels::dem::Box& box;
   const kernels::dem::WallSet& walls;
   const kernels::dem::NeighbourList& list;
-  const kernels::dem::ContactHistory& history;    // springs of the listed pairs
+  // Springs of the listed pairs, in the precision the scene asks for (the other has no rows).
+  const kernels::dem::ContactHistory<double>& history;
+  const kernels::dem::ContactHistory<float>& float_history;
   const kernels::dem::WallHistory& wall_history;  // springs of the grain-wall contacts
   real dt;  // the step; 0 for the forces at t = 0 (the springs do not advance)
   kernels::dem::ContactGuard guard;  // where contacts report overlaps (status.hpp)
@@ -63,9 +65,11 @@ std::unique_ptr<GrainIntegrator> make_integrator(const kernels::Vec3& gravity, S
                                                  const kernels::dem::StillWater& water);
 
 // "contacts": Hertz-Mindlin with `rolling` over the Verlet list (full or half) and against
-// DemForceState::walls, in one kernel; with `any_open`, grains past an open axis touch nothing.
+// DemForceState::walls, in one kernel; with `any_open`, grains past an open axis touch nothing;
+// with `float_history` the pairs' springs are DemForceState::float_history.
 std::unique_ptr<GrainForceContribution> make_contacts(kernels::dem::RollingResistance rolling,
                                                       bool full_list, bool any_open,
+                                                      bool float_history,
                                                       const kernels::dem::ContactModel& model);
 
 }  // namespace barchan

@@ -99,6 +99,7 @@ DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains
   s.list_kind = list == "half"   ? NeighbourListKind::half
                 : list == "full" ? NeighbourListKind::full
                                  : NeighbourListKind::automatic;
+  s.float_history = scene.text("grains.history_precision") == "float";
   s.overlap_limit = scene.real("grains.overlap_limit");
   s.gravity = {0, -scene.real("grains.gravity"), 0};
   s.box_lo = {0, 0, 0};

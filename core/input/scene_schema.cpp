@@ -216,6 +216,10 @@ void add_grains_keys(std::vector<KeySpec>& k) {
                          "Verlet list: half (each pair once, partner's force added atomically), "
                          "full (each pair from both sides, no atomics); auto: half on CPU "
                          "backends, full on GPUs"));
+  k.push_back(choice_key("grains", "history_precision", "double", {"double", "float"},
+                         "storage of the grain-grain contacts' tangential and rolling springs: "
+                         "float halves their memory traffic, the arithmetic stays double (wall "
+                         "contacts keep double); its cost in accuracy: docs/benchmarks.md"));
   k.push_back(real_key("grains", "overlap_limit", 0.05, Range{0.0, 1.0, false, true}, "",
                        "stop when an overlap exceeds this fraction of the smaller diameter"));
   k.push_back(real_key("grains", "gravity", 9.81, at_least(0.0), "m/s^2",

@@ -25,8 +25,9 @@
 
 namespace barchan {
 
-// 2: outputs serialize themselves; 3: the DEM batch state (status-read results, pending rebuild)
-inline constexpr std::uint32_t checkpoint_format_version = 3;
+// 2: outputs serialize themselves; 3: the DEM batch state (status-read results, pending rebuild);
+// 4: the contact history's precision (dem.float_history)
+inline constexpr std::uint32_t checkpoint_format_version = 4;
 
 // Writes a checkpoint through an AtomicFile: `path` holds the previous file until commit().
 class CheckpointWriter {

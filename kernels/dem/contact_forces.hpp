@@ -44,9 +44,10 @@ template <class Law, class HistoryView>
 KOKKOS_FORCEINLINE_FUNCTION void store_springs(const HistoryView& shear_h,
                                                const HistoryView& roll_h, int i, int slot,
                                                const ContactSprings& springs) {
-  for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = springs.shear[k];
+  using Spring = typename HistoryView::value_type;  // double, or float (grains.history_precision)
+  for (int k = 0; k < 3; ++k) shear_h(i, slot, k) = static_cast<Spring>(springs.shear[k]);
   if constexpr (Law::rolling_spring)
-    for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = springs.roll[k];
+    for (int k = 0; k < 3; ++k) roll_h(i, slot, k) = static_cast<Spring>(springs.roll[k]);
 }
 
 // Not touching: a contact that has just ended loses its springs (written only when non-zero).
@@ -165,9 +166,9 @@ struct ContactGuard {
   OpenAxes open;
 };
 
-template <class Law, bool FullList, bool AnyOpen>
+template <class Law, bool FullList, bool AnyOpen, class Spring>
 void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
-                    const ContactHistory& history, const WallSet& walls,
+                    const ContactHistory<Spring>& history, const WallSet& walls,
                     const WallHistory& wall_history, const typename Law::Parameters& law, real dt,
                     const ContactGuard& guard) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;

@@ -9,10 +9,14 @@
 
 namespace barchan::kernels::dem {
 
+// The springs are stored as Spring: double, or float to halve their bytes
+// (grains.history_precision; the arithmetic stays in real, docs/numerics.md "The DEM batch").
+template <class Spring>
 struct ContactHistory {
+  using spring_type = Spring;
   Kokkos::View<std::int64_t**, MemSpace> partner_id;  // -1: slot unused
-  Kokkos::View<real** [3], MemSpace> shear;           // tangential spring displacement [m]
-  Kokkos::View<real** [3], MemSpace> roll;            // rolling spring torque         [N m]
+  Kokkos::View<Spring** [3], MemSpace> shear;         // tangential spring displacement [m]
+  Kokkos::View<Spring** [3], MemSpace> roll;          // rolling spring torque         [N m]
 
   ContactHistory() = default;
   // Unset slots, for rematch_history to fill: it writes every slot.
@@ -38,9 +42,10 @@ void for_each_contact_history_field(Each&& each, Histories&... h) {
 // History for the new list `list` (fresh, sized like it, every slot overwritten) taken from `old`
 // by partner id (none when old has no rows: the first build), and the positions the list was built
 // from recorded in x_at_build, in the same pass over the grains.
-inline void rematch_history(const GrainViews& g, const NeighbourList& list,
-                            const ContactHistory& old, ContactHistory& fresh,
-                            const Vec3View& x_at_build) {
+template <class Spring>
+void rematch_history(const GrainViews& g, const NeighbourList& list,
+                     const ContactHistory<Spring>& old, ContactHistory<Spring>& fresh,
+                     const Vec3View& x_at_build) {
   const auto x = g.x;
   const auto id = g.id;
   const auto partner = list.partner;
@@ -68,8 +73,8 @@ inline void rematch_history(const GrainViews& g, const NeighbourList& list,
                 break;
               }
           for (int k = 0; k < 3; ++k) {
-            new_shear(i, s, k) = from >= 0 ? old_shear(i, from, k) : real(0);
-            new_roll(i, s, k) = from >= 0 ? old_roll(i, from, k) : real(0);
+            new_shear(i, s, k) = from >= 0 ? old_shear(i, from, k) : Spring(0);
+            new_roll(i, s, k) = from >= 0 ? old_roll(i, from, k) : Spring(0);
           }
         }
       });

@@ -6,6 +6,7 @@
 #include "tests/dem/dem_test_helpers.hpp"
 
 #include <cmath>
+#include <limits>
 
 using namespace barchan;
 using namespace barchan::testing;
@@ -146,10 +147,10 @@ TEST_CASE("a sliding sphere is held to mu Fn and ends rolling at 5/7 of its spee
   CHECK(-h.omega[0][2] * r == Approx(h.v[0][0]).epsilon(0.01));  // rolling without slip
 }
 
-TEST_CASE(
+TEMPLATE_TEST_CASE(
     "a sticking spring follows a rolling contact's turning normal: it stays tangent and "
-    "its force is the closed form",
-    "[dem]") {
+    "its force is the closed form, with the springs stored in double or float",
+    "[dem]", double, float) {
   // Grain 1 rolls around the fixed grain 0 at orbital speed U with a small slip eps_t at the
   // contact point; the normal turns through half a radian while the spring sticks. Projected onto
   // each new tangent plane, the spring after N steps is eps_t dt sum_{m<N} cos(W dt)^m along the
@@ -176,9 +177,9 @@ TEST_CASE(
   count(1) = 0;
   Kokkos::deep_copy(list.partner, partner);
   Kokkos::deep_copy(list.count, count);
-  ContactHistory history(2, 1);
-  Kokkos::deep_copy(history.shear, 0.0);
-  Kokkos::deep_copy(history.roll, 0.0);
+  ContactHistory<TestType> history(2, 1);
+  Kokkos::deep_copy(history.shear, TestType(0));
+  Kokkos::deep_copy(history.roll, TestType(0));
   WallHistory walls_history{Kokkos::View<real** [3], MemSpace>("wall_shear", 2, 0),
                             Kokkos::View<real** [3], MemSpace>("wall_roll", 2, 0)};
   ContactGuard guard;
@@ -213,10 +214,14 @@ TEST_CASE(
   const Vec3 shear(shear_h(0, 0, 0), shear_h(0, 0, 1), shear_h(0, 0, 2));
   const double c = std::cos(w * dt);
   const double spring = slip * dt * (1 - std::pow(c, n)) / (1 - c);
-  CHECK(std::abs(dot(shear, normal)) <= 1e-12 * norm(shear));  // in the tangent plane
+  // Stored springs round once per step: at most n roundings of the storage precision, and the
+  // last one leaves a component off the tangent plane of one rounding.
+  const double storage_eps = std::numeric_limits<TestType>::epsilon();
+  const double tolerance = std::max(1e-9, n * storage_eps);
+  CHECK(std::abs(dot(shear, normal)) <= std::max(1e-12, 4 * storage_eps) * norm(shear));
   // The spring and the relative sliding of grain 0 against grain 1 point against grain 1's motion.
-  CHECK(shear.y * tangent.y + shear.x * tangent.x == Approx(-spring).epsilon(1e-9));
-  CHECK(norm(shear) == Approx(spring).epsilon(1e-9));
+  CHECK(shear.y * tangent.y + shear.x * tangent.x == Approx(-spring).epsilon(tolerance));
+  CHECK(norm(shear) == Approx(spring).epsilon(tolerance));
   const double root_rd = std::sqrt(0.5 * r * overlap);  // R* = r / 2
   const double k_n = 4.0 / 3.0 * model.y_eff * root_rd, k_t = 8 * model.g_eff * root_rd;
   const double mass = s.material.density * 4.0 / 3.0 * M_PI * r * r * r;  // m* of a fixed partner
@@ -226,5 +231,5 @@ TEST_CASE(
   Kokkos::deep_copy(h.force, g.force);
   for (int a = 0; a < 3; ++a)
     CHECK(h.force(0, a) ==
-          Approx(normal[a] * k_n * overlap + tangent[a] * f_t).margin(1e-9 * k_n * overlap));
+          Approx(normal[a] * k_n * overlap + tangent[a] * f_t).margin(tolerance * k_n * overlap));
 }

@@ -201,6 +201,33 @@ TEST_CASE("a volume-averaged coupled scene restarts bit for bit", "[checkpoint]"
                          });
 }
 
+// The DEM scene with its contact springs stored in float.
+std::string with_float_history(const std::string& scene) {
+  std::string text = scene;
+  const std::string table = "[grains]\n";
+  text.insert(text.find(table) + table.size(), "history_precision = \"float\"\n");
+  return text;
+}
+
+TEST_CASE("a DEM scene with float springs restarts bit for bit; a double checkpoint is refused",
+          "[checkpoint]") {
+  const std::string text = with_float_history(dem_scene);
+  check_restart_is_exact(text, "dem_float", 24,
+                         [](const Simulation& at_checkpoint, const Simulation& at_end) {
+                           CHECK(at_end.dem()->rebuilds() > at_checkpoint.dem()->rebuilds());
+                           CHECK(at_end.dem()->max_overlap_ratio() > 0);
+                         });
+  Simulation wide(Scene::parse(dem_scene, "dem.toml", "."));
+  advance(wide, 2);
+  const fs::path path = fresh_dir("float_refusal") / "checkpoint.bin";
+  save(wide, path);
+  Simulation narrow(Scene::parse(text, "dem_float.toml", "."));
+  CheckpointReader in(path.string());
+  CHECK_THROWS_WITH(restore(narrow, in),
+                    Contains("holds the contact history in double, the scene asks for float "
+                             "(grains.history_precision)"));
+}
+
 TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one clear line",
           "[checkpoint]") {
   const Scene scene = Scene::parse(dem_scene, "dem.toml", ".");
