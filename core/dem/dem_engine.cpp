@@ -191,8 +191,10 @@ void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
           Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::partner"), n, list_.capacity);
       list_.count =
           IntView(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::partner_count"), n);
+      list_.near_walls = decltype(list_.near_walls)(
+          Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::near_walls"), n);
     }
-    const int largest = build_neighbour_list(grains_, box_, bins_, list_);
+    const int largest = build_neighbour_list(grains_, box_, walls_, bins_, list_);
     if (largest <= list_.capacity) break;
     list_.capacity = largest + largest / 4 + 2;  // overflow: grow and build again
   }
@@ -358,6 +360,7 @@ void DemEngine::serialize(Archive& a) {
   for_each_grain_field(views("dem."), grains_);
   a.view("dem.list_partner", list_.partner);
   a.view("dem.list_count", list_.count);
+  a.view("dem.list_near_walls", list_.near_walls);
   a.view("dem.x_at_build", x_at_build_);
   bool float_history = settings_.float_history;
   a.value("dem.float_history", float_history);
@@ -415,6 +418,7 @@ double DemEngine::bytes_per_grain() const {
   add(x_at_build_);
   add(list_.partner);
   add(list_.count);
+  add(list_.near_walls);
   with_history([&](const auto& history) {
     for_each_contact_history_field(add_field, history.current);
     for_each_contact_history_field(add_field, history.spare);

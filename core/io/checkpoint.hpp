@@ -26,7 +26,7 @@
 namespace barchan {
 
 // 2: outputs serialize themselves; 3: the DEM batch state (status-read results, pending rebuild);
-// 4: the contact history's precision (dem.float_history)
+// 4: the contact history's precision (dem.float_history), the walls near each grain
 inline constexpr std::uint32_t checkpoint_format_version = 4;
 
 // Writes a checkpoint through an AtomicFile: `path` holds the previous file until commit().

@@ -1,5 +1,6 @@
 // Contact forces of one DEM step for a contact law Law (contact_law.hpp), in one kernel per grain:
-// grain-grain pairs over the Verlet list, then grain-wall contacts with planes. A half list adds
+// grain-grain pairs over the Verlet list, then grain-wall contacts with the planes the list found
+// near the grain (walls.hpp). A half list adds
 // the partner's share atomically (and so its own sum too); a full list computes each pair from both
 // sides and writes only its own grain, so either is race-free on every backend. Both kinds of
 // contact set up their geometry through contact_geometry() (the partner a GrainPartner or a
@@ -11,21 +12,9 @@
 #include "kernels/dem/contact_law.hpp"
 #include "kernels/dem/open_boundaries.hpp"
 #include "kernels/dem/status.hpp"
+#include "kernels/dem/walls.hpp"
 
 namespace barchan::kernels::dem {
-
-// A flat wall: points p with dot(p - point, normal) >= 0 are inside.
-struct WallPlane {
-  real point[3];
-  real normal[3];  // unit, into the domain
-};
-
-// The walls of a run, few enough to travel by value into the kernel (registers, not memory).
-struct WallSet {
-  static constexpr int max_walls = 16;
-  int count = 0;
-  WallPlane planes[max_walls];
-};
 
 // A contact's springs in slot (i, slot) of a history: read, written back, and cleared when the
 // contact has ended. The rolling spring is touched only by a Law that keeps one.
@@ -179,7 +168,7 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
   const int capacity = list.capacity;
   const auto shear_h = history.shear, roll_h = history.roll;
   const auto wall_shear = wall_history.shear, wall_roll = wall_history.roll;
-  const int n_walls = walls.count;
+  const auto near_wall_bits = list.near_walls;
   const auto status = guard.target.status;
   const int slot = guard.target.slot;
   Kokkos::parallel_for(
@@ -220,16 +209,13 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           const real ratio = overlap / (2 * other.smaller_radius(grain));
           if (ratio > worst) worst = ratio;
         }
-        for (int w = 0; w < (departed ? 0 : n_walls); ++w) {
+        // Only the walls near grain i at the list's build (the bulk of a bed has none); a
+        // contact with one ends while the wall is still near, so its springs are cleared then.
+        const std::uint32_t near = departed ? 0 : near_wall_bits(i);
+        for (int w = 0; (near >> w) != 0; ++w) {
+          if (((near >> w) & 1u) == 0) continue;
           const WallPlane& plane = walls.planes[w];
-          const real gap = (xi.x - plane.point[0]) * plane.normal[0] +
-                           (xi.y - plane.point[1]) * plane.normal[1] +
-                           (xi.z - plane.point[2]) * plane.normal[2] - ri;
-          if (gap >= ri) {
-            // Far from this wall: a contact that ended was cleared while the grain was still
-            // within one radius of it (a grain never moves a radius in one step).
-            continue;
-          }
+          const real gap = surface_gap(plane, xi, ri);
           if (gap >= 0) {
             end_springs<Law>(wall_shear, wall_roll, i, w);
             continue;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "kernels/dem/grains.hpp"
+#include "kernels/dem/walls.hpp"
 
 namespace barchan::kernels::dem {
 
@@ -149,19 +150,23 @@ KOKKOS_INLINE_FUNCTION AxisRange neighbour_cells(int c, int n, bool periodic) {
   return r;
 }
 
-// Verlet list: partner(i, s) for s < count(i) (count may exceed the capacity: overflow).
+// Verlet list: partner(i, s) for s < count(i) (count may exceed the capacity: overflow), and the
+// walls near each grain.
 struct NeighbourList {
   Kokkos::View<int**, MemSpace> partner;
   IntView count;
+  Kokkos::View<std::uint32_t*, MemSpace>
+      near_walls;  // per grain: walls within the skin (walls.hpp)
   int capacity = 0;
   real skin = 0;
   bool full = false;  // false: half list (partners with a larger id only)
 };
 
-// Builds `list` for all grains; returns the largest count, which exceeds list.capacity when the
-// slots overflowed (the caller grows the capacity and builds again: no pair is ever dropped).
-inline int build_neighbour_list(const GrainViews& g, const Box& box, const CellBins& bins,
-                                NeighbourList& list) {
+// Builds `list` for all grains (and their near walls among `walls`); returns the largest count,
+// which exceeds list.capacity when the slots overflowed (the caller grows the capacity and builds
+// again: no pair is ever dropped).
+inline int build_neighbour_list(const GrainViews& g, const Box& box, const WallSet& walls,
+                                const CellBins& bins, NeighbourList& list) {
   const int n = g.count;
   const auto x = g.x;
   const auto radius = g.radius;
@@ -172,6 +177,7 @@ inline int build_neighbour_list(const GrainViews& g, const Box& box, const CellB
   const auto cell_of = bins.cell_of;
   const auto partner = list.partner;
   const auto count = list.count;
+  const auto near = list.near_walls;
   const int capacity = list.capacity;
   const real skin = list.skin;
   const bool full = list.full;
@@ -205,6 +211,7 @@ inline int build_neighbour_list(const GrainViews& g, const Box& box, const CellB
               }
             }
         count(i) = found;
+        near(i) = near_walls(walls, xi, ri, skin);
         if (found > most) most = found;
       },
       Kokkos::Max<int>(largest));

@@ -48,7 +48,9 @@ Impact pair_impact(double e, double steps_per_contact) {
   return {};
 }
 
-Impact wall_impact(double e, double steps_per_contact) {
+// A sphere falling onto the floor at impact_speed from `start_gap` above it (the default: a
+// quarter of the contact's travel, so it touches at once), stepped in batches of `batch`.
+Impact wall_impact(double e, double steps_per_contact, double start_gap = -1, int batch = 1) {
   DemSettings s = isolated_settings(e, 0.6);
   const double m = s.material.density * M_PI / 6 * d * d * d;
   const auto model = make_contact_model(s.material, s.material, e, 0.6, 0);
@@ -56,14 +58,16 @@ Impact wall_impact(double e, double steps_per_contact) {
   s.dt = t_c / steps_per_contact;
   s.allow_large_dt = true;
   HostGrains g;
-  g.add({0, s.box_lo[1] + r + 0.25 * impact_speed * t_c, 0}, r, {0, -impact_speed, 0});
+  const double gap = start_gap >= 0 ? start_gap : 0.25 * impact_speed * t_c;
+  g.add({0, s.box_lo[1] + r + gap, 0}, r, {0, -impact_speed, 0});
   DemEngine engine(s, g);
   int in_contact = 0;
-  for (int step = 0; step < 20 * steps_per_contact; ++step) {
-    engine.step();
+  const int fall_steps = static_cast<int>(gap / (impact_speed * s.dt));
+  for (int step = 0; step < fall_steps + 20 * steps_per_contact; step += batch) {
+    engine.advance(batch);
     const HostGrains h = engine.host_grains();
     const bool touching = h.x[0][1] - s.box_lo[1] < r;
-    if (touching) ++in_contact;
+    if (touching) in_contact += batch;  // steps in contact, to within a batch
     if (in_contact > 0 && !touching)
       return {h.v[0][1] / impact_speed, in_contact * s.dt, in_contact};
   }
@@ -102,6 +106,19 @@ TEST_CASE("head-on sphere-wall impact rebounds with the input restitution", "[de
     INFO("e = " << e << ", measured " << impact.restitution);
     CHECK(impact.contact_steps >= 50);
     CHECK(impact.restitution == Approx(e).epsilon(0.01));
+  }
+}
+
+TEST_CASE("a sphere falling from beyond the skin meets the floor it was not near at the build",
+          "[dem]") {
+  // Ten skins above the floor, the wall is outside the grain's near walls at the first build;
+  // the Verlet rule rebuilds the list before the sphere can reach it, in batches of 1 and 20.
+  // Checked by the restitution, and by the sphere never passing through the floor.
+  for (const int batch : {1, 20}) {
+    const Impact impact = wall_impact(0.5, 100, 10 * isolated_settings(0.5, 0.6).skin, batch);
+    INFO("batch " << batch << ", measured " << impact.restitution);
+    CHECK(impact.contact_steps >= 50);
+    CHECK(impact.restitution == Approx(0.5).epsilon(0.01));
   }
 }
 
@@ -170,6 +187,7 @@ TEMPLATE_TEST_CASE(
   list.capacity = 1;
   list.partner = Kokkos::View<int**, MemSpace>("partner", 2, 1);
   list.count = IntView("count", 2);
+  list.near_walls = Kokkos::View<std::uint32_t*, MemSpace>("near_walls", 2);  // no walls
   auto partner = Kokkos::create_mirror_view(list.partner);
   auto count = Kokkos::create_mirror_view(list.count);
   partner(0, 0) = 1;  // the half list's owner is the smaller id
