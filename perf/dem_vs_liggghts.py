@@ -28,12 +28,15 @@ parser.add_argument("--batch", type=int, default=20,
 parser.add_argument("--no-peer", action="store_true", help="skip LIGGGHTS")
 parser.add_argument("--list", choices=["auto", "half", "full"], default="auto",
                     help="barchan's Verlet list")
+parser.add_argument("--history", choices=["double", "float"], default="double",
+                    help="barchan's contact springs (grains.history_precision)")
 args = parser.parse_args()
 
 work = tempfile.mkdtemp(prefix="barchan_bench_dem_")
 bed = os.path.join(work, "bed.data")
 command = [args.bench_binary, "--particles", str(args.particles), "--steps", str(args.steps),
-           "--repeats", str(args.repeats), "--write-bed", bed, "--list", args.list, "--batch", str(args.batch)]
+           "--repeats", str(args.repeats), "--write-bed", bed, "--list", args.list, "--batch", str(args.batch),
+           "--history", args.history]
 if args.settle_steps is not None:
     command += ["--settle-steps", str(args.settle_steps)]
 ours = json.loads(subprocess.run(command, check=True, stdout=subprocess.PIPE,
