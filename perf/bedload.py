@@ -97,7 +97,7 @@ def flux_series(path):
     with open(path) as f:
         for r in csv.DictReader(f):
             t.append(float(r["time"]))
-            q.append(float(r["sediment_flux_m2_s"]))
+            q.append(float(r["bed_averaged_flux_m2_s"]))
     return t, q
 
 

@@ -52,9 +52,10 @@ constexpr GrainSnapshotField grain_snapshot_fields[] = {
     {"x", "position", "m", "grain centre (x, y, z)"},
     {"v", "velocity", "m/s", "grain velocity"},
     {"omega", "angular_velocity", "rad/s", "grain angular velocity"},
-    {"force", "force", "N",
-     "total force on the grain at the last DEM step: gravity, contacts and, when coupled, the "
-     "fluid"},
+    {"force", "applied_force", "N",
+     "the forces the integrator divides by the inertia m + C_vm rho_f V at the last DEM step: "
+     "gravity, contacts and, when coupled, the fluid's, without the virtual mass's -C_vm rho_f V "
+     "a (the implicit part)"},
     {"torque", nullptr, "", ""},
     {"radius", "radius", "m", "grain radius"},
     {"mass", nullptr, "", ""},
@@ -113,10 +114,19 @@ void write_grains(const std::string& path, const DemEngine& dem, double time, lo
       g);
   std::vector<std::uint8_t> fixed(n);
   std::vector<std::int64_t> vertices(n);
+  // The resultant m_p a = m_p F / (m_p + C_vm rho_f V) (Newton's second law, the virtual mass
+  // whole; docs/outputs.md): inv_mass holds 1 / (m_p + C_vm rho_f V), 1 / m_p without it. A
+  // fixed grain (inv_mass 0) does not accelerate; its force is the applied one.
+  std::vector<double> resultant(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
     fixed[i] = g.inv_mass(i) == 0 ? 1 : 0;
     vertices[i] = static_cast<std::int64_t>(i);
+    const double share = fixed[i] ? 1.0 : g.mass(i) * g.inv_mass(i);
+    for (int k = 0; k < 3; ++k) resultant[3 * i + k] = share * g.force(i, k);
   }
+  file.write("force", resultant, {n, 3}, "N",
+             "resultant force m_p a on the grain at the last DEM step (the applied forces and the "
+             "whole virtual mass); a fixed grain's is the applied force");
   file.write("fixed", fixed, {n}, "", "1: an immovable grain");
   file.write("vertices", vertices, {n}, "",
              "0..N-1: the point indices of XDMF's Polyvertex topology");
@@ -237,6 +247,7 @@ std::string grains_grid(int index, double time, long long n) {
                           data_item(vector ? rows : column, number, precision, file, f.dataset));
       },
       types);
+  grid += attribute("force", "Vector", "Node", data_item(rows, "Float", 8, file, "force"));
   grid += attribute("fixed", "Scalar", "Node", data_item(column, "UChar", 1, file, "fixed"));
   return grid + "      </Grid>\n";
 }

@@ -47,7 +47,7 @@ std::vector<std::string> TimeseriesOutput::columns(const Simulation& simulation)
       columns.emplace_back(c);
   if (simulation.coupling())
     for (const char* c :
-         {"sediment_flux_m2_s", "fluid_force_on_grains_x", "fluid_force_on_grains_y",
+         {"bed_averaged_flux_m2_s", "fluid_force_on_grains_x", "fluid_force_on_grains_y",
           "fluid_force_on_grains_z", "momentum_balance_error"})
       columns.emplace_back(c);
   return columns;

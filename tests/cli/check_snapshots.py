@@ -10,7 +10,8 @@ summary.json, timeseries.csv, grains_final.csv, fluid_final.field):
     increase and equal the files' time attributes, and every snapshot file is referenced;
   - the snapshot times: t = 0, the first step at or past each multiple of snapshot_every, the end;
   - the grains: datasets, dtypes and units, unique ids, radii within the scene's diameter range,
-    positions inside the box, the count of timeseries.csv, and the last snapshot equal to
+    positions inside the box, the count of timeseries.csv, the resultant force m_p a against
+    the applied force (their ratio set by the virtual mass), and the last snapshot equal to
     grains_final.csv;
   - the fluid: node coordinates, [k][j][i] arrays, the volume-mean u equal to timeseries.csv's bulk
     velocity, the fluid fraction (1 without coupling; in (0, 1] with it, its solid part holding
@@ -33,6 +34,7 @@ NUMBER_TYPES = {("Float", "8"): np.float64, ("Int", "8"): np.int64, ("Int", "4")
                 ("UChar", "1"): np.uint8}
 GRAIN_DATASETS = {"position": (np.float64, 3, "m"), "velocity": (np.float64, 3, "m/s"),
                   "angular_velocity": (np.float64, 3, "rad/s"), "force": (np.float64, 3, "N"),
+                  "applied_force": (np.float64, 3, "N"),
                   "radius": (np.float64, 0, "m"), "id": (np.int64, 0, ""),
                   "tag": (np.int32, 0, ""), "fixed": (np.uint8, 0, ""),
                   "vertices": (np.int64, 0, "")}
@@ -179,6 +181,20 @@ def check_grains(run, scene, series, steps):
             require(np.all((x >= 0) & (x <= box)),
                     f"{path}: a grain centre is outside the box {box}")
             require(np.all(np.isfinite(h5["force"][()])), f"{path}: non-finite forces")
+            # The resultant m_p a against the applied forces: m_p / (m_p + C_vm rho_f V) =
+            # rho_p / (rho_p + C_vm rho_f) with the coupling's virtual mass, 1 without it; a
+            # fixed grain's is the applied force.
+            coupling = scene.get("coupling", {})
+            share = 1.0
+            if coupling.get("enabled", False) and coupling.get("virtual_mass", False):
+                rho_p, rho_f = scene["grains"]["density"], scene["fluid"]["density"]
+                share = rho_p / (rho_p + coupling["added_mass_coefficient"] * rho_f)
+            moving = h5["fixed"][()] == 0
+            applied, resultant = h5["applied_force"][()], h5["force"][()]
+            require(np.allclose(resultant[moving], share * applied[moving], rtol=1e-12, atol=0),
+                    f"{path}: force is not {share:.6g} x applied_force for moving grains")
+            require(np.array_equal(resultant[~moving], applied[~moving]),
+                    f"{path}: a fixed grain's force is not its applied force")
             step = int(h5.attrs["step"])
             if step > 0:
                 require(int(float(steps[step]["grains"])) == n,

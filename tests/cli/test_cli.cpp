@@ -584,7 +584,7 @@ TEST_CASE(
   for (const char* part : {"dem", "fluid", "projection", "interpolation", "forces"})
     CHECK(coupling["cost_split_s"][part].get<double>() > 0);
   CHECK_THAT(slurp(dir / "coupled" / "timeseries.csv"),
-             Contains("sediment_flux_m2_s,fluid_force_on_grains_x"));
+             Contains("bed_averaged_flux_m2_s,fluid_force_on_grains_x"));
 }
 
 TEST_CASE("quickstart runs from its settled pile and scripts/plot draws its figures", "[cli]") {
