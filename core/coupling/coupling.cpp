@@ -157,11 +157,12 @@ void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
   if (with_solid) Kokkos::deep_copy(solid_, 0.0);
   const View3D<real> solid = with_solid ? solid_ : View3D<real>();
   if (settings_.implicit_drag) {
-    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(),
+    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(), scatters_,
                     state_.drag_coefficient_sum, 1, fluid_.source_coefficient(), solid);
     Kokkos::deep_copy(state_.drag_coefficient_sum, 0.0);
   } else {
-    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(), {}, 0, {}, solid);
+    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(), scatters_, {}, 0, {},
+                    solid);
   }
   Kokkos::deep_copy(state_.exchanged, 0.0);
   solid_current_ = with_solid;
@@ -269,7 +270,7 @@ void Coupling::sample_fluid(double dt_fluid) {
     if (settings_.voidage &&
         !solid_current_) {  // not projected by feed_fluid (first step, one-way)
       Kokkos::deep_copy(solid_, 0.0);
-      add_solid_fraction(dem_.grains(), filter_, solid_);
+      add_solid_fraction(dem_.grains(), filter_, solid_, scatters_.solid);
     }
     solid_current_ = false;
   }

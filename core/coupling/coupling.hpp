@@ -124,6 +124,7 @@ class Coupling final : public GrainForceContribution {
   FluidSolver& fluid_;
   DemEngine& dem_;
   kernels::coupling::FilterGrid filter_;
+  kernels::coupling::ProjectionScatters scatters_;  // kept across steps (no allocation per step)
   kernels::coupling::FluidForceParameters parameters_;
   kernels::coupling::GrainFluidState state_;
   ForceKernel force_kernel_ = nullptr;

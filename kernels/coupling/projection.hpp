@@ -40,6 +40,35 @@ void contribute_to(View3D<real> target, const Scatter& scatter) {
   Kokkos::Experimental::contribute(target, scatter);
 }
 
+// A ScatterView kept from call to call for one target field. On host-threaded backends a
+// ScatterView holds a copy of its target per thread, which making one per call would allocate
+// each time; kept, it is only reset. Made anew when the target is another field.
+class KeptScatter {
+ public:
+  using Scatter = decltype(Kokkos::Experimental::create_scatter_view(View3D<real>()));
+  // The scatter of `target`, its per-thread copies (if any) zeroed, ready to accumulate into it.
+  Scatter& onto(const View3D<real>& target) {
+    if (target.data() != target_.data() || target.span() != target_.span()) {
+      target_ = target;
+      scatter_ = Kokkos::Experimental::create_scatter_view(target);
+    } else {
+      scatter_.reset_except(target_);
+    }
+    return scatter_;
+  }
+
+ private:
+  View3D<real> target_;
+  Scatter scatter_;
+};
+
+// The scatters a projection uses, kept by its caller (the coupling) across calls, and the
+// one-cell field a scatter without a target points at (never written).
+struct ProjectionScatters {
+  KeptScatter u, v, w, coefficient, solid;
+  View3D<real> unused{"coupling::unused_target", 1, 1, 1};
+};
+
 KOKKOS_INLINE_FUNCTION real grain_volume(real r) {
   return real(4) / 3 * real(M_PI) * r * r * r;
 }
@@ -81,14 +110,15 @@ KOKKOS_INLINE_FUNCTION void spread(Access& access, real value, Second& second, r
   }
 }
 
-// Adds the solid volume fraction of every grain to `solid` (cell centres, interior cells).
+// Adds the solid volume fraction of every grain to `solid` (cell centres, interior cells),
+// through `kept`'s scatter.
 inline void add_solid_fraction(const dem::GrainViews& grains, const FilterGrid& fg,
-                               const View3D<real>& solid) {
+                               const View3D<real>& solid, KeptScatter& kept) {
   const auto x = grains.x;
   const auto radius = grains.radius;
   const fluid::GridViews g = fg.g;
   const real half_width = fg.half_width;
-  auto scatter = Kokkos::Experimental::create_scatter_view(solid);
+  const auto scatter = kept.onto(solid);
   Kokkos::parallel_for(
       "coupling::solid_fraction", RangePolicy(0, grains.count), KOKKOS_LAMBDA(const int p) {
         const Vec3 xp = load3(x, p);
@@ -102,14 +132,22 @@ inline void add_solid_fraction(const dem::GrainViews& grains, const FilterGrid& 
   contribute_to(solid, scatter);
 }
 
+// The same through a scatter of its own (a one-off: outside the time loop, or a test).
+inline void add_solid_fraction(const dem::GrainViews& grains, const FilterGrid& fg,
+                               const View3D<real>& solid) {
+  KeptScatter once;
+  add_solid_fraction(grains, fg, solid, once);
+}
+
 // Adds scale * force(p) of every grain to the face fields as a force per unit volume (scale =
 // -1 / (rho_f n) turns n substeps' summed grain forces into the fluid's momentum source per unit
 // mass). With a coefficient view (not empty), also scale_c * coefficient(p) per unit volume to
 // the cell centres of `coefficient_field` (the implicit drag's coefficient); with a solid field
-// (not empty), the grains' solid volume fraction as add_solid_fraction adds it. One pass.
+// (not empty), the grains' solid volume fraction as add_solid_fraction adds it. One pass, through
+// the caller's kept scatters.
 template <class Source>
 void add_face_forces(const dem::GrainViews& grains, const dem::Vec3View& force, real scale,
-                     const FilterGrid& fg, const Source& source,
+                     const FilterGrid& fg, const Source& source, ProjectionScatters& scatters,
                      const dem::RealView& coefficient = {}, real scale_c = 0,
                      const View3D<real>& coefficient_field = {}, const View3D<real>& solid = {}) {
   const auto x = grains.x;
@@ -118,15 +156,12 @@ void add_face_forces(const dem::GrainViews& grains, const dem::Vec3View& force, 
   const auto v_edges = fg.v_edges;
   const real half_width = fg.half_width;
   const bool with_coefficient = coefficient.extent(0) > 0, with_solid = solid.extent(0) > 0;
-  auto su = Kokkos::Experimental::create_scatter_view(source.u);
-  auto sv = Kokkos::Experimental::create_scatter_view(source.v);
-  auto sw = Kokkos::Experimental::create_scatter_view(source.w);
-  // Without a coefficient or a solid field their scatter views target a one-cell placeholder
-  // (never written).
-  const View3D<real> placeholder("coupling::none", 1, 1, 1);
-  auto sc =
-      Kokkos::Experimental::create_scatter_view(with_coefficient ? coefficient_field : placeholder);
-  auto ss = Kokkos::Experimental::create_scatter_view(with_solid ? solid : placeholder);
+  const auto su = scatters.u.onto(source.u);
+  const auto sv = scatters.v.onto(source.v);
+  const auto sw = scatters.w.onto(source.w);
+  // Without a coefficient or a solid field their scatters target the unused cell.
+  const auto sc = scatters.coefficient.onto(with_coefficient ? coefficient_field : scatters.unused);
+  const auto ss = scatters.solid.onto(with_solid ? solid : scatters.unused);
   Kokkos::parallel_for(
       "coupling::face_forces", RangePolicy(0, grains.count), KOKKOS_LAMBDA(const int p) {
         const Vec3 xp = load3(x, p);

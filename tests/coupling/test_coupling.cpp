@@ -121,7 +121,9 @@ TEST_CASE(
   Kokkos::deep_copy(force, fh);
   const kernels::fluid::Velocity source = kernels::fluid::make_velocity("source", grid.views());
   View3D<real> solid_too = kernels::fluid::make_field("solid_too", grid.views());
-  kernels::coupling::add_face_forces(grains, force, 1, filter, source, {}, 0, {}, solid_too);
+  kernels::coupling::ProjectionScatters scatters;
+  kernels::coupling::add_face_forces(grains, force, 1, filter, source, scatters, {}, 0, {},
+                                     solid_too);
   const Vec3 spread = kernels::coupling::face_integral(source, grid.views());
   // The force pass projects the same volume fraction when asked to.
   const auto a = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), solid);

@@ -99,4 +99,6 @@ TEST_CASE("a coupled run's DEM substeps inside a fluid step never touch the host
   CHECK(in_loop.deep_copies == 0);
   CHECK(in_loop.fences == 0);
   CHECK(in_loop.allocations == 0);
+  // Nor does the fluid step around them allocate: the coupling keeps its scatters and scratch.
+  CHECK(all.allocations == 0);
 }
