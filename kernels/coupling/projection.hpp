@@ -63,10 +63,12 @@ class KeptScatter {
 };
 
 // The scatters a projection uses, kept by its caller (the coupling) across calls, and the
-// one-cell field a scatter without a target points at (never written).
+// one-cell field a scatter without a target points at (never written), with scatters of its own
+// so that a call without the solid fraction does not remake the solid fraction's.
 struct ProjectionScatters {
   KeptScatter u, v, w, coefficient, solid;
   View3D<real> unused{"coupling::unused_target", 1, 1, 1};
+  KeptScatter unused_coefficient, unused_solid;
 };
 
 KOKKOS_INLINE_FUNCTION real grain_volume(real r) {
@@ -160,8 +162,10 @@ void add_face_forces(const dem::GrainViews& grains, const dem::Vec3View& force, 
   const auto sv = scatters.v.onto(source.v);
   const auto sw = scatters.w.onto(source.w);
   // Without a coefficient or a solid field their scatters target the unused cell.
-  const auto sc = scatters.coefficient.onto(with_coefficient ? coefficient_field : scatters.unused);
-  const auto ss = scatters.solid.onto(with_solid ? solid : scatters.unused);
+  const auto sc = with_coefficient ? scatters.coefficient.onto(coefficient_field)
+                                   : scatters.unused_coefficient.onto(scatters.unused);
+  const auto ss =
+      with_solid ? scatters.solid.onto(solid) : scatters.unused_solid.onto(scatters.unused);
   Kokkos::parallel_for(
       "coupling::face_forces", RangePolicy(0, grains.count), KOKKOS_LAMBDA(const int p) {
         const Vec3 xp = load3(x, p);
