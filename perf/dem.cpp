@@ -56,7 +56,7 @@ HostGrains read_liggghts_data(const std::string& path, DemSettings& s) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(fmt::format("bench_dem: cannot read the bed '{}'", path));
   std::string line;
-  long long announced = -1;
+  long long announced = -1, velocity_lines = 0;
   std::unordered_map<long long, std::size_t> at;
   HostGrains g;
   const auto bad = [&](const std::string& what) {
@@ -74,6 +74,8 @@ HostGrains read_liggghts_data(const std::string& path, DemSettings& s) {
     }
     if (line == "Velocities") {
       section = Section::velocities;
+      v.assign(radius.size(), {});
+      w.assign(radius.size(), {});
       continue;
     }
     if (section == Section::header) {
@@ -100,16 +102,15 @@ HostGrains read_liggghts_data(const std::string& path, DemSettings& s) {
       std::array<double, 3> vi, wi;
       if (!(fields >> id >> vi[0] >> vi[1] >> vi[2] >> wi[0] >> wi[1] >> wi[2]) || !at.count(id))
         throw bad("unreadable velocity line '" + line + "'");
-      v.resize(radius.size());
-      w.resize(radius.size());
       v[at[id]] = vi;
       w[at[id]] = wi;
+      ++velocity_lines;
     }
   }
   if (announced < 0 || static_cast<long long>(radius.size()) != announced ||
-      v.size() != radius.size())
+      velocity_lines != announced)
     throw bad(fmt::format("{} atoms announced, {} read with {} velocities", announced,
-                          radius.size(), v.size()));
+                          radius.size(), velocity_lines));
   for (std::size_t i = 0; i < radius.size(); ++i) g.add(x[i], radius[i], v[i], w[i]);
   return g;
 }
