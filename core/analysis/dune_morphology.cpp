@@ -205,7 +205,58 @@ DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component&
   return m;
 }
 
-std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
+void DuneTracker::add_separations(std::vector<DuneMeasure>& dunes) const {
+  const double lx = settings_.box_hi[0] - settings_.box_lo[0];
+  const double lz = settings_.box_hi[2] - settings_.box_lo[2];
+  for (DuneMeasure& a : dunes) {
+    a.separation = nan;
+    if (a.grains == 0) continue;
+    for (const DuneMeasure& b : dunes) {
+      if (&a == &b || b.grains == 0) continue;
+      const double d =
+          std::hypot(minimal_image(b.centroid_x - a.centroid_x, lx, settings_.periodic_x),
+                     minimal_image(b.centroid_z - a.centroid_z, lz, settings_.periodic_z));
+      if (!(d >= a.separation)) a.separation = d;  // NaN compares false: the first one sets it
+    }
+  }
+}
+
+void DuneTracker::add_celerities(double time, std::vector<DuneMeasure>& dunes) {
+  const double lx = settings_.box_hi[0] - settings_.box_lo[0];
+  const double window = settings_.celerity_window;
+  for (std::size_t n = 0; n < dunes.size(); ++n)
+    if (dunes[n].grains > 0)
+      rows_.push_back({static_cast<double>(n), time, dunes[n].displacement_x});
+  if (window > 0)
+    rows_.erase(std::remove_if(rows_.begin(), rows_.end(),
+                               [&](const auto& r) { return r[1] < time - window; }),
+                rows_.end());
+  for (std::size_t n = 0; n < dunes.size(); ++n) {
+    // Least squares of x(t) over this dune's rows, x unwrapped row to row across a periodic x.
+    std::vector<std::array<double, 2>> points;
+    for (const auto& r : rows_) {
+      if (r[0] != static_cast<double>(n)) continue;
+      const double x = points.empty() ? r[2]
+                                      : points.back()[1] + minimal_image(r[2] - points.back()[1],
+                                                                         lx, settings_.periodic_x);
+      points.push_back({r[1], x});
+    }
+    dunes[n].celerity = nan;
+    if (dunes[n].grains == 0 || points.size() < 2) continue;  // absent now, or too few rows
+    double mean_t = 0, mean_x = 0;
+    for (const auto& p : points) mean_t += p[0], mean_x += p[1];
+    mean_t /= static_cast<double>(points.size());
+    mean_x /= static_cast<double>(points.size());
+    double stt = 0, stx = 0;
+    for (const auto& p : points) {
+      stt += (p[0] - mean_t) * (p[0] - mean_t);
+      stx += (p[0] - mean_t) * (p[1] - mean_x);
+    }
+    if (stt > 0) dunes[n].celerity = stx / stt;
+  }
+}
+
+std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g, double time) {
   std::vector<Component> found = components(g);
   if (!started_) {
     name_initial_dunes(g, found);
@@ -274,6 +325,8 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g) {
     m.lost_at_outlet = std::max(0LL, initial_count_[n] - count_of_tag[m.pile_tag]);
     out.push_back(m);
   }
+  add_separations(out);
+  add_celerities(time, out);
   return out;
 }
 
@@ -299,6 +352,7 @@ void DuneTracker::serialize(Archive& a) {
       dunes.push_back(dune);
     }
   }
+  a.values("dunes.celerity_rows", rows_);
   a.values("dunes.labelled_ids", ids);
   a.values("dunes.labels", dunes);
   if (a.loading()) {
@@ -311,17 +365,18 @@ void DuneTracker::serialize(Archive& a) {
 std::string DuneTracker::csv_header() {
   return "time_s,dune,pile_tag,grains,mass_kg,centroid_x_m,centroid_z_m,displacement_x_m,"
          "displacement_z_m,length_m,width_m,height_m,received_from_other_piles,"
-         "lost_to_other_dunes,lost_at_outlet\n";
+         "lost_to_other_dunes,lost_at_outlet,separation_m,celerity_m_s\n";
 }
 
 std::string DuneTracker::csv_rows(double time, const std::vector<DuneMeasure>& measures) {
   std::string rows;
   for (const DuneMeasure& m : measures)
     rows += fmt::format(
-        "{:.12g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{}\n", time,
-        m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z, m.displacement_x,
+        "{:.12g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{},{:.9g},"
+        "{:.9g}\n",
+        time, m.name, m.pile_tag, m.grains, m.mass, m.centroid_x, m.centroid_z, m.displacement_x,
         m.displacement_z, m.length, m.width, m.height, m.received_from_other_piles,
-        m.lost_to_other_dunes, m.lost_at_outlet);
+        m.lost_to_other_dunes, m.lost_at_outlet, m.separation, m.celerity);
   return rows;
 }
 

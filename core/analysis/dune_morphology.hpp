@@ -19,7 +19,9 @@
 // grains) and width W (spanwise extent), its height H (highest grain top above the floor), its
 // mass, and by origin tag: grains it holds that came from another pile, grains of its pile now in
 // another dune, and grains of its pile lost at the outlet (the grains of that tag that no longer
-// exist: grains leave a run only through an open boundary).
+// exist: grains leave a run only through an open boundary). Between dunes: each one's centroid
+// distance to the nearest other (minimum image on periodic axes), and its celerity, the
+// least-squares slope of C_x(t) over a trailing window of rows (unwrapped across a periodic x).
 #pragma once
 
 #include "core/dem/grain_set.hpp"
@@ -42,6 +44,9 @@ struct DuneMapSettings {
   std::array<double, 3> box_lo{0, 0, 0}, box_hi{1, 1, 1};  // the grains' box [m]
   bool periodic_x = false, periodic_z = true;
   double density = 2500;  // grain density [kg/m^3]
+  // The celerity is the least-squares slope of C_x over the rows of the last celerity_window
+  // seconds (0: every row since the first) [s].
+  double celerity_window = 0;
 };
 
 struct DuneMeasure {
@@ -55,6 +60,8 @@ struct DuneMeasure {
   long long received_from_other_piles = 0;        // grains in it whose origin tag is another pile's
   long long lost_to_other_dunes = 0;              // grains of its pile now in another dune
   long long lost_at_outlet = 0;                   // grains of its pile that have left the run
+  double separation = 0;  // centroid distance to the nearest other dune (NaN: none) [m]
+  double celerity = 0;    // dC_x/dt fitted over the celerity window (NaN: under 2 rows) [m/s]
 };
 
 class DuneTracker {
@@ -62,15 +69,16 @@ class DuneTracker {
   // Throws InputError when the settings cannot work (cell or min_height not positive).
   explicit DuneTracker(const DuneMapSettings& settings);
 
-  // The dunes now, in the order of their names; the first call fixes names, piles and centroids.
-  std::vector<DuneMeasure> measure(const HostGrains& grains);
+  // The dunes at `time` [s], in the order of their names; the first call fixes names, piles and
+  // centroids. Times must increase from call to call (the celerity is fitted over them).
+  std::vector<DuneMeasure> measure(const HostGrains& grains, double time);
 
   // Columns of dunes.csv and one row per dune of `measures` at `time`.
   static std::string csv_header();
   static std::string csv_rows(double time, const std::vector<DuneMeasure>& measures);
 
-  // The tracking state (names, piles, initial centroids and counts, each grain's last dune), so a
-  // resumed run names and measures its dunes as the uninterrupted one.
+  // The tracking state (names, piles, initial centroids and counts, each grain's last dune, the
+  // celerity's rows), so a resumed run names and measures its dunes as the uninterrupted one.
   void serialize(Archive& a);
 
  private:
@@ -83,6 +91,8 @@ class DuneTracker {
   DuneMeasure measure_component(const HostGrains& grains, const Component& c, int dune) const;
   void name_initial_dunes(const HostGrains& grains, std::vector<Component>& found);
   void name_by_previous_labels(const HostGrains& grains, std::vector<Component>& found);
+  void add_separations(std::vector<DuneMeasure>& dunes) const;
+  void add_celerities(double time, std::vector<DuneMeasure>& dunes);
 
   DuneMapSettings settings_;
   int cells_x_ = 0, cells_z_ = 0;
@@ -92,6 +102,7 @@ class DuneTracker {
   std::vector<std::array<double, 2>> origin_;          // initial pile centroid (x, z) per name
   std::vector<long long> initial_count_;               // grains of that pile at the first call
   std::unordered_map<std::int64_t, int> label_of_id_;  // the dune each grain was in last call
+  std::vector<std::array<double, 3>> rows_;  // (dune, time, C_x) within the celerity window
 };
 
 }  // namespace barchan

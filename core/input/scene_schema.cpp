@@ -349,6 +349,9 @@ void add_dunes_keys(std::vector<KeySpec>& k) {
                        "above the floor (1.5: more than one layer of grains)"));
   k.push_back(integer_key("dunes", "min_grains", 100, at_least(1), "",
                           "a connected patch of dune cells with fewer grains is not a dune"));
+  k.push_back(real_key("dunes", "celerity_window", 0.0, at_least(0.0), "s",
+                       "a dune's celerity is the least-squares slope of its C_x over the rows of "
+                       "the last this many seconds (0: every row since the first)"));
 }
 
 void add_output_keys(std::vector<KeySpec>& k) {

@@ -83,6 +83,7 @@ DuneMapSettings dune_map_settings_from_scene(const Scene& scene, const DemEngine
   s.cell = scene.real("dunes.cell") * d;
   s.min_height = scene.real("dunes.min_height") * d;
   s.min_grains = scene.integer("dunes.min_grains");
+  s.celerity_window = scene.real("dunes.celerity_window");
   s.floor = dem_settings.box_lo[1];
   s.box_lo = dem_settings.box_lo;
   s.box_hi = dem_settings.box_hi;

@@ -32,7 +32,7 @@ bool DunesOutput::due(const Simulation& simulation, const RunMoment& now) const 
 }
 
 void DunesOutput::write(const Simulation& simulation, const RunMoment& now) {
-  last_ = tracker_.measure(simulation.dem()->host_grains());
+  last_ = tracker_.measure(simulation.dem()->host_grains(), now.time);
   file_.append(DuneTracker::csv_rows(now.time, last_));
   if (cadence_.due(now)) cadence_.passed(now);  // a row only for the finish keeps the grid
 }
@@ -57,7 +57,9 @@ void DunesOutput::report(nlohmann::ordered_json& results) const {
                      {"height_m", length(m.height)},
                      {"received_from_other_piles", m.received_from_other_piles},
                      {"lost_to_other_dunes", m.lost_to_other_dunes},
-                     {"lost_at_outlet", m.lost_at_outlet}});
+                     {"lost_at_outlet", m.lost_at_outlet},
+                     {"separation_m", length(m.separation)},
+                     {"celerity_m_s", length(m.celerity)}});
   results["dunes"] = dunes;
   results["modules"].push_back("dunes");
 }

@@ -49,7 +49,7 @@ TEST_CASE("Two blocks are the up and down dunes with their exact sizes", "[dunes
   add_block(g, 0.020, 0.008, 15, 4, 12, 1);  // down: 3 mm x 0.8 mm x 2.4 mm
   g.add({0.030, r, 0.010}, r, {}, {}, 1);    // a loose grain on the floor: in no dune
   DuneTracker tracker(map_settings());
-  const auto m = tracker.measure(g);
+  const auto m = tracker.measure(g, 1.0);
   REQUIRE(m.size() == 2);
   const DuneMeasure& up = named(m, "up");
   const DuneMeasure& down = named(m, "down");
@@ -79,7 +79,7 @@ TEST_CASE("A dune keeps its name as it moves past the other, and exchanges are c
   add_block(g, 0.010, 0.004, 10, 3, 10, 0);
   add_block(g, 0.020, 0.012, 10, 3, 10, 1);
   DuneTracker tracker(map_settings());
-  tracker.measure(g);
+  tracker.measure(g, 2.0);
 
   // Up moves 15 mm downstream (past down's x, at another z); 30 of its grains are lost at the
   // outlet (removed), and a column of 3 x 3 x 3 of down's grains moves onto up.
@@ -109,7 +109,7 @@ TEST_CASE("A dune keeps its name as it moves past the other, and exchanges are c
     later.x[i] = {0.025 + r + a * d, r + (3 + c) * d, 0.004 + r + b * d};
     ++moved;
   }
-  const auto m = tracker.measure(later);
+  const auto m = tracker.measure(later, 3.0);
   const DuneMeasure& up = named(m, "up");
   const DuneMeasure& down = named(m, "down");
   CHECK(up.displacement_x == Approx(0.015).margin(2 * d));
@@ -121,6 +121,55 @@ TEST_CASE("A dune keeps its name as it moves past the other, and exchanges are c
   CHECK(up.height == Approx(6 * d).epsilon(1e-12));
 }
 
+TEST_CASE("Dunes report their centroid separation and a celerity fitted over the window",
+          "[dunes]") {
+  // Two rigid blocks in a box periodic along x, at different z: up moves 6 mm/s past down, so its
+  // C_x passes half the box (20 mm) and wraps; down moves 1 mm/s until t = 2 s and 3 mm/s after.
+  // Over a window of 2.5 s the fit at t = 4 s sees the rows of t = 2, 3, 4: exactly 6 and 3 mm/s.
+  DuneMapSettings s = map_settings();
+  s.periodic_x = true;
+  s.celerity_window = 2.5;
+  const double lx = s.box_hi[0];
+  const auto at = [&](double t) {
+    const double up_x = 0.010 + 0.006 * t;
+    const double down_x = 0.020 + (t <= 2 ? 0.001 * t : 0.002 + 0.003 * (t - 2));
+    HostGrains g;
+    add_block(g, up_x, 0.004, 20, 3, 10, 0);
+    add_block(g, down_x, 0.008, 15, 4, 12, 1);
+    for (auto& x : g.x) x[0] = std::fmod(x[0], lx);
+    return g;
+  };
+  DuneTracker tracker(s);
+  const auto first = tracker.measure(at(0), 0);
+  // Centroids (0.010 + 10 d, 0.004 + 5 d) and (0.020 + 7.5 d, 0.008 + 6 d).
+  const double separation = std::hypot(0.010 - 2.5 * d, 0.004 + d);
+  CHECK(named(first, "up").separation == Approx(separation).epsilon(1e-9));
+  CHECK(named(first, "down").separation == Approx(separation).epsilon(1e-9));
+  CHECK(std::isnan(named(first, "up").celerity));  // one row: no slope yet
+  std::vector<DuneMeasure> last;
+  for (int t = 1; t <= 4; ++t) last = tracker.measure(at(t), t);
+  const DuneMeasure& up = named(last, "up");
+  CHECK(up.displacement_x == Approx(0.024 - lx).epsilon(1e-9));  // C_x wrapped at half the box
+  CHECK(up.celerity == Approx(0.006).epsilon(1e-9));
+  CHECK(named(last, "down").celerity == Approx(0.003).epsilon(1e-9));
+  // Down gone (a lone sheet of its grains): it is absent, with no celerity; up has no neighbour.
+  HostGrains alone;
+  add_block(alone, 0.010 + 0.006 * 5, 0.004, 20, 3, 10, 0);
+  add_block(alone, 0.002, 0.012, 15, 1, 12, 1);
+  for (auto& x : alone.x) x[0] = std::fmod(x[0], lx);
+  const auto gone = tracker.measure(alone, 5);
+  CHECK(named(gone, "down").grains == 0);
+  CHECK(std::isnan(named(gone, "down").celerity));
+  CHECK(std::isnan(named(gone, "up").separation));
+  CHECK(named(gone, "up").celerity == Approx(0.006).epsilon(1e-9));
+  // Without a window the fit takes every row: down's five rows (0, 1, 2, 5, 8 mm) give 2 mm/s.
+  s.celerity_window = 0;
+  DuneTracker all_rows(s);
+  for (int t = 0; t <= 4; ++t) last = all_rows.measure(at(t), t);
+  CHECK(named(last, "down").celerity == Approx(0.002).epsilon(1e-9));
+  CHECK(named(last, "up").celerity == Approx(0.006).epsilon(1e-9));
+}
+
 TEST_CASE("Two dunes that touch for a while and part get both their names back", "[dunes]") {
   HostGrains apart;
   add_block(apart, 0.010, 0.004, 10, 3, 10, 0);
@@ -128,11 +177,11 @@ TEST_CASE("Two dunes that touch for a while and part get both their names back",
   HostGrains touching = apart;
   add_block(touching, 0.010 + 10 * d, 0.004, 40, 3, 10, 0);  // a bridge of up's grains between them
   DuneTracker tracker(map_settings());
-  tracker.measure(apart);
-  const auto merged = tracker.measure(touching);
+  tracker.measure(apart, 4.0);
+  const auto merged = tracker.measure(touching, 5.0);
   CHECK(named(merged, "up").grains == 300 + 240 + 1200);  // one component: most of it was up
   CHECK(named(merged, "down").grains == 0);
-  const auto parted = tracker.measure(apart);
+  const auto parted = tracker.measure(apart, 6.0);
   CHECK(named(parted, "up").grains == 300);
   CHECK(named(parted, "down").grains == 240);
   CHECK(named(parted, "down").pile_tag == 1);
@@ -145,7 +194,7 @@ TEST_CASE("A dune across the periodic spanwise boundary stays whole", "[dunes]")
   add_block(g, 0.010, 0.0, 10, 3, 5, 0);
   add_block(g, 0.010, s.box_hi[2] - 5 * d, 10, 3, 5, 0);
   DuneTracker tracker(s);
-  const auto m = tracker.measure(g);
+  const auto m = tracker.measure(g, 7.0);
   REQUIRE(m.size() == 1);
   CHECK(m[0].name == "dune");
   CHECK(m[0].grains == 300);
@@ -157,7 +206,7 @@ TEST_CASE("A dune across the periodic spanwise boundary stays whole", "[dunes]")
   // Wider than half the span, away from the boundary: 60 grains (12 mm of the 20 mm span).
   HostGrains wide;
   add_block(wide, 0.010, 0.002, 10, 3, 60, 0);
-  const auto w = DuneTracker(s).measure(wide);
+  const auto w = DuneTracker(s).measure(wide, 8.0);
   CHECK(w[0].width == Approx(60 * d).epsilon(1e-9));
   CHECK(w[0].centroid_z == Approx(0.002 + 30 * d).epsilon(1e-9));
 }
@@ -167,7 +216,7 @@ TEST_CASE("Single layers and small patches are not dunes; a vanished dune is abs
   add_block(g, 0.010, 0.004, 30, 1, 30, 0);  // a sheet one grain thick
   add_block(g, 0.025, 0.004, 2, 3, 2, 1);    // 12 grains: below min_grains
   DuneTracker tracker(map_settings());
-  const auto m = tracker.measure(g);
+  const auto m = tracker.measure(g, 9.0);
   REQUIRE(m.size() == 2);
   for (const DuneMeasure& x : m) {
     CHECK(x.grains == 0);
