@@ -49,8 +49,13 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats, "timed repeats (median reported)")
       ->check(CLI::Range(1, 100));
   app.add_option("--warmup", warmup, "untimed steps first")->check(CLI::Range(0, 1000000));
+  int fft_threads = 0;
+  app.add_option("--fft-threads", fft_threads,
+                 "threads of FFTW's transforms (0: the host execution space's, one on Serial)")
+      ->check(CLI::Range(0, 1024));
   CLI11_PARSE(app, argc, argv);
   FluidSettings s;
+  s.fft_threads = fft_threads;
   if (std::sscanf(grid.c_str(), "%dx%dx%d", &s.grid.nx, &s.grid.ny, &s.grid.nz) != 3 ||
       s.grid.nx < 1 || s.grid.ny < 2 || s.grid.nz < 1) {
     std::cerr << "bench fluid: --grid must be NXxNYxNZ with NX, NZ >= 1 and NY >= 2 (got '" << grid

@@ -24,7 +24,7 @@ using namespace kernels::fluid;
 FluidSolver::FluidSolver(const FluidSettings& settings)
     : settings_(settings),
       grid_(settings.grid),
-      poisson_(make_poisson_solver(grid_)),
+      poisson_(make_poisson_solver(grid_, settings.fft_threads)),
       poisson_name_(poisson_->name()) {
   const GridViews& g = grid_.views();
   velocity_ = make_velocity("fluid::velocity", g);

@@ -38,6 +38,7 @@ enum class FluidForcing { none, flow_rate, pressure_gradient };
 
 struct FluidSettings {
   FluidGridSpec grid;
+  int fft_threads = 0;      // threads of FFTW's transforms (0: the host execution space's)
   double viscosity = 1e-6;  // nu, m^2/s
   double density = 1000;    // rho_f, kg/m^3 (converts the kinematic pressure to Pa)
   kernels::fluid::SubgridParameters subgrid;

@@ -5,8 +5,10 @@
 // serves device fields).
 #include "core/fluid/poisson_solver.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #if defined(BARCHAN_HAVE_FFTW)
 #include <fftw3.h>
@@ -20,11 +22,19 @@ namespace barchan {
 namespace {
 
 #if defined(BARCHAN_HAVE_FFTW)
-// FFTW, planned with FFTW_ESTIMATE: the same plan every run, so runs are reproducible bit for bit.
+// FFTW, planned with FFTW_ESTIMATE on `threads` threads: the same plan every run with the same
+// thread count, so runs are reproducible bit for bit. Without FFTW's threads library, one thread.
 class FftwBackend {
  public:
   using execution_space = Kokkos::DefaultHostExecutionSpace;
-  FftwBackend(int nx, int ny, int nz) {
+  FftwBackend(int nx, int ny, int nz, int threads) {
+#if defined(BARCHAN_HAVE_FFTW_THREADS)
+    static const bool threads_ready = fftw_init_threads() != 0;  // once per process
+    threads_ = threads_ready ? std::max(1, threads) : 1;
+    fftw_plan_with_nthreads(threads_);
+#else
+    (void)threads;
+#endif
     const int nzh = nz / 2 + 1, plane = nx * nz, modes = nx * nzh;
     real_ =
         static_cast<double*>(fftw_malloc(sizeof(double) * static_cast<std::size_t>(plane) * ny));
@@ -48,13 +58,25 @@ class FftwBackend {
   }
   FftwBackend(const FftwBackend&) = delete;
   FftwBackend& operator=(const FftwBackend&) = delete;
-  double* real() { return real_; }
-  double* spectrum() { return reinterpret_cast<double*>(spectrum_); }
-  void forward() { fftw_execute(forward_); }
-  void backward() { fftw_execute(backward_); }
-  static std::string name() { return std::string(fftw_version) + " + thomas"; }
+  double* real() {
+    return real_;
+  }
+  double* spectrum() {
+    return reinterpret_cast<double*>(spectrum_);
+  }
+  void forward() {
+    fftw_execute(forward_);
+  }
+  void backward() {
+    fftw_execute(backward_);
+  }
+  std::string name() const {
+    return std::string(fftw_version) +
+           (threads_ > 1 ? " on " + std::to_string(threads_) + " threads" : "") + " + thomas";
+  }
 
  private:
+  int threads_ = 1;
   double* real_ = nullptr;
   fftw_complex* spectrum_ = nullptr;
   fftw_plan forward_ = nullptr, backward_ = nullptr;
@@ -66,7 +88,7 @@ class FftwBackend {
 class CufftBackend {
  public:
   using execution_space = Kokkos::Cuda;
-  CufftBackend(int nx, int ny, int nz)
+  CufftBackend(int nx, int ny, int nz, int /* threads: the transforms run on the device */)
       : real_("poisson::real", static_cast<std::size_t>(nx) * nz * ny),
         spectrum_("poisson::spectrum", 2 * static_cast<std::size_t>(nx) * (nz / 2 + 1) * ny) {
     const int nzh = nz / 2 + 1, plane = nx * nz, modes = nx * nzh;
@@ -116,12 +138,12 @@ class SpectralPoissonSolver final : public PoissonSolver {
   static constexpr bool shared_memory = std::is_same<FftMem, MemSpace>::value;
 
  public:
-  explicit SpectralPoissonSolver(const FluidGrid& grid)
+  SpectralPoissonSolver(const FluidGrid& grid, int fft_threads)
       : nx_(grid.spec().nx),
         ny_(grid.spec().ny),
         nz_(grid.spec().nz),
         modes_(static_cast<std::size_t>(nx_) * (nz_ / 2 + 1)),
-        fft_(nx_, ny_, nz_),
+        fft_(nx_, ny_, nz_, fft_threads),
         dy_(grid.dy_cell()),
         yc_(grid.y_centre()),
         dx_(grid.spec().lx / nx_),
@@ -134,7 +156,7 @@ class SpectralPoissonSolver final : public PoissonSolver {
       packed_ = Packed("poisson::packed", ny_, nx_, nz_);
   }
 
-  std::string name() const override { return Backend::name(); }
+  std::string name() const override { return fft_.name(); }
 
   void set_coefficient_profile(const std::vector<double>& bx, const std::vector<double>& by,
                                const std::vector<double>& bz) override {
@@ -258,13 +280,15 @@ class SpectralPoissonSolver final : public PoissonSolver {
 
 }  // namespace
 
-std::unique_ptr<PoissonSolver> make_poisson_solver([[maybe_unused]] const FluidGrid& grid) {
+std::unique_ptr<PoissonSolver> make_poisson_solver([[maybe_unused]] const FluidGrid& grid,
+                                                   [[maybe_unused]] int fft_threads) {
 #if defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA)
   if constexpr (std::is_same<ExecSpace, Kokkos::Cuda>::value)
-    return std::make_unique<SpectralPoissonSolver<CufftBackend>>(grid);
+    return std::make_unique<SpectralPoissonSolver<CufftBackend>>(grid, 1);
 #endif
 #if defined(BARCHAN_HAVE_FFTW)
-  return std::make_unique<SpectralPoissonSolver<FftwBackend>>(grid);
+  if (fft_threads <= 0) fft_threads = Kokkos::DefaultHostExecutionSpace().concurrency();
+  return std::make_unique<SpectralPoissonSolver<FftwBackend>>(grid, fft_threads);
 #else
   throw std::runtime_error(
       "this build of barchan has no FFT library for the pressure Poisson solve (configure with "

@@ -38,6 +38,8 @@ class PoissonSolver {
 };
 
 // The solver this build provides for `grid` (throws std::runtime_error when it has no FFT library).
-std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid);
+// FFTW's transforms run on `fft_threads` threads (0: as many as the host execution space has, one
+// on Serial; one without FFTW's threads library); cuFFT ignores it.
+std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid, int fft_threads = 0);
 
 }  // namespace barchan

@@ -99,11 +99,18 @@ std::vector<double> from_field(const FluidGridSpec& s, const View3D<real>& f) {
   return values;
 }
 
-// Solves with the FFT solver: rhs(i, j, k) given on 0-based interior indices.
-std::vector<double> fft_solve(const FluidGrid& grid, const std::vector<double>& rhs) {
+// Solves with the FFT solver (its transforms on `fft_threads` threads, 0: the default): rhs(i, j,
+// k) given on 0-based interior indices.
+std::vector<double> fft_solve(const FluidGrid& grid, const std::vector<double>& rhs,
+                              int fft_threads = 0) {
   const auto& s = grid.spec();
   const View3D<real> phi("phi", s.nx + 2, s.ny + 2, s.nz + 2);
-  make_poisson_solver(grid)->solve(to_field(s, rhs), phi);
+  const auto solver = make_poisson_solver(grid, fft_threads);
+#if defined(BARCHAN_HAVE_FFTW_THREADS)
+  if (fft_threads > 1)
+    CHECK_THAT(solver->name(), Catch::Contains("on " + std::to_string(fft_threads) + " threads"));
+#endif
+  solver->solve(to_field(s, rhs), phi);
   return from_field(s, phi);
 }
 
@@ -116,8 +123,13 @@ void remove_mean(std::vector<double>& f) {
 
 }  // namespace
 
-TEST_CASE("the FFT Poisson solve equals a direct sparse solve of the same system", "[fluid]") {
-  for (const WallType top : {WallType::free_slip, WallType::no_slip}) {
+TEST_CASE(
+    "the FFT Poisson solve equals a direct sparse solve of the same system, on one FFT thread "
+    "or three",
+    "[fluid]") {
+  for (const auto& [top, threads] :
+       {std::pair{WallType::free_slip, 1}, std::pair{WallType::no_slip, 1},
+        std::pair{WallType::free_slip, 3}, std::pair{WallType::no_slip, 3}}) {
     const FluidGrid grid(grid_spec(8, 12, 6, 2.2, top));
     const auto& s = grid.spec();
     const auto& dy = grid.dy_cell();
@@ -138,7 +150,7 @@ TEST_CASE("the FFT Poisson solve equals a direct sparse solve of the same system
       for (int j = 0; j < s.ny; ++j)
         for (int k = 0; k < s.nz; ++k) rhs[cell_index(s, i, j, k)] -= integral / volume;
 
-    std::vector<double> fft = fft_solve(grid, rhs);
+    std::vector<double> fft = fft_solve(grid, rhs, threads);
     Eigen::SparseMatrix<double> a = laplacian_matrix(grid);
     Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(rhs.data(), rhs.size());
     b(0) = 0;
@@ -154,7 +166,7 @@ TEST_CASE("the FFT Poisson solve equals a direct sparse solve of the same system
       largest = std::max(largest, std::abs(direct[n]));
       difference = std::max(difference, std::abs(fft[n] - direct[n]));
     }
-    CAPTURE(static_cast<int>(top), largest, difference);
+    CAPTURE(static_cast<int>(top), threads, largest, difference);
     CHECK(largest > 0);
     CHECK(difference < 1e-11 * largest);
   }
