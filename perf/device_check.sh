@@ -2,7 +2,8 @@
 # perf/device_check.sh BUILD_DIR [OUT_DIR]: the GPU check of the DEM device step (docs/benchmarks.md,
 # "On a GPU"). BUILD_DIR is a CUDA build of barchan (cmake --preset cuda against a Kokkos 4.x with
 # CUDA that Kokkos_ROOT names). Runs, one after the other:
-#   1. bench dem at 2e5 grains with the half and with the full Verlet list (no peer);
+#   1. bench dem at 2e5 grains with the half and with the full Verlet list, and with the full list
+#      and the contact springs in float (no peer);
 #   2. 3 fluid steps of cases/barchans_aligned.toml from the stand-ins docs/running.md describes:
 #      the piles of cases/piles_aligned.toml 0.019 s into their fall, and the laminar start in
 #      place of the precursor's field; once as a user runs it (particle-steps/s) and once with
@@ -27,10 +28,12 @@ mkdir -p "$out"
 particles=200000 steps=2000 piles=piles_aligned
 if [[ ${BARCHAN_DEVICE_CHECK_SMALL:-0} == 1 ]]; then particles=2000 steps=100 piles=piles_aligned_small; fi
 
-for list in half full; do
-  echo "device_check: bench dem, $particles grains, $list list" >&2
+for variant in half full full_float; do
+  list=${variant%_float} history=double
+  [[ $variant == *_float ]] && history=float
+  echo "device_check: bench dem, $particles grains, $list list, $history springs" >&2
   "$bin/bench_dem" --particles "$particles" --steps "$steps" --repeats 3 --list "$list" --batch 50 \
-    2> "$out/bench_dem_$list.log" | tail -n 1 > "$out/bench_dem_$list.json"
+    --history "$history" 2> "$out/bench_dem_$variant.log" | tail -n 1 > "$out/bench_dem_$variant.json"
 done
 
 echo "device_check: $piles, the first 0.019 s of the fall" >&2
@@ -57,11 +60,12 @@ def load(name):  # a JSON file, or the last line of a log
         return json.loads(text.splitlines()[-1])
 keys = ["particle_steps_per_s", "launches_per_substep", "fences_per_substep",
         "deep_copies_per_substep", "allocations_per_substep", "rebuilds_per_1000_steps",
-        "neighbors_per_particle", "phases", "execution_space"]
+        "neighbors_per_particle", "history_precision", "bytes_per_grain_step_modelled", "phases",
+        "execution_space"]
 result = {"check": "device", "goal_particle_steps_per_s": 1.2e9}
-for lst in ("half", "full"):
-    bench = load(f"bench_dem_{lst}.json")
-    result[f"bench_dem_{lst}"] = {k: bench.get(k) for k in keys}
+for variant in ("half", "full", "full_float"):
+    bench = load(f"bench_dem_{variant}.json")
+    result[f"bench_dem_{variant}"] = {k: bench.get(k) for k in keys}
 for profile in ("false", "true"):
     summary = load(f"barchans_profile_{profile}/summary.json")
     result[f"barchans_aligned_profile_{profile}"] = {
