@@ -128,20 +128,21 @@ class DemEngine {
   };
   HistoryPair<double> history_;
   HistoryPair<float> float_history_;
-  // each(pair) on the pair in use.
+  // each(pair) on the pair in use (const or not as the engine is).
   template <class Each>
   void with_history(Each&& each) {
-    if (settings_.float_history)
-      each(float_history_);
-    else
-      each(history_);
+    with_history_of(*this, each);
   }
   template <class Each>
   void with_history(Each&& each) const {
-    if (settings_.float_history)
-      each(float_history_);
+    with_history_of(*this, each);
+  }
+  template <class Engine, class Each>
+  static void with_history_of(Engine& engine, Each& each) {
+    if (engine.settings_.float_history)
+      each(engine.float_history_);
     else
-      each(history_);
+      each(engine.history_);
   }
   kernels::dem::WallHistory wall_history_, spare_wall_history_;
   kernels::dem::WallSet walls_;

@@ -13,7 +13,6 @@ namespace barchan::kernels::dem {
 // (grains.history_precision; the arithmetic stays in real, docs/numerics.md "The DEM batch").
 template <class Spring>
 struct ContactHistory {
-  using spring_type = Spring;
   Kokkos::View<std::int64_t**, MemSpace> partner_id;  // -1: slot unused
   Kokkos::View<Spring** [3], MemSpace> shear;         // tangential spring displacement [m]
   Kokkos::View<Spring** [3], MemSpace> roll;          // rolling spring torque         [N m]

@@ -155,8 +155,8 @@ KOKKOS_INLINE_FUNCTION AxisRange neighbour_cells(int c, int n, bool periodic) {
 struct NeighbourList {
   Kokkos::View<int**, MemSpace> partner;
   IntView count;
-  Kokkos::View<std::uint32_t*, MemSpace>
-      near_walls;  // per grain: walls within the skin (walls.hpp)
+  // Per grain: the walls within the skin at the build, bit w for wall w (walls.hpp).
+  Kokkos::View<std::uint32_t*, MemSpace> near_walls;
   int capacity = 0;
   real skin = 0;
   bool full = false;  // false: half list (partners with a larger id only)
