@@ -18,6 +18,8 @@ add_executable(barchan_unit_tests main.cpp
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_kokkos_counter barchan_mpi
                                                  Catch2::Catch2 Eigen3::Eigen barchan_warnings)
 barchan_kokkos_sources(barchan_unit_tests)
+# The shipped scenes (cases/) that the scene corpus test sets every numeric key of.
+target_compile_definitions(barchan_unit_tests PRIVATE BARCHAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 set(BARCHAN_TEST_SCRATCH ${CMAKE_BINARY_DIR}/test_scratch)
 # Debian's python3-h5py and python3-numpy belong to /usr/bin/python3 (scripts/setup installs them).

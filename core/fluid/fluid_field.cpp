@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <utility>
 #include <vector>
 
 namespace barchan {
@@ -32,6 +33,43 @@ struct StoredField {
     return static_cast<std::size_t>((i * (ny + 1) + j) * nz + k);
   }
 };
+
+// A damaged or hand-made file is refused with the record and the index of its first bad number:
+// the box and the time finite, the box positive, the y faces rising from 0 to ly, every velocity
+// value finite.
+void check_stored_values(const std::string& path, const StoredField& f) {
+  const auto refuse = [&](const std::string& what) {
+    throw InputError(fmt::format("{}: stored fluid field {}", path, what));
+  };
+  const std::pair<const char*, double> box[] = {{"lx", f.lx}, {"ly", f.ly}, {"lz", f.lz}};
+  for (const auto& [name, length] : box)
+    if (!std::isfinite(length) || !(length > 0))
+      refuse(
+          fmt::format("has a box length {} = {}, expected a positive finite number", name, length));
+  if (!std::isfinite(f.time)) refuse(fmt::format("has a non-finite time {}", f.time));
+  const double tolerance = 1e-12 * f.ly;
+  for (std::size_t j = 0; j < f.y_face.size(); ++j) {
+    const double y = f.y_face[j];
+    const bool ordered = j == 0 ? std::abs(y) <= tolerance : y > f.y_face[j - 1];
+    if (!std::isfinite(y) || !ordered || y > f.ly + tolerance)
+      refuse(
+          fmt::format("has y face {} at {}, expected faces rising from 0 to ly = {}", j, y, f.ly));
+  }
+  const auto check_component = [&](const char* name, const std::vector<double>& values,
+                                   std::int64_t faces_y) {
+    for (std::size_t n = 0; n < values.size(); ++n)
+      if (!std::isfinite(values[n])) {
+        const auto k = static_cast<std::int64_t>(n) % f.nz;
+        const auto j = static_cast<std::int64_t>(n) / f.nz % faces_y;
+        const auto i = static_cast<std::int64_t>(n) / f.nz / faces_y;
+        refuse(fmt::format("has a non-finite {} = {} at 0-based (i, j, k) = ({}, {}, {})", name,
+                           values[n], i, j, k));
+      }
+  };
+  check_component("u", f.u, f.ny);
+  check_component("v", f.v, f.ny + 1);
+  check_component("w", f.w, f.ny);
+}
 
 StoredField read_stored_field(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -67,6 +105,7 @@ StoredField read_stored_field(const std::string& path) {
   read(f.w.data(), 8 * f.w.size(), "w");
   if (in.peek() != std::char_traits<char>::eof())
     throw InputError(fmt::format("{}: stored fluid field has data past its end", path));
+  check_stored_values(path, f);
   return f;
 }
 

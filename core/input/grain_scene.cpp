@@ -36,6 +36,8 @@ double smallest_radius(const Scene& scene, const HostGrains& grains) {
 }
 
 const char* state_header = "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed";
+constexpr const char* state_columns[] = {"id", "tag", "x",  "y",  "z",      "vx",   "vy",
+                                         "vz", "wx",  "wy", "wz", "radius", "fixed"};
 
 // Table i of [[insert]] as an insertion request (diameters and seed from [grains]).
 InsertionRequest insertion_of(const Scene& scene, int table, int tag) {
@@ -181,10 +183,17 @@ HostGrains read_grain_state(const std::string& path) {
     if (values.size() != 13)
       throw InputError(fmt::format("{}:{}: expected 13 values ({}), got {}", path, number,
                                    state_header, values.size()));
-    if (values[12] != 0 && values[12] != 1)
-      throw InputError(fmt::format("{}:{}: fixed must be 0 or 1", path, number));
-    if (!(values[11] > 0))
-      throw InputError(fmt::format("{}:{}: the radius must be positive", path, number));
+    const auto refuse = [&](std::size_t column, const char* what) {
+      throw InputError(fmt::format("{}:{}: {} {} (got {})", path, number, state_columns[column],
+                                   what, values[column]));
+    };
+    for (std::size_t c = 0; c < values.size(); ++c)
+      if (!std::isfinite(values[c])) refuse(c, "is not a finite number");
+    for (const std::size_t c : {std::size_t(0), std::size_t(1)})  // id and tag
+      if (values[c] != std::floor(values[c]) || values[c] < 0 || values[c] > 9.0e15)
+        refuse(c, "must be a non-negative integer");
+    if (values[12] != 0 && values[12] != 1) refuse(12, "must be 0 or 1");
+    if (!(values[11] > 0)) refuse(11, "must be positive");
     g.x.push_back({values[2], values[3], values[4]});
     g.v.push_back({values[5], values[6], values[7]});
     g.omega.push_back({values[8], values[9], values[10]});

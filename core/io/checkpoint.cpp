@@ -186,6 +186,10 @@ void CheckpointReader::refuse_shape(const Record& r,
                    describe(r.extents), describe(expected)));
 }
 
+void CheckpointReader::refuse_non_finite(const Record& r, double value, std::size_t index) const {
+  fail(fmt::format("holds a non-finite value {} in '{}' at element {}", value, r.name, index));
+}
+
 std::string CheckpointReader::text(const std::string& name) {
   const Record r = next(name, 1, 1);
   return std::string(r.data, r.bytes);

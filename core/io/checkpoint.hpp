@@ -17,6 +17,7 @@
 #include <Kokkos_Core.hpp>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -81,6 +82,7 @@ class CheckpointReader {
     const Record r = next(name, sizeof(T), 0);
     T v;
     std::memcpy(&v, r.data, sizeof(T));
+    check_finite(r, &v, 1);
     return v;
   }
   std::string text(const std::string& name);
@@ -90,6 +92,7 @@ class CheckpointReader {
     const Record r = next(name, sizeof(T), 1);
     std::vector<T> v(r.extents[0]);
     if (!v.empty()) std::memcpy(v.data(), r.data, v.size() * sizeof(T));
+    check_finite(r, v.data(), v.size());
     return v;
   }
   // Restores `v` to the saved extents and contents; reallocates it (keeping its label) when the
@@ -117,6 +120,7 @@ class CheckpointReader {
     const auto host = Kokkos::create_mirror_view(v);
     if (host.span() * sizeof(Value) != r.bytes) refuse_shape(r, now);
     std::memcpy(host.data(), r.data, r.bytes);
+    check_finite(r, host.data(), host.span());
     Kokkos::deep_copy(v, host);
   }
   void finish() const;  // every record was read
@@ -130,6 +134,16 @@ class CheckpointReader {
     std::uint64_t bytes = 0;
   };
   Record peek(std::size_t& position) const;
+  // A floating-point record holds finite numbers only: the run stops at a non-finite state before
+  // it checkpoints, so one here is damage that the checksum did not catch, or a foreign writer.
+  template <class T>
+  void check_finite(const Record& r, const T* data, std::size_t n) const {
+    if constexpr (std::is_floating_point_v<T>) {
+      for (std::size_t i = 0; i < n; ++i)
+        if (!std::isfinite(data[i])) refuse_non_finite(r, static_cast<double>(data[i]), i);
+    }
+  }
+  [[noreturn]] void refuse_non_finite(const Record& r, double value, std::size_t index) const;
   Record next(const std::string& name, std::uint32_t element_size, unsigned rank);
   [[noreturn]] void refuse_shape(const Record& r, const std::vector<std::uint64_t>& expected) const;
   [[noreturn]] void fail(const std::string& what) const;

@@ -141,6 +141,22 @@ TEST_CASE("--set overrides a key and is checked, naming the option", "[cli]") {
   CHECK_FALSE(fs::exists(dir / "p"));
 }
 
+// The three non-finite values that issue 17 found accepted by the quickstart; the whole corpus
+// (every numeric key of every shipped scene) is tests/input/test_scene.cpp's, in process.
+TEST_CASE("a shipped scene given inf or nan exits 2 with one line and writes nothing", "[cli]") {
+  const auto dir = scratch("non_finite");
+  const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/quickstart.toml";
+  for (const char* option : {"domain.lx=inf", "fluid.density=-inf", "run.end_time=nan"}) {
+    const Result r = run(barchan() + " run '" + scene + "' --out o --set " + option, dir);
+    INFO(option);
+    CHECK(r.exit_code == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK_THAT(r.err,
+               Contains(std::string("--set ") + option) && Contains("is not a finite number"));
+    CHECK_FALSE(fs::exists(dir / "o"));
+  }
+}
+
 TEST_CASE("an existing output directory is refused unless --overwrite", "[cli]") {
   const auto dir = scratch("overwrite");
   write(dir / "tiny.toml", tiny_scene);
@@ -639,6 +655,29 @@ TEST_CASE("grains scenes refuse a missing bed and a DEM step above the guard", "
   const Result huge = run(barchan() + " run huge.toml", dir);
   CHECK(huge.exit_code == 2);
   CHECK_THAT(huge.err, Contains("huge.csv:2: '1e999' is not a number"));
+  // A damaged state file: every number finite and in range, each refused naming line and column.
+  const std::string header = "id,tag,x,y,z,vx,vy,vz,wx,wy,wz,radius,fixed\n";
+  const std::string good = "0,0,1e-3,1e-3,1e-3,0,0,0,0,0,0,1e-4,0\n";
+  const std::pair<const char*, const char*> damaged[] = {
+      {"1,0,1e-3,1e-3,1e-3,nan,0,0,0,0,0,1e-4,0", "damaged.csv:3: vx is not a finite number"},
+      {"1,0,1e-3,inf,1e-3,0,0,0,0,0,0,1e-4,0", "damaged.csv:3: y is not a finite number"},
+      {"1,0,1e-3,1e-3,1e-3,0,0,0,0,0,-inf,1e-4,0", "damaged.csv:3: wz is not a finite number"},
+      {"1.5,0,1e-3,1e-3,1e-3,0,0,0,0,0,0,1e-4,0", "damaged.csv:3: id must be a non-negative"},
+      {"1,-2,1e-3,1e-3,1e-3,0,0,0,0,0,0,1e-4,0", "damaged.csv:3: tag must be a non-negative"},
+      {"1,0,1e-3,1e-3,1e-3,0,0,0,0,0,0,0,0", "damaged.csv:3: radius must be positive (got 0)"},
+      {"1,0,1e-3,1e-3,1e-3,0,0,0,0,0,0,1e-4,2", "damaged.csv:3: fixed must be 0 or 1 (got 2)"},
+  };
+  write(dir / "damaged.toml",
+        std::string(tiny_scene) + "[grains]\ninitial_state = \"damaged.csv\"\n");
+  for (const auto& [row, expect] : damaged) {
+    write(dir / "damaged.csv", header + good + row + "\n");
+    const Result r = run(barchan() + " run damaged.toml", dir);
+    INFO(row);
+    CHECK(r.exit_code == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK_THAT(r.err, Contains(expect));
+    CHECK_FALSE(fs::exists(dir / "out"));
+  }
 }
 
 // The reduced pile scenes (2 x 2000 grains): each builds two settled piles where its header says,

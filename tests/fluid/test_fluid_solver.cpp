@@ -12,7 +12,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <iterator>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -461,5 +464,46 @@ TEST_CASE("channel statistics give the plane means and rms of a known field", "[
     CHECK(std::abs(c[6]) < 1e-9);                             // uv
   }
   CHECK(rows == 6);
+  std::remove(file.c_str());
+}
+
+TEST_CASE("a damaged stored field is refused, naming its first bad number", "[fluid]") {
+  const std::string file = "fluid_damaged_test.field";
+  FluidSettings s;
+  s.grid = FluidGridSpec{4, 3, 2, 0.4, 0.025, 0.1, 1.0, WallType::no_slip, WallType::free_slip, 0};
+  write_fluid_field(file, FluidSolver(s));
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // The layout (fluid_field.hpp): magic (16), nx ny nz (24), lx ly lz time (32), y faces (ny + 1),
+  // then u (nx ny nz), v (nx (ny + 1) nz), w, each (i, j, k) with k fastest, all 8-byte values.
+  const std::size_t u_at = 16 + 24 + 32 + 8 * 4;
+  const auto damaged = [&](std::size_t at, double value) {
+    std::string copy = bytes;
+    std::memcpy(&copy[at], &value, 8);
+    std::ofstream(file, std::ios::binary) << copy;
+    FluidSolver solver(s);
+    try {
+      load_fluid_field(file, solver);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  // u at 0-based (1, 2, 1): ((1 * 3 + 2) * 2 + 1) = 11
+  CHECK_THAT(damaged(u_at + 8 * 11, nan),
+             Catch::Contains(file) &&
+                 Catch::Contains("has a non-finite u = nan at 0-based (i, j, k) = (1, 2, 1)"));
+  const std::size_t w_at = u_at + 8 * (24 + 32);  // past u and v
+  CHECK_THAT(damaged(w_at, -inf),
+             Catch::Contains("non-finite w = -inf at 0-based (i, j, k) = (0, 0, 0)"));
+  CHECK_THAT(damaged(16 + 24 + 8, -0.025), Catch::Contains("box length ly = -0.025"));
+  CHECK_THAT(damaged(16 + 24 + 24, inf), Catch::Contains("has a non-finite time inf"));
+  CHECK_THAT(damaged(16 + 24 + 32 + 8 * 2, nan), Catch::Contains("has y face 2 at nan"));
+  CHECK(damaged(0, 0).find("not a barchan fluid field") != std::string::npos);
   std::remove(file.c_str());
 }

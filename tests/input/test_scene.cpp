@@ -6,8 +6,12 @@
 #include "core/input/scene.hpp"
 #include "core/input/scene_schema.hpp"
 
+#include <fmt/format.h>
+
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 using namespace barchan;
 using Catch::Matchers::Contains;
@@ -107,6 +111,112 @@ TEST_CASE("an infinity or a NaN is refused for every real key, in a file and by 
                Contains(key.full_name() + ": inf is not a finite number"));
   }
   CHECK(real_keys >= 40);  // the loop did visit the schema's real keys (47 of them today)
+}
+
+namespace {
+
+// The values just past a range's finite ends, and its inclusive ends themselves: an exclusive end
+// is the first refused value; past an inclusive end, the next representable value (the next
+// integer for an integer key).
+struct RangeProbe {
+  double value;
+  bool refused;
+};
+std::vector<RangeProbe> range_probes(const KeySpec& key) {
+  const bool integer = key.type == ValueType::integer;
+  std::vector<RangeProbe> probes;
+  const auto probe_end = [&](double end, bool inclusive, double outward) {
+    if (!std::isfinite(end)) return;
+    if (!inclusive) {
+      probes.push_back({end, true});
+      return;
+    }
+    probes.push_back({end, false});
+    probes.push_back({integer ? end + outward : std::nextafter(end, outward * HUGE_VAL), true});
+  };
+  probe_end(key.range.min, key.range.min_inclusive, -1);
+  probe_end(key.range.max, key.range.max_inclusive, +1);
+  return probes;
+}
+
+std::string written(const KeySpec& key, double value) {
+  return key.type == ValueType::integer ? std::to_string(static_cast<std::int64_t>(value))
+                                        : fmt::format("{:.17g}", value);
+}
+
+// How many [[name]] tables a scene file holds.
+int tables_in(const std::string& text, const std::string& section) {
+  int n = 0;
+  for (std::size_t at = 0; (at = text.find("[[" + section + "]]", at)) != std::string::npos; ++at)
+    n += at == 0 || text[at - 1] == '\n';
+  return n;
+}
+
+}  // namespace
+
+// Issue 17's corpus, generated from the schema so that a new key is covered without a new test:
+// every numeric key of every shipped scene (each [[insert]] table's keys too) is set to inf, -inf,
+// nan and to the first value past each finite end of its range, and each is refused with one line
+// that names the option and the key; an inclusive end itself is not refused as out of range.
+TEST_CASE("every numeric key of every shipped scene refuses non-finite and out-of-range values",
+          "[scene]") {
+  const std::filesystem::path cases = std::filesystem::path(BARCHAN_SOURCE_DIR) / "cases";
+  int scenes = 0, refusals = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(cases)) {
+    if (entry.path().extension() != ".toml") continue;
+    ++scenes;
+    std::ifstream in(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string file = entry.path().string();
+    const auto load_error = [&](const std::string& option) {
+      try {
+        Scene::load(file, {option});
+      } catch (const InputError& e) {
+        return std::string(e.what());
+      }
+      return std::string();
+    };
+    for (const KeySpec& key : scene_schema().keys) {
+      if (key.type != ValueType::real_number && key.type != ValueType::integer) continue;
+      std::vector<std::string> shown_names;
+      if (scene_schema().find_section(key.section)->repeated) {
+        for (int i = 1; i <= tables_in(text, key.section); ++i)
+          shown_names.push_back(Scene::instance(key.section, i) + "." + key.name);
+      } else {
+        shown_names.push_back(key.full_name());
+      }
+      for (const std::string& shown : shown_names) {
+        for (const char* bad : {"inf", "-inf", "nan"}) {
+          const std::string option = shown + "=" + bad;
+          const std::string message = load_error(option);
+          INFO(file << ": --set " << option << " gave: " << message);
+          CHECK_THAT(message, Contains("--set " + option + ": " + shown + ": "));
+          CHECK(message.find('\n') == std::string::npos);
+          if (key.type == ValueType::real_number)
+            CHECK_THAT(message, Contains(std::string(bad) + " is not a finite number"));
+          ++refusals;
+        }
+        for (const RangeProbe& probe : range_probes(key)) {
+          const std::string option = shown + "=" + written(key, probe.value);
+          const std::string message = load_error(option);
+          INFO(file << ": --set " << option << " gave: " << message);
+          if (probe.refused) {
+            CHECK_THAT(message, Contains("--set " + option + ": " + shown + ": ") &&
+                                    Contains(" is out of range " + key.range.describe()));
+            CHECK(message.find('\n') == std::string::npos);
+            ++refusals;
+          } else {
+            const bool out_of_range = message.find(shown + ": ") != std::string::npos &&
+                                      message.find("is out of range") != std::string::npos;
+            CHECK_FALSE(out_of_range);
+          }
+        }
+      }
+    }
+  }
+  CHECK(scenes >= 14);  // cases/ holds the shipped scenes
+  INFO("refusals: " << refusals);
+  CHECK(refusals > 14 * 150);
 }
 
 TEST_CASE("missing required key or section is named with where it belongs", "[scene]") {

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -361,4 +362,28 @@ TEST_CASE("a View comes back with its saved extents and bits, reallocated where 
   CheckpointReader again(path.string());
   CHECK_THROWS_WITH(again.value<int>("springs"),
                     Contains("holds 'springs' as 5 x 4 x 3 of 8-byte values, expected rank 0"));
+}
+
+TEST_CASE("a checkpoint record holding a non-finite number is refused, naming it and the element",
+          "[checkpoint]") {
+  const fs::path path = fresh_dir("non_finite") / "state.bin";
+  Kokkos::View<double* [3], MemSpace> x("x", 4);
+  const auto host = Kokkos::create_mirror_view(x);
+  Kokkos::deep_copy(host, 1.0);
+  host(2, 1) = std::numeric_limits<double>::quiet_NaN();
+  Kokkos::deep_copy(x, host);
+  {
+    CheckpointWriter out(path.string());
+    out.value("time", std::numeric_limits<double>::infinity());
+    out.values("radii", std::vector<float>{1e-4f, -std::numeric_limits<float>::infinity()});
+    out.view("x", x);
+    out.commit();
+  }
+  CheckpointReader in(path.string());  // checksum and trailer whole: the damage is in the numbers
+  CHECK_THROWS_WITH(in.value<double>("time"),
+                    Contains("checkpoint '" + path.string() + "'") &&
+                        Contains("holds a non-finite value inf in 'time' at element 0"));
+  CHECK_THROWS_WITH(in.values<float>("radii"),
+                    Contains("holds a non-finite value -inf in 'radii' at element 1"));
+  CHECK_THROWS_WITH(in.view("x", x), Contains("holds a non-finite value nan in 'x' at element 7"));
 }
