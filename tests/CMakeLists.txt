@@ -109,3 +109,20 @@ set_tests_properties(bench_script_bedload PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\":\"bedload\",\"shields\":0.087,.*\"worst_momentum_balance_error\":[0-9.e-]+")
+
+# The performance regression runs' quick form (perf/regress.py): instruction counts against
+# perf/baselines/regress.json; skipped (77) when the baseline belongs to another build. The second
+# test compares the same figures made 3 % worse and must fail, naming every case.
+add_test(NAME bench_regress_quick
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench regress --quick
+                 --results-out ${BARCHAN_TEST_SCRATCH}/regress_quick.json)
+set_tests_properties(bench_regress_quick PROPERTIES
+  LABELS unit SKIP_RETURN_CODE 77 FIXTURES_SETUP regress_figures
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}")
+add_test(NAME bench_regress_detects
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench regress --quick --scale-measured 1.03
+                 --results-in ${BARCHAN_TEST_SCRATCH}/regress_quick.json)
+set_tests_properties(bench_regress_detects PROPERTIES
+  LABELS unit SKIP_RETURN_CODE 77 FIXTURES_REQUIRED regress_figures
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
+  PASS_REGULAR_EXPRESSION "FAILED stream: instructions .* is 3.00 % above.*FAILED dem: .*FAILED fluid: .*FAILED coupled: .*\"passed\": false")
