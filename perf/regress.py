@@ -28,7 +28,8 @@ BASELINE = os.path.join(HERE, "baselines", "regress.json")
 COUPLED_SCENE = os.path.join(HERE, "regress", "coupled.toml")
 NOT_COMPARED = 77
 
-# The build properties an instruction count depends on (bench JSON "build"; not the git hash).
+# The build properties an instruction count depends on (bench JSON "build"; not the git hash), and
+# the processor (cpu_model).
 IDENTITY_KEYS = ["build type", "compiler", "kokkos", "kokkos backends", "precision", "fft"]
 
 # Sizes per form: counted under callgrind (cg_*) and timed natively (the full form only).
@@ -40,6 +41,19 @@ SIZES = {
              "coupled_cg_steps": 20, "coupled_steps": 80},
 }
 DEFAULT_TOLERANCE = {"instructions": 0.02, "wall_s": 0.75}
+
+
+def cpu_model():
+    """The processor: glibc's string functions and FFTW's codelets are picked for it at run time,
+    so the counts belong to it as much as to the compiler."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
 
 
 def fail_usage(message):
@@ -86,6 +100,7 @@ def measure(build, form, repeats, work):
     cases["stream"] = {"instructions": callgrind(stream, "barchan::kernels::stream_triad*", work)}
     probe = last_json(run(stream).stdout)
     identity = {k: probe["build"].get(k) for k in IDENTITY_KEYS}
+    identity["cpu"] = cpu_model()
     if timed:
         # seconds per triad pass, from the median bandwidth of 20 passes per repeat
         big = stream[:3] + ["--repeats", "20"]
