@@ -149,8 +149,12 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                        "also the laminar start's bulk velocity"));
   k.push_back(real_key("fluid", "pressure_gradient", 10.24, positive(), "Pa/m",
                        "-dP/dx of pressure_gradient forcing (rho u*^2 / delta for Re_tau = 400)"));
-  k.push_back(real_key("fluid", "cfl", 0.5, Range{0.0, 1.5, false, true}, "",
-                       "CFL number of the adaptive step, dt max(|u|/dx + |v|/dy + |w|/dz)"));
+  k.push_back(real_key("fluid", "cfl", 0.5, Range{0.0, 3.0, false, true}, "",
+                       "CFL number of the adaptive step, dt max(|u|/dx + |v|/dy + |w|/dz); above "
+                       "1.5 only with allow_large_cfl"));
+  k.push_back(boolean_key("fluid", "allow_large_cfl", false,
+                          "run even when fluid.cfl exceeds 1.5 (stability studies; linear theory "
+                          "gives sqrt(3) for advection along one axis)"));
   k.push_back(real_key("fluid", "diffusion_number", 0.5, Range{0.0, 0.6, false, true}, "",
                        "viscous limit of the step, dt nu_eff sum(1/dx^2) over the explicit axes"));
   k.push_back(boolean_key("fluid", "implicit_diffusion", true,

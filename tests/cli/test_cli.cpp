@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <sys/wait.h>
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -143,6 +144,38 @@ TEST_CASE("--set overrides a key and is checked, naming the option", "[cli]") {
 
 // The three non-finite values that issue 17 found accepted by the quickstart; the whole corpus
 // (every numeric key of every shipped scene) is tests/input/test_scene.cpp's, in process.
+TEST_CASE("a fluid CFL above 1.5 is refused unless allow_large_cfl, naming file:line", "[cli]") {
+  const auto dir = scratch("cfl_guard");
+  write(dir / "cfl.toml",
+        "[run]\nend_time = 1.0\ndt = 0.05\nmax_steps = 6\n"
+        "[domain]\nlx = 0.04\nly = 0.01\nlz = 0.02\n"
+        "[fluid]\nnx = 8\nny = 8\nnz = 8\nperturbation = 0.3\n"
+        "bulk_velocity = 0.1\ncfl = 2.0\n");
+  const Result refused = run(barchan() + " run cfl.toml --out o", dir);
+  CHECK(refused.exit_code == 2);
+  CHECK(count_lines(refused.err) == 1);
+  CHECK_THAT(refused.err, Contains("cfl.toml:15: fluid.cfl = 2 is above 1.5") &&
+                              Contains("fluid.allow_large_cfl = true runs anyway"));
+  CHECK_FALSE(fs::exists(dir / "o"));
+  const Result ran = run(barchan() + " run cfl.toml --out o --set fluid.allow_large_cfl=true", dir);
+  REQUIRE(ran.exit_code == 0);
+  // The steps the CFL number allows: the reported CFL is the one asked for.
+  std::ifstream series(dir / "o" / "timeseries.csv");
+  std::string header, row, last;
+  std::getline(series, header);
+  while (std::getline(series, row)) last = row;
+  const auto columns = [](const std::string& line) {
+    std::vector<std::string> c;
+    std::stringstream in(line);
+    for (std::string field; std::getline(in, field, ',');) c.push_back(field);
+    return c;
+  };
+  const auto names = columns(header), values = columns(last);
+  const auto at = std::find(names.begin(), names.end(), "fluid_cfl") - names.begin();
+  REQUIRE(at < static_cast<long>(values.size()));
+  CHECK(std::stod(values[at]) == Approx(2.0).epsilon(0.05));
+}
+
 TEST_CASE("a shipped scene given inf or nan exits 2 with one line and writes nothing", "[cli]") {
   const auto dir = scratch("non_finite");
   const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/quickstart.toml";
