@@ -507,3 +507,44 @@ TEST_CASE("a damaged stored field is refused, naming its first bad number", "[fl
   CHECK(damaged(0, 0).find("not a barchan fluid field") != std::string::npos);
   std::remove(file.c_str());
 }
+
+// The step's linear stability (docs/numerics.md, "Time stepping"): the fastest grid mode, four
+// cells long in x (k dx = pi/2), carried by a uniform u = 1 between free-slip walls, is multiplied
+// each step by RK3's amplification factor R(i c) at the CFL number c = u dt / dx, whose modulus
+// crosses 1 at c = sqrt(3).
+TEST_CASE("the fastest grid mode grows per step by RK3's amplification factor at its CFL number",
+          "[fluid]") {
+  for (const double cfl : {1.0, 1.5, 1.7, 1.8, 2.0}) {
+    FluidSettings s = laminar_settings(2, 0, WallType::free_slip);
+    s.grid.bottom = WallType::free_slip;
+    s.grid.nx = 16;
+    s.grid.lx = 16;  // dx = 1
+    s.viscosity = 1e-12;
+    FluidSolver f(s);
+    const auto amplitude = [&] {
+      const HostCopy c(f);
+      double w = 0;
+      for (int i = 1; i <= 16; ++i) w = std::max(w, std::abs(c.h.w(i, 1, 1)));
+      return w;
+    };
+    {
+      HostCopy init(f);
+      for (int i = 0; i < 18; ++i)
+        for (int j = 0; j < 4; ++j)
+          for (int k = 0; k < 4; ++k) {
+            init.h.u(i, j, k) = 1.0;
+            init.h.v(i, j, k) = 0;
+            init.h.w(i, j, k) = 1e-6 * std::sin(0.5 * pi * i + 0.3);  // divergence free: w(x)
+          }
+      f.set_velocity(init.h);
+    }
+    const double start = amplitude();
+    const int steps = 40;
+    for (int n = 0; n < steps; ++n) f.step(cfl);  // dt = c dx / u
+    const double measured = std::pow(amplitude() / start, 1.0 / steps);
+    const double re = 1 - cfl * cfl / 2, im = cfl - cfl * cfl * cfl / 6;
+    CAPTURE(cfl, measured);
+    CHECK(measured == Approx(std::hypot(re, im)).epsilon(0.005));
+    CHECK((measured < 1) == (cfl < std::sqrt(3.0)));
+  }
+}
