@@ -329,18 +329,22 @@ void DemEngine::read_status(int slot) {
     if (f->step >= 0 && (!first || f->step < first->step)) first = f;
   if (first == &s.overlap)
     throw RunError(fmt::format(
-        "grains: at step {} grain {} overlaps by {:.2f} % of the smaller diameter (limit {:g} "
-        "%): the time step is too large for these grains or they were placed overlapping",
-        first->step, first->grain, 100 * first->value, 100 * settings_.overlap_limit));
+        "grains: at DEM step {} (t = {:g} s) grain {} overlaps by {:.2f} % of the smaller "
+        "diameter (limit {:g} %): the time step is too large for these grains or they were placed "
+        "overlapping",
+        first->step, first->step * settings_.dt, first->grain, 100 * first->value,
+        100 * settings_.overlap_limit));
   if (first == &s.overrun)
     throw RunError(fmt::format(
-        "grains: at step {} grain {} had moved {:.3g} m since the Verlet list was built, more "
-        "than half the skin ({:g} m), within a batch: a contact may have been missed; raise "
-        "grains.skin",
-        first->step, first->grain, first->value, 0.5 * settings_.skin));
+        "grains: at DEM step {} (t = {:g} s) grain {} had moved {:.3g} m since the Verlet list "
+        "was built, more than half the skin ({:g} m), within a batch: a contact may have been "
+        "missed; raise grains.skin",
+        first->step, first->step * settings_.dt, first->grain, first->value, 0.5 * settings_.skin));
   if (first == &s.non_finite)
-    throw RunError(fmt::format("grains: at step {} grain {} has a non-finite position or velocity",
-                               first->step, first->grain));
+    throw RunError(
+        fmt::format("grains: at DEM step {} (t = {:g} s) grain {} has a non-finite position or "
+                    "velocity",
+                    first->step, first->step * settings_.dt, first->grain));
   if (s.max_displacement2 > 0) displacement_ = std::sqrt(s.max_displacement2);
   if (s.max_speed2 > 0) max_speed_ = std::sqrt(s.max_speed2);
   for (int a = 0; a < 3; ++a) {

@@ -105,7 +105,7 @@ TEST_CASE("an overlap past the limit stops a batch naming the step and grain it 
   }
   CHECK_THAT(one_by_one, Contains("grain 0 overlaps by"));
   CHECK(batched == one_by_one);  // the same step, grain and overlap, read 100 steps later
-  CHECK_THAT(batched, !Contains("at step 100 "));
+  CHECK_THAT(batched, !Contains("at DEM step 100 "));
 }
 
 TEST_CASE("a non-finite grain stops the batch naming the step and grain", "[dem]") {
@@ -116,8 +116,9 @@ TEST_CASE("a non-finite grain stops the batch naming the step and grain", "[dem]
   DemEngine engine(s, g);
   PushOneGrain poison(1, 7, std::numeric_limits<double>::quiet_NaN());
   engine.add_force_contribution(poison);
-  CHECK_THROWS_WITH(engine.advance(40),
-                    Contains("at step 7 grain 1 has a non-finite position or velocity"));
+  CHECK_THROWS_WITH(
+      engine.advance(40),
+      Contains("at DEM step 7 (t = ") && Contains("grain 1 has a non-finite position or velocity"));
 }
 
 TEST_CASE("a grain pushed past half the skin within a batch stops the run, named", "[dem]") {
