@@ -94,7 +94,7 @@ def measure(build, form, repeats, work):
     size = SIZES[form]
     timed = form == "full"
     binary = lambda name: os.path.join(build, "bin", name)
-    cases, identity = {}, None
+    cases = {}
 
     stream = [binary("bench_stream"), "--size", str(size["stream_entries"]), "--repeats", "3"]
     cases["stream"] = {"instructions": callgrind(stream, "barchan::kernels::stream_triad*", work)}
@@ -102,11 +102,12 @@ def measure(build, form, repeats, work):
     identity = {k: probe["build"].get(k) for k in IDENTITY_KEYS}
     identity["cpu"] = cpu_model()
     if timed:
-        # seconds per triad pass, from the median bandwidth of 20 passes per repeat
-        big = stream[:3] + ["--repeats", "20"]
-        cases["stream"]["wall_s"] = median_wall(
-            big, lambda r: last_json(r.stdout)["bytes_per_repeat"] / last_json(r.stdout)[
-                "gb_per_s"] / 1e9, repeats)
+        def seconds_per_pass(r):  # from the median bandwidth of 20 passes per repeat
+            result = last_json(r.stdout)
+            return result["bytes_per_repeat"] / result["gb_per_s"] / 1e9
+
+        cases["stream"]["wall_s"] = median_wall(stream[:3] + ["--repeats", "20"],
+                                                seconds_per_pass, repeats)
 
     # The DEM on a settled bed, written once natively and read back by every run.
     bed = os.path.join(work, f"bed_{size['dem_grains']}.data")
@@ -141,9 +142,12 @@ def measure(build, form, repeats, work):
     cases["coupled"] = {"instructions": callgrind(coupled(size["coupled_cg_steps"]),
                                                   "barchan::Simulation::step*", work)}
     if timed:
-        summary = os.path.join(out, "summary.json")
-        cases["coupled"]["wall_s"] = median_wall(
-            coupled(size["coupled_steps"]), lambda r: json.load(open(summary))["wall_s"], repeats)
+        def wall_of_run(_):
+            with open(os.path.join(out, "summary.json")) as f:
+                return json.load(f)["wall_s"]
+
+        cases["coupled"]["wall_s"] = median_wall(coupled(size["coupled_steps"]), wall_of_run,
+                                                 repeats)
     return identity, cases
 
 

@@ -426,7 +426,8 @@ def main():
             runs.append(row["run"])
     runs += [row["run"] for row in result["overlap"]] + [result["fluid"]["past_the_limit"]["run"]]
     for r in runs:
-        r.pop("stderr", None) if r.get("exit_code") == 0 else None
+        if r.get("exit_code") == 0:
+            r.pop("stderr", None)  # a passing run's is empty
     unclean = [r for r in runs if not r["clean"]]
     result["clean_failures"] = {"runs": len(runs),
                                 "failed": sum(r.get("exit_code") == 1 for r in runs),

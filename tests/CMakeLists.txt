@@ -95,6 +95,14 @@ set_tests_properties(bench_script_fluid PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\": \"fluid\", \"cells\": 384, \"steps\": 2, \"cell_steps_per_s\": [0-9]")
+add_test(NAME bench_script_tradeoff
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench tradeoff --end-time 0.01 --variants dt_0.3
+                 --pile-set insert[1].count=400 insert[1].radius=4e-3 run.end_time=0.02
+                 --out ${BARCHAN_TEST_SCRATCH}/bench_tradeoff)
+set_tests_properties(bench_script_tradeoff PROPERTIES
+  LABELS unit
+  ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
+  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"tradeoff\", \"scene\": \"quickstart\", \"end_time_s\": 0.01,.*\"name\": \"dt_0.3\",.*\"failed\": \\[\\]\\}")
 add_test(NAME bench_script_channel
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench channel --grid closed=8x12x8 --grid open=8x12x8
                  --turnovers 0.5 --out ${BARCHAN_TEST_SCRATCH}/bench_channel)
