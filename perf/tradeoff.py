@@ -2,8 +2,8 @@
 """Run time against error for a coupled dune run (`scripts/bench tradeoff`).
 
 The quickstart (cases/quickstart.toml, from its pile cases/quickstart_pile.toml) is run once at a
-fine setting, the reference (the DEM step at 0.1 Rayleigh times instead of the scene's 0.2), and
-then with one knob changed at a time. The reference is run a second time from a pile settled with
+fine setting, the reference (REFERENCE below: the DEM step at 0.1 Rayleigh times instead of the
+scene's 0.2, and the scene's fluid step of 2.5e-4 s), and then with one knob changed at a time. The reference is run a second time from a pile settled with
 another seed: the flow over a pile is chaotic, and that second run's difference is the scatter
 each error is set beside. For every variant: the wall time, and the error against the reference
 in the dune's centroid displacement C_x(t), its height H(t) and length L(t), the grains it lost,
