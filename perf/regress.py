@@ -205,6 +205,7 @@ def main():
             for figure in figures:
                 figures[figure] *= args.scale_measured
     if args.results_out:
+        os.makedirs(os.path.dirname(os.path.abspath(args.results_out)), exist_ok=True)
         with open(args.results_out, "w") as f:
             json.dump({"form": form, "build": identity, "cases": cases}, f, indent=1)
 
