@@ -260,27 +260,32 @@ def grain_row(i, x, y, z, vx=0.0, vy=0.0, radius=RADIUS):
     return f"{i},0,{x!r},{y!r},{z!r},{vx!r},{vy!r},0,0,0,0,{radius!r},0\n"
 
 
-def pair_scene(end_time, dt, fraction, gravity=0.0):
+# The grains' material, in every DEM scene here (hertz() and rayleigh_time() use the same values).
+MATERIAL = f"""density = {RHO}
+young_modulus = {E}
+poisson_ratio = {NU}
+restitution = {RESTITUTION}
+friction = 0.6
+boundary_x = "wall"
+boundary_y = "wall"
+boundary_z = "periodic"
+"""
+
+
+def pair_scene(end_time, dt, fraction, gravity=0.0, height=2e-3, top_wall=True):
+    """A walled 2 mm box (periodic in z) starting from grains.csv, checkpointing every 2 steps."""
     return f"""[run]
 end_time = {end_time!r}
 dt = {dt!r}
 [domain]
 lx = 2e-3
-ly = 2e-3
+ly = {height!r}
 lz = 2e-3
 [grains]
-density = {RHO}
-diameter_min = {2 * RADIUS}  # the Rayleigh time is the grains' own (the smallest in the state)
+{MATERIAL}diameter_min = {2 * RADIUS}  # the Rayleigh time is the grains' own (the smallest in the state)
 diameter_mean = {2 * RADIUS}
-young_modulus = {E}
-poisson_ratio = {NU}
-restitution = {RESTITUTION}
-friction = 0.6
 gravity = {gravity}
-boundary_x = "wall"
-boundary_y = "wall"
-top_wall = true
-boundary_z = "periodic"
+top_wall = {"true" if top_wall else "false"}
 dt_fraction = {fraction}
 allow_large_dt = {"true" if fraction > 0.3 else "false"}
 initial_state = "grains.csv"
@@ -349,15 +354,7 @@ lx = 2e-3
 ly = 3e-3
 lz = 2e-3
 [grains]
-density = {RHO}
-young_modulus = {E}
-poisson_ratio = {NU}
-restitution = {RESTITUTION}
-friction = 0.6
-boundary_x = "wall"
-boundary_y = "wall"
-boundary_z = "periodic"
-settled_speed = 2e-3
+{MATERIAL}settled_speed = 2e-3
 settled_window = 0.005
 seed = 7
 [[insert]]
@@ -383,9 +380,7 @@ def fired(binary, work, bed, multiple):
     state = bed + grain_row(len(rows) + 10, 1e-3, start, 1e-3, vy=-speed)
     end = 2 * RADIUS / speed + 5e-4
     d = os.path.join(work, f"fired_{multiple}")
-    scene = pair_scene(end, end / 40, 0.2, gravity=9.81).replace("top_wall = true",
-                                                                  "top_wall = false")
-    scene = scene.replace("ly = 2e-3", "ly = 3e-3")
+    scene = pair_scene(end, end / 40, 0.2, gravity=9.81, height=3e-3, top_wall=False)
     r = run_case(binary, d, scene, {"grains.csv": state})
     delta = hertz(speed)[0]  # as against an equal grain at rest in the bed
     return {"times_settling_speed": multiple, "speed_m_s": speed,

@@ -142,8 +142,6 @@ TEST_CASE("--set overrides a key and is checked, naming the option", "[cli]") {
   CHECK_FALSE(fs::exists(dir / "p"));
 }
 
-// The three non-finite values that issue 17 found accepted by the quickstart; the whole corpus
-// (every numeric key of every shipped scene) is tests/input/test_scene.cpp's, in process.
 TEST_CASE("a fluid CFL above 1.5 is refused unless allow_large_cfl, naming file:line", "[cli]") {
   const auto dir = scratch("cfl_guard");
   write(dir / "cfl.toml",
@@ -176,6 +174,8 @@ TEST_CASE("a fluid CFL above 1.5 is refused unless allow_large_cfl, naming file:
   CHECK(std::stod(values[at]) == Approx(2.0).epsilon(0.05));
 }
 
+// The three non-finite values that issue 17 found accepted by the quickstart; the whole corpus
+// (every numeric key of every shipped scene) is tests/input/test_scene.cpp's, in process.
 TEST_CASE("a shipped scene given inf or nan exits 2 with one line and writes nothing", "[cli]") {
   const auto dir = scratch("non_finite");
   const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/quickstart.toml";
