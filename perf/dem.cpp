@@ -164,7 +164,8 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "timed steps per repeat")->check(CLI::Range(1, 10000000));
   app.add_option("--repeats", repeats, "timed repeats (median reported)")
       ->check(CLI::Range(1, 100));
-  app.add_option("--settle-steps", settle_steps, "settling steps (default: fall time + 15 ms)");
+  app.add_option("--settle-steps", settle_steps,
+                 "settling steps (default: fall time + 15 ms; with --bed, none)");
   app.add_option("--write-bed", bed_file, "write the settled bed as a LIGGGHTS data file");
   std::string read_bed;
   app.add_option("--bed", read_bed,
@@ -180,9 +181,18 @@ int main(int argc, char** argv) {
   std::string list = "auto";
   app.add_option("--list", list, "Verlet list: half, full, or auto (the backend's default)")
       ->check(CLI::IsMember({"auto", "half", "full"}));
-  CLI11_PARSE(app, argc, argv);
-
+  bool sleep = false;
+  app.add_flag("--sleep", sleep, "put grains at rest to sleep (grains.sleep)");
   DemSettings s;
+  app.add_option("--sleep-speed", s.sleep.quiet_speed, "grains.sleep_speed [m/s]")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--sleep-time", s.sleep.quiet_time, "grains.sleep_time [s]")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--wake-force", s.sleep.wake_force, "grains.wake_force")
+      ->check(CLI::NonNegativeNumber);
+  CLI11_PARSE(app, argc, argv);
+  s.sleep.enabled = sleep;
+
   s.restitution = 0.5;
   s.friction = 0.6;
   s.dt = 1.9e-6;
@@ -200,6 +210,7 @@ int main(int argc, char** argv) {
   s.box_lo = {0, 0, 0};
   s.box_hi = {width, insertion_height + 1e-3, width};
   s.boundary = {GrainBoundary::wall, GrainBoundary::wall, GrainBoundary::wall};
+  const bool settle_given = settle_steps >= 0;
   if (settle_steps < 0) {
     // Top layer falls insertion_height - bed_height: fall = v0 t + g t^2 / 2; then 15 ms more.
     const double fall = insertion_height - bed_height, a = 4.905;
@@ -219,7 +230,7 @@ int main(int argc, char** argv) {
     }
     particles = static_cast<long long>(grains.size());
     width = s.box_hi[0] - s.box_lo[0];
-    settle_steps = 0;
+    settle_steps = settle_given ? settle_steps : 0;  // none unless asked (grains falling asleep)
   }
   for (int k = 0; k < 5 && read_bed.empty(); ++k) {  // the five sizes, inserted largest first
     const double d = (0.25 - 0.025 * k) * 1e-3;
@@ -242,6 +253,7 @@ int main(int argc, char** argv) {
       "in {:.1f} s\n",
       particles, 1e3 * width, 1e3 * s.box_hi[1], 1e3 * width, settle_steps, settle_s);
 
+  const int sleeping_before = engine.sleeping_grains();
   std::vector<double> rates;
   nlohmann::ordered_json phases;
   const long long rebuilds_before = engine.rebuilds();
@@ -278,6 +290,9 @@ int main(int argc, char** argv) {
       {"neighbors_per_particle", (engine.full_list() ? 1.0 : 2.0) * pairs.size() / particles},
       {"neighbour_list", engine.full_list() ? "full" : "half"},
       {"history_precision", history},
+      {"sleep", sleep},
+      {"sleeping_at_start", sleeping_before},
+      {"sleeping_at_end", engine.sleeping_grains()},
       {"bytes_per_particle", engine.bytes_per_grain()},
       {"bytes_per_grain_step_modelled",
        modelled_bytes_per_grain_step(listed, touching, !engine.full_list(),

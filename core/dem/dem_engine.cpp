@@ -89,12 +89,13 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   const bool full = full_list_for(settings.list_kind);
   // The body forces in the integrator, then the force contributions in the order of accumulation.
   const Vec3 gravity(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
-  integrator_ = make_integrator(gravity, settings.still_water, settings.water);
+  const bool sleep = settings.sleep.enabled;
+  integrator_ = make_integrator(gravity, settings.still_water, settings.water, sleep);
   const ContactModel model =
       make_contact_model(settings.material, settings.material, settings.restitution,
                          settings.friction, settings.rolling_friction);
   own_forces_.push_back(
-      make_contacts(settings.rolling, full, any_open_, settings.float_history, model));
+      make_contacts(settings.rolling, full, any_open_, settings.float_history, sleep, model));
   for (const auto& own : own_forces_) forces_.push_back(own.get());
   for (int a = 0; a < 3; ++a) open_.open[a] = settings.boundary[a] == GrainBoundary::open;
   status_ = StatusView(std::string("dem::status"));
@@ -114,6 +115,31 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   };
   for_each_grain_field(spare, grains_, spare_grains_);
   for_each_wall_history_field(spare, wall_history_, spare_wall_history_);
+  if (sleep) {
+    if (!(settings.sleep.quiet_speed > 0) || !(settings.sleep.quiet_time > 0) ||
+        !(settings.sleep.wake_force >= 0))
+      throw InputError("grains: the sleeping rule needs a positive quiet speed and time");
+    // A thrown grain is slower than the quiet speed for 2 v_q / g around its apex: a shorter
+    // window would put it to sleep in mid-air.
+    const double g = std::hypot(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+    const double apex_time = 2 * settings.sleep.quiet_speed / g;
+    if (g > 0 && settings.sleep.quiet_time < 10 * apex_time)
+      throw InputError(fmt::format(
+          "grains.sleep_time = {:g} s is less than 10 x the {:g} s a thrown grain spends below "
+          "grains.sleep_speed = {:g} m/s at its apex (2 v / g): it would fall asleep in mid-air",
+          settings.sleep.quiet_time, apex_time, settings.sleep.quiet_speed));
+    sleep_.state = IntView("dem::sleep_state", n);
+    sleep_.wake = IntView("dem::sleep_wake", n);
+    sleep_.rest_force = Vec3View("dem::sleep_rest_force", n);
+    for_each_sleep_field(spare, sleep_, spare_sleep_);
+    sleep_rule_.quiet_speed2 = settings.sleep.quiet_speed * settings.sleep.quiet_speed;
+    sleep_rule_.quiet_steps =
+        std::max(1, static_cast<int>(std::ceil(settings.sleep.quiet_time / settings.dt - 1e-9)));
+    sleep_rule_.wake_fraction = settings.sleep.wake_force;
+    sleep_rule_.wake_acceleration =
+        settings.sleep.wake_force *
+        std::hypot(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+  }
   if (any_open_) remove_outside_open_axes();
   rebuild(false);
   // Forces at t = 0 for the first half kick; dt = 0 leaves the contact history as it is.
@@ -158,17 +184,18 @@ void DemEngine::permute(const IntView& order, int rows) {
     for_each_contact_history_field(gather, history.current, history.spare);
   });
   for_each_wall_history_field(gather, wall_history_, spare_wall_history_);
+  if (settings_.sleep.enabled) for_each_sleep_field(gather, sleep_, spare_sleep_);
   for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
 }
 
 void DemEngine::set_added_mass(double coefficient, double fluid_density) {
   const auto mass = grains_.mass, inv_mass = grains_.inv_mass, radius = grains_.radius;
   const real added_per_volume = coefficient * fluid_density;
+  sleep_rule_.added_mass_per_volume = added_per_volume;  // a sleeper gets it when it wakes
   Kokkos::parallel_for(
       "dem::added_mass", RangePolicy(0, grains_.count), KOKKOS_LAMBDA(const int i) {
-        const real r = radius(i);
-        const real volume = real(4) / 3 * real(M_PI) * r * r * r;
-        if (inv_mass(i) > 0) inv_mass(i) = 1 / (mass(i) + added_per_volume * volume);
+        if (inv_mass(i) > 0)
+          inv_mass(i) = inverse_mass_with_added(mass(i), radius(i), added_per_volume);
       });
 }
 
@@ -204,7 +231,7 @@ void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
   with_history([&](auto& history) {
     using History = std::decay_t<decltype(history.current)>;
     if (history.spare.rows() != n || history.spare.capacity() != list_.capacity)
-      history.spare = History(n, list_.capacity);
+      history.spare = History(n, list_.capacity, settings_.sleep.enabled);
     rematch_history(grains_, list_, history.current, history.spare, x_at_build_);
     std::swap(history.current, history.spare);
   });
@@ -230,9 +257,11 @@ void DemEngine::compute_forces(long long step) {
   guard.target = {status_, static_cast<int>(batches_ % 2), step};
   guard.overlap_limit = settings_.overlap_limit;
   guard.open = open_;
+  const SleepContacts sleep{sleep_.state, sleep_.wake, sleep_rule_.wake_fraction,
+                            sleep_rule_.wake_acceleration};
   const DemForceState state{
       grains_,       box_,         walls_, list_, history_.current, float_history_.current,
-      wall_history_, settings_.dt, guard};
+      wall_history_, settings_.dt, guard,  sleep};
   for (GrainForceContribution* contribution : forces_) contribution->add_forces(state);
 }
 
@@ -278,18 +307,20 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
   checks.half_skin2 = half_skin * half_skin;
   checks.overrun = !rebuild_first;  // the list is rebuilt after this first drift
   checks.open = open_;
+  SleepIntegration sleep{sleep_, sleep_rule_};
   // The substeps proper, named for tools (perf/kokkos_counter.hpp counts what happens inside).
   Kokkos::Profiling::pushRegion("barchan::dem_substeps");
   {
     auto phase = timer_.scope("integrate");
-    integrator_->integrate(grains_, box_, dt, {false, true}, checks);
+    integrator_->integrate(grains_, box_, dt, {false, true}, checks, sleep);
   }
   if (rebuild_first) {
     auto phase = timer_.scope("neighbours");
     const bool reorder =
         settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
     rebuild_from(span_, reorder);
-    checks.x_at_build = x_at_build_;
+    checks.x_at_build = x_at_build_;  // Views a reorder may have swapped
+    sleep.state = sleep_;
   }
   checks.overrun = true;
   for (int s = 0; s < substeps; ++s) {
@@ -302,7 +333,7 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
     checks.target.step = last ? step : step + 1;
     checks.batch_end = last;
     auto phase = timer_.scope("integrate");
-    integrator_->integrate(grains_, box_, dt, {true, !last}, checks);
+    integrator_->integrate(grains_, box_, dt, {true, !last}, checks, sleep);
   }
   Kokkos::Profiling::popRegion();
   steps_ += substeps;
@@ -377,6 +408,14 @@ void DemEngine::serialize(Archive& a) {
   with_history([&](auto& history) {
     for_each_contact_history_field(views("dem.history_"), history.current);
   });
+  bool sleep = settings_.sleep.enabled;
+  a.value("dem.sleep", sleep);
+  if (sleep != settings_.sleep.enabled)
+    throw InputError(
+        fmt::format("checkpoint '{}' was written {} sleeping grains, the scene asks for them {} "
+                    "(grains.sleep)",
+                    a.path(), sleep ? "with" : "without", settings_.sleep.enabled ? "on" : "off"));
+  if (sleep) for_each_sleep_field(views("dem.sleep_"), sleep_);
   for_each_wall_history_field(views("dem.wall_"), wall_history_);
   if (a.loading() && (static_cast<int>(grains_.x.extent(0)) != grains_.count ||
                       static_cast<int>(wall_history_.shear.extent(1)) != walls_.count))
@@ -400,15 +439,37 @@ void DemEngine::serialize(Archive& a) {
   if (a.loading()) clear_status();
 }
 
+HostGrains DemEngine::host_grains() const {
+  HostGrains h = copy_to_host(grains_);
+  const std::vector<char> asleep = sleeping_flags();  // inverse mass 0, as a fixed grain's
+  for (int i = 0; i < grains_.count; ++i)
+    if (asleep[i]) h.fixed[i] = 0;
+  return h;
+}
+
+std::vector<char> DemEngine::sleeping_flags() const {
+  std::vector<char> flags(grains_.count, 0);
+  if (!settings_.sleep.enabled) return flags;
+  const auto state = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), sleep_.state);
+  for (int i = 0; i < grains_.count; ++i) flags[i] = is_sleeping(state(i)) ? 1 : 0;
+  return flags;
+}
+
+int DemEngine::sleeping_grains() const {
+  return settings_.sleep.enabled ? count_sleeping(sleep_, grains_.count) : 0;
+}
+
 nlohmann::ordered_json DemEngine::report() const {
-  return {{"count", grains_.count},
-          {"removed", removed_grains_},
-          {"removed_mass_kg", removed_mass_},
-          {"dem_dt_s", settings_.dt},
-          {"dem_steps", steps_},
-          {"kinetic_energy_j", kinetic_energy(grains_)},
-          {"neighbour_rebuilds", rebuilds_},
-          {"phase_seconds", timer_.seconds_json()}};
+  nlohmann::ordered_json r = {{"count", grains_.count},
+                              {"removed", removed_grains_},
+                              {"removed_mass_kg", removed_mass_},
+                              {"dem_dt_s", settings_.dt},
+                              {"dem_steps", steps_},
+                              {"kinetic_energy_j", kinetic_energy(grains_)},
+                              {"neighbour_rebuilds", rebuilds_},
+                              {"phase_seconds", timer_.seconds_json()}};
+  if (settings_.sleep.enabled) r["sleeping_at_end"] = sleeping_grains();
+  return r;
 }
 
 double DemEngine::bytes_per_grain() const {
@@ -429,6 +490,10 @@ double DemEngine::bytes_per_grain() const {
   });
   for_each_wall_history_field(add_field, wall_history_);
   for_each_wall_history_field(add_field, spare_wall_history_);
+  if (settings_.sleep.enabled) {
+    for_each_sleep_field(add_field, sleep_);
+    for_each_sleep_field(add_field, spare_sleep_);
+  }
   add(bins_.cell_of);
   add(bins_.sorted);
   add(bins_.cell_start);

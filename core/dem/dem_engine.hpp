@@ -6,7 +6,9 @@
 // construction; the inner loops never test it. Stability guards: the time step against the
 // Rayleigh time at start; the overlap, the finiteness and the Verlet list's validity of every
 // substep, which the kernels record in a device status that the host reads once per batch
-// (docs/numerics.md, "The DEM batch").
+// (docs/numerics.md, "The DEM batch"). Optionally, grains at rest are put to sleep and cost
+// nothing until something disturbs them (kernels/dem/sleep.hpp, docs/numerics.md "Sleeping
+// grains").
 #pragma once
 
 #include "core/dem/contact_model.hpp"
@@ -28,6 +30,14 @@ class Archive;
 enum class GrainBoundary { periodic, wall, open };
 // Half or full Verlet list; automatic: half on host backends, full on devices.
 enum class NeighbourListKind { automatic, half, full };
+
+// Sleeping grains (kernels/dem/sleep.hpp): off by default.
+struct SleepSettings {
+  bool enabled = false;
+  double quiet_speed = 1e-4;  // |v| and |omega| r below it count as quiet [m/s]
+  double quiet_time = 1e-3;   // quiet this long in a row before falling asleep [s]
+  double wake_force = 0.5;    // force changes that wake a sleeper, as a fraction of its weight
+};
 
 struct DemSettings {
   GrainMaterial material{5e6, 0.45, 2500};
@@ -53,6 +63,7 @@ struct DemSettings {
   int reorder_every = 20;      // spatial reorder every this many rebuilds (0: never)
   int initial_capacity = 12;   // neighbour slots per grain to start with (grows on demand)
   bool float_history = false;  // the pairs' springs stored in float (arithmetic in real)
+  SleepSettings sleep;
 };
 
 class DemEngine {
@@ -83,7 +94,10 @@ class DemEngine {
   void serialize(Archive& a);  // loading throws InputError when it does not fit
 
   const kernels::dem::GrainViews& grains() const { return grains_; }
-  HostGrains host_grains() const { return copy_to_host(grains_); }
+  HostGrains host_grains() const;  // sleepers are not fixed grains there
+  int sleeping_grains() const;     // 0 without sleeping grains
+  // Per grain in host_grains()' order: 1 while asleep (all 0 without sleeping grains).
+  std::vector<char> sleeping_flags() const;
   const DemSettings& settings() const { return settings_; }
   long long steps() const { return steps_; }
   long long rebuilds() const { return rebuilds_; }
@@ -145,6 +159,8 @@ class DemEngine {
       each(engine.history_);
   }
   kernels::dem::WallHistory wall_history_, spare_wall_history_;
+  kernels::dem::SleepState sleep_, spare_sleep_;  // with settings_.sleep.enabled
+  kernels::dem::SleepRule sleep_rule_;
   kernels::dem::WallSet walls_;
   kernels::dem::Vec3View x_at_build_;
   std::unique_ptr<GrainIntegrator> integrator_;                      // with the body forces

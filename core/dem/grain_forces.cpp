@@ -13,13 +13,13 @@ using kernels::Vec3;
 
 namespace {
 
-template <class Body>
+template <bool Sleep, class Body>
 class Integrator final : public GrainIntegrator {
  public:
   explicit Integrator(const Body& body) : body_(body) {}
   void integrate(const GrainViews& grains, const Box& box, real dt, IntegrationPart part,
-                 const IntegrationChecks& checks) const override {
-    kernels::dem::integrate(grains, box, dt, part, body_, checks);
+                 const IntegrationChecks& checks, const SleepIntegration& sleep) const override {
+    kernels::dem::integrate<Sleep>(grains, box, dt, part, body_, checks, sleep);
   }
   void set_body_forces(const GrainViews& grains) const override {
     kernels::dem::set_body_forces(grains, body_);
@@ -29,7 +29,7 @@ class Integrator final : public GrainIntegrator {
   Body body_;
 };
 
-template <class Law, bool FullList, bool AnyOpen, class Spring>
+template <class Law, bool FullList, bool AnyOpen, bool Sleep, class Spring>
 class Contacts final : public GrainForceContribution {
  public:
   explicit Contacts(const typename Law::Parameters& law) : law_(law) {}
@@ -41,8 +41,9 @@ class Contacts final : public GrainForceContribution {
       else
         return dem.history;
     }();
-    contact_forces<Law, FullList, AnyOpen>(dem.grains, dem.box, dem.list, history, dem.walls,
-                                           dem.wall_history, law_, dem.dt, dem.guard);
+    contact_forces<Law, FullList, AnyOpen, Sleep>(dem.grains, dem.box, dem.list, history, dem.walls,
+                                                  dem.wall_history, law_, dem.dt, dem.guard,
+                                                  dem.sleep);
   }
 
  private:
@@ -52,34 +53,39 @@ class Contacts final : public GrainForceContribution {
 }  // namespace
 
 std::unique_ptr<GrainIntegrator> make_integrator(const Vec3& gravity, StillWaterDrag drag,
-                                                 const StillWater& water) {
-  if (drag == StillWaterDrag::none) return std::make_unique<Integrator<Weight>>(Weight{gravity});
+                                                 const StillWater& water, bool sleep) {
+  if (drag == StillWaterDrag::none)
+    return dispatch(
+        [&](auto sleeping) -> std::unique_ptr<GrainIntegrator> {
+          return std::make_unique<Integrator<decltype(sleeping)::value, Weight>>(Weight{gravity});
+        },
+        sleep);
   using DragChoice = one_of<StillWaterDrag::di_felice, StillWaterDrag::schiller_naumann>;
   return dispatch(
-      [&](auto law) -> std::unique_ptr<GrainIntegrator> {
+      [&](auto law, auto sleeping) -> std::unique_ptr<GrainIntegrator> {
         using Drag = std::conditional_t<decltype(law)::value == StillWaterDrag::di_felice,
                                         kernels::coupling::DiFeliceDrag,
                                         kernels::coupling::SchillerNaumannDrag>;
         using Body = WeightInStillWater<Drag>;
-        return std::make_unique<Integrator<Body>>(Body{gravity, water});
+        return std::make_unique<Integrator<decltype(sleeping)::value, Body>>(Body{gravity, water});
       },
-      DragChoice{drag});
+      DragChoice{drag}, sleep);
 }
 
 std::unique_ptr<GrainForceContribution> make_contacts(RollingResistance rolling, bool full_list,
-                                                      bool any_open, bool float_history,
+                                                      bool any_open, bool float_history, bool sleep,
                                                       const ContactModel& model) {
   using RollingChoice =
       one_of<RollingResistance::none, RollingResistance::epsd2, RollingResistance::cdt>;
   return dispatch(
-      [&](auto rolling_model, auto full, auto open,
-          auto narrow) -> std::unique_ptr<GrainForceContribution> {
+      [&](auto rolling_model, auto full, auto open, auto narrow,
+          auto sleeping) -> std::unique_ptr<GrainForceContribution> {
         using Law = HertzMindlin<decltype(rolling_model)::value>;
         using Spring = std::conditional_t<decltype(narrow)::value, float, double>;
-        return std::make_unique<
-            Contacts<Law, decltype(full)::value, decltype(open)::value, Spring>>(model);
+        return std::make_unique<Contacts<Law, decltype(full)::value, decltype(open)::value,
+                                         decltype(sleeping)::value, Spring>>(model);
       },
-      RollingChoice{rolling}, full_list, any_open, float_history);
+      RollingChoice{rolling}, full_list, any_open, float_history, sleep);
 }
 
 }  // namespace barchan

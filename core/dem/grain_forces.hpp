@@ -24,7 +24,8 @@ struct DemForceState {
   const kernels::dem::ContactHistory<float>& float_history;
   const kernels::dem::WallHistory& wall_history;  // springs of the grain-wall contacts
   real dt;  // the step; 0 for the forces at t = 0 (the springs do not advance)
-  kernels::dem::ContactGuard guard;  // where contacts report overlaps (status.hpp)
+  kernels::dem::ContactGuard guard;   // where contacts report overlaps (status.hpp)
+  kernels::dem::SleepContacts sleep;  // the sleeping grains, when the engine has them
 };
 
 // One contribution to the grains' forces and torques, called once per force evaluation (host
@@ -55,21 +56,24 @@ class GrainIntegrator {
   virtual ~GrainIntegrator() = default;
   virtual void integrate(const kernels::dem::GrainViews& grains, const kernels::dem::Box& box,
                          real dt, kernels::dem::IntegrationPart part,
-                         const kernels::dem::IntegrationChecks& checks) const = 0;
+                         const kernels::dem::IntegrationChecks& checks,
+                         const kernels::dem::SleepIntegration& sleep) const = 0;
   // force = body force, torque = 0 (the start of the force evaluation at t = 0).
   virtual void set_body_forces(const kernels::dem::GrainViews& grains) const = 0;
 };
 
-// Weight m g, and with `drag` not none the still water's buoyancy -rho_f V g and drag at slip -v.
+// Weight m g, and with `drag` not none the still water's buoyancy -rho_f V g and drag at slip -v;
+// with `sleep`, the sleeping grains' rule in the kernel (else it is compiled out).
 std::unique_ptr<GrainIntegrator> make_integrator(const kernels::Vec3& gravity, StillWaterDrag drag,
-                                                 const kernels::dem::StillWater& water);
+                                                 const kernels::dem::StillWater& water, bool sleep);
 
 // "contacts": Hertz-Mindlin with `rolling` over the Verlet list (full or half) and against
 // DemForceState::walls, in one kernel; with `any_open`, grains past an open axis touch nothing;
-// with `float_history` the pairs' springs are DemForceState::float_history.
+// with `float_history` the pairs' springs are DemForceState::float_history; with `sleep`, the
+// sleeping grains' rule (contact_forces.hpp; else it is compiled out).
 std::unique_ptr<GrainForceContribution> make_contacts(kernels::dem::RollingResistance rolling,
                                                       bool full_list, bool any_open,
-                                                      bool float_history,
+                                                      bool float_history, bool sleep,
                                                       const kernels::dem::ContactModel& model);
 
 }  // namespace barchan

@@ -102,6 +102,10 @@ DemSettings dem_settings_from_scene(const Scene& scene, const HostGrains& grains
                 : list == "full" ? NeighbourListKind::full
                                  : NeighbourListKind::automatic;
   s.float_history = scene.text("grains.history_precision") == "float";
+  s.sleep.enabled = scene.boolean("grains.sleep");
+  s.sleep.quiet_speed = scene.real("grains.sleep_speed");
+  s.sleep.quiet_time = scene.real("grains.sleep_time");
+  s.sleep.wake_force = scene.real("grains.wake_force");
   s.overlap_limit = scene.real("grains.overlap_limit");
   s.gravity = {0, -scene.real("grains.gravity"), 0};
   s.box_lo = {0, 0, 0};

@@ -224,6 +224,24 @@ void add_grains_keys(std::vector<KeySpec>& k) {
                          "storage of the grain-grain contacts' tangential and rolling springs: "
                          "float halves their memory traffic, the arithmetic stays double (wall "
                          "contacts keep double); its cost in accuracy: docs/benchmarks.md"));
+  k.push_back(KeySpec{"grains",
+                      "sleep",
+                      ValueType::boolean,
+                      SceneValue{false},
+                      false,
+                      {},
+                      {},
+                      "",
+                      "put grains at rest to sleep: held in place, no contact evaluation among "
+                      "them, woken by a changed force (docs/numerics.md, \"Sleeping grains\")"});
+  k.push_back(real_key("grains", "sleep_speed", 1e-4, positive(), "m/s",
+                       "a grain is quiet while |v| and |omega| r stay below this"));
+  k.push_back(real_key("grains", "sleep_time", 1e-3, positive(), "s",
+                       "quiet this long in a row before a grain falls asleep"));
+  k.push_back(real_key("grains", "wake_force", 0.5, Range{0.0, 1.0, true, true}, "",
+                       "a sleeper wakes when a contact's force changes by more than this "
+                       "fraction of its frozen value plus this fraction of the sleeper's weight, "
+                       "or its fluid force by more than this fraction of its weight"));
   k.push_back(real_key("grains", "overlap_limit", 0.05, Range{0.0, 1.0, false, true}, "",
                        "stop when an overlap exceeds this fraction of the smaller diameter"));
   k.push_back(real_key("grains", "gravity", 9.81, at_least(0.0), "m/s^2",

@@ -5,12 +5,14 @@
 // sides and writes only its own grain, so either is race-free on every backend. Both kinds of
 // contact set up their geometry through contact_geometry() (the partner a GrainPartner or a
 // WallPartner) and their springs through resolve_contact(). The overlap guard and the open
-// boundaries' rule that a departed grain touches nothing are folded in (status.hpp).
+// boundaries' rule that a departed grain touches nothing are folded in (status.hpp), and with
+// Sleep the rule of sleeping grains (sleep.hpp): which pairs are skipped, frozen or watched.
 #pragma once
 
 #include "kernels/dem/contact_history.hpp"
 #include "kernels/dem/contact_law.hpp"
 #include "kernels/dem/open_boundaries.hpp"
+#include "kernels/dem/sleep.hpp"
 #include "kernels/dem/status.hpp"
 #include "kernels/dem/walls.hpp"
 
@@ -155,11 +157,26 @@ struct ContactGuard {
   OpenAxes open;
 };
 
-template <class Law, bool FullList, bool AnyOpen, class Spring>
+// What the contact kernel reads of the sleeping grains (with its Sleep flag).
+struct SleepContacts {
+  IntView state, wake;                            // SleepState's
+  real wake_fraction = 0, wake_acceleration = 0;  // SleepRule's
+};
+
+// With Sleep, for the pair (i, j) in row i (i and j each awake, just asleep or fast asleep):
+//  - a grain just asleep freezes its contacts: the pair is evaluated and its force on i recorded
+//    in history.frozen (0 when not touching);
+//  - two grains fast asleep are skipped (springs kept: neither moves);
+//  - one fast asleep, the other awake, is watched: evaluated for the awake grain, and a force
+//    that differs from the frozen one F0 by more than wake_fraction |F0| + wake_acceleration x
+//    the sleeper's mass wakes the sleeper. In a full list the awake grain's row does it; the
+//    sleeper's row skips the pair.
+// A sleeper's row touches no wall, and no sleeper receives a contact force (it does not move).
+template <class Law, bool FullList, bool AnyOpen, bool Sleep, class Spring>
 void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& list,
                     const ContactHistory<Spring>& history, const WallSet& walls,
                     const WallHistory& wall_history, const typename Law::Parameters& law, real dt,
-                    const ContactGuard& guard) {
+                    const ContactGuard& guard, const SleepContacts& sleep) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
   const auto radius = g.radius, mass = g.mass, inv_mass = g.inv_mass;
   const auto id = g.id;
@@ -169,6 +186,8 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
   const auto shear_h = history.shear, roll_h = history.roll;
   const auto wall_shear = wall_history.shear, wall_roll = wall_history.roll;
   const auto near_wall_bits = list.near_walls;
+  const auto frozen_h = history.frozen;
+  const auto sleep_state = sleep.state, wake = sleep.wake;
   const auto status = guard.target.status;
   const int slot = guard.target.slot;
   Kokkos::parallel_for(
@@ -176,9 +195,14 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
         // nvcc refuses a lambda whose first capture of a variable is inside `if constexpr`.
         (void)force;
         (void)torque;
+        (void)frozen_h;
+        (void)sleep_state;
+        (void)wake;
         const Vec3 xi = load3(x, i);
-        // Plain `if` on the template flag: it folds away (see the captures above).
+        // Plain `if` on the template flags: they fold away (see the captures above).
         const bool departed = AnyOpen && guard.open.outside(box, xi.x, xi.y, xi.z);
+        const int state_i = Sleep ? sleep_state(i) : 0;
+        const bool i_sleeps = Sleep && is_sleeping(state_i);
         const ContactGrain grain{load3(v, i), load3(omega, i), radius(i), mass(i), inv_mass(i)};
         const real ri = grain.radius;
         const int listed = departed ? 0 : (count(i) < capacity ? count(i) : capacity);
@@ -186,32 +210,57 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
         real worst = 0;  // largest overlap / smaller diameter of grain i's contacts
         for (int s = 0; s < listed; ++s) {
           const int j = partner(i, s);
+          bool j_sleeps = false, freeze = false, watch = false;
+          if (Sleep) {
+            const int state_j = sleep_state(j);
+            j_sleeps = is_sleeping(state_j);
+            freeze = state_i == just_asleep || state_j == just_asleep;
+            if (!freeze) {
+              if (i_sleeps && (j_sleeps || FullList)) continue;
+              watch = i_sleeps || j_sleeps;
+            }
+          }
           const Vec3 xj = load3(x, j);
           const Vec3 d = box.minimum_image(xi - xj);
           const real rj = radius(j);
           const real dist2 = dot(d, d);
+          Vec3 f_pair;  // the pair's force on i, for the sleeping rule
           if (dist2 >= (ri + rj) * (ri + rj) ||
               (AnyOpen && guard.open.outside(box, xj.x, xj.y, xj.z))) {
             end_springs<Law>(shear_h, roll_h, i, s);
-            continue;
+          } else {
+            const real dist = compat::math::sqrt(dist2);
+            const real overlap = ri + rj - dist;
+            const GrainPartner other{load3(v, j), load3(omega, j), rj, inv_mass(j)};
+            const ContactGeometry c = contact_geometry(d * (real(1) / dist), overlap, grain, other);
+            const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, s);
+            f_pair = out.force_i;
+            if (!i_sleeps) {
+              f_i += out.force_i;
+              t_i += out.torque_i;
+            }
+            if (!FullList && !j_sleeps) {
+              atomic_add3(force, j, -out.force_i);
+              atomic_add3(torque, j, out.torque_j);
+            }
+            const real ratio = overlap / (2 * other.smaller_radius(grain));
+            if (ratio > worst) worst = ratio;
           }
-          const real dist = compat::math::sqrt(dist2);
-          const real overlap = ri + rj - dist;
-          const GrainPartner other{load3(v, j), load3(omega, j), rj, inv_mass(j)};
-          const ContactGeometry c = contact_geometry(d * (real(1) / dist), overlap, grain, other);
-          const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, s);
-          f_i += out.force_i;
-          t_i += out.torque_i;
-          if constexpr (!FullList) {
-            atomic_add3(force, j, -out.force_i);
-            atomic_add3(torque, j, out.torque_j);
+          if (freeze) {
+            for (int k = 0; k < 3; ++k) frozen_h(i, s, k) = static_cast<Spring>(f_pair[k]);
+          } else if (watch) {
+            const Vec3 was(frozen_h(i, s, 0), frozen_h(i, s, 1), frozen_h(i, s, 2));
+            const Vec3 change = f_pair - was;
+            const int sleeper = i_sleeps ? i : j;
+            const real tolerance = sleep.wake_fraction * compat::math::sqrt(dot(was, was)) +
+                                   sleep.wake_acceleration * mass(sleeper);
+            if (dot(change, change) > tolerance * tolerance)
+              Kokkos::atomic_exchange(&wake(sleeper), 1);
           }
-          const real ratio = overlap / (2 * other.smaller_radius(grain));
-          if (ratio > worst) worst = ratio;
         }
         // Only the walls near grain i at the list's build (the bulk of a bed has none); a
         // contact with one ends while the wall is still near, so its springs are cleared then.
-        const std::uint32_t near = departed ? 0 : near_wall_bits(i);
+        const std::uint32_t near = departed || i_sleeps ? 0 : near_wall_bits(i);
         for (int w = 0; (near >> w) != 0; ++w) {
           if (((near >> w) & 1u) == 0) continue;
           const WallPlane& plane = walls.planes[w];
@@ -230,7 +279,9 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           const real ratio = overlap / (2 * wall.smaller_radius(grain));
           if (ratio > worst) worst = ratio;
         }
-        if constexpr (FullList) {  // only this thread writes grain i
+        if (i_sleeps) {
+          // nothing to add
+        } else if constexpr (FullList) {  // only this thread writes grain i
           store3(force, i, load3(force, i) + f_i);
           store3(torque, i, load3(torque, i) + t_i);
         } else {

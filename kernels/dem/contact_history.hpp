@@ -16,16 +16,21 @@ struct ContactHistory {
   Kokkos::View<std::int64_t**, MemSpace> partner_id;  // -1: slot unused
   Kokkos::View<Spring** [3], MemSpace> shear;         // tangential spring displacement [m]
   Kokkos::View<Spring** [3], MemSpace> roll;          // rolling spring torque         [N m]
+  // With sleeping grains (sleep.hpp), the contact's force on i when it froze; else no columns.
+  Kokkos::View<Spring** [3], MemSpace> frozen;  // [N]
 
   ContactHistory() = default;
   // Unset slots, for rematch_history to fill: it writes every slot.
-  ContactHistory(int grains, int capacity)
+  ContactHistory(int grains, int capacity, bool with_frozen)
       : partner_id(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_partner"), grains,
                    capacity),
         shear(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_shear"), grains,
               capacity),
         roll(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_roll"), grains,
-             capacity) {}
+             capacity),
+        frozen(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::history_frozen"), grains,
+               with_frozen ? capacity : 0) {}
+  bool has_frozen() const { return frozen.extent(1) > 0; }
   int capacity() const { return static_cast<int>(partner_id.extent(1)); }
   int rows() const { return static_cast<int>(partner_id.extent(0)); }
 };
@@ -36,6 +41,7 @@ void for_each_contact_history_field(Each&& each, Histories&... h) {
   each("partner_id", h.partner_id...);
   each("shear", h.shear...);
   each("roll", h.roll...);
+  each("frozen", h.frozen...);
 }
 
 // History for the new list `list` (fresh, sized like it, every slot overwritten) taken from `old`
@@ -53,10 +59,13 @@ void rematch_history(const GrainViews& g, const NeighbourList& list,
   const auto old_id = old.partner_id;
   const auto old_shear = old.shear;
   const auto old_roll = old.roll;
+  const auto old_frozen = old.frozen;
   const auto new_id = fresh.partner_id;
   const auto new_shear = fresh.shear;
   const auto new_roll = fresh.roll;
+  const auto new_frozen = fresh.frozen;
   const int new_capacity = fresh.capacity();
+  const bool frozen = fresh.has_frozen(), old_has_frozen = old.has_frozen();
   Kokkos::parallel_for(
       "dem::rematch_history", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
         for (int k = 0; k < 3; ++k) x_at_build(i, k) = x(i, k);
@@ -74,6 +83,9 @@ void rematch_history(const GrainViews& g, const NeighbourList& list,
           for (int k = 0; k < 3; ++k) {
             new_shear(i, s, k) = from >= 0 ? old_shear(i, from, k) : Spring(0);
             new_roll(i, s, k) = from >= 0 ? old_roll(i, from, k) : Spring(0);
+            if (frozen)
+              new_frozen(i, s, k) =
+                  from >= 0 && old_has_frozen ? old_frozen(i, from, k) : Spring(0);
           }
         }
       });

@@ -1,10 +1,12 @@
 // Time integration of the grains: velocity Verlet for translation and rotation (spheres, isotropic
 // inertia, so no gyroscopic term), as LIGGGHTS' nve/sphere: half kick, drift, forces, half kick.
-// The checks of the stability guards ride along (status.hpp).
+// The checks of the stability guards ride along (status.hpp), and with sleeping grains the rule
+// that puts grains to sleep and wakes them (sleep.hpp).
 #pragma once
 
 #include "kernels/dem/grains.hpp"
 #include "kernels/dem/open_boundaries.hpp"
+#include "kernels/dem/sleep.hpp"
 #include "kernels/dem/status.hpp"
 
 #include <cmath>
@@ -34,10 +36,23 @@ struct IntegrationChecks {
   OpenAxes open;
 };
 
+// Sleeping grains in the integration kernel (with its Sleep flag), after each finished step:
+//  - an awake mobile grain that is quiet (|v| and |omega| r below the quiet speed) for
+//    quiet_steps steps in a row falls asleep: v = omega = 0 and inverse masses 0, so it stays
+//    where it is;
+//  - a grain that fell asleep records its body and fluid forces (no contact force reaches a
+//    sleeper), and wakes when they change past the tolerance or a contact asked (wake = 1): its
+//    inverse masses come back, it starts from rest, and moves from the next step on, when its
+//    contacts are evaluated again. Fixed grains (inverse mass 0 while awake) never sleep.
+struct SleepIntegration {
+  SleepState state;
+  SleepRule rule;
+};
+
 // One integration kernel over every grain (wrapping positions on periodic axes).
-template <class Body>
+template <bool Sleep, class Body>
 void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart part, const Body& body,
-               const IntegrationChecks& checks) {
+               const IntegrationChecks& checks, const SleepIntegration& sleep) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
   const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia, mass = g.mass;
   const auto radius = g.radius;
@@ -48,17 +63,56 @@ void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart par
   const long long step = checks.target.step;
   const long long finished = part.start ? step - 1 : step;
   const real half = real(0.5) * dt;
+  const auto sleep_state = sleep.state.state, wake = sleep.state.wake;
+  const auto rest_force = sleep.state.rest_force;
+  const SleepRule rule = sleep.rule;
   Kokkos::parallel_for(
       "dem::integrate", RangePolicy(0, g.count), KOKKOS_LAMBDA(const int i) {
+        // nvcc refuses a lambda whose first capture of a variable is inside `if constexpr`.
+        (void)sleep_state;
+        (void)wake;
+        (void)rest_force;
         DemStatus& s = status(slot);
         Vec3 vi = load3(v, i), wi = load3(omega, i), xi = load3(x, i);
-        const real im = inv_mass(i), ii = inv_inertia(i);
+        real im = inv_mass(i), ii = inv_inertia(i);
         if (part.finish) {
           const Vec3 fi = load3(force, i), ti = load3(torque, i);
           vi = vi + fi * (half * im);
           wi = wi + ti * (half * ii);
           const real sum = xi.x + xi.y + xi.z + vi.x + vi.y + vi.z;
           if (!(sum - sum == 0)) note_fault(s.non_finite, finished, id(i), 0);  // inf or NaN
+          // Plain `if` on the template flag: it folds away (see the captures above).
+          if (Sleep) {
+            const int state = sleep_state(i);
+            if (state == just_asleep) {  // fi: body and fluid forces only
+              store3(rest_force, i, fi);
+              sleep_state(i) = fast_asleep;
+            } else if (state == fast_asleep) {
+              const Vec3 change = fi - load3(rest_force, i);
+              const real tolerance = rule.wake_acceleration * mass(i);
+              if (wake(i) != 0 || dot(change, change) > tolerance * tolerance) {
+                wake(i) = 0;
+                sleep_state(i) = 0;
+                inv_mass(i) =
+                    inverse_mass_with_added(mass(i), radius(i), rule.added_mass_per_volume);
+                inv_inertia(i) = inverse_inertia(mass(i), radius(i));
+              }  // im and ii stay 0 for this call: it starts from rest
+            } else if (im > 0) {
+              const real r = radius(i);
+              const bool quiet =
+                  dot(vi, vi) < rule.quiet_speed2 && dot(wi, wi) * r * r < rule.quiet_speed2;
+              const int quiet_for = quiet ? state + 1 : 0;
+              if (quiet_for >= rule.quiet_steps) {  // falls asleep, held where it is
+                sleep_state(i) = just_asleep;
+                vi = wi = Vec3();
+                im = ii = 0;
+                inv_mass(i) = 0;
+                inv_inertia(i) = 0;
+              } else {
+                sleep_state(i) = quiet_for;
+              }
+            }
+          }
           if (part.start) {
             vi = vi + fi * (half * im);
             wi = wi + ti * (half * ii);

@@ -195,7 +195,7 @@ TEMPLATE_TEST_CASE(
   count(1) = 0;
   Kokkos::deep_copy(list.partner, partner);
   Kokkos::deep_copy(list.count, count);
-  ContactHistory<TestType> history(2, 1);
+  ContactHistory<TestType> history(2, 1, false);
   Kokkos::deep_copy(history.shear, TestType(0));
   Kokkos::deep_copy(history.roll, TestType(0));
   WallHistory walls_history{Kokkos::View<real** [3], MemSpace>("wall_shear", 2, 0),
@@ -222,8 +222,8 @@ TEMPLATE_TEST_CASE(
     h.omega(1, 2) = (orbit_speed - slip) / arm;
     for_each_grain_field(
         [](const char*, auto& view, auto& mirror) { Kokkos::deep_copy(view, mirror); }, g, h);
-    contact_forces<HertzMindlin<RollingResistance::none>, false, false>(
-        g, box, list, history, WallSet{}, walls_history, model, dt, guard);
+    contact_forces<HertzMindlin<RollingResistance::none>, false, false, false>(
+        g, box, list, history, WallSet{}, walls_history, model, dt, guard, SleepContacts{});
   }
   const double theta = n * w * dt;
   const Vec3 normal(-std::cos(theta), -std::sin(theta), 0);  // grain 1 -> grain 0

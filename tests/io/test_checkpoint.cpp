@@ -111,6 +111,7 @@ std::vector<std::string> differences(const Simulation& a, const Simulation& b) {
     compare(same_bits(ga.force, gb.force), "grain force");
     compare(same_bits(ga.torque, gb.torque), "grain torque");
     compare(a.dem()->rebuilds() == b.dem()->rebuilds(), "neighbour rebuilds");
+    compare(a.dem()->sleeping_flags() == b.dem()->sleeping_flags(), "sleeping grains");
   }
   if (a.fluid()) {
     const auto& va = a.fluid()->velocity();
@@ -227,6 +228,33 @@ TEST_CASE("a DEM scene with float springs restarts bit for bit; a double checkpo
   CHECK_THROWS_WITH(restore(narrow, in),
                     Contains("holds the contact history in double, the scene asks for float "
                              "(grains.history_precision)"));
+}
+
+TEST_CASE("a DEM scene with sleeping grains restarts bit for bit; sleeping on and off do not mix",
+          "[checkpoint]") {
+  // No gravity: a bed at rest falls asleep within 3 steps, and grains thrown at it wake some.
+  const std::string text =
+      "[run]\nend_time = 1.0\ndt = 1e-4\nmax_steps = 24\n"
+      "[domain]\nlx = 2e-3\nly = 3e-3\nlz = 2e-3\n"
+      "[grains]\nboundary_x = \"wall\"\nboundary_y = \"wall\"\nboundary_z = \"periodic\"\n"
+      "gravity = 0.0\nsleep = true\nsleep_speed = 1e-3\nsleep_time = 3e-4\n"
+      "[[insert]]\ncount = 120\nhi_x = 2e-3\nhi_y = 1.2e-3\nhi_z = 2e-3\n"
+      "[[insert]]\ncount = 30\nlo_y = 1.3e-3\nhi_x = 2e-3\nhi_y = 1.8e-3\nhi_z = 2e-3\n"
+      "velocity_y = -0.2\n";
+  check_restart_is_exact(text, "dem_sleep", 24,
+                         [](const Simulation& at_checkpoint, const Simulation& at_end) {
+                           CHECK(at_checkpoint.dem()->sleeping_grains() > 0);
+                           CHECK(at_end.dem()->sleeping_flags() !=
+                                 at_checkpoint.dem()->sleeping_flags());
+                         });
+  Simulation awake(Scene::parse(dem_scene, "dem.toml", "."));
+  advance(awake, 2);
+  const fs::path path = fresh_dir("sleep_refusal") / "checkpoint.bin";
+  save(awake, path);
+  Simulation sleeping(Scene::parse(text, "dem_sleep.toml", "."));
+  CheckpointReader in(path.string());
+  CHECK_THROWS_WITH(restore(sleeping, in), Contains("was written without sleeping grains, the "
+                                                    "scene asks for them on (grains.sleep)"));
 }
 
 TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one clear line",
