@@ -51,6 +51,9 @@ VARIANTS = {
                       ["grains.dt_fraction=0.2", "grains.young_modulus=1e6"], ""),
     "scene_before": ("DEM and fluid step", ["grains.dt_fraction=0.2", "run.dt=1e-3"],
                      "the quickstart before 2026-12-16"),
+    "sleep": ("sleeping grains", ["grains.sleep=true"], "the rule's defaults"),
+    "dt_0.2_sleep": ("DEM step and sleeping grains",
+                     ["grains.dt_fraction=0.2", "grains.sleep=true"], ""),
 }
 
 

@@ -163,6 +163,28 @@ struct SleepContacts {
   real wake_fraction = 0, wake_acceleration = 0;  // SleepRule's
 };
 
+// A pair freezing (a partner just fell asleep): its force on i, recorded in slot (i, slot).
+template <class FrozenView>
+KOKKOS_FORCEINLINE_FUNCTION void freeze_pair_force(const FrozenView& frozen, int i, int slot,
+                                                   const Vec3& force_on_i) {
+  using Spring = typename FrozenView::value_type;
+  for (int k = 0; k < 3; ++k) frozen(i, slot, k) = static_cast<Spring>(force_on_i[k]);
+}
+
+// A watched pair (one sleeper, one awake grain): true when its force on i has left the frozen one
+// F0 by more than wake_fraction |F0| + wake_acceleration x the sleeper's mass.
+template <class FrozenView>
+KOKKOS_FORCEINLINE_FUNCTION bool watch_pair_force(const FrozenView& frozen, int i, int slot,
+                                                  const Vec3& force_on_i,
+                                                  const SleepContacts& sleep,
+                                                  real sleeper_mass) {
+  const Vec3 was(frozen(i, slot, 0), frozen(i, slot, 1), frozen(i, slot, 2));
+  const Vec3 change = force_on_i - was;
+  const real tolerance = sleep.wake_fraction * compat::math::sqrt(dot(was, was)) +
+                         sleep.wake_acceleration * sleeper_mass;
+  return dot(change, change) > tolerance * tolerance;
+}
+
 // With Sleep, for the pair (i, j) in row i (i and j each awake, just asleep or fast asleep):
 //  - a grain just asleep freezes its contacts: the pair is evaluated and its force on i recorded
 //    in history.frozen (0 when not touching);
@@ -224,39 +246,35 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           const Vec3 d = box.minimum_image(xi - xj);
           const real rj = radius(j);
           const real dist2 = dot(d, d);
-          Vec3 f_pair;  // the pair's force on i, for the sleeping rule
+          const int sleeper = i_sleeps ? i : j;  // of a watched pair
           if (dist2 >= (ri + rj) * (ri + rj) ||
               (AnyOpen && guard.open.outside(box, xj.x, xj.y, xj.z))) {
             end_springs<Law>(shear_h, roll_h, i, s);
-          } else {
-            const real dist = compat::math::sqrt(dist2);
-            const real overlap = ri + rj - dist;
-            const GrainPartner other{load3(v, j), load3(omega, j), rj, inv_mass(j)};
-            const ContactGeometry c = contact_geometry(d * (real(1) / dist), overlap, grain, other);
-            const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, s);
-            f_pair = out.force_i;
-            if (!i_sleeps) {
-              f_i += out.force_i;
-              t_i += out.torque_i;
-            }
-            if (!FullList && !j_sleeps) {
-              atomic_add3(force, j, -out.force_i);
-              atomic_add3(torque, j, out.torque_j);
-            }
-            const real ratio = overlap / (2 * other.smaller_radius(grain));
-            if (ratio > worst) worst = ratio;
-          }
-          if (freeze) {
-            for (int k = 0; k < 3; ++k) frozen_h(i, s, k) = static_cast<Spring>(f_pair[k]);
-          } else if (watch) {
-            const Vec3 was(frozen_h(i, s, 0), frozen_h(i, s, 1), frozen_h(i, s, 2));
-            const Vec3 change = f_pair - was;
-            const int sleeper = i_sleeps ? i : j;
-            const real tolerance = sleep.wake_fraction * compat::math::sqrt(dot(was, was)) +
-                                   sleep.wake_acceleration * mass(sleeper);
-            if (dot(change, change) > tolerance * tolerance)
+            if (freeze)
+              freeze_pair_force(frozen_h, i, s, Vec3());
+            else if (watch && watch_pair_force(frozen_h, i, s, Vec3(), sleep, mass(sleeper)))
               Kokkos::atomic_exchange(&wake(sleeper), 1);
+            continue;
           }
+          const real dist = compat::math::sqrt(dist2);
+          const real overlap = ri + rj - dist;
+          const GrainPartner other{load3(v, j), load3(omega, j), rj, inv_mass(j)};
+          const ContactGeometry c = contact_geometry(d * (real(1) / dist), overlap, grain, other);
+          const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, s);
+          if (freeze)
+            freeze_pair_force(frozen_h, i, s, out.force_i);
+          else if (watch && watch_pair_force(frozen_h, i, s, out.force_i, sleep, mass(sleeper)))
+            Kokkos::atomic_exchange(&wake(sleeper), 1);
+          if (!i_sleeps) {
+            f_i += out.force_i;
+            t_i += out.torque_i;
+          }
+          if (!FullList && !j_sleeps) {
+            atomic_add3(force, j, -out.force_i);
+            atomic_add3(torque, j, out.torque_j);
+          }
+          const real ratio = overlap / (2 * other.smaller_radius(grain));
+          if (ratio > worst) worst = ratio;
         }
         // Only the walls near grain i at the list's build (the bulk of a bed has none); a
         // contact with one ends while the wall is still near, so its springs are cleared then.
