@@ -54,6 +54,9 @@ VARIANTS = {
     "sleep": ("sleeping grains", ["grains.sleep=true"], "the rule's defaults"),
     "dt_0.2_sleep": ("DEM step and sleeping grains",
                      ["grains.dt_fraction=0.2", "grains.sleep=true"], ""),
+    "dt_0.2_sleep_wake_0.1": ("DEM step and sleeping grains",
+                              ["grains.dt_fraction=0.2", "grains.sleep=true",
+                               "grains.wake_force=0.1"], "woken by smaller force changes"),
 }
 
 

@@ -149,9 +149,10 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                        "also the laminar start's bulk velocity"));
   k.push_back(real_key("fluid", "pressure_gradient", 10.24, positive(), "Pa/m",
                        "-dP/dx of pressure_gradient forcing (rho u*^2 / delta for Re_tau = 400)"));
-  k.push_back(real_key("fluid", "cfl", 0.5, Range{0.0, 3.0, false, true}, "",
-                       "CFL number of the adaptive step, dt max(|u|/dx + |v|/dy + |w|/dz); above "
-                       "1.5 only with allow_large_cfl"));
+  k.push_back(
+      real_key("fluid", "cfl", 0.5, Range{0.0, 3.0, false, true}, "",
+               "CFL number of the adaptive step, dt max(abs(u)/dx + abs(v)/dy + abs(w)/dz); above "
+               "1.5 only with allow_large_cfl"));
   k.push_back(boolean_key("fluid", "allow_large_cfl", false,
                           "run even when fluid.cfl exceeds 1.5 (stability studies; linear theory "
                           "gives sqrt(3) for advection along one axis)"));
@@ -234,8 +235,9 @@ void add_grains_keys(std::vector<KeySpec>& k) {
                       "",
                       "put grains at rest to sleep: held in place, no contact evaluation among "
                       "them, woken by a changed force (docs/numerics.md, \"Sleeping grains\")"});
-  k.push_back(real_key("grains", "sleep_speed", 1e-4, positive(), "m/s",
-                       "a grain is quiet while |v| and |omega| r stay below this"));
+  k.push_back(
+      real_key("grains", "sleep_speed", 1e-4, positive(), "m/s",
+               "a grain is quiet while its speed and its rim speed (omega r) stay below this"));
   k.push_back(real_key("grains", "sleep_time", 1e-3, positive(), "s",
                        "quiet this long in a row before a grain falls asleep"));
   k.push_back(real_key("grains", "wake_force", 0.5, Range{0.0, 1.0, true, true}, "",

@@ -176,8 +176,7 @@ KOKKOS_FORCEINLINE_FUNCTION void freeze_pair_force(const FrozenView& frozen, int
 template <class FrozenView>
 KOKKOS_FORCEINLINE_FUNCTION bool watch_pair_force(const FrozenView& frozen, int i, int slot,
                                                   const Vec3& force_on_i,
-                                                  const SleepContacts& sleep,
-                                                  real sleeper_mass) {
+                                                  const SleepContacts& sleep, real sleeper_mass) {
   const Vec3 was(frozen(i, slot, 0), frozen(i, slot, 1), frozen(i, slot, 2));
   const Vec3 change = force_on_i - was;
   const real tolerance = sleep.wake_fraction * compat::math::sqrt(dot(was, was)) +

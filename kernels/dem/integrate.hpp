@@ -108,7 +108,7 @@ void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart par
                 im = ii = 0;
                 inv_mass(i) = 0;
                 inv_inertia(i) = 0;
-              } else {
+              } else if (quiet_for != state) {  // a moving grain's 0 is not rewritten
                 sleep_state(i) = quiet_for;
               }
             }

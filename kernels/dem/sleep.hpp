@@ -1,8 +1,8 @@
 // Sleeping grains (docs/numerics.md, "Sleeping grains"): a grain that has stayed quiet for a
-// window (slow and spinning slowly) is put to sleep. A
-// sleeper is held where it is, as a fixed grain is (velocities and inverse masses 0), costs no
-// integration, and its contacts with other sleepers and with the walls are not evaluated: both
-// sides are at rest, so those forces are the ones they had when the later of the two fell asleep.
+// window (slow and spinning slowly) is put to sleep. A sleeper is held where it is, as a fixed
+// grain is (velocities and inverse masses 0), costs no integration, and its contacts with other
+// sleepers and with the walls are not evaluated: both sides are at rest, so those forces are the
+// ones they had when the later of the two fell asleep.
 // An awake partner's contact with it is evaluated for the awake grain and compared with the force
 // the contact carried when it was frozen; a change past the tolerance wakes the sleeper, as does a
 // change of its body and fluid forces past the same tolerance. The per-grain state lives here; the
@@ -42,7 +42,7 @@ struct SleepRule {
   // more than wake_acceleration x m (its weight times wake_fraction), or a contact's force F0
   // when it froze by more than wake_fraction |F0| + wake_acceleration x m.
   real wake_fraction = 0;
-  real wake_acceleration = 0;  // wake_fraction x |g|
+  real wake_acceleration = 0;      // wake_fraction x |g|
   real added_mass_per_volume = 0;  // C_vm rho_f: restores inv_mass at wake-up [kg/m^3]
 };
 

@@ -218,9 +218,10 @@ TEST_CASE("a collision with a sleeper keeps momentum but for the sleeper's first
       CHECK(std::abs(hs.v[i][a] - hp.v[i][a]) < 2 * bound / std::pow(r, 3));
 }
 
-TEST_CASE("a woken grain gets its masses back exactly; a thrown grain is not put to sleep in "
-          "mid-air",
-          "[dem][sleep]") {
+TEST_CASE(
+    "a woken grain gets its masses back exactly; a thrown grain is not put to sleep in "
+    "mid-air",
+    "[dem][sleep]") {
   DemSettings s = isolated_settings(0.5, 0.6);
   s.dt = 0.2 * rayleigh_time(0.1e-3, s.material);
   s.sleep.enabled = true;

@@ -162,6 +162,18 @@ void check_restart_is_exact(
   between(at_checkpoint, resumed);
 }
 
+// A checkpoint of `saved` after 2 steps, restored into `resumed`: refused with `message`.
+void check_refused(const std::string& saved, const std::string& resumed, const std::string& name,
+                   const std::string& message) {
+  Simulation before(Scene::parse(saved, name + "_saved.toml", "."));
+  advance(before, 2);
+  const fs::path path = fresh_dir(name) / "checkpoint.bin";
+  save(before, path);
+  Simulation after(Scene::parse(resumed, name + "_resumed.toml", "."));
+  CheckpointReader in(path.string());
+  CHECK_THROWS_WITH(restore(after, in), Contains(message));
+}
+
 }  // namespace
 
 TEST_CASE("a DEM scene restarts bit for bit, through contacts and neighbour rebuilds",
@@ -219,15 +231,9 @@ TEST_CASE("a DEM scene with float springs restarts bit for bit; a double checkpo
                            CHECK(at_end.dem()->rebuilds() > at_checkpoint.dem()->rebuilds());
                            CHECK(at_end.dem()->max_overlap_ratio() > 0);
                          });
-  Simulation wide(Scene::parse(dem_scene, "dem.toml", "."));
-  advance(wide, 2);
-  const fs::path path = fresh_dir("float_refusal") / "checkpoint.bin";
-  save(wide, path);
-  Simulation narrow(Scene::parse(text, "dem_float.toml", "."));
-  CheckpointReader in(path.string());
-  CHECK_THROWS_WITH(restore(narrow, in),
-                    Contains("holds the contact history in double, the scene asks for float "
-                             "(grains.history_precision)"));
+  check_refused(dem_scene, text, "float_refusal",
+                "holds the contact history in double, the scene asks for float "
+                "(grains.history_precision)");
 }
 
 TEST_CASE("a DEM scene with sleeping grains restarts bit for bit; sleeping on and off do not mix",
@@ -241,20 +247,13 @@ TEST_CASE("a DEM scene with sleeping grains restarts bit for bit; sleeping on an
       "[[insert]]\ncount = 120\nhi_x = 2e-3\nhi_y = 1.2e-3\nhi_z = 2e-3\n"
       "[[insert]]\ncount = 30\nlo_y = 1.3e-3\nhi_x = 2e-3\nhi_y = 1.8e-3\nhi_z = 2e-3\n"
       "velocity_y = -0.2\n";
-  check_restart_is_exact(text, "dem_sleep", 24,
-                         [](const Simulation& at_checkpoint, const Simulation& at_end) {
-                           CHECK(at_checkpoint.dem()->sleeping_grains() > 0);
-                           CHECK(at_end.dem()->sleeping_flags() !=
-                                 at_checkpoint.dem()->sleeping_flags());
-                         });
-  Simulation awake(Scene::parse(dem_scene, "dem.toml", "."));
-  advance(awake, 2);
-  const fs::path path = fresh_dir("sleep_refusal") / "checkpoint.bin";
-  save(awake, path);
-  Simulation sleeping(Scene::parse(text, "dem_sleep.toml", "."));
-  CheckpointReader in(path.string());
-  CHECK_THROWS_WITH(restore(sleeping, in), Contains("was written without sleeping grains, the "
-                                                    "scene asks for them on (grains.sleep)"));
+  check_restart_is_exact(
+      text, "dem_sleep", 24, [](const Simulation& at_checkpoint, const Simulation& at_end) {
+        CHECK(at_checkpoint.dem()->sleeping_grains() > 0);
+        CHECK(at_end.dem()->sleeping_flags() != at_checkpoint.dem()->sleeping_flags());
+      });
+  check_refused(dem_scene, text, "sleep_refusal",
+                "was written without sleeping grains, the scene asks for them on (grains.sleep)");
 }
 
 TEST_CASE("a torn, corrupt, foreign or mismatched checkpoint is refused with one clear line",
