@@ -118,7 +118,8 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   if (sleep) {
     if (!(settings.sleep.quiet_speed > 0) || !(settings.sleep.quiet_time > 0) ||
         !(settings.sleep.wake_force >= 0))
-      throw InputError("grains: the sleeping rule needs a positive quiet speed and time");
+      throw InputError(
+          "grains: the sleeping rule needs a positive quiet speed and time and a wake force >= 0");
     // A thrown grain is slower than the quiet speed for 2 v_q / g around its apex: a shorter
     // window would put it to sleep in mid-air.
     const double g = std::hypot(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
@@ -136,9 +137,7 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
     sleep_rule_.quiet_steps =
         std::max(1, static_cast<int>(std::ceil(settings.sleep.quiet_time / settings.dt - 1e-9)));
     sleep_rule_.wake_fraction = settings.sleep.wake_force;
-    sleep_rule_.wake_acceleration =
-        settings.sleep.wake_force *
-        std::hypot(settings.gravity[0], settings.gravity[1], settings.gravity[2]);
+    sleep_rule_.wake_acceleration = settings.sleep.wake_force * g;
   }
   if (any_open_) remove_outside_open_axes();
   rebuild(false);
