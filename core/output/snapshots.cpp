@@ -116,17 +116,19 @@ void write_grains(const std::string& path, const DemEngine& dem, double time, lo
   std::vector<std::int64_t> vertices(n);
   // The resultant m_p a = m_p F / (m_p + C_vm rho_f V) (Newton's second law, the virtual mass
   // whole; docs/outputs.md): inv_mass holds 1 / (m_p + C_vm rho_f V), 1 / m_p without it. A
-  // fixed grain (inv_mass 0) does not accelerate; its force is the applied one.
+  // fixed grain (inv_mass 0) does not accelerate; its force is the applied one. A sleeping grain
+  // (inv_mass 0 while it sleeps, docs/numerics.md) is held at rest: its resultant is 0.
+  const std::vector<char> asleep = dem.sleeping_flags();
   std::vector<double> resultant(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
-    fixed[i] = g.inv_mass(i) == 0 ? 1 : 0;
+    fixed[i] = g.inv_mass(i) == 0 && !asleep[i] ? 1 : 0;
     vertices[i] = static_cast<std::int64_t>(i);
     const double share = fixed[i] ? 1.0 : g.mass(i) * g.inv_mass(i);
     for (int k = 0; k < 3; ++k) resultant[3 * i + k] = share * g.force(i, k);
   }
   file.write("force", resultant, {n, 3}, "N",
              "resultant force m_p a on the grain at the last DEM step (the applied forces and the "
-             "whole virtual mass); a fixed grain's is the applied force");
+             "whole virtual mass); a fixed grain's is the applied force, a sleeping grain's 0");
   file.write("fixed", fixed, {n}, "", "1: an immovable grain");
   file.write("vertices", vertices, {n}, "",
              "0..N-1: the point indices of XDMF's Polyvertex topology");
