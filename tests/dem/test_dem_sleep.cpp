@@ -24,7 +24,7 @@ constexpr double g = 9.81;
 // About 600 grains (d = 0.18 to 0.22 mm) dropped in still water (Di Felice drag, buoyancy) from a
 // lattice onto the floor of a box periodic in x and z, with the sleeping rule's defaults; the pile
 // sleeps within 250 ms. A last grain, released 6 mm above the pile's centre, lands on it at its
-// settling speed (about 2 cm/s, as a grain that saltates in the quickstart) after about 290 ms.
+// settling speed (about 2 cm/s) after about 290 ms.
 struct Pile {
   DemSettings settings;
   HostGrains grains;
@@ -55,6 +55,18 @@ void run_for(DemEngine& engine, double seconds) {
   const long long steps = std::llround(seconds / engine.settings().dt);
   for (long long done = 0; done < steps; done += 50)
     engine.advance(static_cast<int>(std::min<long long>(50, steps - done)));
+}
+
+// Grains whose sleeping flag disagrees with their inverse mass (a sleeper's is 0, an awake free
+// grain's is not): the sleeping state must move with the rows through every reorder.
+int inconsistent_sleepers(const DemEngine& engine) {
+  const std::vector<char> asleep = engine.sleeping_flags();
+  const auto inv_mass =
+      Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), engine.grains().inv_mass);
+  int wrong = 0;
+  for (std::size_t i = 0; i < asleep.size(); ++i)
+    if ((asleep[i] != 0) != (inv_mass(i) == 0)) ++wrong;
+  return wrong;
 }
 
 std::map<std::int64_t, std::size_t> rows_by_id(const HostGrains& h) {
@@ -130,8 +142,11 @@ TEST_CASE("a grain dropped on a sleeping pile wakes the grains it hits, not the 
   std::set<std::int64_t> woke, hit;
   std::array<double, 3> impact{};
   bool landed = false;
+  int inconsistent = 0;
+  const long long rebuilds_before = engine.rebuilds();
   for (int chunk = 0; chunk < 80; ++chunk) {  // 80 ms in chunks of 1 ms
     run_for(engine, 1e-3);
+    inconsistent += inconsistent_sleepers(engine);
     const HostGrains now = engine.host_grains();
     const std::vector<char> asleep = engine.sleeping_flags();
     const auto row = rows_by_id(now);
@@ -147,6 +162,8 @@ TEST_CASE("a grain dropped on a sleeping pile wakes the grains it hits, not the 
     }
   }
   REQUIRE(landed);
+  CHECK(engine.rebuilds() > rebuilds_before);  // with reorders (sleepy_pile), while grains sleep
+  CHECK(inconsistent == 0);
   int hit_sleepers = 0, hit_woken = 0, far = 0, far_woken = 0;
   for (std::size_t i = 0; i < before.size(); ++i) {
     if (before.id[i] == p.dropped_id || !asleep_before[i]) continue;
