@@ -163,25 +163,24 @@ struct SleepContacts {
   real wake_fraction = 0, wake_acceleration = 0;  // SleepRule's
 };
 
-// A pair freezing (a partner just fell asleep): its force on i, recorded in slot (i, slot).
+// The sleeping rule on a frozen or watched pair (below): freezing records its force on i in slot
+// (i, slot); watching asks the sleeper to wake when that force has left the frozen one F0 by more
+// than wake_fraction |F0| + wake_acceleration x the sleeper's mass.
 template <class FrozenView>
-KOKKOS_FORCEINLINE_FUNCTION void freeze_pair_force(const FrozenView& frozen, int i, int slot,
-                                                   const Vec3& force_on_i) {
+KOKKOS_FORCEINLINE_FUNCTION void apply_sleep_rule(bool freeze, const FrozenView& frozen, int i,
+                                                  int slot, const Vec3& force_on_i,
+                                                  const SleepContacts& sleep, const IntView& wake,
+                                                  int sleeper, real sleeper_mass) {
   using Spring = typename FrozenView::value_type;
-  for (int k = 0; k < 3; ++k) frozen(i, slot, k) = static_cast<Spring>(force_on_i[k]);
-}
-
-// A watched pair (one sleeper, one awake grain): true when its force on i has left the frozen one
-// F0 by more than wake_fraction |F0| + wake_acceleration x the sleeper's mass.
-template <class FrozenView>
-KOKKOS_FORCEINLINE_FUNCTION bool watch_pair_force(const FrozenView& frozen, int i, int slot,
-                                                  const Vec3& force_on_i,
-                                                  const SleepContacts& sleep, real sleeper_mass) {
+  if (freeze) {
+    for (int k = 0; k < 3; ++k) frozen(i, slot, k) = static_cast<Spring>(force_on_i[k]);
+    return;
+  }
   const Vec3 was(frozen(i, slot, 0), frozen(i, slot, 1), frozen(i, slot, 2));
   const Vec3 change = force_on_i - was;
   const real tolerance = sleep.wake_fraction * compat::math::sqrt(dot(was, was)) +
                          sleep.wake_acceleration * sleeper_mass;
-  return dot(change, change) > tolerance * tolerance;
+  if (dot(change, change) > tolerance * tolerance) Kokkos::atomic_exchange(&wake(sleeper), 1);
 }
 
 // With Sleep, for the pair (i, j) in row i (i and j each awake, just asleep or fast asleep):
@@ -249,10 +248,8 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           if (dist2 >= (ri + rj) * (ri + rj) ||
               (AnyOpen && guard.open.outside(box, xj.x, xj.y, xj.z))) {
             end_springs<Law>(shear_h, roll_h, i, s);
-            if (freeze)
-              freeze_pair_force(frozen_h, i, s, Vec3());
-            else if (watch && watch_pair_force(frozen_h, i, s, Vec3(), sleep, mass(sleeper)))
-              Kokkos::atomic_exchange(&wake(sleeper), 1);
+            if (freeze || watch)
+              apply_sleep_rule(freeze, frozen_h, i, s, Vec3(), sleep, wake, sleeper, mass(sleeper));
             continue;
           }
           const real dist = compat::math::sqrt(dist2);
@@ -260,10 +257,9 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           const GrainPartner other{load3(v, j), load3(omega, j), rj, inv_mass(j)};
           const ContactGeometry c = contact_geometry(d * (real(1) / dist), overlap, grain, other);
           const ContactForces out = resolve_contact<Law>(law, c, dt, shear_h, roll_h, i, s);
-          if (freeze)
-            freeze_pair_force(frozen_h, i, s, out.force_i);
-          else if (watch && watch_pair_force(frozen_h, i, s, out.force_i, sleep, mass(sleeper)))
-            Kokkos::atomic_exchange(&wake(sleeper), 1);
+          if (freeze || watch)
+            apply_sleep_rule(freeze, frozen_h, i, s, out.force_i, sleep, wake, sleeper,
+                             mass(sleeper));
           if (!i_sleeps) {
             f_i += out.force_i;
             t_i += out.torque_i;
