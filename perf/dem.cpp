@@ -181,9 +181,8 @@ int main(int argc, char** argv) {
   std::string list = "auto";
   app.add_option("--list", list, "Verlet list: half, full, or auto (the backend's default)")
       ->check(CLI::IsMember({"auto", "half", "full"}));
-  bool sleep = false;
-  app.add_flag("--sleep", sleep, "put grains at rest to sleep (grains.sleep)");
   DemSettings s;
+  app.add_flag("--sleep", s.sleep.enabled, "put grains at rest to sleep (grains.sleep)");
   app.add_option("--sleep-speed", s.sleep.quiet_speed, "grains.sleep_speed [m/s]")
       ->check(CLI::PositiveNumber);
   app.add_option("--sleep-time", s.sleep.quiet_time, "grains.sleep_time [s]")
@@ -191,7 +190,6 @@ int main(int argc, char** argv) {
   app.add_option("--wake-force", s.sleep.wake_force, "grains.wake_force")
       ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
-  s.sleep.enabled = sleep;
 
   s.restitution = 0.5;
   s.friction = 0.6;
@@ -290,7 +288,7 @@ int main(int argc, char** argv) {
       {"neighbors_per_particle", (engine.full_list() ? 1.0 : 2.0) * pairs.size() / particles},
       {"neighbour_list", engine.full_list() ? "full" : "half"},
       {"history_precision", history},
-      {"sleep", sleep},
+      {"sleep", s.sleep.enabled},
       {"sleeping_at_start", sleeping_before},
       {"sleeping_at_end", engine.sleeping_grains()},
       {"bytes_per_particle", engine.bytes_per_grain()},

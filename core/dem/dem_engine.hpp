@@ -36,7 +36,7 @@ struct SleepSettings {
   bool enabled = false;
   double quiet_speed = 1e-4;  // |v| and |omega| r below it count as quiet [m/s]
   double quiet_time = 1e-3;   // quiet this long in a row before falling asleep [s]
-  double wake_force = 0.5;    // force changes that wake a sleeper, as a fraction of its weight
+  double wake_force = 0.5;    // wakes past this fraction of a frozen force plus of the weight
 };
 
 struct DemSettings {

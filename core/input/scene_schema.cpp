@@ -225,16 +225,10 @@ void add_grains_keys(std::vector<KeySpec>& k) {
                          "storage of the grain-grain contacts' tangential and rolling springs: "
                          "float halves their memory traffic, the arithmetic stays double (wall "
                          "contacts keep double); its cost in accuracy: docs/benchmarks.md"));
-  k.push_back(KeySpec{"grains",
-                      "sleep",
-                      ValueType::boolean,
-                      SceneValue{false},
-                      false,
-                      {},
-                      {},
-                      "",
-                      "put grains at rest to sleep: held in place, no contact evaluation among "
-                      "them, woken by a changed force (docs/numerics.md, \"Sleeping grains\")"});
+  k.push_back(boolean_key("grains", "sleep", false,
+                          "put grains at rest to sleep: held in place, no contact evaluation "
+                          "among them, woken by a changed force (docs/numerics.md, \"Sleeping "
+                          "grains\")"));
   k.push_back(
       real_key("grains", "sleep_speed", 1e-4, positive(), "m/s",
                "a grain is quiet while its speed and its rim speed (omega r) stay below this"));

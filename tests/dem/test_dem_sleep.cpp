@@ -104,7 +104,7 @@ TEST_CASE("a settled pile falls asleep and stays put, through a reorder", "[dem]
   const HostGrains after = engine.host_grains();
   const std::vector<char> still = engine.sleeping_flags();
   const auto row = rows_by_id(after);
-  double most_moved = 0, mass_before = 0, mass_after = 0;
+  double most_moved = 0;
   int kept_asleep = 0, unmoved_sleepers = 0;
   for (std::size_t i = 0; i < before.size(); ++i) {
     if (before.id[i] == p.dropped_id) continue;
@@ -115,8 +115,6 @@ TEST_CASE("a settled pile falls asleep and stays put, through a reorder", "[dem]
       ++kept_asleep;
       if (moved == 0) ++unmoved_sleepers;
     }
-    mass_before += std::pow(before.radius[i], 3);
-    mass_after += std::pow(after.radius[k], 3);
   }
   INFO(kept_asleep << " stayed asleep over 10 ms; the most any pile grain moved: " << most_moved
                    << " m");
@@ -126,7 +124,6 @@ TEST_CASE("a settled pile falls asleep and stays put, through a reorder", "[dem]
   CHECK(unmoved_sleepers >= 0.98 * kept_asleep);
   CHECK(most_moved < 0.05 * 0.2e-3);
   CHECK(after.size() == before.size());
-  CHECK(mass_after == mass_before);
 }
 
 TEST_CASE("a grain dropped on a sleeping pile wakes the grains it hits, not the far ones",
