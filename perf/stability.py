@@ -13,7 +13,13 @@ field, a grain state file) built here, under a wall-time limit. Maps:
   the Rayleigh time (`grains.allow_large_dt`): the restitution against the configured one, the
   Hertz peak overlap against the overlap guard, and the Verlet limit 2 / omega at that overlap;
 - overlap: two grains placed overlapping by 3 % (under the guard) and by 20 % of a diameter;
-- fired: a grain fired down into a settled bed at 10, 30 and 100 times the settling speed in water.
+- fired: a grain fired down into a settled bed at 10, 30 and 100 times the settling speed in water;
+- drag_exchange: a uniform flow through a bed of fixed grains with the explicit drag, at drag
+  numbers 0.5 to 2.5 (`coupling.allow_large_drag_number`): growth per step against the root of the
+  lagged exchange's recurrence, the limit where it crosses 1 against 2, in a loose bed (both
+  formulations) and a dense one volume-averaged; a bed too dense for any explicit step and a DEM
+  step longer than the exchange's cap, both refused as the run starts; and a drag number of 3 run
+  on (full form only).
 
 For every run: it ends (the wall-time limit), and outputs no non-finite number (every CSV,
 summary.json). A run that fails must exit 1 with one stderr line naming the step, must have
@@ -260,13 +266,15 @@ def grain_row(i, x, y, z, vx=0.0, vy=0.0, radius=RADIUS):
     return f"{i},0,{x!r},{y!r},{z!r},{vx!r},{vy!r},0,0,0,0,{radius!r},0\n"
 
 
-# The grains' material, in every DEM scene here (hertz() and rayleigh_time() use the same values).
-MATERIAL = f"""density = {RHO}
+# The grains' material, in every DEM scene here (hertz() and rayleigh_time() use the same values),
+# and the walled box of the DEM scenes.
+GRAIN_MATERIAL = f"""density = {RHO}
 young_modulus = {E}
 poisson_ratio = {NU}
 restitution = {RESTITUTION}
 friction = 0.6
-boundary_x = "wall"
+"""
+MATERIAL = GRAIN_MATERIAL + """boundary_x = "wall"
 boundary_y = "wall"
 boundary_z = "periodic"
 """
@@ -387,6 +395,178 @@ def fired(binary, work, bed, multiple):
             "hertz_peak_overlap_over_d": delta / (2 * RADIUS), "run": r}
 
 
+# --- coupling: the lagged explicit drag exchange in a fixed bed --------------------------------
+
+BED_CELLS = 8  # cells per side of the cubic box; one lattice constant per cell
+
+
+def bed_lattice(kind, spacing):
+    """Fixed grains of d = 0.2 mm on a simple cubic ("cubic") or body-centred cubic ("bcc")
+    lattice of constant `spacing`, filling a box of BED_CELLS lattice constants, periodic in x
+    and z (the bcc corner grains on the walls y = 0 and L are left out)."""
+    offsets = [(0.5, 0.5, 0.5)] if kind == "cubic" else [(0.5, 0.75, 0.5), (0.0, 0.25, 0.0)]
+    rows, i = [STATE_HEADER], 0
+    for a in range(BED_CELLS):
+        for b in range(BED_CELLS):
+            for c in range(BED_CELLS):
+                for o in offsets:
+                    x, y, z = ((a + o[0]) * spacing, (b + o[1]) * spacing, (c + o[2]) * spacing)
+                    rows.append(f"{i},0,{x!r},{y!r},{z!r},0,0,0,0,0,0,{RADIUS!r},1\n")
+                    i += 1
+    return "".join(rows)
+
+
+def uniform_field(length, u):
+    """A stored fluid field of BED_CELLS^3 uniform cells, the velocity u along x everywhere."""
+    n = BED_CELLS
+    data = b"BARCHAN-FLUID-1\n" + struct.pack("<3q", n, n, n) + \
+        struct.pack("<4d", length, length, length, 0)
+    data += struct.pack(f"<{n + 1}d", *[j * length / n for j in range(n + 1)])
+    data += struct.pack(f"<{n ** 3}d", *[u] * n ** 3)
+    data += struct.pack(f"<{n * (n + 1) * n}d", *[0.0] * (n * (n + 1) * n))
+    data += struct.pack(f"<{n ** 3}d", *[0.0] * n ** 3)
+    return data
+
+
+def bed_scene(length, formulation, number, steps, dem_fraction):
+    """Water (nu = 1e-6) between free-slip walls, unforced, through the fixed bed: every force on,
+    explicit drag, the fluid step capped by coupling.drag_number alone (the DEM step a small
+    fraction of it, so that rounding the fluid step to whole DEM steps hardly moves it)."""
+    return f"""[run]
+end_time = 100.0
+dt = 0.05
+max_steps = {steps}
+[domain]
+lx = {length!r}
+ly = {length!r}
+lz = {length!r}
+[fluid]
+nx = {BED_CELLS}
+ny = {BED_CELLS}
+nz = {BED_CELLS}
+stretching = 0.0
+bottom = "free_slip"
+top = "free_slip"
+subgrid_model = "none"
+forcing = "none"
+viscosity = 1e-6
+initial_field = "u.field"
+[grains]
+{GRAIN_MATERIAL}boundary_x = "periodic"
+boundary_y = "periodic"  # the fixed grains straddle the fluid's walls, as the lattice goes on
+boundary_z = "periodic"
+diameter_min = {2 * RADIUS}
+diameter_mean = {2 * RADIUS}
+gravity = 0.0
+dt_fraction = {dem_fraction!r}
+allow_large_dt = {"true" if dem_fraction > 0.3 else "false"}  # the grains never move
+initial_state = "grains.csv"
+[coupling]
+formulation = "{formulation}"
+drag_number = {number!r}
+allow_large_drag_number = {"true" if number > 0.5 else "false"}
+[output]
+timeseries_every = 1
+checkpoint_every_steps = 2
+"""
+
+
+def centre_velocity(path):
+    """u of the centre cell of a BED_CELLS^3 fluid_final.field (docs/outputs.md layout)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    n = BED_CELLS
+    at = 16 + 24 + 32 + 8 * (n + 1)
+    return struct.unpack_from("<d", data, at + 8 * ((n // 2 * n + n // 2) * n + n // 2))[0]
+
+
+def exchange_growth(a, c):
+    """The growth per step of a uniform flow through a bed that holds its grains: the fluid gets
+    -a u^n from the drag (a = dt x its drag rate) and -c (u^n - u^{n-1}) from the virtual mass
+    (c = C_vm phi, over eps volume-averaged), so z^2 + (a + c - 1) z - c = 0; the root of larger
+    modulus (docs/numerics.md, "Stability and the implicit drag")."""
+    b = a + c - 1
+    root = math.sqrt(b * b + 4 * c)
+    return max(((-b + root) / 2, (-b - root) / 2), key=abs)
+
+
+WINDOW = 7  # steps between the two runs of a bed case: odd, so the ratio keeps the growth's sign
+
+
+def bed_case(binary, work, bed, number, u0=1e-12, tag=""):
+    """The fixed bed at a drag number, run for steps - WINDOW and for steps: the growth per step
+    of u in the centre cell between the two (away from the walls, where a bcc bed thins), and the
+    theory at the measured dt x rate and c."""
+    name, kind, spacing, formulation, dem_fraction, steps = bed
+    length = BED_CELLS * spacing
+    files = {"grains.csv": bed_lattice(kind, spacing), "u.field": uniform_field(length, u0)}
+    runs = []
+    for n in (steps - WINDOW, steps):
+        d = os.path.join(work, f"bed_{name}_{number}{tag}_{n}")
+        runs.append((d, run_case(binary, d, bed_scene(length, formulation, number, n,
+                                                      dem_fraction), files)))
+    d, r = runs[-1]
+    row = {"drag_number": number, "runs": [r for _, r in runs]}
+    if any(r.get("exit_code") != 0 for _, r in runs):
+        return row
+    with open(os.path.join(d, "out", "timeseries.csv")) as f:
+        last = list(csv.DictReader(f))[-1]
+    with open(os.path.join(d, "out", "summary.json")) as f:
+        coupling = json.load(f)["results"]["coupling"]
+    a = float(last["dt"]) * coupling["fluid_drag_rate_per_s"]
+    c = coupling["added_mass_ratio"]
+    before, after = (centre_velocity(os.path.join(x, "out", "fluid_final.field")) for x, _ in runs)
+    ratio = after / before
+    row.update({"dt_times_rate": a, "added_mass_ratio": c,
+                "smallest_voidage": coupling["smallest_voidage"],
+                "growth_per_step": math.copysign(abs(ratio) ** (1 / WINDOW), ratio),
+                "theory": exchange_growth(a, c),
+                "final_bulk_velocity": float(last["bulk_velocity"])})
+    return row
+
+
+# name, lattice, lattice constant, formulation, DEM step / t_R, steps: a loose bed in both
+# formulations (c = 0.13, 0.18) and a dense one volume-averaged (c = 0.82: there 0.5 / rate, the
+# cap without the virtual mass's share, would be past the limit). The dense bed's two roots are
+# close in modulus (their product is -c), so it runs longer for the larger to dominate.
+BEDS = [("cubic_paper", "cubic", 2.5e-4, "paper", 1.0, 20),
+        ("cubic_averaged", "cubic", 2.5e-4, "volume_averaged", 1.0, 20),
+        ("bcc_averaged", "bcc", 2.38e-4, "volume_averaged", 0.05, 100)]
+
+
+def drag_map(binary, work, beds, numbers, long_steps):
+    maps = []
+    for bed in beds:
+        rows = [bed_case(binary, work, bed, n) for n in numbers]
+        limit = None
+        for a, b in zip(rows, rows[1:]):
+            ga, gb = a.get("growth_per_step"), b.get("growth_per_step")
+            if ga is not None and gb is not None and abs(ga) <= 1 < abs(gb):
+                limit = a["drag_number"] + (1 - abs(ga)) / (abs(gb) - abs(ga)) * \
+                    (b["drag_number"] - a["drag_number"])
+        maps.append({"bed": bed[0], "formulation": bed[3], "rows": rows,
+                     "measured_limit": limit, "theory_limit": 2.0})
+    # Runs that must stop as they start: touching bcc grains volume-averaged (c = 1.06: no explicit
+    # step is stable), and the dense bed with a DEM step longer than the exchange's cap.
+    refused = {"too_dense": ("bcc_touching", "bcc", 2.3095e-4, "volume_averaged", 0.05, 20),
+               "dem_step_too_long": BEDS[2][:4] + (1.0, 20)}
+    result = {"beds": maps}
+    for key, bed in refused.items():
+        result[key] = bed_case(binary, work, bed, 0.5)
+        for r in result[key]["runs"]:
+            if r.get("exit_code") != 1:
+                r["problems"].append("ran, where it should stop with an error")
+                r["clean"] = False
+    if long_steps:
+        # Past the limit for long, from a flow the bed should stop: the amplitude grows until the
+        # CFL step takes over, then it is held.
+        long = bed_case(binary, work, BEDS[0][:5] + (long_steps,), 3.0, 1e-5, "_long")
+        long["silent"] = all(r.get("exit_code") == 0 for r in long["runs"]) and \
+            abs(long.get("final_bulk_velocity", 0)) > 1e-5
+        result["past_the_limit"] = long
+    return result
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--build", required=True)
@@ -401,16 +581,19 @@ def main():
         cfls, long_steps = [1.6, 1.9], 200
         impacts = [(1.0, 0.5), (3.0, 0.2)]
         multiples = [100]
+        beds, numbers, bed_long_steps = BEDS[:1], [1.9, 2.1], 0
     else:
         cfls = [round(1.0 + 0.1 * k, 1) for k in range(16)]
         long_steps = 400
         impacts = [(v, f) for v in (0.1, 1.0, 3.0) for f in (0.2, 0.3, 0.5, 0.7, 1.0)]
         multiples = [10, 30, 100]
+        beds, numbers, bed_long_steps = BEDS, [0.5, 1.0, 1.5, 1.8, 1.9, 2.0, 2.1, 2.2, 2.5], 400
     result = {"bench": "stability", "form": "quick" if args.quick else "full"}
     result["fluid"] = fluid_map(binary, work, cfls, 2.5, long_steps)
     result["dem_step"] = {"rayleigh_time_s": rayleigh_time(),
                           "rows": [impact(binary, work, v, f) for v, f in impacts]}
     result["overlap"] = [overlapping(binary, work, o) for o in (0.03, 0.2)]
+    result["drag_exchange"] = drag_map(binary, work, beds, numbers, bed_long_steps)
     bed = settled_bed(binary, work)
     result["fired"] = {"settling_speed_m_s": settling_speed(),
                        "rows": [fired(binary, work, bed, m) for m in multiples]}
@@ -420,6 +603,10 @@ def main():
         for row in result[key]["rows"]:
             runs.append(row["run"])
     runs += [row["run"] for row in result["overlap"]] + [result["fluid"]["past_the_limit"]["run"]]
+    drag = result["drag_exchange"]
+    runs += [r for m in drag["beds"] for row in m["rows"] for r in row["runs"]]
+    runs += drag["too_dense"]["runs"] + drag["dem_step_too_long"]["runs"]
+    runs += drag.get("past_the_limit", {}).get("runs", [])
     for r in runs:
         if r.get("exit_code") == 0:
             r.pop("stderr", None)  # a passing run's is empty

@@ -136,12 +136,14 @@ set_tests_properties(bench_regress_detects PROPERTIES
   PASS_REGULAR_EXPRESSION "FAILED stream: instructions .* is 3.00 % above.*FAILED dem: .*FAILED fluid: .*FAILED coupled: .*\"passed\": false")
 
 # The stability map's quick subset (perf/stability.py): a grid mode past the fluid's limit, DEM
-# impacts past the overlap guard, overlapping grains and a grain fired into a bed; every failing run
-# must end cleanly (one line naming the step, a checkpoint before it, no non-finite output).
+# impacts past the overlap guard, overlapping grains, a grain fired into a bed, and a fixed bed's
+# explicit drag exchange either side of its limit (measured where theory puts it, at drag number
+# 2, within 1 %) and two beds refused as they start; every failing run must end cleanly (one line
+# naming the step, a checkpoint before it, no non-finite output).
 add_test(NAME bench_stability_quick
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench stability --quick
                  --out ${BARCHAN_TEST_SCRATCH}/bench_stability)
 set_tests_properties(bench_stability_quick PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
-  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"stability\", \"form\": \"quick\",.*\"clean_failures\": \\{\"runs\": 8, \"failed\": 3, \"hung\": 0, \"unclean\": 0")
+  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"stability\", \"form\": \"quick\",.*\"bed\": \"cubic_paper\".*\"measured_limit\": (1\\.99|2\\.0[01]).*\"clean_failures\": \\{\"runs\": 16, \"failed\": 7, \"hung\": 0, \"unclean\": 0")

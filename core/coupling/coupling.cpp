@@ -311,13 +311,20 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
       (shortest_drag_time_ == 0 || t.shortest_response < shortest_drag_time_))
     shortest_drag_time_ = t.shortest_response;
   fluid_drag_rate_ = t.largest_fluid_rate;
+  added_mass_ratio_ = t.largest_added_mass_ratio;
+  if (settings_.two_way && !settings_.implicit_drag && added_mass_ratio_ >= 1)
+    throw RunError(fmt::format(
+        "coupling: after fluid step {} (t = {:g} s) the virtual mass's share C_vm phi / eps "
+        "reaches {:.3g} at a grain (eps = {:.3g}); the explicit exchange is then unstable at any "
+        "fluid step: use the paper formulation or a smaller coupling.added_mass_coefficient",
+        fluid_.steps(), fluid_.time(), added_mass_ratio_, t.smallest_voidage));
   largest_fluid_speed_ = t.largest_fluid_speed;
   smallest_voidage_ = std::min(smallest_voidage_, static_cast<double>(t.smallest_voidage));
 }
 
 double Coupling::stable_dt() const {
   return settings_.two_way && !settings_.implicit_drag && fluid_drag_rate_ > 0
-             ? 0.5 / fluid_drag_rate_
+             ? settings_.drag_number * (1 - added_mass_ratio_) / fluid_drag_rate_
              : std::numeric_limits<double>::infinity();
 }
 
@@ -348,6 +355,9 @@ nlohmann::ordered_json Coupling::report() const {
       {"implicit_drag_force_n", implicit_drag_force()},
       {"worst_implicit_drag_ratio", worst_implicit_drag_ratio()},
       {"shortest_drag_time_s", shortest_drag_time()},
+      {"drag_number", cs.drag_number},
+      {"fluid_drag_rate_per_s", fluid_drag_rate()},
+      {"added_mass_ratio", added_mass_ratio()},
       {"fluid_dt_limit_of_drag_exchange_s",
        std::isfinite(stable_dt()) ? nlohmann::ordered_json(stable_dt()) : nullptr},
       {"dem_dt_over_shortest_drag_time",
@@ -403,6 +413,7 @@ void Coupling::serialize(Archive& a) {
   a.value("coupling.worst_implicit_ratio", worst_implicit_ratio_);
   a.value("coupling.shortest_drag_time", shortest_drag_time_);
   a.value("coupling.fluid_drag_rate", fluid_drag_rate_);
+  a.value("coupling.added_mass_ratio", added_mass_ratio_);
   a.value("coupling.largest_fluid_speed", largest_fluid_speed_);
   a.value("coupling.smallest_voidage", smallest_voidage_);
   a.value("coupling.substeps_in_exchanged", substeps_in_exchanged_);

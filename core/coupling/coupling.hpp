@@ -44,6 +44,10 @@ struct CouplingSettings {
   bool volume_averaged = false;  // CFDEM model A (two-way: the FluidSolver must be built for it)
   double added_mass_coefficient = 0.5;  // C_vm
   double filter_half_width = 2.0;       // the filter's half width h in grain diameters
+  // With explicit drag: the fluid step's cap, dt x the fluid's largest drag rate / (1 - c)
+  // (stable_dt). The lagged exchange is stable below 2 (docs/numerics.md, "Stability and the
+  // implicit drag").
+  double drag_number = 0.5;
 };
 
 // The filter's view of a fluid grid (the v faces' control-volume edges included).
@@ -95,10 +99,14 @@ class Coupling final : public GrainForceContribution {
   double shortest_drag_time() const { return shortest_drag_time_; }
   // The least fluid volume fraction a grain has seen at a sample (1 without the voidage function).
   double smallest_voidage() const { return smallest_voidage_; }
-  // The largest fluid step the lagged exchange allows: 0.5 / (the fluid's largest drag rate,
-  // sampling.hpp; volume-averaged, divided by eps), at the last sample; infinite without grains,
-  // one-way or with the implicit drag.
+  // The largest fluid step the lagged exchange allows: drag_number (1 - c) / (the fluid's largest
+  // drag rate; volume-averaged, divided by eps), with c the virtual mass's share
+  // (sampling.hpp, DragTimeScales), at the last sample; infinite without grains, one-way or with
+  // the implicit drag.
   double stable_dt() const;
+  // That rate (1/s; 0 without grains) and c at the last sample.
+  double fluid_drag_rate() const { return fluid_drag_rate_; }
+  double added_mass_ratio() const { return added_mass_ratio_; }
   // Seconds per part: projection, interpolation, forces, balance.
   const PhaseTimer& timer() const { return timer_; }
   // summary.json's results.coupling: the settings, the exchange and its checks, and the cost
@@ -146,6 +154,7 @@ class Coupling final : public GrainForceContribution {
   double shortest_drag_time_ = 0;
   double largest_fluid_speed_ = 0;  // at the grains, at the last sampling [m/s]
   double fluid_drag_rate_ = 0;      // 1/s, at the last sample
+  double added_mass_ratio_ = 0;     // c, at the last sample
   double smallest_voidage_ = 1;
   PhaseTimer timer_;
 };

@@ -341,6 +341,13 @@ void add_coupling_keys(std::vector<KeySpec>& k) {
                           "the fluid's drag reaction semi-implicit, -beta (u^{n+1} - v_p): no "
                           "step limit from dense beds, at the price of an exchange exact only up "
                           "to -beta (u^{n+1} - u^n) per step (false: explicit, exact)"));
+  k.push_back(real_key("coupling", "drag_number", 0.5, Range{0.0, 4.0, false, true}, "",
+                       "explicit drag: the fluid step's cap, dt times the fluid's largest drag "
+                       "rate phi beta / (rho_f V) over 1 - c, c = C_vm phi the virtual mass's "
+                       "share (both over eps volume-averaged); the lagged exchange is stable "
+                       "below 2; above 0.5 only with allow_large_drag_number"));
+  k.push_back(boolean_key("coupling", "allow_large_drag_number", false,
+                          "run even when coupling.drag_number exceeds 0.5 (stability studies)"));
   k.push_back(real_key("coupling", "filter_half_width", 2.0, positive(), "grain diameters",
                        "half width of the grain-to-grid filter (a cosine bell integrated over "
                        "each cell)"));

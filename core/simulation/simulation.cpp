@@ -34,6 +34,13 @@ double Simulation::next_dt() const {
   if (coupling_) dt = std::min(dt, coupling_->stable_dt());  // the lagged drag exchange
   if (dem_) {
     const double dem_dt = dem_->settings().dt;
+    // The fluid step is at least one DEM step, which must not overrun the exchange's cap.
+    if (coupling_ && coupling_->stable_dt() < dem_dt && dt < remaining)
+      throw RunError(fmt::format(
+          "coupling: before step {} (t = {:g} s) the explicit drag exchange allows a fluid step "
+          "of {:.3g} s, less than one DEM step ({:.3g} s): lower grains.dt_fraction or set "
+          "coupling.implicit_drag = true",
+          steps_ + 1, time_, coupling_->stable_dt(), dem_dt));
     dt = dt >= remaining ? remaining : std::max(1.0, std::floor(dt / dem_dt)) * dem_dt;
   }
   return dt;

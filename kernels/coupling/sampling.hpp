@@ -73,6 +73,12 @@ inline void sample_frozen_fluid(const dem::GrainViews& grains, const FrozenFluid
 struct DragTimeScales {
   real shortest_response = 0, largest_fluid_rate = 0;
   real smallest_voidage = 1;  // the least fluid volume fraction at a grain
+  // With the virtual mass: its share c = C_vm phi (volume-averaged: over eps) at the densest grain.
+  // The fluid receives -C_vm rho_f V Du_f/Dt with Du_f/Dt differenced over the last step, so in a
+  // bed that holds its grains each step changes u by -c (u^n - u^{n-1}) besides the drag: explicit
+  // drag is stable while dt times the drag rate stays below 2 (1 - c), and no step is stable once
+  // c reaches 1 (docs/numerics.md, "Stability and the implicit drag").
+  real largest_added_mass_ratio = 0;
   // The largest fluid speed at a grain: the drag pulls a grain towards the fluid's velocity, so
   // it bounds the speed the fluid can give a grain within the step (the DEM's batch length).
   real largest_fluid_speed = 0;
@@ -137,6 +143,10 @@ inline DragTimeScales drag_time_scales(const dem::GrainViews& grains, const Grai
   t.largest_fluid_speed = fastest2 > 0 ? std::sqrt(fastest2) : real(0);
   t.shortest_response = grains.count > 0 && shortest < real(1e300) ? shortest : 0;
   t.largest_fluid_rate = grains.count > 0 ? largest : 0;
+  if (on.virtual_mass && grains.count > 0) {
+    const real phi = on.voidage ? 1 - t.smallest_voidage : real(0.64);
+    t.largest_added_mass_ratio = fp.added_mass * phi / (per_fluid_fraction ? 1 - phi : real(1));
+  }
   return t;
 }
 

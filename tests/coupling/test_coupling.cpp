@@ -376,13 +376,30 @@ TEST_CASE(
   }
 }
 
+namespace {
+
+// Fixed grains of diameter d on a simple cubic lattice of nx x ny x nz sites, one at the centre of
+// each cube of edge `spacing` from the origin.
+HostGrains fixed_cubic_bed(int nx, int ny, int nz, double spacing, double d) {
+  HostGrains bed;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k)
+        bed.add({(i + 0.5) * spacing, (j + 0.5) * spacing, (k + 0.5) * spacing}, d / 2, {}, {}, 0,
+                true);
+  return bed;
+}
+
+}  // namespace
+
 TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall does not",
           "[coupling]") {
   // Four layers of fixed 0.2 mm grains (spacing 0.25 mm) under 1 mm of clear fluid, driven by a
   // mean pressure gradient; a viscous fluid (nu = 1e-4) reaches the steady state in 0.04 s. There,
   // the driving force on the whole box, -dP/dx V, is carried by the drag on the bed plus the shear
-  // on the bottom wall. Explicitly at the step the lagged exchange allows (about 2e-5 s here: the
-  // bed damps the fluid at ~2.5e4 1/s), and with the semi-implicit drag at five times that step.
+  // on the bottom wall. Explicitly at the step the lagged exchange allows (0.5 (1 - c) / rate,
+  // about 1.6e-5 s here: the bed damps the fluid at ~2.7e4 1/s, and the virtual mass's share c is
+  // 0.13), and with the semi-implicit drag at five times that step.
   // Volume-averaged, the bed's force is its drag plus its pressure-gradient force (the fluid
   // carries the rest of the drive itself), and the fluid touches the wall on its fraction eps
   // there; the viscous force V div tau on the grains is off, because model A's fluid keeps its own
@@ -398,12 +415,7 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
       fs.volume_averaged = averaged;
       FluidSolver fluid(fs);
       fluid.set_laminar_perturbed(0, 1);
-      HostGrains bed;
-      for (int i = 0; i < 8; ++i)
-        for (int j = 0; j < 4; ++j)
-          for (int k = 0; k < 8; ++k)
-            bed.add({(i + 0.5) * spacing, (j + 0.5) * spacing, (k + 0.5) * spacing}, d / 2, {}, {},
-                    0, true);
+      const HostGrains bed = fixed_cubic_bed(8, 4, 8, spacing, d);
       DemSettings ds = grains_in(fs, 1e-5);
       ds.allow_large_dt = true;  // the grains never move
       DemEngine dem(ds, bed);
@@ -421,10 +433,11 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
         t += dt;
       }
       coupling.feed_fluid();
-      // Volume-averaged the bed damps u at that rate over eps (0.73 at the grains).
+      INFO("largest step " << largest_dt << " s");
+      // Volume-averaged the bed damps u at that rate over eps (0.73 at the grains), and c is 0.18.
       CHECK(largest_dt == Approx(implicit   ? 1e-4
-                                 : averaged ? 1.5e-5
-                                            : 2e-5)
+                                 : averaged ? 1.1e-5
+                                            : 1.6e-5)
                               .epsilon(implicit ? 1e-12 : 0.3));
 
       const double volume = fs.grid.lx * fs.grid.ly * fs.grid.lz, area = fs.grid.lx * fs.grid.lz;
@@ -447,6 +460,71 @@ TEST_CASE("a fixed porous bed in laminar flow carries the pressure drop the wall
       // At the steady state the implicit part has nothing left to add.
       INFO("implicit part " << coupling.implicit_drag_force()[0] << " N");
       CHECK(std::abs(coupling.implicit_drag_force()[0]) < 1e-4 * driving);
+    }
+}
+
+namespace {
+
+// The growth per step of a uniform flow through a bed that holds its grains, with the explicit
+// exchange: the fluid gets -a u^n from the drag (a = dt x its drag rate) and -c (u^n - u^{n-1})
+// from the virtual mass, so z^2 + (a + c - 1) z - c = 0; the root of larger modulus
+// (docs/numerics.md, "Stability and the implicit drag").
+double exchange_growth(double a, double c) {
+  const double b = a + c - 1, root = std::sqrt(b * b + 4 * c);
+  const double plus = (-b + root) / 2, minus = (-b - root) / 2;
+  return std::abs(plus) > std::abs(minus) ? plus : minus;
+}
+
+}  // namespace
+
+TEST_CASE("the explicit exchange damps a flow through a fixed bed as its linear theory says",
+          "[coupling]") {
+  // A simple cubic lattice of fixed 0.2 mm grains, one per 0.25 mm cell, filling a box between
+  // free-slip walls, and a uniform u = 1e-12 m/s (Stokes drag: linear): each step multiplies u by
+  // the theory's root at the step's a and the virtual mass's share c = C_vm phi (over eps
+  // volume-averaged: 0.13 and 0.18 here). drag_number caps a at drag_number (1 - c), so the
+  // exchange is stable below drag_number 2 whatever c is. Without the (1 - c) the dense beds of
+  // the volume-averaged form would break at drag_number 0.5 (stability.py maps one).
+  const double d = 0.2e-3, spacing = 0.25e-3;
+  for (const bool averaged : {false, true})
+    for (const double number : {0.5, 1.9, 2.1}) {
+      FluidSettings fs = water_box(8, 8, 8, 2e-3, 2e-3, 2e-3, 0.0);
+      fs.grid.bottom = WallType::free_slip;
+      fs.volume_averaged = averaged;
+      FluidSolver fluid(fs);
+      kernels::fluid::HostVelocity start = fluid.host_velocity();
+      Kokkos::deep_copy(start.u, 1e-12);
+      Kokkos::deep_copy(start.v, 0.0);
+      Kokkos::deep_copy(start.w, 0.0);
+      fluid.set_velocity(start);
+      const HostGrains bed = fixed_cubic_bed(8, 8, 8, spacing, d);
+      DemSettings ds = grains_in(fs, 1e-5);
+      ds.gravity = {0, 0, 0};
+      ds.allow_large_dt = true;  // the grains never move
+      DemEngine dem(ds, bed);
+      CouplingSettings cs;
+      cs.volume_averaged = averaged;
+      cs.drag_number = number;
+      Coupling coupling(cs, fluid, dem);
+      dem.add_force_contribution(coupling);
+      std::vector<double> u;
+      double dt = 1e-3;
+      for (int step = 0; step < 20; ++step) {
+        if (step > 0) dt = coupling.stable_dt();
+        coupled_step(coupling, fluid, dem, dt, 1);
+        u.push_back(fluid.bulk_velocity());
+      }
+      const double c = coupling.added_mass_ratio();
+      const double a = dt * coupling.fluid_drag_rate();
+      CHECK(a == Approx(number * (1 - c)).epsilon(1e-12));
+      CHECK(c == Approx(0.5 * (1 - coupling.smallest_voidage()) /
+                        (averaged ? coupling.smallest_voidage() : 1.0))
+                     .epsilon(1e-12));
+      const double growth = u[19] / u[18];
+      INFO((averaged ? "volume-averaged" : "paper") << ", drag number " << number << ": a = " << a
+                                                    << ", c = " << c << ", growth " << growth);
+      CHECK(growth == Approx(exchange_growth(a, c)).epsilon(0.01));
+      CHECK((std::abs(growth) < 1) == (number < 2));
     }
 }
 
