@@ -23,7 +23,7 @@ set_property(CACHE BARCHAN_FFT PROPERTY STRINGS auto fftw cufft none)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(BarchanKokkos)
-include(BarchanWarnings)
+include(BarchanCompileFlags)
 include(BarchanDependencies)
 
 add_subdirectory(kernels)

@@ -23,7 +23,7 @@ add_library(barchan_core_host
 target_include_directories(barchan_core_host PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(barchan_core_host
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt-header-only
-  PRIVATE barchan_toml barchan_mpi barchan_hdf5 barchan_warnings)
+  PRIVATE barchan_toml barchan_mpi barchan_hdf5 barchan_compile_flags)
 
 add_library(barchan_core
   system/build_info.cpp
@@ -61,5 +61,5 @@ target_include_directories(barchan_core
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(barchan_core
   PUBLIC barchan_core_host barchan::kernels
-  PRIVATE barchan_mpi barchan_hdf5 barchan_fft barchan_warnings)
+  PRIVATE barchan_mpi barchan_hdf5 barchan_fft barchan_compile_flags)
 barchan_kokkos_sources(barchan_core)

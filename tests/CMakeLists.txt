@@ -16,7 +16,7 @@ add_executable(barchan_unit_tests main.cpp
   system/test_dispatch.cpp system/test_kokkos.cpp system/test_launch_budget.cpp
   system/test_parallel.cpp)
 target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_kokkos_counter barchan_mpi
-                                                 Catch2::Catch2 Eigen3::Eigen barchan_warnings)
+                                                 Catch2::Catch2 Eigen3::Eigen barchan_compile_flags)
 barchan_kokkos_sources(barchan_unit_tests)
 # The shipped scenes (cases/) that the scene corpus test sets every numeric key of.
 target_compile_definitions(barchan_unit_tests PRIVATE BARCHAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -33,7 +33,7 @@ if(BARCHAN_ENABLE_MPI)
 endif()
 add_executable(barchan_cli_tests cli/cli_main.cpp cli/test_cli.cpp)
 target_link_libraries(barchan_cli_tests PRIVATE nlohmann_json::nlohmann_json Catch2::Catch2
-                                                barchan_warnings)
+                                                barchan_compile_flags)
 target_compile_definitions(barchan_cli_tests PRIVATE
   BARCHAN_EXE="$<TARGET_FILE:barchan>"
   BARCHAN_BENCH_STREAM="$<TARGET_FILE:bench_stream>"

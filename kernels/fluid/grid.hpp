@@ -12,6 +12,10 @@
 #include "base/kokkos_compat.hpp"
 #include "base/types.hpp"
 
+#include <cstddef>
+#include <limits>
+#include <stdexcept>
+
 namespace barchan::kernels::fluid {
 
 // What the top and bottom boundaries impose on the tangential velocity.
@@ -44,6 +48,31 @@ struct VelocityFields {
 using Velocity = VelocityFields<View3D<real>>;
 using HostVelocity = VelocityFields<View3D<real>::HostMirror>;
 
+// A field's storage as a raw pointer and int strides, for kernels whose inner loop must
+// vectorise: the index i s_i + j s_j + k is visibly unit-stride in k, where the View's own offset
+// arithmetic (64-bit, read through the View) keeps GCC 12 from seeing it. It does not own the data:
+// the View it was made from must outlive the kernel.
+struct FieldAccess {
+  real* data = nullptr;
+  int stride_i = 0, stride_j = 0;
+  FieldAccess() = default;
+  FieldAccess(const View3D<real>& f)  // implicit: a kernel's members take Views as they are
+      : data(f.data()),
+        stride_i(static_cast<int>(f.stride_0())),
+        stride_j(static_cast<int>(f.stride_1())) {
+    if (f.span() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+      throw std::length_error("FieldAccess: the field has more elements than an int can index");
+  }
+  KOKKOS_FORCEINLINE_FUNCTION real& operator()(int i, int j, int k) const {
+    return data[i * stride_i + j * stride_j + k];
+  }
+};
+struct VelocityAccess {
+  FieldAccess u, v, w;
+  VelocityAccess() = default;
+  VelocityAccess(const Velocity& f) : u(f.u), v(f.v), w(f.w) {}  // implicit, as FieldAccess
+};
+
 inline View3D<real> make_field(const std::string& label, const GridViews& g) {
   return View3D<real>(label, g.nx + 2, g.ny + 2, g.nz + 2);
 }
@@ -61,9 +90,24 @@ inline Policy3D interior_cells(const GridViews& g) {
   return Policy3D({1, 1, 1}, {g.nx + 1, g.ny + 1, g.nz + 1});
 }
 
-// Runs f(i, j, k) over the interior cells. On host backends one work item is an (i, j) row with
-// the contiguous k loop inside, which the compiler can vectorise and which avoids the tile
-// bookkeeping of a 3D MDRange; on devices a 3D MDRange gives every cell its own thread.
+// Tells the host compiler that a loop's iterations are independent, so that it vectorises without
+// proving that the fields' stores do not alias their loads.
+#if defined(__CUDA_ARCH__) || defined(__HIP_DEVICE_COMPILE__)
+#define BARCHAN_INDEPENDENT_ITERATIONS
+#elif defined(__clang__)
+#define BARCHAN_INDEPENDENT_ITERATIONS _Pragma("clang loop vectorize(assume_safety)")
+#elif defined(__GNUC__)
+#define BARCHAN_INDEPENDENT_ITERATIONS _Pragma("GCC ivdep")
+#else
+#define BARCHAN_INDEPENDENT_ITERATIONS
+#endif
+
+// Runs f(i, j, k) over the interior cells. f may write only at its own cell and may read there
+// what it writes, as any parallel_for over cells must (on a device the cells run in any order).
+// On host backends one work item is an (i, j) row with the contiguous k loop inside, which the
+// compiler vectorises (given that independence, and fields read through FieldAccess) and which
+// avoids the tile bookkeeping of a 3D MDRange; on devices a 3D MDRange gives every cell its own
+// thread.
 template <class Functor>
 void for_each_cell(const char* label, const GridViews& g, const Functor& f) {
   if constexpr (Kokkos::SpaceAccessibility<HostSpace, MemSpace>::accessible) {
@@ -74,6 +118,7 @@ void for_each_cell(const char* label, const GridViews& g, const Functor& f) {
           // A local copy: the stores of the loop cannot alias it, so its members stay in
           // registers and the loop can vectorise.
           const Functor local = f;
+          BARCHAN_INDEPENDENT_ITERATIONS
           for (int k = 1; k <= nz; ++k) local(i, j, k);
         });
   } else {

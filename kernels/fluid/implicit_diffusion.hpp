@@ -14,14 +14,15 @@ namespace barchan::kernels::fluid {
 
 template <bool Subgrid, bool Weighted = false>
 struct ImplicitDiffusion {
+  // The fields as raw storage (grid.hpp, FieldAccess), so that the host's k loops vectorise.
   GridViews g;
-  View3D<real> nu_sgs;
-  Velocity delta;        // in: right-hand sides; out: solutions
-  View3D<real> scratch;  // the Thomas algorithm's modified upper diagonal
+  FieldAccess nu_sgs;
+  VelocityAccess delta;  // in: right-hand sides; out: solutions
+  FieldAccess scratch;   // the Thomas algorithm's modified upper diagonal
   real nu, beta_dt;
   real bottom_sign, top_sign;  // ghost increment = sign * first interior increment
-  View3D<real> eps;    // fluid volume fraction at the centres, ghosts filled (read when Weighted)
-  Velocity eps_faces;  // ... on the faces (read when Weighted)
+  FieldAccess eps;             // fluid volume fraction at the centres, ghosts filled (Weighted)
+  VelocityAccess eps_faces;    // ... on the faces (read when Weighted)
 
   KOKKOS_INLINE_FUNCTION real nus(int i, int j, int k) const {
     if constexpr (Subgrid)
@@ -30,7 +31,7 @@ struct ImplicitDiffusion {
       return 0;
   }
   // eps at a centre or a face (1 unless Weighted).
-  KOKKOS_INLINE_FUNCTION real at(const View3D<real>& f, int i, int j, int k) const {
+  KOKKOS_INLINE_FUNCTION real at(const FieldAccess& f, int i, int j, int k) const {
     if constexpr (Weighted)
       return f(i, j, k);
     else
@@ -78,39 +79,41 @@ struct ImplicitDiffusion {
     const real upper = -beta_dt * (nu + nus(i, j + 1, k)) * at(eps, i, j + 1, k) *
                        g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
     b = at(eps_faces.v, i, j, k) - lower - upper;
-    a = j == 1 ? real(0) : lower;
-    c = j == g.ny - 1 ? real(0) : upper;
+    a = (j == 1 ? real(0) : real(1)) * lower;
+    c = (j == g.ny - 1 ? real(0) : real(1)) * upper;
   }
+  // The wall rows' corrections below are multiplied by 0 or 1 instead of branched on, so that the
+  // host's k loop vectorises (they are the same values: x + 0 = x, 1 x = x).
   // diagonal: 1, or the face's eps when Weighted.
   KOKKOS_INLINE_FUNCTION void tangential(int j, real diagonal, real nu_s, real nu_n, real& a,
                                          real& b, real& c) const {
     a = -beta_dt * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
     c = -beta_dt * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
     b = diagonal - a - c;
-    if (j == 1) {
-      b += a * bottom_sign;
-      a = 0;
-    }
-    if (j == g.ny) {
-      b += c * top_sign;
-      c = 0;
-    }
+    const real bottom = j == 1 ? real(1) : real(0), top = j == g.ny ? real(1) : real(0);
+    b += bottom * (a * bottom_sign);
+    b += top * (c * top_sign);
+    a *= 1 - bottom;
+    c *= 1 - top;
   }
 
   // One row j of the Thomas forward sweep at (i, k) (first row: no previous).
   template <class Component>
-  KOKKOS_INLINE_FUNCTION void forward(Component which, const View3D<real>& x, int i, int j, int k,
+  KOKKOS_INLINE_FUNCTION void forward(Component which, const FieldAccess& x, int i, int j, int k,
                                       bool first) const {
     real a, b, c;
     coefficients(which, i, j, k, a, b, c);
-    const real inv = first ? 1 / b : 1 / (b - a * scratch(i, j - 1, k));
+    // Row j - 1 is read on the first row too (the ghost row, where a = 0), so that the host's k
+    // loop has no branch and vectorises.
+    const real later = first ? real(0) : real(1);
+    const real inv = 1 / (b - later * (a * scratch(i, j - 1, k)));
     scratch(i, j, k) = c * inv;
-    x(i, j, k) = first ? x(i, j, k) * inv : (x(i, j, k) - a * x(i, j - 1, k)) * inv;
+    x(i, j, k) = (x(i, j, k) - later * (a * x(i, j - 1, k))) * inv;
   }
 
   // Device: one thread per (i, k) column.
   template <class Component>
-  KOKKOS_INLINE_FUNCTION void column(Component which, const View3D<real>& x, int i, int k,
+  KOKKOS_INLINE_FUNCTION void column(Component which, const FieldAccess& x, int i, int k,
                                      int last) const {
     for (int j = 1; j <= last; ++j) forward(which, x, i, j, k, j == 1);
     for (int j = last - 1; j >= 1; --j) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
@@ -122,19 +125,24 @@ struct ImplicitDiffusion {
   }
 
   // Host: one work item per x plane, the sweeps row by row with the independent k columns in the
-  // inner (vectorisable) loop.
+  // inner, vectorised loop.
   template <class Component>
-  void plane(Component which, const View3D<real>& x, int i, int last) const {
+  void plane(Component which, const FieldAccess& x, int i, int last) const {
     const int nz = g.nz;
-    for (int j = 1; j <= last; ++j)
+    for (int j = 1; j <= last; ++j) {
+      BARCHAN_INDEPENDENT_ITERATIONS
       for (int k = 1; k <= nz; ++k) forward(which, x, i, j, k, j == 1);
-    for (int j = last - 1; j >= 1; --j)
+    }
+    for (int j = last - 1; j >= 1; --j) {
+      BARCHAN_INDEPENDENT_ITERATIONS
       for (int k = 1; k <= nz; ++k) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
+    }
   }
   void operator()(const int i) const {
-    plane(UCoefficients{}, delta.u, i, g.ny);
-    plane(WCoefficients{}, delta.w, i, g.ny);
-    if (g.ny > 1) plane(VCoefficients{}, delta.v, i, g.ny - 1);
+    const ImplicitDiffusion local = *this;  // members in registers (for_each_cell in grid.hpp)
+    local.plane(UCoefficients{}, local.delta.u, i, g.ny);
+    local.plane(WCoefficients{}, local.delta.w, i, g.ny);
+    if (g.ny > 1) local.plane(VCoefficients{}, local.delta.v, i, g.ny - 1);
   }
 };
 

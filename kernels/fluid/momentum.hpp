@@ -50,18 +50,19 @@ struct BodyForce {
 // volume-averaged form above).
 template <bool ImplicitY, bool Subgrid, bool Source, bool Weighted = false>
 struct MomentumStage {
+  // The fields as raw storage (grid.hpp, FieldAccess), so that the host's k loop vectorises.
   GridViews g;
-  Velocity vel;         // u_s, ghosts filled
-  View3D<real> nu_sgs;  // cell centres, ghosts filled (read only when Subgrid)
-  Velocity source;      // read only when Source
-  Velocity previous;    // in: H(u_{s-1}); out: H(u_s)
-  Velocity delta;       // out: dt [gamma H(u_s) + zeta H(u_{s-1}) + (alpha + beta) L u_s]
+  VelocityAccess vel;       // u_s, ghosts filled
+  FieldAccess nu_sgs;       // cell centres, ghosts filled (read only when Subgrid)
+  VelocityAccess source;    // read only when Source
+  VelocityAccess previous;  // in: H(u_{s-1}); out: H(u_s)
+  VelocityAccess delta;     // out: dt [gamma H(u_s) + zeta H(u_{s-1}) + (alpha + beta) L u_s]
   real nu;
   BodyForce body;
   RK3Coefficients rk;
   real dt;
-  View3D<real> eps;    // fluid volume fraction at the centres, ghosts filled (read when Weighted)
-  Velocity eps_faces;  // ... on the faces, ghosts filled (read when Weighted)
+  FieldAccess eps;           // fluid volume fraction at the centres, ghosts filled (Weighted)
+  VelocityAccess eps_faces;  // ... on the faces, ghosts filled (read when Weighted)
 
   KOKKOS_INLINE_FUNCTION real nus(int i, int j, int k) const {
     if constexpr (Subgrid)
@@ -78,7 +79,7 @@ struct MomentumStage {
   }
   // The mean of a cell field over the four cells around an edge: (i, j, k), one cell further along
   // axis a, one along axis b, and one along both (axes 0 x, 1 y, 2 z).
-  KOKKOS_INLINE_FUNCTION static real edge_mean(const View3D<real>& f, int i, int j, int k, int a,
+  KOKKOS_INLINE_FUNCTION static real edge_mean(const FieldAccess& f, int i, int j, int k, int a,
                                                int b) {
     const int ai = a == 0, aj = a == 1, ak = a == 2, bi = b == 0, bj = b == 1, bk = b == 2;
     return real(0.25) * (f(i, j, k) + f(i + ai, j + aj, k + ak) + f(i + bi, j + bj, k + bk) +
@@ -115,7 +116,7 @@ struct MomentumStage {
       return vel.w(i, j, k);
   }
   // The body force on a face (times the face's eps when Weighted).
-  KOKKOS_INLINE_FUNCTION real body_on(const View3D<real>& face_eps, real force, int i, int j,
+  KOKKOS_INLINE_FUNCTION real body_on(const FieldAccess& face_eps, real force, int i, int j,
                                       int k) const {
     if constexpr (Weighted)
       return face_eps(i, j, k) * force;
@@ -123,7 +124,7 @@ struct MomentumStage {
       return force;
   }
 
-  KOKKOS_FORCEINLINE_FUNCTION void combine(const View3D<real>& prev, const View3D<real>& out, int i,
+  KOKKOS_FORCEINLINE_FUNCTION void combine(const FieldAccess& prev, const FieldAccess& out, int i,
                                            int j, int k, real h, real implicit_part) const {
     const real d =
         dt * (rk.gamma * h + rk.zeta * prev(i, j, k) + (rk.alpha + rk.beta) * implicit_part);
@@ -276,21 +277,24 @@ void run_momentum_stage(const MomentumStage<ImplicitY, Subgrid, Source, Weighted
 template <bool Weighted = false>
 void add_increment(const Velocity& vel, const Velocity& delta, const GridViews& g,
                    const Velocity& eps_faces = {}) {
-  const auto u = vel.u, v = vel.v, w = vel.w, du = delta.u, dv = delta.v, dw = delta.w;
-  const auto eu = eps_faces.u, ev = eps_faces.v, ew = eps_faces.w;
+  const FieldAccess u = vel.u, v = vel.v, w = vel.w, du = delta.u, dv = delta.v, dw = delta.w;
+  const FieldAccess eu = eps_faces.u, ev = eps_faces.v, ew = eps_faces.w;
   const int ny = g.ny;
   for_each_cell(
       "fluid::add_increment", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         u(i, j, k) += Weighted ? du(i, j, k) / eu(i, j, k) : du(i, j, k);
         w(i, j, k) += Weighted ? dw(i, j, k) / ew(i, j, k) : dw(i, j, k);
-        if (j < ny) v(i, j, k) += Weighted ? dv(i, j, k) / ev(i, j, k) : dv(i, j, k);
+        // Face ny is the wall: rewritten with its own value (a select, so that the k loop has no
+        // branch and vectorises).
+        const real v_new = v(i, j, k) + (Weighted ? dv(i, j, k) / ev(i, j, k) : dv(i, j, k));
+        v(i, j, k) = j < ny ? v_new : v(i, j, k);
       });
 }
 
 // The coefficient B of a linear momentum source -B (u - u0) lives at the cell centres; each face
 // takes the mean of the two cells it separates (x and z ghosts filled).
 struct FaceCoefficients {
-  View3D<real> b;
+  FieldAccess b;
   KOKKOS_INLINE_FUNCTION real u(int i, int j, int k) const {
     return real(0.5) * (b(i, j, k) + b(i + 1, j, k));
   }
@@ -309,9 +313,9 @@ template <bool Weighted = false>
 void apply_implicit_source(const Velocity& vel, const Velocity& start,
                            const View3D<real>& coefficient, const GridViews& g, real c,
                            const Velocity& eps_faces = {}) {
-  const auto u = vel.u, v = vel.v, w = vel.w;
-  const auto u0 = start.u, v0 = start.v, w0 = start.w;
-  const auto eu = eps_faces.u, ev = eps_faces.v, ew = eps_faces.w;
+  const FieldAccess u = vel.u, v = vel.v, w = vel.w;
+  const FieldAccess u0 = start.u, v0 = start.v, w0 = start.w;
+  const FieldAccess eu = eps_faces.u, ev = eps_faces.v, ew = eps_faces.w;
   const FaceCoefficients b{coefficient};
   const int ny = g.ny;
   for_each_cell(
@@ -320,10 +324,9 @@ void apply_implicit_source(const Velocity& vel, const Velocity& start,
         const real bw = c * b.w(i, j, k) / (Weighted ? ew(i, j, k) : real(1));
         u(i, j, k) = (u(i, j, k) + bu * u0(i, j, k)) / (1 + bu);
         w(i, j, k) = (w(i, j, k) + bw * w0(i, j, k)) / (1 + bw);
-        if (j < ny) {
-          const real bv = c * b.v(i, j, k) / (Weighted ? ev(i, j, k) : real(1));
-          v(i, j, k) = (v(i, j, k) + bv * v0(i, j, k)) / (1 + bv);
-        }
+        const real bv = c * b.v(i, j, k) / (Weighted ? ev(i, j, k) : real(1));
+        const real v_new = (v(i, j, k) + bv * v0(i, j, k)) / (1 + bv);
+        v(i, j, k) = j < ny ? v_new : v(i, j, k);  // face ny, the wall, as in add_increment
       });
 }
 

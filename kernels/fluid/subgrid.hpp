@@ -24,9 +24,11 @@ struct SubgridParameters {
   real u_tau = 0;  // friction velocity for the van Driest damping, m/s
 };
 
-// The 3x3 velocity gradient at the centre of cell (i, j, k): g[a][b] = du_a/dx_b.
-KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const GridViews& g, int i,
-                                                   int j, int k, real (&grad)[3][3]) {
+// The 3x3 velocity gradient at the centre of cell (i, j, k): g[a][b] = du_a/dx_b (Vel: a
+// Velocity or a VelocityAccess, grid.hpp).
+template <class Vel>
+KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Vel& vel, const GridViews& g, int i, int j,
+                                                   int k, real (&grad)[3][3]) {
   const auto& u = vel.u;
   const auto& v = vel.v;
   const auto& w = vel.w;
@@ -58,8 +60,10 @@ KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Velocity& vel, const Gr
 // nu_sgs = length2(j) times the model's invariant of the cell's velocity gradient; the model is a
 // template parameter so that the cell loop does not test it.
 template <SubgridModel Model>
-void subgrid_viscosity_cells(const Velocity& vel, const GridViews& g, const View1D<real>& length2,
-                             const View3D<real>& nu_sgs) {
+void subgrid_viscosity_cells(const Velocity& velocity, const GridViews& g,
+                             const View1D<real>& length2, const View3D<real>& viscosity) {
+  const VelocityAccess vel = velocity;
+  const FieldAccess nu_sgs = viscosity;
   for_each_cell(
       "fluid::subgrid_viscosity", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
         real grad[3][3];
@@ -91,7 +95,11 @@ void subgrid_viscosity_cells(const Velocity& vel, const GridViews& g, const View
           // x^(5/4) = x sqrt(sqrt(x)) (pow costs several times as much).
           const real root_ss = compat::math::sqrt(ss), root_sdsd = compat::math::sqrt(sdsd);
           const real denominator = ss * ss * root_ss + sdsd * compat::math::sqrt(root_sdsd);
-          result = denominator > 0 ? length_squared * sdsd * root_sdsd / denominator : real(0);
+          // Divided unconditionally (by 1 where the gradient vanishes), so that the host's k loop
+          // has a select instead of a branch and vectorises.
+          const real safe = denominator > 0 ? denominator : real(1);
+          const real ratio = length_squared * sdsd * root_sdsd / safe;
+          result = denominator > 0 ? ratio : real(0);
         } else {
           result = length_squared * compat::math::sqrt(2 * ss);
         }
