@@ -1,10 +1,6 @@
 // Scene -> CouplingSettings (see coupling_scene.hpp).
 #include "core/input/coupling_scene.hpp"
 
-#include "base/errors.hpp"
-
-#include <fmt/format.h>
-
 namespace barchan {
 
 CouplingSettings coupling_settings_from_scene(const Scene& scene) {
@@ -21,15 +17,11 @@ CouplingSettings coupling_settings_from_scene(const Scene& scene) {
   s.two_way = scene.boolean("coupling.two_way");
   s.implicit_drag = scene.boolean("coupling.implicit_drag");
   s.filter_half_width = scene.real("coupling.filter_half_width");
-  s.drag_number = scene.real("coupling.drag_number");
   // The lagged exchange is stable below 2 (docs/numerics.md, "Stability and the implicit drag");
   // 0.5 leaves the margin for the estimate of the rate in a bed of mixed sizes.
-  constexpr double drag_number_guard = 0.5;
-  if (s.drag_number > drag_number_guard && !scene.boolean("coupling.allow_large_drag_number"))
-    throw InputError(fmt::format(
-        "{}: coupling.drag_number = {:g} is above {:g} (the lagged explicit exchange is unstable "
-        "above 2; coupling.allow_large_drag_number = true runs anyway)",
-        scene.origin("coupling.drag_number"), s.drag_number, drag_number_guard));
+  s.drag_number =
+      scene.guarded_real("coupling.drag_number", 0.5, "coupling.allow_large_drag_number",
+                         "the lagged explicit exchange is unstable above 2");
   return s;
 }
 

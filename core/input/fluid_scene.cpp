@@ -45,15 +45,11 @@ FluidSettings fluid_settings_from_scene(const Scene& scene) {
                                                : FluidForcing::none;
   s.bulk_velocity = scene.real("fluid.bulk_velocity");
   s.pressure_gradient = scene.real("fluid.pressure_gradient");
-  s.cfl = scene.real("fluid.cfl");
   // The RK3 step with central advection is stable to CFL sqrt(3) for advection along one axis
   // (docs/numerics.md, "Time stepping"); 1.5 keeps a margin that a scene crosses only by asking.
-  constexpr double cfl_guard = 1.5;
-  if (s.cfl > cfl_guard && !scene.boolean("fluid.allow_large_cfl"))
-    throw InputError(fmt::format(
-        "{}: fluid.cfl = {:g} is above {:g} (linear theory bounds the RK3 step with central "
-        "advection along one axis by sqrt(3) = 1.73; fluid.allow_large_cfl = true runs anyway)",
-        scene.origin("fluid.cfl"), s.cfl, cfl_guard));
+  s.cfl = scene.guarded_real("fluid.cfl", 1.5, "fluid.allow_large_cfl",
+                             "linear theory bounds the RK3 step with central advection along one "
+                             "axis by sqrt(3) = 1.73");
   s.diffusion_number = scene.real("fluid.diffusion_number");
   s.implicit_diffusion = scene.boolean("fluid.implicit_diffusion");
   s.divergence_every = static_cast<int>(scene.integer("fluid.divergence_every"));

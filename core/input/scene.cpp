@@ -502,6 +502,15 @@ double Scene::real(const std::string& key) const {
   return std::get<double>(e->value);
 }
 
+double Scene::guarded_real(const std::string& key, double guard, const std::string& allow_key,
+                           const std::string& why) const {
+  const double value = real(key);
+  if (value > guard && !boolean(allow_key))
+    throw InputError(fmt::format("{}: {} = {:g} is above {:g} ({}; {} = true runs anyway)",
+                                 origin(key), key, value, guard, why, allow_key));
+  return value;
+}
+
 const std::string& Scene::text(const std::string& key) const {
   const Entry* e = find(key, ValueType::string);
   if (!e) throw std::logic_error("scene key '" + key + "' has no value");

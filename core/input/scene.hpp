@@ -37,6 +37,10 @@ class Scene {
   bool boolean(const std::string& key) const;
   std::int64_t integer(const std::string& key) const;
   double real(const std::string& key) const;
+  // A real key with a stability guard: a value above `guard` is refused (InputError naming where
+  // it was set, the guard, `why` and `allow_key`) unless the boolean `allow_key` is true.
+  double guarded_real(const std::string& key, double guard, const std::string& allow_key,
+                      const std::string& why) const;
   const std::string& text(const std::string& key) const;          // string and choice keys
   std::optional<std::string> path(const std::string& key) const;  // absolute, checked to exist
 
