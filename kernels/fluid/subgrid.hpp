@@ -27,8 +27,8 @@ struct SubgridParameters {
 // The 3x3 velocity gradient at the centre of cell (i, j, k): g[a][b] = du_a/dx_b (Vel: a
 // Velocity or a VelocityAccess, grid.hpp).
 template <class Vel>
-KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Vel& vel, const GridViews& g, int i, int j,
-                                                   int k, real (&grad)[3][3]) {
+KOKKOS_FORCEINLINE_FUNCTION void cell_velocity_gradient(const Vel& vel, const GridViews& g, int i,
+                                                        int j, int k, real (&grad)[3][3]) {
   const auto& u = vel.u;
   const auto& v = vel.v;
   const auto& w = vel.w;
@@ -58,53 +58,59 @@ KOKKOS_INLINE_FUNCTION void cell_velocity_gradient(const Vel& vel, const GridVie
 }
 
 // nu_sgs = length2(j) times the model's invariant of the cell's velocity gradient; the model is a
-// template parameter so that the cell loop does not test it.
+// template parameter so that the cell loop does not test it. A functor with a force-inlined body
+// (a lambda this size is not inlined into the host's k loop, which then does not vectorise).
 template <SubgridModel Model>
-void subgrid_viscosity_cells(const Velocity& velocity, const GridViews& g,
-                             const View1D<real>& length2, const View3D<real>& viscosity) {
-  const VelocityAccess vel = velocity;
-  const FieldAccess nu_sgs = viscosity;
-  for_each_cell(
-      "fluid::subgrid_viscosity", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
-        real grad[3][3];
-        cell_velocity_gradient(vel, g, i, j, k, grad);
-        real ss = 0;  // S:S
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) {
-            const real s = real(0.5) * (grad[a][b] + grad[b][a]);
-            ss += s * s;
-          }
-        // Read before the `if constexpr`: nvcc refuses a first capture inside one.
-        const real length_squared = length2(j);
-        real result = 0;
-        if constexpr (Model == SubgridModel::wale) {
-          real g2[3][3];
-          for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) {
-              g2[a][b] = 0;
-              for (int c = 0; c < 3; ++c) g2[a][b] += grad[a][c] * grad[c][b];
-            }
-          const real trace = (g2[0][0] + g2[1][1] + g2[2][2]) / 3;
-          real sdsd = 0;
-          for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) {
-              const real sd = real(0.5) * (g2[a][b] + g2[b][a]) - (a == b ? trace : real(0));
-              sdsd += sd * sd;
-            }
-          // The fractional powers from square roots: x^(3/2) = x sqrt(x), x^(5/2) = x^2 sqrt(x),
-          // x^(5/4) = x sqrt(sqrt(x)) (pow costs several times as much).
-          const real root_ss = compat::math::sqrt(ss), root_sdsd = compat::math::sqrt(sdsd);
-          const real denominator = ss * ss * root_ss + sdsd * compat::math::sqrt(root_sdsd);
-          // Divided unconditionally (by 1 where the gradient vanishes), so that the host's k loop
-          // has a select instead of a branch and vectorises.
-          const real safe = denominator > 0 ? denominator : real(1);
-          const real ratio = length_squared * sdsd * root_sdsd / safe;
-          result = denominator > 0 ? ratio : real(0);
-        } else {
-          result = length_squared * compat::math::sqrt(2 * ss);
+struct SubgridCells {
+  GridViews g;
+  VelocityAccess vel;
+  View1D<real> length2;
+  FieldAccess nu_sgs;
+
+  KOKKOS_FORCEINLINE_FUNCTION void operator()(const int i, const int j, const int k) const {
+    real grad[3][3];
+    cell_velocity_gradient(vel, g, i, j, k, grad);
+    real ss = 0;  // S:S
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        const real s = real(0.5) * (grad[a][b] + grad[b][a]);
+        ss += s * s;
+      }
+    real result = 0;
+    if constexpr (Model == SubgridModel::wale) {
+      real g2[3][3];
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          g2[a][b] = 0;
+          for (int c = 0; c < 3; ++c) g2[a][b] += grad[a][c] * grad[c][b];
         }
-        nu_sgs(i, j, k) = result;
-      });
+      const real trace = (g2[0][0] + g2[1][1] + g2[2][2]) / 3;
+      real sdsd = 0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          const real sd = real(0.5) * (g2[a][b] + g2[b][a]) - (a == b ? trace : real(0));
+          sdsd += sd * sd;
+        }
+      // The fractional powers from square roots: x^(3/2) = x sqrt(x), x^(5/2) = x^2 sqrt(x),
+      // x^(5/4) = x sqrt(sqrt(x)) (pow costs several times as much).
+      const real root_ss = compat::math::sqrt(ss), root_sdsd = compat::math::sqrt(sdsd);
+      const real denominator = ss * ss * root_ss + sdsd * compat::math::sqrt(root_sdsd);
+      // The denominator vanishes only with the whole gradient (ss = sdsd = 0), where the numerator
+      // does too: dividing by 1 there gives the 0 of a vanishing gradient without a branch, so
+      // that the host's k loop vectorises.
+      const real safe = denominator > 0 ? denominator : real(1);
+      result = length2(j) * sdsd * root_sdsd / safe;
+    } else {
+      result = length2(j) * compat::math::sqrt(2 * ss);
+    }
+    nu_sgs(i, j, k) = result;
+  }
+};
+
+template <SubgridModel Model>
+void subgrid_viscosity_cells(const Velocity& vel, const GridViews& g, const View1D<real>& length2,
+                             const View3D<real>& nu_sgs) {
+  for_each_cell("fluid::subgrid_viscosity", g, SubgridCells<Model>{g, vel, length2, nu_sgs});
 }
 
 // Fills nu_sgs on the interior cells (ghosts are the caller's: fill_viscosity_ghosts). `length2`
