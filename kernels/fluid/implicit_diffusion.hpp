@@ -38,13 +38,22 @@ struct ImplicitDiffusion {
       return 1;
   }
 
+  // The wall-normal metrics of row j, read once per row, so that the host's k loop holds no
+  // loop-invariant load (which keeps it from vectorising).
+  struct RowMetrics {
+    real inv_dy_face_below, inv_dy_face, inv_dy_cell, inv_dy_cell_above;
+  };
+  KOKKOS_INLINE_FUNCTION RowMetrics row_metrics(int j) const {
+    return {g.inv_dy_face(j - 1), g.inv_dy_face(j), g.inv_dy_cell(j), g.inv_dy_cell(j + 1)};
+  }
+
   // Coefficients of row j of (I - beta dt L): a x(j-1) + b x(j) + c x(j+1) for each component at
   // (i, k), the wall conditions folded into the first and last rows.
   struct UCoefficients {};
   struct VCoefficients {};
   struct WCoefficients {};
-  KOKKOS_INLINE_FUNCTION void coefficients(UCoefficients, int i, int j, int k, real& a, real& b,
-                                           real& c) const {
+  KOKKOS_INLINE_FUNCTION void coefficients(UCoefficients, int i, int j, int k, const RowMetrics& m,
+                                           real& a, real& b, real& c) const {
     real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i + 1, j - 1, k) + nus(i, j, k) +
                                    nus(i + 1, j, k));
     real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i + 1, j, k) + nus(i, j + 1, k) +
@@ -55,10 +64,10 @@ struct ImplicitDiffusion {
       nu_n *=
           real(0.25) * (eps(i, j, k) + eps(i + 1, j, k) + eps(i, j + 1, k) + eps(i + 1, j + 1, k));
     }
-    tangential(j, at(eps_faces.u, i, j, k), nu_s, nu_n, a, b, c);
+    tangential(j, m, at(eps_faces.u, i, j, k), nu_s, nu_n, a, b, c);
   }
-  KOKKOS_INLINE_FUNCTION void coefficients(WCoefficients, int i, int j, int k, real& a, real& b,
-                                           real& c) const {
+  KOKKOS_INLINE_FUNCTION void coefficients(WCoefficients, int i, int j, int k, const RowMetrics& m,
+                                           real& a, real& b, real& c) const {
     real nu_s = nu + real(0.25) * (nus(i, j - 1, k) + nus(i, j - 1, k + 1) + nus(i, j, k) +
                                    nus(i, j, k + 1));
     real nu_n = nu + real(0.25) * (nus(i, j, k) + nus(i, j, k + 1) + nus(i, j + 1, k) +
@@ -69,26 +78,26 @@ struct ImplicitDiffusion {
       nu_n *=
           real(0.25) * (eps(i, j, k) + eps(i, j, k + 1) + eps(i, j + 1, k) + eps(i, j + 1, k + 1));
     }
-    tangential(j, at(eps_faces.w, i, j, k), nu_s, nu_n, a, b, c);
+    tangential(j, m, at(eps_faces.w, i, j, k), nu_s, nu_n, a, b, c);
   }
   // v: faces 1..ny-1, v = 0 on the walls (faces 0 and ny).
-  KOKKOS_INLINE_FUNCTION void coefficients(VCoefficients, int i, int j, int k, real& a, real& b,
-                                           real& c) const {
+  KOKKOS_INLINE_FUNCTION void coefficients(VCoefficients, int i, int j, int k, const RowMetrics& m,
+                                           real& a, real& b, real& c) const {
     const real lower =
-        -beta_dt * (nu + nus(i, j, k)) * at(eps, i, j, k) * g.inv_dy_cell(j) * g.inv_dy_face(j);
+        -beta_dt * (nu + nus(i, j, k)) * at(eps, i, j, k) * m.inv_dy_cell * m.inv_dy_face;
     const real upper = -beta_dt * (nu + nus(i, j + 1, k)) * at(eps, i, j + 1, k) *
-                       g.inv_dy_cell(j + 1) * g.inv_dy_face(j);
+                       m.inv_dy_cell_above * m.inv_dy_face;
     b = at(eps_faces.v, i, j, k) - lower - upper;
     a = (j == 1 ? real(0) : real(1)) * lower;
     c = (j == g.ny - 1 ? real(0) : real(1)) * upper;
   }
-  // The wall rows' corrections below are multiplied by 0 or 1 instead of branched on, so that the
-  // host's k loop vectorises (they are the same values: x + 0 = x, 1 x = x).
-  // diagonal: 1, or the face's eps when Weighted.
-  KOKKOS_INLINE_FUNCTION void tangential(int j, real diagonal, real nu_s, real nu_n, real& a,
-                                         real& b, real& c) const {
-    a = -beta_dt * nu_s * g.inv_dy_face(j - 1) * g.inv_dy_cell(j);
-    c = -beta_dt * nu_n * g.inv_dy_face(j) * g.inv_dy_cell(j);
+  // diagonal: 1, or the face's eps when Weighted. The wall rows' corrections are multiplied by 0
+  // or 1 instead of branched on, so that the host's k loop vectorises (the same values: x + 0 = x,
+  // 1 x = x).
+  KOKKOS_INLINE_FUNCTION void tangential(int j, const RowMetrics& m, real diagonal, real nu_s,
+                                         real nu_n, real& a, real& b, real& c) const {
+    a = -beta_dt * nu_s * m.inv_dy_face_below * m.inv_dy_cell;
+    c = -beta_dt * nu_n * m.inv_dy_face * m.inv_dy_cell;
     b = diagonal - a - c;
     const real bottom = j == 1 ? real(1) : real(0), top = j == g.ny ? real(1) : real(0);
     b += bottom * (a * bottom_sign);
@@ -100,9 +109,9 @@ struct ImplicitDiffusion {
   // One row j of the Thomas forward sweep at (i, k) (first row: no previous).
   template <class Component>
   KOKKOS_INLINE_FUNCTION void forward(Component which, const FieldAccess& x, int i, int j, int k,
-                                      bool first) const {
+                                      const RowMetrics& m, bool first) const {
     real a, b, c;
-    coefficients(which, i, j, k, a, b, c);
+    coefficients(which, i, j, k, m, a, b, c);
     // Row j - 1 is read on the first row too (the ghost row, where a = 0), so that the host's k
     // loop has no branch and vectorises.
     const real later = first ? real(0) : real(1);
@@ -115,7 +124,7 @@ struct ImplicitDiffusion {
   template <class Component>
   KOKKOS_INLINE_FUNCTION void column(Component which, const FieldAccess& x, int i, int k,
                                      int last) const {
-    for (int j = 1; j <= last; ++j) forward(which, x, i, j, k, j == 1);
+    for (int j = 1; j <= last; ++j) forward(which, x, i, j, k, row_metrics(j), j == 1);
     for (int j = last - 1; j >= 1; --j) x(i, j, k) -= scratch(i, j, k) * x(i, j + 1, k);
   }
   KOKKOS_INLINE_FUNCTION void operator()(const int i, const int k) const {
@@ -130,8 +139,9 @@ struct ImplicitDiffusion {
   void plane(Component which, const FieldAccess& x, int i, int last) const {
     const int nz = g.nz;
     for (int j = 1; j <= last; ++j) {
+      const RowMetrics m = row_metrics(j);
       BARCHAN_INDEPENDENT_ITERATIONS
-      for (int k = 1; k <= nz; ++k) forward(which, x, i, j, k, j == 1);
+      for (int k = 1; k <= nz; ++k) forward(which, x, i, j, k, m, j == 1);
     }
     for (int j = last - 1; j >= 1; --j) {
       BARCHAN_INDEPENDENT_ITERATIONS
