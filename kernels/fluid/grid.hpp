@@ -51,10 +51,14 @@ using HostVelocity = VelocityFields<View3D<real>::HostMirror>;
 // A field's storage as a raw pointer and int strides, for kernels whose inner loop must
 // vectorise: the index i s_i + j s_j + k is visibly unit-stride in k, where the View's own offset
 // arithmetic (64-bit, read through the View) keeps GCC 12 from seeing it. It does not own the data:
-// the View it was made from must outlive the kernel.
+// the View it was made from must outlive the kernel. With View bounds checks on
+// (BARCHAN_BOUNDS_CHECK) it checks its indices as a View would.
 struct FieldAccess {
   real* data = nullptr;
   int stride_i = 0, stride_j = 0;
+#if defined(KOKKOS_ENABLE_DEBUG_BOUNDS_CHECK)  // set for all of our code or none (kernels/CMake)
+  int extent[3] = {0, 0, 0};
+#endif
   FieldAccess() = default;
   FieldAccess(const View3D<real>& f)  // implicit: a kernel's members take Views as they are
       : data(f.data()),
@@ -62,8 +66,15 @@ struct FieldAccess {
         stride_j(static_cast<int>(f.stride_1())) {
     if (f.span() > static_cast<std::size_t>(std::numeric_limits<int>::max()))
       throw std::length_error("FieldAccess: the field has more elements than an int can index");
+#if defined(KOKKOS_ENABLE_DEBUG_BOUNDS_CHECK)
+    for (int r = 0; r < 3; ++r) extent[r] = static_cast<int>(f.extent(r));
+#endif
   }
   KOKKOS_FORCEINLINE_FUNCTION real& operator()(int i, int j, int k) const {
+#if defined(KOKKOS_ENABLE_DEBUG_BOUNDS_CHECK)
+    if (i < 0 || i >= extent[0] || j < 0 || j >= extent[1] || k < 0 || k >= extent[2])
+      Kokkos::abort("FieldAccess: index out of bounds");
+#endif
     return data[i * stride_i + j * stride_j + k];
   }
 };
