@@ -174,25 +174,6 @@ TEST_CASE("a fluid CFL above 1.5 is refused unless allow_large_cfl, naming file:
   CHECK(std::stod(values[at]) == Approx(2.0).epsilon(0.05));
 }
 
-TEST_CASE("a drag number above 0.5 is refused unless allow_large_drag_number", "[cli]") {
-  const auto dir = scratch("drag_number_guard");
-  const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/quickstart.toml";
-  const Result refused =
-      run(barchan() + " run '" + scene + "' --out o --set coupling.drag_number=1", dir);
-  CHECK(refused.exit_code == 2);
-  CHECK(count_lines(refused.err) == 1);
-  CHECK_THAT(refused.err,
-             Contains("--set coupling.drag_number=1: coupling.drag_number = 1 is above 0.5") &&
-                 Contains("coupling.allow_large_drag_number = true runs anyway"));
-  CHECK_FALSE(fs::exists(dir / "o"));
-  const Result ran = run(barchan() + " run '" + scene +
-                             "' --out o --set coupling.drag_number=1 --set "
-                             "coupling.allow_large_drag_number=true --set run.max_steps=1",
-                         dir);
-  CHECK(ran.exit_code == 0);
-  CHECK_THAT(slurp(dir / "o" / "summary.json"), Contains("\"drag_number\": 1.0"));
-}
-
 // The three non-finite values that issue 17 found accepted by the quickstart; the whole corpus
 // (every numeric key of every shipped scene) is tests/input/test_scene.cpp's, in process.
 TEST_CASE("a shipped scene given inf or nan exits 2 with one line and writes nothing", "[cli]") {
@@ -790,6 +771,24 @@ bool build_has_hdf5(const fs::path& dir) {
 }
 
 }  // namespace
+
+TEST_CASE("a drag number above 0.5 is refused unless allow_large_drag_number", "[cli]") {
+  const auto dir = scratch("drag_number_guard");
+  write(dir / "coupled.toml", small_coupled_scene);
+  const std::string command =
+      barchan() + " run coupled.toml --out o --set output.snapshot_every=0 --set run.max_steps=1" +
+      " --set coupling.drag_number=1";
+  const Result refused = run(command, dir);
+  CHECK(refused.exit_code == 2);
+  CHECK(count_lines(refused.err) == 1);
+  CHECK_THAT(refused.err,
+             Contains("--set coupling.drag_number=1: coupling.drag_number = 1 is above 0.5") &&
+                 Contains("coupling.allow_large_drag_number = true runs anyway"));
+  CHECK_FALSE(fs::exists(dir / "o"));
+  const Result ran = run(command + " --set coupling.allow_large_drag_number=true", dir);
+  CHECK(ran.exit_code == 0);
+  CHECK_THAT(slurp(dir / "o" / "summary.json"), Contains("\"drag_number\": 1.0"));
+}
 
 TEST_CASE(
     "snapshots of a grains, a fluid and a coupled scene pass an independent h5py and XDMF "
