@@ -104,12 +104,14 @@ set_tests_properties(bench_script_tradeoff PROPERTIES
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\": \"tradeoff\", \"scene\": \"quickstart\", \"end_time_s\": 0.01,.*\"name\": \"dt_0.3\",.*\"failed\": \\[\\]\\}")
 add_test(NAME bench_script_channel
-         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench channel --grid closed=8x12x8 --grid open=8x12x8
-                 --turnovers 0.5 --out ${BARCHAN_TEST_SCRATCH}/bench_channel)
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench channel --cases closed open paper
+                 --grid closed=8x12x8 --grid open=8x12x8 --grid paper=8x12x8 --turnovers 0.5
+                 --paper-time-scale 0.02 --paper-set output.timeseries_every=1
+                 --out ${BARCHAN_TEST_SCRATCH}/bench_channel)
 set_tests_properties(bench_script_channel PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
-  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"channel\", \"runs\": \\[\\{\"case\": \"closed\", \"grid\": \"8x12x8\", \"cells\": 768")
+  PASS_REGULAR_EXPRESSION "\\{\"bench\": \"channel\", \"runs\": \\[\\{\"case\": \"closed\", \"grid\": \"8x12x8\", \"cells\": 768.*\"case\": \"paper\", \"grid\": \"8x12x8\", \"cells\": 768,.*\"u_tau_drift\": -?[0-9]")
 add_test(NAME bench_script_bedload
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench bedload --end-time 0.005 --bed-grains 800
                  --out ${BARCHAN_TEST_SCRATCH}/bench_bedload)
