@@ -41,6 +41,7 @@ add_library(barchan_core
   coupling/coupling.cpp
   analysis/channel_statistics.cpp
   analysis/dune_morphology.cpp
+  analysis/grain_motion.cpp
   analysis/pile_shape.cpp
   input/coupling_scene.cpp
   input/fluid_scene.cpp
@@ -50,6 +51,7 @@ add_library(barchan_core
   output/cadence.cpp
   output/checkpoints.cpp
   output/dunes.cpp
+  output/exchange.cpp
   output/snapshots.cpp
   output/statistics.cpp
   output/timeseries.cpp

@@ -5,7 +5,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 include(BarchanTesting)
 
 add_executable(barchan_unit_tests main.cpp
-  analysis/test_dune_morphology.cpp
+  analysis/test_dune_morphology.cpp analysis/test_grain_motion.cpp
   coupling/test_coupling.cpp
   dem/test_dem_contact.cpp dem/test_dem_engine.cpp dem/test_dem_repose.cpp
   dem/test_dem_guards.cpp dem/test_dem_sleep.cpp dem/test_grain_insertion.cpp dem/test_still_water.cpp

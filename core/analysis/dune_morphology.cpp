@@ -57,7 +57,8 @@ void DuneTracker::set_cells() {
   cells_z_ = std::max(1, static_cast<int>(std::ceil(lz / settings_.cell - 1e-9)));
 }
 
-std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g) const {
+std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g,
+                                                            std::vector<int>& component) const {
   const DuneMapSettings& s = settings_;
   const auto cells = static_cast<std::size_t>(cells_x_) * static_cast<std::size_t>(cells_z_);
   auto cell_of = [&](std::size_t i) -> long {
@@ -75,7 +76,7 @@ std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g)
     }
 
   // 4-connected components of the dune cells, by a flood fill with wrap on periodic axes.
-  std::vector<int> component(cells, -1);
+  component.assign(cells, -1);
   int count = 0;
   std::vector<long> stack;
   for (std::size_t c0 = 0; c0 < cells; ++c0) {
@@ -112,12 +113,17 @@ std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g)
     if (!g.fixed[i])
       if (const int c = component[static_cast<std::size_t>(cell_of(i))]; c >= 0)
         found[static_cast<std::size_t>(c)].members.push_back(i);
-  found.erase(std::remove_if(found.begin(), found.end(),
-                             [&](const Component& c) {
-                               return static_cast<long long>(c.members.size()) < s.min_grains;
-                             }),
-              found.end());
-  return found;
+  // Drop the small ones and renumber the cells' components to match.
+  std::vector<int> kept(found.size(), -1);
+  std::vector<Component> dunes;
+  for (std::size_t c = 0; c < found.size(); ++c)
+    if (static_cast<long long>(found[c].members.size()) >= s.min_grains) {
+      kept[c] = static_cast<int>(dunes.size());
+      dunes.push_back(std::move(found[c]));
+    }
+  for (int& c : component)
+    if (c >= 0) c = kept[static_cast<std::size_t>(c)];
+  return dunes;
 }
 
 void DuneTracker::name_initial_dunes(const HostGrains& g, std::vector<Component>& found) {
@@ -136,6 +142,7 @@ void DuneTracker::name_initial_dunes(const HostGrains& g, std::vector<Component>
     pile_tag_.push_back(p.tag);
     origin_.push_back({p.centroid_x, p.centroid_z});
     initial_count_.push_back(p.grains);
+    initial_radius_.push_back(p.radius);
     name_of_tag[p.tag] = static_cast<int>(k);
   }
   // A component is the pile most of its grains came from.
@@ -178,7 +185,7 @@ DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component&
   };
   const double ref_x = reference(0, lx, s.periodic_x), ref_z = reference(2, lz, s.periodic_z);
   double sx = 0, sz = 0, lo_x = INFINITY, hi_x = -INFINITY, lo_z = INFINITY, hi_z = -INFINITY;
-  double top = -INFINITY;
+  double top = -INFINITY, crest_dx = 0;
   for (const std::size_t i : c.members) {
     const double r = g.radius[i], mass = s.density * 4.0 / 3.0 * pi * r * r * r;
     const double dx = minimal_image(g.x[i][0] - ref_x, lx, s.periodic_x);
@@ -190,8 +197,13 @@ DuneMeasure DuneTracker::measure_component(const HostGrains& g, const Component&
     hi_x = std::max(hi_x, dx + r);
     lo_z = std::min(lo_z, dz - r);
     hi_z = std::max(hi_z, dz + r);
-    top = std::max(top, g.x[i][1] + r);
+    if (g.x[i][1] + r > top) {
+      top = g.x[i][1] + r;
+      crest_dx = dx;
+    }
   }
+  m.crest_x = ref_x + crest_dx;
+  if (s.periodic_x) m.crest_x = wrap_into(m.crest_x, s.box_lo[0], lx);
   m.centroid_x = ref_x + sx / m.mass;
   m.centroid_z = ref_z + sz / m.mass;
   if (s.periodic_x) m.centroid_x = wrap_into(m.centroid_x, s.box_lo[0], lx);
@@ -257,7 +269,8 @@ void DuneTracker::add_celerities(double time, std::vector<DuneMeasure>& dunes) {
 }
 
 std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g, double time) {
-  std::vector<Component> found = components(g);
+  std::vector<int> cell_component;
+  std::vector<Component> found = components(g, cell_component);
   if (!started_) {
     name_initial_dunes(g, found);
     started_ = true;
@@ -290,6 +303,16 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g, double time) 
     if (n >= 0 && holder[static_cast<std::size_t>(n)] < 0) claim(k, n);
   }
 
+  std::vector<int> dune_of_component(found.size(), -1);
+  for (std::size_t n = 0; n < dunes; ++n)
+    if (holder[n] >= 0)
+      dune_of_component[static_cast<std::size_t>(holder[n])] = static_cast<int>(n);
+  cell_dune_.assign(cell_component.size(), -1);
+  for (std::size_t c = 0; c < cell_component.size(); ++c)
+    if (cell_component[c] >= 0)
+      cell_dune_[c] = dune_of_component[static_cast<std::size_t>(cell_component[c])];
+  ++measures_;
+
   std::vector<int> grain_dune(g.size(), -1);
   label_of_id_.clear();
   for (std::size_t n = 0; n < dunes; ++n)
@@ -311,7 +334,7 @@ std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g, double time) 
       m.name = names_[n];
       m.pile_tag = pile_tag_[n];
       m.centroid_x = m.centroid_z = m.displacement_x = m.displacement_z = nan;
-      m.length = m.width = m.height = nan;
+      m.length = m.width = m.height = m.crest_x = nan;
     }
     for (std::size_t i = 0; i < g.size(); ++i) {
       if (g.fixed[i]) continue;
@@ -341,6 +364,9 @@ void DuneTracker::serialize(Archive& a) {
   a.values("dunes.pile_tags", pile_tag_);
   a.values("dunes.origins", origin_);
   a.values("dunes.initial_counts", initial_count_);
+  a.values("dunes.initial_radii", initial_radius_);
+  a.values("dunes.cell_dunes", cell_dune_);
+  a.value("dunes.measures", measures_);
   // The labels in id order, so the file does not depend on the hash map's iteration order.
   std::vector<std::int64_t> ids;
   std::vector<int> dunes;

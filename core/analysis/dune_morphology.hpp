@@ -60,6 +60,7 @@ struct DuneMeasure {
   long long received_from_other_piles = 0;        // grains in it whose origin tag is another pile's
   long long lost_to_other_dunes = 0;              // grains of its pile now in another dune
   long long lost_at_outlet = 0;                   // grains of its pile that have left the run
+  double crest_x = 0;                             // x of its highest grain top [m]
   double separation = 0;  // centroid distance to the nearest other dune (NaN: none) [m]
   double celerity = 0;    // dC_x/dt fitted over the celerity window (NaN: under 2 rows) [m/s]
 };
@@ -72,6 +73,20 @@ class DuneTracker {
   // The dunes at `time` [s], in the order of their names; the first call fixes names, piles and
   // centroids. Times must increase from call to call (the celerity is fitted over them).
   std::vector<DuneMeasure> measure(const HostGrains& grains, double time);
+
+  // The map of the last measure: per top-view cell (index cx * cells_z + cz, cells of edge
+  // settings().cell from box_lo) the index of the dune that holds it in names(), -1 for none.
+  const std::vector<int>& cell_dunes() const { return cell_dune_; }
+  int cells_x() const { return cells_x_; }
+  int cells_z() const { return cells_z_; }
+  const DuneMapSettings& settings() const { return settings_; }
+  long long measures() const { return measures_; }  // calls of measure() so far
+  // Per dune, in the order of the measures: its name, initial pile centroid (x, z) and radius.
+  const std::vector<std::string>& names() const { return names_; }
+  const std::array<double, 2>& origin(int dune) const {
+    return origin_[static_cast<std::size_t>(dune)];
+  }
+  double initial_radius(int dune) const { return initial_radius_[static_cast<std::size_t>(dune)]; }
 
   // Columns of dunes.csv and one row per dune of `measures` at `time`.
   static std::string csv_header();
@@ -87,7 +102,9 @@ class DuneTracker {
     int name = -1;                     // index into names_ (-1: not followed)
   };
   void set_cells();  // the map's extent in cells from the box and the cell size
-  std::vector<Component> components(const HostGrains& grains) const;
+  // The components and, per map cell, the index of its component in the result (-1: none).
+  std::vector<Component> components(const HostGrains& grains,
+                                    std::vector<int>& cell_component) const;
   DuneMeasure measure_component(const HostGrains& grains, const Component& c, int dune) const;
   void name_initial_dunes(const HostGrains& grains, std::vector<Component>& found);
   void name_by_previous_labels(const HostGrains& grains, std::vector<Component>& found);
@@ -98,9 +115,12 @@ class DuneTracker {
   int cells_x_ = 0, cells_z_ = 0;
   bool started_ = false;
   std::vector<std::string> names_;
-  std::vector<int> pile_tag_;                          // per name
-  std::vector<std::array<double, 2>> origin_;          // initial pile centroid (x, z) per name
-  std::vector<long long> initial_count_;               // grains of that pile at the first call
+  std::vector<int> pile_tag_;                  // per name
+  std::vector<std::array<double, 2>> origin_;  // initial pile centroid (x, z) per name
+  std::vector<long long> initial_count_;       // grains of that pile at the first call
+  std::vector<double> initial_radius_;         // that pile's radius (pile_shape.hpp) [m]
+  std::vector<int> cell_dune_;                 // the last measure's map (cell_dunes())
+  long long measures_ = 0;
   std::unordered_map<std::int64_t, int> label_of_id_;  // the dune each grain was in last call
   std::vector<std::array<double, 3>> rows_;  // (dune, time, C_x) within the celerity window
 };

@@ -379,6 +379,22 @@ void add_dunes_keys(std::vector<KeySpec>& k) {
                        "the last this many seconds (0: every row since the first)"));
 }
 
+void add_motion_keys(std::vector<KeySpec>& k) {
+  // [motion] (docs/analyses.md, "Moving grains and exchange")
+  k.push_back(enabled_key("motion"));
+  k.push_back(real_key("motion", "threshold", 0.1, positive(), "friction velocities",
+                       "a grain moves while its speed exceeds this many friction velocities "
+                       "(Lima et al. 2024: 0.1)"));
+  k.push_back(real_key("motion", "friction_velocity", 0.0, at_least(0.0), "m/s",
+                       "the friction velocity u* the threshold counts in (0: the fluid's bottom-"
+                       "wall friction velocity at the start of the run)"));
+  k.push_back(real_key("motion", "speed", 0.0, at_least(0.0), "m/s",
+                       "the threshold speed itself, instead of threshold x u* (0: not used)"));
+  k.push_back(real_key("motion", "debounce", 0.0, at_least(0.0), "s",
+                       "a motion ends at the first sample below the threshold only when the "
+                       "samples of the next this many seconds stay below it (0: at once)"));
+}
+
 void add_output_keys(std::vector<KeySpec>& k) {
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",
@@ -408,6 +424,10 @@ SceneSchema build_schema() {
       {"dunes",
        "in-situ dune morphology: dunes found from the grains, tracked, written to dunes.csv", true,
        false},
+      {"motion",
+       "moving grains and the grains exchanged between dunes, sampled every step: exchange.csv "
+       "(needs [dunes])",
+       true, false},
       {"output", "what the run writes and how often", false, false},
   };
 
@@ -417,6 +437,7 @@ SceneSchema build_schema() {
   add_insert_keys(s.keys);
   add_coupling_keys(s.keys);
   add_dunes_keys(s.keys);
+  add_motion_keys(s.keys);
   add_output_keys(s.keys);
   return s;
 }

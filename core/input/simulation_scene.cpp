@@ -62,6 +62,28 @@ OutputSettings output_settings_from_scene(const Scene& scene) {
   }
   s.dunes = scene.enabled("dunes");
   if (s.dunes) s.dunes_every = scene.real("dunes.every");
+  s.motion = scene.enabled("motion");
+  if (s.motion && !s.dunes)
+    throw InputError(fmt::format("{}: [motion] needs [dunes] enabled (exchange.csv names dunes)",
+                                 scene.origin("motion.enabled")));
+  return s;
+}
+
+MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver* fluid) {
+  MotionSettings s;
+  s.debounce = scene.real("motion.debounce");
+  if (scene.real("motion.speed") > 0) {
+    s.threshold_speed = scene.real("motion.speed");
+    return s;
+  }
+  double friction_velocity = scene.real("motion.friction_velocity");
+  if (friction_velocity == 0 && fluid) friction_velocity = fluid->friction_velocity();
+  if (!(friction_velocity > 0))
+    throw InputError(fmt::format(
+        "{}: [motion] needs a threshold: motion.speed, motion.friction_velocity, or a fluid "
+        "moving at the start",
+        scene.origin("motion.enabled")));
+  s.threshold_speed = scene.real("motion.threshold") * friction_velocity;
   return s;
 }
 

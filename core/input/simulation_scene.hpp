@@ -3,6 +3,7 @@
 #pragma once
 
 #include "core/analysis/dune_morphology.hpp"
+#include "core/analysis/grain_motion.hpp"
 #include "core/coupling/coupling.hpp"
 #include "core/dem/dem_engine.hpp"
 #include "core/fluid/fluid_solver.hpp"
@@ -50,8 +51,14 @@ struct OutputSettings {
   long long statistics_every = 1;        // steps
   bool dunes = false;                    // [dunes] enabled
   double dunes_every = 0;                // simulated s
+  bool motion = false;                   // [motion] enabled (needs [dunes])
 };
 OutputSettings output_settings_from_scene(const Scene& scene);
+
+// The motion threshold and debounce of [motion]: motion.speed, else motion.threshold times
+// motion.friction_velocity, else times `fluid`'s friction velocity now (null: no fluid). Throws
+// InputError naming the key when there is no threshold to be had.
+MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver* fluid);
 
 // The dune map of a scene ([dunes]): cell and height in mean diameters of the free grains of
 // `dem`, the DEM's box. Throws InputError when the scene has no free grains.

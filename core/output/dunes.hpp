@@ -24,6 +24,10 @@ class DunesOutput final : public Output {
   void serialize(Archive& a) override;
   void report(nlohmann::ordered_json& results) const override;
 
+  // The tracker and its last measures (exchange.hpp reads its map).
+  const DuneTracker& tracker() const { return tracker_; }
+  const std::vector<DuneMeasure>& last() const { return last_; }
+
  private:
   DuneTracker tracker_;
   Cadence cadence_;

@@ -10,6 +10,7 @@
 #include "core/io/run_log.hpp"
 #include "core/output/checkpoints.hpp"
 #include "core/output/dunes.hpp"
+#include "core/output/exchange.hpp"
 #include "core/output/snapshots.hpp"
 #include "core/output/statistics.hpp"
 #include "core/output/timeseries.hpp"
@@ -63,15 +64,38 @@ struct Start {
   bool resumed() const { return !checkpoint.empty(); }
 };
 
+// exchange.csv's output, reading the map of `dunes` (which writes before it after each step).
+std::unique_ptr<ExchangeOutput> exchange_output(const Scene& scene, const Simulation& simulation,
+                                                const DunesOutput& dunes) {
+  // Motion states are kept by grain id; ids never grow during a run (no insertion after the
+  // start), so one above the largest id at the start holds them all.
+  const HostGrains g = simulation.dem()->host_grains();
+  std::int64_t ids = 0;
+  for (const std::int64_t id : g.id) ids = std::max(ids, id + 1);
+  const auto grains = static_cast<std::int64_t>(g.size());
+  if (ids > 4 * grains + 1024)
+    throw InputError(fmt::format(
+        "{}: [motion] keeps a state per grain id, and the ids run to {} for {} grains; renumber "
+        "the grains of the initial state",
+        scene.origin("motion.enabled"), ids - 1, grains));
+  return std::make_unique<ExchangeOutput>(dunes,
+                                          motion_settings_from_scene(scene, simulation.fluid()),
+                                          ids, std::max<std::int64_t>(4096, grains));
+}
+
 // The outputs of a run, in the order they write after each step and close at the end
 // (checkpoints after the others, so that a checkpoint holds their state at its step; the final
 // state before the statistics, so that it is written even when they cannot be).
 void add_outputs(OutputList& outputs, const OutputSettings& s, const Scene& scene,
                  Simulation& simulation, const CheckpointHeader& header) {
   outputs.push_back(std::make_unique<TimeseriesOutput>(s.timeseries_every));
-  if (s.dunes)
-    outputs.push_back(std::make_unique<DunesOutput>(
-        dune_map_settings_from_scene(scene, *simulation.dem()), s.dunes_every));
+  if (s.dunes) {
+    auto dunes = std::make_unique<DunesOutput>(
+        dune_map_settings_from_scene(scene, *simulation.dem()), s.dunes_every);
+    const DunesOutput& tracker = *dunes;
+    outputs.push_back(std::move(dunes));
+    if (s.motion) outputs.push_back(exchange_output(scene, simulation, tracker));
+  }
   outputs.push_back(std::make_unique<SnapshotsOutput>(s.snapshot_every, s.snapshot_every_origin));
   outputs.push_back(std::make_unique<FinalStateOutput>());
   if (simulation.fluid())

@@ -384,6 +384,7 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // once the time loop has begun (timeseries.csv exists).
   write(dir / "long.toml", falling_grains +
                                "[dunes]\nevery = 1e-3\nmin_grains = 5\n"
+                               "[motion]\nspeed = 0.02\ndebounce = 2e-3\n"
                                "[output]\ntimeseries_every = 10\ncheckpoint_every_steps = 100\n");
   const std::string steps = " --set run.max_steps=3000";
   for (const char* out : {"whole", "again"})
@@ -423,10 +424,18 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
   // In place: the same timeseries.csv and final state as the run that was never stopped, and one
   // log with both parts.
-  for (const char* file : {"grains_final.csv", "timeseries.csv", "dunes.csv"})
+  for (const char* file : {"grains_final.csv", "timeseries.csv", "dunes.csv", "exchange.csv"})
     same_output(slurp(dir / "cut" / file), slurp(dir / "whole" / file), slurp(dir / "again" / file),
                 file);
   CHECK(count_lines(slurp(dir / "cut" / "dunes.csv")) == 302);  // t = 0, every 1 ms, 0.3 s
+  // The grains' motions, kept on the device by id, carried through the checkpoint: the falling
+  // grains start to move at once and come to rest in the pile.
+  const auto whole = nlohmann::json::parse(slurp(dir / "whole" / "summary.json"));
+  const auto& motions = whole["results"]["exchange"];
+  CHECK(motions["motions_started"].get<long long>() >= 60);
+  CHECK(motions["motions_ended"].get<long long>() > 0);
+  CHECK(summary["results"]["exchange"]["motions_started"] == motions["motions_started"]);
+  CHECK(summary["results"]["exchange"]["motions_ended"] == motions["motions_ended"]);
   const std::string log = slurp(dir / "cut" / "log.txt");
   CHECK_THAT(log, Contains("interrupted by signal 15") && Contains("resumed from") &&
                       Contains("done: 3000 steps"));
