@@ -42,6 +42,7 @@ add_library(barchan_core
   analysis/channel_statistics.cpp
   analysis/dune_morphology.cpp
   analysis/grain_motion.cpp
+  analysis/window_averages.cpp
   analysis/pile_shape.cpp
   input/coupling_scene.cpp
   input/fluid_scene.cpp
@@ -52,6 +53,7 @@ add_library(barchan_core
   output/checkpoints.cpp
   output/dunes.cpp
   output/exchange.cpp
+  output/windows.cpp
   output/snapshots.cpp
   output/statistics.cpp
   output/timeseries.cpp

@@ -58,7 +58,8 @@ void DuneTracker::set_cells() {
 }
 
 std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g,
-                                                            std::vector<int>& component) const {
+                                                            std::vector<int>& component,
+                                                            std::vector<double>& top) const {
   const DuneMapSettings& s = settings_;
   const auto cells = static_cast<std::size_t>(cells_x_) * static_cast<std::size_t>(cells_z_);
   auto cell_of = [&](std::size_t i) -> long {
@@ -68,7 +69,7 @@ std::vector<DuneTracker::Component> DuneTracker::components(const HostGrains& g,
                               cells_z_ - 1);
     return static_cast<long>(cx) * cells_z_ + cz;
   };
-  std::vector<double> top(cells, -std::numeric_limits<double>::infinity());
+  top.assign(cells, -std::numeric_limits<double>::infinity());
   for (std::size_t i = 0; i < g.size(); ++i)
     if (!g.fixed[i]) {
       double& t = top[static_cast<std::size_t>(cell_of(i))];
@@ -270,7 +271,8 @@ void DuneTracker::add_celerities(double time, std::vector<DuneMeasure>& dunes) {
 
 std::vector<DuneMeasure> DuneTracker::measure(const HostGrains& g, double time) {
   std::vector<int> cell_component;
-  std::vector<Component> found = components(g, cell_component);
+  std::vector<Component> found = components(g, cell_component, cell_top_);
+  for (double& t : cell_top_) t = std::max(t, 0.0);  // empty cells: 0 (finite for checkpoints)
   if (!started_) {
     name_initial_dunes(g, found);
     started_ = true;
@@ -366,6 +368,7 @@ void DuneTracker::serialize(Archive& a) {
   a.values("dunes.initial_counts", initial_count_);
   a.values("dunes.initial_radii", initial_radius_);
   a.values("dunes.cell_dunes", cell_dune_);
+  a.values("dunes.cell_tops", cell_top_);
   a.value("dunes.measures", measures_);
   // The labels in id order, so the file does not depend on the hash map's iteration order.
   std::vector<std::int64_t> ids;

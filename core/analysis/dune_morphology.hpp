@@ -77,6 +77,8 @@ class DuneTracker {
   // The map of the last measure: per top-view cell (index cx * cells_z + cz, cells of edge
   // settings().cell from box_lo) the index of the dune that holds it in names(), -1 for none.
   const std::vector<int>& cell_dunes() const { return cell_dune_; }
+  // And the highest grain top above the floor in each cell (0 where the cell is empty) [m].
+  const std::vector<double>& cell_tops() const { return cell_top_; }
   int cells_x() const { return cells_x_; }
   int cells_z() const { return cells_z_; }
   const DuneMapSettings& settings() const { return settings_; }
@@ -102,9 +104,10 @@ class DuneTracker {
     int name = -1;                     // index into names_ (-1: not followed)
   };
   void set_cells();  // the map's extent in cells from the box and the cell size
-  // The components and, per map cell, the index of its component in the result (-1: none).
-  std::vector<Component> components(const HostGrains& grains,
-                                    std::vector<int>& cell_component) const;
+  // The components and, per map cell, the index of its component in the result (-1: none) and
+  // its highest grain top above the floor (-inf where empty).
+  std::vector<Component> components(const HostGrains& grains, std::vector<int>& cell_component,
+                                    std::vector<double>& top) const;
   DuneMeasure measure_component(const HostGrains& grains, const Component& c, int dune) const;
   void name_initial_dunes(const HostGrains& grains, std::vector<Component>& found);
   void name_by_previous_labels(const HostGrains& grains, std::vector<Component>& found);
@@ -120,6 +123,7 @@ class DuneTracker {
   std::vector<long long> initial_count_;       // grains of that pile at the first call
   std::vector<double> initial_radius_;         // that pile's radius (pile_shape.hpp) [m]
   std::vector<int> cell_dune_;                 // the last measure's map (cell_dunes())
+  std::vector<double> cell_top_;               // and its heights (cell_tops())
   long long measures_ = 0;
   std::unordered_map<std::int64_t, int> label_of_id_;  // the dune each grain was in last call
   std::vector<std::array<double, 3>> rows_;  // (dune, time, C_x) within the celerity window

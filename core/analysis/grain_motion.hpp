@@ -17,7 +17,7 @@ class Archive;
 
 struct MotionSettings {
   double threshold_speed = 0;  // a grain moves while |v| exceeds it [m/s]
-  double debounce = 0;  // a motion ends only after this long below the threshold [s]
+  double debounce = 0;         // a motion ends only after this long below the threshold [s]
 };
 
 // An exchange event as exchange.csv gives it: the start in polar coordinates about the source
@@ -35,7 +35,8 @@ class GrainMotion {
  public:
   // `id_capacity`: one above the largest grain id; `event_capacity`: exchange events the buffer
   // holds between two reads.
-  GrainMotion(const MotionSettings& settings, std::int64_t id_capacity, std::int64_t event_capacity);
+  GrainMotion(const MotionSettings& settings, std::int64_t id_capacity,
+              std::int64_t event_capacity);
 
   // Puts the tracker's last map and its dunes' centroids and crests on the device.
   void set_dune_map(const DuneTracker& tracker, const std::vector<DuneMeasure>& dunes);
@@ -48,6 +49,9 @@ class GrainMotion {
   long long motions_started() const;
   long long motions_ended() const;
   const MotionSettings& settings() const { return settings_; }
+  // Per grain id: 1 while it moves (as of the last sample).
+  const Kokkos::View<std::uint8_t*, MemSpace>& moving() const { return state_.moving; }
+  std::int64_t id_capacity() const { return static_cast<std::int64_t>(state_.moving.extent(0)); }
 
   // The grains' motion states, the map and the counters (the buffer is empty after take_events,
   // which the output calls before every checkpoint).

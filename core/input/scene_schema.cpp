@@ -395,6 +395,23 @@ void add_motion_keys(std::vector<KeySpec>& k) {
                        "samples of the next this many seconds stay below it (0: at once)"));
 }
 
+void add_window_keys(std::vector<KeySpec>& k) {
+  // [windows] and [[window]] (docs/analyses.md, "Window averages")
+  k.push_back(enabled_key("windows"));
+  k.push_back(real_key("windows", "slice_width", 1.2e-3, positive(), "m",
+                       "width of each dune's centreline slice for h(x/L) and q (Lima et al. "
+                       "2024: about 1.2 mm); whole map cells, at least one"));
+  k.push_back(integer_key("windows", "histogram_bins", 40, Range{1, 10000, true, true}, "",
+                          "bins of the histograms of the grains' mean forces, per window"));
+  KeySpec start = real_key("window", "start", 0.0, at_least(0.0), "s", "the window opens");
+  start.default_value.reset();  // required
+  k.push_back(start);
+  KeySpec end = real_key("window", "end", 0.0, at_least(0.0), "s",
+                         "the window closes (after start, before the next window's start)");
+  end.default_value.reset();
+  k.push_back(end);
+}
+
 void add_output_keys(std::vector<KeySpec>& k) {
   // [output]
   k.push_back(integer_key("output", "timeseries_every", 1, at_least(1), "steps",
@@ -428,6 +445,11 @@ SceneSchema build_schema() {
        "moving grains and the grains exchanged between dunes, sampled every step: exchange.csv "
        "(needs [dunes])",
        true, false},
+      {"windows",
+       "averages over the [[window]] time windows: m_dot and moving-grain maps, centreline h and "
+       "q, force maps and histograms, in DIR/windows/ (needs [motion])",
+       true, false},
+      {"window", "a time window of [windows]", false, false, true},
       {"output", "what the run writes and how often", false, false},
   };
 
@@ -438,6 +460,7 @@ SceneSchema build_schema() {
   add_coupling_keys(s.keys);
   add_dunes_keys(s.keys);
   add_motion_keys(s.keys);
+  add_window_keys(s.keys);
   add_output_keys(s.keys);
   return s;
 }

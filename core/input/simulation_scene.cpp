@@ -63,6 +63,11 @@ OutputSettings output_settings_from_scene(const Scene& scene) {
   s.dunes = scene.enabled("dunes");
   if (s.dunes) s.dunes_every = scene.real("dunes.every");
   s.motion = scene.enabled("motion");
+  s.windows = scene.enabled("windows");
+  if (s.windows && !s.motion)
+    throw InputError(
+        fmt::format("{}: [windows] needs [motion] enabled (m_dot counts moving grains)",
+                    scene.origin("windows.enabled")));
   if (s.motion && !s.dunes)
     throw InputError(fmt::format("{}: [motion] needs [dunes] enabled (exchange.csv names dunes)",
                                  scene.origin("motion.enabled")));
@@ -84,6 +89,31 @@ MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver*
         "moving at the start",
         scene.origin("motion.enabled")));
   s.threshold_speed = scene.real("motion.threshold") * friction_velocity;
+  return s;
+}
+
+WindowSettings window_settings_from_scene(const Scene& scene) {
+  WindowSettings s;
+  s.slice_width = scene.real("windows.slice_width");
+  s.histogram_bins = static_cast<int>(scene.integer("windows.histogram_bins"));
+  const int n = scene.instances("window");
+  if (n == 0)
+    throw InputError(fmt::format("{}: [windows] needs at least one [[window]] table (start, end)",
+                                 scene.origin("windows.enabled")));
+  for (int table = 1; table <= n; ++table) {
+    const std::string key = Scene::instance("window", table);
+    const TimeWindow w{scene.real(key + ".start"), scene.real(key + ".end")};
+    if (!(w.end > w.start))
+      throw InputError(
+          fmt::format("{}: [[window]] table {} ends at {:g} s, not after its start {:g} s",
+                      scene.origin(key + ".end"), table, w.end, w.start));
+    if (!s.windows.empty() && w.start < s.windows.back().end)
+      throw InputError(fmt::format(
+          "{}: [[window]] table {} starts at {:g} s, before the window before it ends ({:g} s); "
+          "windows must come in order without overlapping",
+          scene.origin(key + ".start"), table, w.start, s.windows.back().end));
+    s.windows.push_back(w);
+  }
   return s;
 }
 

@@ -4,6 +4,7 @@
 
 #include "core/analysis/dune_morphology.hpp"
 #include "core/analysis/grain_motion.hpp"
+#include "core/analysis/window_averages.hpp"
 #include "core/coupling/coupling.hpp"
 #include "core/dem/dem_engine.hpp"
 #include "core/fluid/fluid_solver.hpp"
@@ -52,6 +53,7 @@ struct OutputSettings {
   bool dunes = false;                    // [dunes] enabled
   double dunes_every = 0;                // simulated s
   bool motion = false;                   // [motion] enabled (needs [dunes])
+  bool windows = false;                  // [windows] enabled (needs [motion])
 };
 OutputSettings output_settings_from_scene(const Scene& scene);
 
@@ -59,6 +61,10 @@ OutputSettings output_settings_from_scene(const Scene& scene);
 // motion.friction_velocity, else times `fluid`'s friction velocity now (null: no fluid). Throws
 // InputError naming the key when there is no threshold to be had.
 MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver* fluid);
+
+// The windows of [windows] and its [[window]] tables. Throws InputError naming the table when a
+// window ends before it starts or overlaps the one before, or when there is none.
+WindowSettings window_settings_from_scene(const Scene& scene);
 
 // The dune map of a scene ([dunes]): cell and height in mean diameters of the free grains of
 // `dem`, the DEM's box. Throws InputError when the scene has no free grains.

@@ -26,9 +26,9 @@ void ExchangeOutput::start(const Simulation&, const OutputStart& start) {
   }
   const long long dropped = file_.open_after(path, csv_header(), start.time * (1 + 1e-10));
   if (dropped > 0)
-    start.log->line(fmt::format(
-        "exchange.csv: {} rows after step {} dropped (they are computed again)", dropped,
-        start.step));
+    start.log->line(
+        fmt::format("exchange.csv: {} rows after step {} dropped (they are computed again)",
+                    dropped, start.step));
 }
 
 void ExchangeOutput::write(const Simulation& simulation, const RunMoment& now) {
@@ -55,7 +55,8 @@ void ExchangeOutput::write_events() {
     on_stoss_[from * dunes + to] += e.on_stoss;
     const ExchangePolar p = exchange_polar(e, tracker);
     rows += fmt::format(
-        "{:.12g},{},{},{},{:.12g},{:.9g},{:.9g},{:.6g},{:.6g},{:.9g},{:.9g},{:.12g},{:.9g},{:.9g},{}\n",
+        "{:.12g},{},{},{},{:.12g},{:.9g},{:.9g},{:.6g},{:.6g},{:.9g},{:.9g},{:.12g},{:.9g},{:.9g},{"
+        "}\n",
         e.recorded, e.id, tracker.names()[from], tracker.names()[to], e.start_time, e.start_x,
         e.start_z, p.angle_deg, p.r_over_R, p.source_displacement_x, p.source_displacement_z,
         e.end_time, e.end_x, e.end_z, e.on_stoss);
@@ -68,7 +69,9 @@ void ExchangeOutput::flush() {
   file_.flush();
 }
 
-void ExchangeOutput::close(const Simulation&) { flush(); }
+void ExchangeOutput::close(const Simulation&) {
+  flush();
+}
 
 void ExchangeOutput::serialize(Archive& a) {
   motion_.serialize(a);

@@ -30,6 +30,7 @@ class ExchangeOutput final : public Output {
   void report(nlohmann::ordered_json& results) const override;
 
   static std::string csv_header();
+  const GrainMotion& motion() const { return motion_; }
 
  private:
   void write_events();  // the recorded events to exchange.csv and the counts

@@ -6,6 +6,7 @@
 #include "core/io/hdf5_file.hpp"
 #include "core/io/output_files.hpp"
 #include "core/io/run_log.hpp"
+#include "core/output/xdmf.hpp"
 #include "core/simulation/simulation.hpp"
 #include "core/system/parallel.hpp"
 
@@ -200,31 +201,6 @@ void write_fluid(const std::string& path, const FluidSolver& fluid, const Coupli
   file.commit();
 }
 
-// One XDMF DataItem naming an HDF5 dataset.
-std::string data_item(const std::string& dims, const char* number_type, int precision,
-                      const std::string& file, const char* dataset) {
-  return fmt::format(
-      "          <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" Format=\"HDF\">"
-      "{}:/{}</DataItem>\n",
-      dims, number_type, precision, file, dataset);
-}
-
-std::string attribute(const char* name, const char* type, const char* centre,
-                      const std::string& item) {
-  return fmt::format(
-      "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n{}        "
-      "</Attribute>\n",
-      name, type, centre, item);
-}
-
-std::string xdmf_series(const char* name, const std::string& grids) {
-  return fmt::format(
-      "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"3.0\">\n"
-      "  <Domain>\n    <Grid Name=\"{}\" GridType=\"Collection\" CollectionType=\"Temporal\">\n"
-      "{}    </Grid>\n  </Domain>\n</Xdmf>\n",
-      name, grids);
-}
-
 std::string grains_grid(int index, double time, long long n) {
   const std::string file = file_name("grains", index), rows = fmt::format("{} 3", n),
                     column = fmt::format("{}", n);
@@ -234,8 +210,8 @@ std::string grains_grid(int index, double time, long long n) {
       "NodesPerElement=\"1\">\n"
       "{}        </Topology>\n"
       "        <Geometry GeometryType=\"XYZ\">\n{}        </Geometry>\n",
-      index, time, n, data_item(column, "Int", 8, file, "vertices"),
-      data_item(rows, "Float", 8, file, "position"));
+      index, time, n, xdmf::data_item(column, "Int", 8, file, "vertices"),
+      xdmf::data_item(rows, "Float", 8, file, "position"));
   // The written grain fields after position (the geometry), as the HDF5 file holds them.
   kernels::dem::HostGrainViews types;  // unallocated: only its View types are read
   kernels::dem::for_each_grain_field(
@@ -245,12 +221,15 @@ std::string grains_grid(int index, double time, long long n) {
         using View = std::decay_t<decltype(view)>;
         const auto [number, precision] = xdmf_number_type<typename View::non_const_value_type>();
         const bool vector = View::rank == 2;
-        grid += attribute(f.dataset, vector ? "Vector" : "Scalar", "Node",
-                          data_item(vector ? rows : column, number, precision, file, f.dataset));
+        grid += xdmf::attribute(
+            f.dataset, vector ? "Vector" : "Scalar", "Node",
+            xdmf::data_item(vector ? rows : column, number, precision, file, f.dataset));
       },
       types);
-  grid += attribute("force", "Vector", "Node", data_item(rows, "Float", 8, file, "force"));
-  grid += attribute("fixed", "Scalar", "Node", data_item(column, "UChar", 1, file, "fixed"));
+  grid +=
+      xdmf::attribute("force", "Vector", "Node", xdmf::data_item(rows, "Float", 8, file, "force"));
+  grid += xdmf::attribute("fixed", "Scalar", "Node",
+                          xdmf::data_item(column, "UChar", 1, file, "fixed"));
   return grid + "      </Grid>\n";
 }
 
@@ -262,11 +241,12 @@ std::string fluid_grid(int index, double time, const std::vector<int>& n) {
       "        <Topology TopologyType=\"3DRectMesh\" Dimensions=\"{} {} {}\"/>\n"
       "        <Geometry GeometryType=\"VXVYVZ\">\n{}{}{}        </Geometry>\n",
       index, time, n[2] + 1, n[1] + 1, n[0] + 1,
-      data_item(fmt::format("{}", n[0] + 1), "Float", 8, file, "x_nodes"),
-      data_item(fmt::format("{}", n[1] + 1), "Float", 8, file, "y_nodes"),
-      data_item(fmt::format("{}", n[2] + 1), "Float", 8, file, "z_nodes"));
+      xdmf::data_item(fmt::format("{}", n[0] + 1), "Float", 8, file, "x_nodes"),
+      xdmf::data_item(fmt::format("{}", n[1] + 1), "Float", 8, file, "y_nodes"),
+      xdmf::data_item(fmt::format("{}", n[2] + 1), "Float", 8, file, "z_nodes"));
   for (const char* field : {"u", "v", "w", "p", "fluid_fraction", "nu_sgs"})
-    grid += attribute(field, "Scalar", "Cell", data_item(cells, "Float", 8, file, field));
+    grid +=
+        xdmf::attribute(field, "Scalar", "Cell", xdmf::data_item(cells, "Float", 8, file, field));
   return grid + "      </Grid>\n";
 }
 
@@ -367,9 +347,9 @@ void SnapshotsOutput::write_on_root(const Simulation& simulation) {
       fluid_grids += fluid_grid(static_cast<int>(e.index), e.time, fluid_shape_);
   }
   if (grains >= 0)
-    write_file_atomically((dir / "grains.xmf").string(), xdmf_series("grains", grains_grids));
+    write_file_atomically((dir / "grains.xmf").string(), xdmf::series("grains", grains_grids));
   if (!fluid_shape_.empty())
-    write_file_atomically((dir / "fluid.xmf").string(), xdmf_series("fluid", fluid_grids));
+    write_file_atomically((dir / "fluid.xmf").string(), xdmf::series("fluid", fluid_grids));
 }
 
 }  // namespace barchan

@@ -14,6 +14,7 @@
 #include "core/output/snapshots.hpp"
 #include "core/output/statistics.hpp"
 #include "core/output/timeseries.hpp"
+#include "core/output/windows.hpp"
 #include "core/run/progress.hpp"
 #include "core/simulation/simulation.hpp"
 #include "core/system/build_info.hpp"
@@ -94,7 +95,15 @@ void add_outputs(OutputList& outputs, const OutputSettings& s, const Scene& scen
         dune_map_settings_from_scene(scene, *simulation.dem()), s.dunes_every);
     const DunesOutput& tracker = *dunes;
     outputs.push_back(std::move(dunes));
-    if (s.motion) outputs.push_back(exchange_output(scene, simulation, tracker));
+    if (s.motion) {
+      auto exchange = exchange_output(scene, simulation, tracker);
+      const ExchangeOutput& motion = *exchange;
+      outputs.push_back(std::move(exchange));
+      if (s.windows)
+        outputs.push_back(std::make_unique<WindowsOutput>(
+            window_settings_from_scene(scene), tracker, motion, motion.motion().id_capacity(),
+            scene.origin("windows.enabled")));
+    }
   }
   outputs.push_back(std::make_unique<SnapshotsOutput>(s.snapshot_every, s.snapshot_every_origin));
   outputs.push_back(std::make_unique<FinalStateOutput>());

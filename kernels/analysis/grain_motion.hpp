@@ -19,8 +19,8 @@ namespace barchan::kernels::analysis {
 // The tracker's top-view map on the device: the dune index of each cell, -1 where there is no
 // followed dune, and per dune its centroid (x, z) and the x of its crest (the highest grain top).
 struct DuneLabelMap {
-  Kokkos::View<int*, MemSpace> label;          // index cx * cells_z + cz
-  Kokkos::View<real* [3], MemSpace> dune;      // centroid x, centroid z, crest x [m]
+  Kokkos::View<int*, MemSpace> label;               // index cx * cells_z + cz
+  Kokkos::View<real* [3], MemSpace> dune;           // centroid x, centroid z, crest x [m]
   real lo_x = 0, lo_z = 0, cell = 1, length_x = 1;  // map origin, cell edge, box length in x [m]
   int cells_x = 1, cells_z = 1;
   bool periodic_x = false;
@@ -57,7 +57,7 @@ struct ExchangeEvent {
 // Per global id (extent: one above the largest id).
 struct MotionState {
   Kokkos::View<std::uint8_t*, MemSpace> moving;
-  Kokkos::View<real*, MemSpace> below_since;  // first sample below the threshold (-1: above)
+  Kokkos::View<real*, MemSpace> below_since;   // first sample below the threshold (-1: above)
   Kokkos::View<real* [2], MemSpace> below_at;  // (x, z) there
   Kokkos::View<real*, MemSpace> start_time;
   Kokkos::View<real* [2], MemSpace> start_at;        // (x, z)
@@ -119,8 +119,7 @@ struct SampleMotion {
     const real end_x = state.below_at(id, 0), end_z = state.below_at(id, 1);
     const int to = map.dune_at(end_x, end_z);
     if (from < 0 || to < 0 || from == to) return;
-    const long long slot =
-        Kokkos::atomic_fetch_add(&counters.count(MotionCounters::events), 1LL);
+    const long long slot = Kokkos::atomic_fetch_add(&counters.count(MotionCounters::events), 1LL);
     if (slot >= static_cast<long long>(events.extent(0))) return;  // the host reports the overflow
     ExchangeEvent e;
     e.id = id;

@@ -1,6 +1,7 @@
 // GrainMotion on grains whose motions are set by hand: one grain pushed above and below the
 // threshold, and grains carried from one block-shaped dune to another (DuneTracker's map).
 #include "core/analysis/grain_motion.hpp"
+#include "core/analysis/window_averages.hpp"
 
 #include "base/errors.hpp"
 #include "core/dem/grain_set.hpp"
@@ -165,4 +166,163 @@ TEST_CASE("More exchange events than the buffer holds stop the run instead of be
   upload(g, grains);
   motion.sample(grains, 0.02);
   CHECK_THROWS_AS(motion.take_events(), RunError);
+}
+
+namespace {
+
+// The up and down blocks of the exchange test, measured once: the dune map the windows use.
+struct TwoDunes {
+  HostGrains g;
+  DuneTracker tracker{map_settings()};
+  std::vector<DuneMeasure> dunes;
+  TwoDunes() {
+    add_block(g, 0.010, 0.004, 20, 3, 10, 0);  // up
+    add_block(g, 0.020, 0.008, 15, 3, 12, 1);  // down
+    dunes = tracker.measure(g, 0.0);
+  }
+};
+
+void upload_forces(const HostGrains& host, kernels::dem::GrainViews& grains) {
+  const auto f = Kokkos::create_mirror_view(grains.force);
+  for (std::size_t i = 0; i < host.size(); ++i)
+    for (int a = 0; a < 3; ++a) f(i, a) = host.force[i][a];
+  Kokkos::deep_copy(grains.force, f);
+}
+
+std::size_t cell_index(const DuneTracker& t, double x, double z) {
+  const double c = t.settings().cell;
+  return static_cast<std::size_t>(std::floor(x / c)) * static_cast<std::size_t>(t.cells_z()) +
+         static_cast<std::size_t>(std::floor(z / c));
+}
+
+}  // namespace
+
+TEST_CASE("m_dot and q of prescribed moving grains equal their hand-computed values", "[windows]") {
+  TwoDunes two;
+  HostGrains& g = two.g;
+  const double mass = 2500 * 4.0 / 3.0 * M_PI * r * r * r;
+  const double cell = two.tracker.settings().cell;  // 0.4 mm
+  // Three grains of up move through the window; the rest rest. Grain a stays in one cell, grain
+  // b crosses into the next cell downstream and back, grain c stops half way.
+  const std::size_t a = 0, b = 1, c = 2;
+  WindowSettings settings;
+  settings.windows = {{0.1, 0.5}};
+  settings.slice_width = cell;  // one cell across
+  GrainMotion motion({0.01, 0}, static_cast<std::int64_t>(g.size()), 16);
+  WindowAverages windows(settings, two.tracker, static_cast<std::int64_t>(g.size()));
+  kernels::dem::GrainViews grains = make_grain_views(g, 2500);
+  motion.set_dune_map(two.tracker, two.dunes);
+  const double xa = 0.0121, za = 0.0061;        // in one cell of up
+  const double xb[] = {xa, xa + cell, xa, xa};  // cell, next cell, back, stays
+  bool ended = false;
+  for (int n = 0; n < 4; ++n) {
+    const double t = 0.1 * (n + 1);  // 0.1 .. 0.4: all inside the window
+    g.x[a] = {xa, 3 * d, za};
+    g.v[a] = {0.05, 0, 0};
+    g.x[b] = {xb[n], 3 * d, za};
+    g.v[b] = {0.05, 0, 0};
+    g.x[c] = {xa, 3 * d, za};
+    g.v[c] = {n < 2 ? 0.05 : 0.0, 0, 0};
+    upload(g, grains);
+    motion.sample(grains, t);
+    ended = windows.sample(grains, motion.moving(), t) || ended;
+  }
+  CHECK_FALSE(ended);
+  CHECK(windows.sample(grains, motion.moving(), 0.5));  // 0.5 s ends it
+  const WindowResult w = windows.finish(g, two.dunes);
+  CHECK(w.complete);
+  CHECK(w.samples == 4);
+  const std::size_t home = cell_index(two.tracker, xa, za),
+                    next = cell_index(two.tracker, xa + cell, za);
+  REQUIRE(next == home + static_cast<std::size_t>(two.tracker.cells_z()));
+  // Passages: a once, b twice into home and once into next, c once: 4 m in home, 1 m in next.
+  CHECK(w.m_dot[home] == Approx(4 * mass / 0.4).epsilon(1e-12));
+  CHECK(w.m_dot[next] == Approx(1 * mass / 0.4).epsilon(1e-12));
+  // Moving grains per sample in home: 3, 2, 2, 2 (b away at the second sample, c stopped later).
+  CHECK(w.moving_density[home] == Approx(9.0 / (4 * cell * cell)).epsilon(1e-12));
+  CHECK(w.moving_vx[home] == Approx(0.05).epsilon(1e-12));
+  // q on up's centreline slice (one cell across, through its centroid z = 5 mm): the column of
+  // home does not lie on it (z = 6.1 mm), so choose the slice that does.
+  const DuneWindow& up = w.dunes[0];
+  REQUIRE(up.name == "up");
+  CHECK(up.slice_width == Approx(cell).epsilon(1e-12));
+  for (const double q : up.q) CHECK(q == 0.0);  // nothing moved on the centreline
+  // The same grains moved along the centreline give q = m_dot / W there.
+  WindowAverages centreline(settings, two.tracker, static_cast<std::int64_t>(g.size()));
+  GrainMotion motion2({0.01, 0}, static_cast<std::int64_t>(g.size()), 16);
+  motion2.set_dune_map(two.tracker, two.dunes);
+  for (int n = 0; n < 4; ++n) {
+    g.x[a] = {xa, 3 * d, 0.0051};
+    g.x[b] = {xb[n], 3 * d, 0.0051};
+    g.x[c] = {xa, 3 * d, 0.0051};
+    g.v[c] = {n < 2 ? 0.05 : 0.0, 0, 0};
+    upload(g, grains);
+    motion2.sample(grains, 0.1 * (n + 1));
+    centreline.sample(grains, motion2.moving(), 0.1 * (n + 1));
+  }
+  const WindowResult w2 = centreline.finish(g, two.dunes, false);
+  CHECK_FALSE(w2.complete);
+  CHECK(w2.window.end == 0.4);  // the last sample
+  const DuneWindow& up2 = w2.dunes[0];
+  double q_home = -1, q_next = -1;
+  for (std::size_t k = 0; k < up2.x.size(); ++k) {
+    if (std::abs(up2.x[k] - (std::floor(xa / cell) + 0.5) * cell) < 1e-9) q_home = up2.q[k];
+    if (std::abs(up2.x[k] - (std::floor(xa / cell) + 1.5) * cell) < 1e-9) q_next = up2.q[k];
+  }
+  CHECK(q_home == Approx(4 * mass / 0.3 / cell).epsilon(1e-12));
+  CHECK(q_next == Approx(1 * mass / 0.3 / cell).epsilon(1e-12));
+  // Heights along the slice: the block's top, 3 d (the map of t = 0). x / L from the crest, the
+  // first grain of the top layer at x = 10.1 mm, for the column centres 10.2 .. 13.8 mm; L = 4 mm.
+  for (const double h : up2.height) CHECK(h == Approx(3 * d).epsilon(1e-12));
+  REQUIRE(up2.x.size() == 10);
+  CHECK(up2.x_over_L.front() == Approx((25.5 * cell - 0.0101) / 0.004).epsilon(1e-9));
+  CHECK(up2.x_over_L.back() == Approx((34.5 * cell - 0.0101) / 0.004).epsilon(1e-9));
+}
+
+TEST_CASE("Force maps and histograms of prescribed forces", "[windows]") {
+  TwoDunes two;
+  HostGrains& g = two.g;
+  // Every grain of up pushed by (1, 0, 2) uN but one by (5, 0, 6) uN; those of down by (3, 0, 0)
+  // and (3, 0, -2) uN in turn, so down's F_z has mean -1 uN and standard deviation 1 uN.
+  for (std::size_t i = 0; i < g.size(); ++i)
+    g.force[i] = g.tag[i] == 0 ? std::array<double, 3>{1e-6, 0, 2e-6}
+                               : std::array<double, 3>{3e-6, 0, i % 2 ? 0.0 : -2e-6};
+  g.force[5] = {5e-6, 0, 6e-6};
+  WindowSettings settings;
+  settings.windows = {{0.0, 1.0}};
+  settings.histogram_bins = 8;
+  kernels::dem::GrainViews grains = make_grain_views(g, 2500);
+  upload_forces(g, grains);
+  GrainMotion motion({0.01, 0}, static_cast<std::int64_t>(g.size()), 16);
+  WindowAverages windows(settings, two.tracker, static_cast<std::int64_t>(g.size()));
+  for (int n = 0; n < 3; ++n) {
+    motion.sample(grains, 0.25 * n);
+    windows.sample(grains, motion.moving(), 0.25 * n);
+  }
+  const WindowResult w = windows.finish(g, two.dunes);
+  const DuneWindow& up = w.dunes[0];
+  const DuneWindow& down = w.dunes[1];
+  CHECK(up.grains == 600);
+  CHECK(down.grains == 540);
+  CHECK(up.force_x_mean == Approx((599 * 1e-6 + 5e-6) / 600).epsilon(1e-12));
+  CHECK(down.force_z_mean == Approx(-1e-6).epsilon(1e-12));
+  CHECK(down.force_z_sd == Approx(1e-6).epsilon(1e-9));
+  CHECK(up.force_z_sd == Approx(4e-6 * std::sqrt(599.0) / 600).epsilon(1e-9));
+  // The histograms count every grain of the dune once.
+  long long up_x = 0, down_z = 0;
+  for (const long long n : up.force_x_histogram) up_x += n;
+  for (const long long n : down.force_z_histogram) down_z += n;
+  CHECK(up_x == up.grains);
+  CHECK(down_z == down.grains);
+  CHECK(w.force_x_edges.size() == 9);
+  // The map: the cell of grain 5 averages its force with its neighbours' in that cell.
+  const std::size_t c = cell_index(two.tracker, g.x[5][0], g.x[5][2]);
+  long long in_cell = 0;
+  double sum = 0;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    if (cell_index(two.tracker, g.x[i][0], g.x[i][2]) == c) ++in_cell, sum += g.force[i][0];
+  CHECK(w.force_x[c] == Approx(sum / static_cast<double>(in_cell)).epsilon(1e-12));
+  const nlohmann::ordered_json report = window_report(w);
+  CHECK(report["fz_sd_ratio_up_over_down"].get<double>() ==
+        Approx(up.force_z_sd / 1e-6).epsilon(1e-9));
 }

@@ -383,8 +383,10 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // Long enough to outlast the signal (about a second of stepping on one core); the signal is sent
   // once the time loop has begun (timeseries.csv exists).
   write(dir / "long.toml", falling_grains +
-                               "[dunes]\nevery = 1e-3\nmin_grains = 5\n"
+                               "[dunes]\nevery = 1e-3\nmin_grains = 5\nmin_height = 0.6\n"
                                "[motion]\nspeed = 0.02\ndebounce = 2e-3\n"
+                               "[windows]\n[[window]]\nstart = 0.02\nend = 0.12\n"
+                               "[[window]]\nstart = 0.15\nend = 0.4\n"
                                "[output]\ntimeseries_every = 10\ncheckpoint_every_steps = 100\n");
   const std::string steps = " --set run.max_steps=3000";
   for (const char* out : {"whole", "again"})
@@ -422,15 +424,31 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   else
     CHECK(resumed_at == at);
   CHECK(summary["resumed"]["wall_s_total"].get<double>() > summary["wall_s"].get<double>());
+  const auto whole = nlohmann::json::parse(slurp(dir / "whole" / "summary.json"));
   // In place: the same timeseries.csv and final state as the run that was never stopped, and one
   // log with both parts.
-  for (const char* file : {"grains_final.csv", "timeseries.csv", "dunes.csv", "exchange.csv"})
+  for (const char* file : {"grains_final.csv", "timeseries.csv", "dunes.csv", "exchange.csv",
+                           "windows/profiles.csv", "windows/force_histograms.csv"})
     same_output(slurp(dir / "cut" / file), slurp(dir / "whole" / file), slurp(dir / "again" / file),
                 file);
+  // The windows: the first complete, the second cut short by the run's end at 0.3 s.
+  const auto& windows = summary["results"]["windows"];
+  REQUIRE(windows.size() == 2);
+  CHECK(windows[0]["complete"] == true);
+  CHECK(windows[1]["complete"] == false);
+  CHECK(windows[1]["end_s"].get<double>() == Approx(0.3));
+  // The settled layer is the dune (min_height 0.6 diameters): its grains' forces are averaged.
+  CHECK(windows[1]["dunes"][0]["grains"].get<long long>() > 30);
+  CHECK(windows[1]["dunes"][0]["force_x_sd_n"].get<double>() >= 0);
+  same_output(
+      windows.dump(), whole["results"]["windows"].dump(),
+      nlohmann::json::parse(slurp(dir / "again" / "summary.json"))["results"]["windows"].dump(),
+      "results.windows");
+  for (const char* file : {"windows/window_1.h5", "windows/window_2.h5", "windows/windows.xmf"})
+    CHECK(fs::exists(dir / "cut" / file));
   CHECK(count_lines(slurp(dir / "cut" / "dunes.csv")) == 302);  // t = 0, every 1 ms, 0.3 s
   // The grains' motions, kept on the device by id, carried through the checkpoint: the falling
   // grains start to move at once and come to rest in the pile.
-  const auto whole = nlohmann::json::parse(slurp(dir / "whole" / "summary.json"));
   const auto& motions = whole["results"]["exchange"];
   CHECK(motions["motions_started"].get<long long>() >= 60);
   CHECK(motions["motions_ended"].get<long long>() > 0);
