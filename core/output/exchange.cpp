@@ -99,6 +99,14 @@ void ExchangeOutput::report(nlohmann::ordered_json& results) const {
                          {"grains", count(exchanged_, from, to)},
                          {"on_stoss", count(on_stoss_, from, to)}});
   out["pairs"] = pairs;
+  // The initial piles the start positions are measured from (exchange.csv's r / R and r_c - r_0).
+  nlohmann::ordered_json piles = nlohmann::ordered_json::array();
+  for (std::size_t d = 0; d < dunes; ++d)
+    piles.push_back({{"dune", names[d]},
+                     {"centroid_x_m", dunes_.tracker().origin(static_cast<int>(d))[0]},
+                     {"centroid_z_m", dunes_.tracker().origin(static_cast<int>(d))[1]},
+                     {"radius_m", dunes_.tracker().initial_radius(static_cast<int>(d))}});
+  out["piles"] = piles;
   if (dunes == 2 && names[0] == "up" && names[1] == "down") {
     const long long up_to_down = count(exchanged_, 0, 1);
     out["up_to_down"] = up_to_down;
