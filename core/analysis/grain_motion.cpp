@@ -51,7 +51,7 @@ GrainMotion::GrainMotion(const MotionSettings& settings, std::int64_t id_capacit
   state_.start_dune = decltype(state_.start_dune)("motion.start_dune", n);
   Kokkos::deep_copy(state_.below_since, -1.0);
   Kokkos::deep_copy(state_.start_dune, -1);
-  counters_.count = decltype(counters_.count)("motion.counters");
+  counters_.count = decltype(counters_.count)("motion.counters", 3);
   events_ = decltype(events_)("motion.events",
                               static_cast<std::size_t>(std::max<std::int64_t>(event_capacity, 1)));
   map_.label = decltype(map_.label)("motion.map_label", 1);

@@ -68,7 +68,7 @@ struct MotionState {
 // Counters on the device: events appended since the last read (may pass the buffer's extent, which
 // the host then reports), and motions started and ended since the run began.
 struct MotionCounters {
-  Kokkos::View<long long[3], MemSpace> count;
+  Kokkos::View<long long*, MemSpace> count;  // extent 3
   static constexpr int events = 0, started = 1, ended = 2;
 };
 

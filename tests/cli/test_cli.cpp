@@ -327,6 +327,35 @@ std::vector<std::string> lines_from_step(const std::string& csv, long long first
 }
 }  // namespace
 
+TEST_CASE("the analyses refuse what they cannot do with one line naming the key, writing nothing",
+          "[cli]") {
+  const auto dir = scratch("analysis_errors");
+  struct Case {
+    const char* text;
+    const char* expect;
+  };
+  const Case cases[] = {
+      {"[motion]\nspeed = 0.01\n", "scene.toml:19: [motion] needs [dunes] enabled"},
+      {"[dunes]\n[motion]\n", "[motion] needs a threshold: motion.speed, motion.friction_velocity"},
+      {"[dunes]\n[motion]\nspeed = 0.01\n[windows]\n", "[windows] needs at least one [[window]]"},
+      {"[dunes]\n[windows]\n[[window]]\nstart = 0\nend = 1\n", "[windows] needs [motion] enabled"},
+      {"[dunes]\n[motion]\nspeed = 0.01\n[windows]\n[[window]]\nstart = 0.5\nend = 0.2\n",
+       "[[window]] table 1 ends at 0.2 s, not after its start 0.5 s"},
+      {"[dunes]\n[motion]\nspeed = 0.01\n[windows]\n[[window]]\nstart = 0\nend = 0.5\n"
+       "[[window]]\nstart = 0.4\nend = 0.6\n",
+       "[[window]] table 2 starts at 0.4 s, before the window before it ends (0.5 s)"},
+  };
+  for (const auto& c : cases) {
+    write(dir / "scene.toml", falling_grains + c.text);
+    const Result r = run(barchan() + " run scene.toml", dir);
+    INFO(c.text);
+    CHECK(r.exit_code == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK_THAT(r.err, Contains(c.expect));
+    CHECK_FALSE(fs::exists(dir / "out"));
+  }
+}
+
 TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/2 steps equal N",
           "[cli]") {
   const auto dir = scratch("resume");
