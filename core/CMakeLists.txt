@@ -43,6 +43,7 @@ add_library(barchan_core
   analysis/dune_morphology.cpp
   analysis/grain_motion.cpp
   analysis/window_averages.cpp
+  analysis/flow_averages.cpp
   analysis/pile_shape.cpp
   input/coupling_scene.cpp
   input/fluid_scene.cpp

@@ -48,13 +48,15 @@ std::vector<double> bin_edges(const std::vector<std::vector<double>>& lists, int
   return edges;
 }
 
-std::vector<long long> histogram(const std::vector<double>& values, const std::vector<double>& edges) {
+std::vector<long long> histogram(const std::vector<double>& values,
+                                 const std::vector<double>& edges) {
   if (edges.size() < 2) return {};
   const std::size_t bins = edges.size() - 1;
   std::vector<long long> counts(bins, 0);
   const double lo = edges.front(), width = (edges.back() - lo) / static_cast<double>(bins);
   for (const double x : values) {
-    const auto b = static_cast<std::size_t>(std::clamp((x - lo) / width, 0.0, static_cast<double>(bins - 1)));
+    const auto b =
+        static_cast<std::size_t>(std::clamp((x - lo) / width, 0.0, static_cast<double>(bins - 1)));
     ++counts[b];
   }
   return counts;
@@ -72,7 +74,8 @@ WindowAverages::WindowAverages(const WindowSettings& settings, const DuneTracker
   grid_.cells_x = tracker.cells_x();
   grid_.cells_z = tracker.cells_z();
   cells_ = kernels::analysis::WindowCellView(
-      "windows.cells", static_cast<std::size_t>(grid_.cells_x) * static_cast<std::size_t>(grid_.cells_z));
+      "windows.cells",
+      static_cast<std::size_t>(grid_.cells_x) * static_cast<std::size_t>(grid_.cells_z));
   const auto ids = static_cast<std::size_t>(std::max<std::int64_t>(id_capacity, 0));
   per_grain_ = kernels::analysis::WindowGrainView("windows.per_grain", ids);
   last_cell_ = Kokkos::View<int*, MemSpace>("windows.last_cell", ids);
@@ -84,7 +87,8 @@ bool WindowAverages::sample(const kernels::dem::GrainViews& grains,
   const std::vector<TimeWindow>& w = settings_.windows;
   if (open_ && time >= w[static_cast<std::size_t>(next_)].end) return true;
   // Windows that passed between two samples without one inside them are skipped.
-  while (!open_ && next_ < static_cast<int>(w.size()) && time >= w[static_cast<std::size_t>(next_)].end)
+  while (!open_ && next_ < static_cast<int>(w.size()) &&
+         time >= w[static_cast<std::size_t>(next_)].end)
     ++next_;
   if (next_ >= static_cast<int>(w.size())) return false;
   if (!open_ && time >= w[static_cast<std::size_t>(next_)].start) {
@@ -123,7 +127,8 @@ WindowResult WindowAverages::finish(const HostGrains& g, const std::vector<DuneM
   auto ratio = [](double a, double b) { return b > 0 ? a / b : nan; };
   for (std::size_t c = 0; c < n; ++c) {
     r.m_dot.push_back(duration > 0 ? cells(c, Sums::passing_mass) / duration : nan);
-    r.moving_density.push_back(ratio(cells(c, Sums::moving_samples), static_cast<double>(samples_) * area));
+    r.moving_density.push_back(
+        ratio(cells(c, Sums::moving_samples), static_cast<double>(samples_) * area));
     r.moving_vx.push_back(ratio(cells(c, Sums::moving_vx), cells(c, Sums::moving_samples)));
     r.moving_vz.push_back(ratio(cells(c, Sums::moving_vz), cells(c, Sums::moving_samples)));
     r.force_x.push_back(ratio(cells(c, Sums::force_x), cells(c, Sums::grain_samples)));
@@ -164,7 +169,8 @@ WindowResult WindowAverages::finish(const HostGrains& g, const std::vector<DuneM
       std::vector<int> slice;
       for (int cz = 0; cz < grid_.cells_z; ++cz) {
         const double zc = grid_.lo_z + (cz + 0.5) * grid_.cell;
-        if (std::abs(minimal_image(zc - m.centroid_z, lz, s.periodic_z)) <= 0.5 * settings_.slice_width)
+        if (std::abs(minimal_image(zc - m.centroid_z, lz, s.periodic_z)) <=
+            0.5 * settings_.slice_width)
           slice.push_back(cz);
       }
       if (slice.empty()) slice.push_back(grid_.cell_of(grid_.lo_x, m.centroid_z) % grid_.cells_z);
@@ -173,8 +179,9 @@ WindowResult WindowAverages::finish(const HostGrains& g, const std::vector<DuneM
       for (int cx = 0; cx < grid_.cells_x; ++cx) {
         double h = -1, m_dot = 0;
         for (const int cz : slice) {
-          const std::size_t c = static_cast<std::size_t>(cx) * static_cast<std::size_t>(grid_.cells_z) +
-                                static_cast<std::size_t>(cz);
+          const std::size_t c =
+              static_cast<std::size_t>(cx) * static_cast<std::size_t>(grid_.cells_z) +
+              static_cast<std::size_t>(cz);
           m_dot += r.m_dot[c];
           if (label[c] == static_cast<int>(d)) h = std::max(h, top[c]);
         }

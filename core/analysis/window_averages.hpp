@@ -34,9 +34,9 @@ struct WindowSettings {
 struct DuneWindow {
   std::string name;
   double slice_width = 0;  // the slice's actual width: its cells across z times the cell [m]
-  // Along the slice, one entry per map column x of the dune: the column centre [m], (x - crest) / L,
-  // the height h above the floor [m] (the dune map at the window's end), m_dot [kg/s] and
-  // q = m_dot / slice_width [kg/(m s)].
+  // Along the slice, one entry per map column x of the dune: the column centre [m], (x - crest) /
+  // L, the height h above the floor [m] (the dune map at the window's end), m_dot [kg/s] and q =
+  // m_dot / slice_width [kg/(m s)].
   std::vector<double> x, x_over_L, height, m_dot, q;
   // Its grains (by the map at the window's end) and their mean resultant forces [N].
   long long grains = 0;
@@ -45,14 +45,14 @@ struct DuneWindow {
 };
 
 struct WindowResult {
-  TimeWindow window;    // the end is the last sample's time when the run ended inside it
+  TimeWindow window;     // the end is the last sample's time when the run ended inside it
   bool complete = true;  // false: the run ended before the window's end
   long long samples = 0;
   int cells_x = 0, cells_z = 0;
   double cell = 0, lo_x = 0, lo_z = 0;  // the grid [m]
   // Per cell (index cx * cells_z + cz); NaN where no grain was there to average.
-  std::vector<double> m_dot;            // mass of moving grains passing, per second [kg/s]
-  std::vector<double> moving_density;   // moving grains per area, time-averaged [1/m^2]
+  std::vector<double> m_dot;                 // mass of moving grains passing, per second [kg/s]
+  std::vector<double> moving_density;        // moving grains per area, time-averaged [1/m^2]
   std::vector<double> moving_vx, moving_vz;  // their mean velocity [m/s]
   std::vector<double> force_x, force_z;      // mean resultant force on a grain there [N]
   std::vector<double> force_x_edges, force_z_edges;  // histogram bin edges, shared by the dunes [N]

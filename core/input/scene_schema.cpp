@@ -403,6 +403,9 @@ void add_window_keys(std::vector<KeySpec>& k) {
                        "2024: about 1.2 mm); whole map cells, at least one"));
   k.push_back(integer_key("windows", "histogram_bins", 40, Range{1, 10000, true, true}, "",
                           "bins of the histograms of the grains' mean forces, per window"));
+  k.push_back(integer_key("windows", "flow_every", 10, at_least(0), "steps",
+                          "with a fluid: sample the water's mean velocity and second moments "
+                          "around each dune every this many steps of a window (0: not at all)"));
   KeySpec start = real_key("window", "start", 0.0, at_least(0.0), "s", "the window opens");
   start.default_value.reset();  // required
   k.push_back(start);

@@ -10,7 +10,7 @@ namespace barchan::xdmf {
 
 // One XDMF DataItem naming an HDF5 dataset.
 inline std::string data_item(const std::string& dims, const char* number_type, int precision,
-                      const std::string& file, const char* dataset) {
+                             const std::string& file, const char* dataset) {
   return fmt::format(
       "          <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" Format=\"HDF\">"
       "{}:/{}</DataItem>\n",
@@ -18,7 +18,7 @@ inline std::string data_item(const std::string& dims, const char* number_type, i
 }
 
 inline std::string attribute(const char* name, const char* type, const char* centre,
-                      const std::string& item) {
+                             const std::string& item) {
   return fmt::format(
       "        <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n{}        "
       "</Attribute>\n",

@@ -102,6 +102,7 @@ void add_outputs(OutputList& outputs, const OutputSettings& s, const Scene& scen
       if (s.windows)
         outputs.push_back(std::make_unique<WindowsOutput>(
             window_settings_from_scene(scene), tracker, motion, motion.motion().id_capacity(),
+            simulation.fluid(), scene.integer("windows.flow_every"),
             scene.origin("windows.enabled")));
     }
   }

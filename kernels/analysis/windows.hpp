@@ -1,6 +1,6 @@
-// Time-window averages on the device (docs/analyses.md, "Window averages"): once per run step, while
-// a window is open, every free grain adds to a top-view grid of cells and to its own sums by global
-// id. Per cell: the mass of moving grains passing through it (a moving grain counts once per
+// Time-window averages on the device (docs/analyses.md, "Window averages"): once per run step,
+// while a window is open, every free grain adds to a top-view grid of cells and to its own sums by
+// global id. Per cell: the mass of moving grains passing through it (a moving grain counts once per
 // passage: when its motion starts there, or when it enters the cell from another), the moving
 // grains and their velocities per sample, and the resultant forces m_p a of every grain in it per
 // sample. Per grain: its resultant forces summed over the samples. Cells and grains are read and
@@ -14,7 +14,8 @@
 
 namespace barchan::kernels::analysis {
 
-// A top-view grid of square cells (index cx * cells_z + cz); positions beyond it take its edge cells.
+// A top-view grid of square cells (index cx * cells_z + cz); positions beyond it take its edge
+// cells.
 struct TopViewGrid {
   real lo_x = 0, lo_z = 0, cell = 1;
   int cells_x = 1, cells_z = 1;
@@ -30,14 +31,14 @@ struct TopViewGrid {
 
 // The per-cell sums, one row per cell.
 struct WindowCellSums {
-  static constexpr int passing_mass = 0;    // [kg]
-  static constexpr int moving_samples = 1;  // moving grains summed over the samples
+  static constexpr int passing_mass = 0;              // [kg]
+  static constexpr int moving_samples = 1;            // moving grains summed over the samples
   static constexpr int moving_vx = 2, moving_vz = 3;  // their velocities summed [m/s]
-  static constexpr int grain_samples = 4;   // every free grain, summed over the samples
-  static constexpr int force_x = 5, force_z = 6;  // their resultant forces summed [N]
+  static constexpr int grain_samples = 4;             // every free grain, summed over the samples
+  static constexpr int force_x = 5, force_z = 6;      // their resultant forces summed [N]
   static constexpr int count = 7;
 };
-using WindowCellView = Kokkos::View<real* [WindowCellSums::count], MemSpace>;
+using WindowCellView = Kokkos::View<real * [WindowCellSums::count], MemSpace>;
 // Per grain id: resultant force x, z summed [N], and the samples.
 using WindowGrainView = Kokkos::View<real* [3], MemSpace>;
 

@@ -137,4 +137,19 @@ inline void add_plane_moments(const Velocity& vel, const GridViews& g, const Vie
       });
 }
 
+// Per-cell sums of the same seven moments at the cell centres, added to sums(i-1, j-1, k-1, 0..6)
+// (the window averages of docs/analyses.md, "Local flow statistics").
+using CellMomentView = Kokkos::View<real****, Kokkos::LayoutRight, MemSpace>;
+inline void add_cell_moments(const Velocity& vel, const GridViews& g, const CellMomentView& sums) {
+  const auto u = vel.u, v = vel.v, w = vel.w;
+  for_each_cell(
+      "fluid::cell_moments", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
+        const real uc = real(0.5) * (u(i, j, k) + u(i - 1, j, k));
+        const real vc = real(0.5) * (v(i, j, k) + v(i, j - 1, k));
+        const real wc = real(0.5) * (w(i, j, k) + w(i, j, k - 1));
+        const real m[plane_moment_count] = {uc, vc, wc, uc * uc, vc * vc, wc * wc, uc * vc};
+        for (int c = 0; c < plane_moment_count; ++c) sums(i - 1, j - 1, k - 1, c) += m[c];
+      });
+}
+
 }  // namespace barchan::kernels::fluid

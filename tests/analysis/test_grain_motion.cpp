@@ -1,5 +1,6 @@
 // GrainMotion on grains whose motions are set by hand: one grain pushed above and below the
 // threshold, and grains carried from one block-shaped dune to another (DuneTracker's map).
+#include "core/analysis/flow_averages.hpp"
 #include "core/analysis/grain_motion.hpp"
 #include "core/analysis/window_averages.hpp"
 
@@ -325,4 +326,57 @@ TEST_CASE("Force maps and histograms of prescribed forces", "[windows]") {
   const nlohmann::ordered_json report = window_report(w);
   CHECK(report["fz_sd_ratio_up_over_down"].get<double>() ==
         Approx(up.force_z_sd / 1e-6).epsilon(1e-9));
+}
+
+TEST_CASE(
+    "The flow's window averages give the mean and covariance of prescribed fields in each "
+    "dune's sub-box",
+    "[windows]") {
+  FluidSettings s;
+  s.grid.nx = 16;
+  s.grid.ny = 6;
+  s.grid.nz = 8;
+  s.grid.lx = 0.16;
+  s.grid.ly = 0.02;
+  s.grid.lz = 0.08;
+  s.viscosity = 1e-6;
+  s.density = 1000;
+  s.subgrid.model = kernels::fluid::SubgridModel::none;
+  s.forcing = FluidForcing::none;
+  FluidSolver solver(s);
+  FlowAverages flow(solver.grid());
+  // Two samples: u = 1 and u = 3 m/s everywhere, v = w = 0: U = 2, u'u' = 1, the rest 0.
+  flow.reset();
+  for (const double u : {1.0, 3.0}) {
+    Kokkos::deep_copy(solver.velocity().u, u);
+    Kokkos::deep_copy(solver.velocity().v, 0.0);
+    Kokkos::deep_copy(solver.velocity().w, 0.0);
+    flow.sample(solver);
+  }
+  CHECK(flow.samples() == 2);
+  // A dune 20 mm long and 10 mm wide at (15 mm, 75 mm): its box runs from 20 mm upstream to 40 mm
+  // downstream, wrapped across x = 0 (cells of 10 mm), and 10 mm either side, wrapped across z.
+  DuneMeasure dune;
+  dune.name = "up";
+  dune.grains = 1;
+  dune.centroid_x = 0.015;
+  dune.centroid_z = 0.075;
+  dune.length = 0.02;
+  dune.width = 0.01;
+  const std::vector<DuneFlow> boxes = flow.finish({dune});
+  REQUIRE(boxes.size() == 1);
+  const DuneFlow& f = boxes[0];
+  CHECK(f.nx == 7);  // cells -1 .. 5 of x: from -5 mm to 55 mm covers -10 .. 60 mm
+  CHECK(f.x_nodes.front() == Approx(-0.01).margin(1e-12));
+  CHECK(f.x_nodes.back() == Approx(0.06).margin(1e-12));
+  CHECK(f.nz == 3);  // 65 .. 85 mm: cells 6, 7, 0 (wrapped)
+  CHECK(f.z_nodes.front() == Approx(0.06).margin(1e-12));
+  CHECK(f.ny == 6);
+  REQUIRE(f.U.size() == static_cast<std::size_t>(f.nx * f.ny * f.nz));
+  for (std::size_t c = 0; c < f.U.size(); ++c) {
+    CHECK(f.U[c] == Approx(2.0).epsilon(1e-14));
+    CHECK(f.uu[c] == Approx(1.0).epsilon(1e-14));
+    CHECK(f.vv[c] == 0.0);
+    CHECK(f.uv[c] == 0.0);
+  }
 }
