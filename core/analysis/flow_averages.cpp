@@ -58,15 +58,17 @@ std::vector<DuneFlow> FlowAverages::finish(const std::vector<DuneMeasure>& dunes
     f.ny = s.ny;
     f.nz = static_cast<int>(zs.size());
     for (int i = 0; i <= f.nx; ++i) f.x_nodes.push_back(x0 + i * hx);
-    for (int j = 0; j <= s.ny; ++j) f.y_nodes.push_back(grid_.y_face()[static_cast<std::size_t>(j)]);
+    for (int j = 0; j <= s.ny; ++j)
+      f.y_nodes.push_back(grid_.y_face()[static_cast<std::size_t>(j)]);
     for (int k = 0; k <= f.nz; ++k) f.z_nodes.push_back(z0 + k * hz);
     for (const int k : zs)
       for (int j = 0; j < s.ny; ++j)
         for (const int i : xs) {
           double q[kernels::fluid::plane_moment_count];
           for (int c = 0; c < kernels::fluid::plane_moment_count; ++c)
-            q[c] = sums(static_cast<std::size_t>(i), static_cast<std::size_t>(j), static_cast<std::size_t>(k),
-                        static_cast<std::size_t>(c)) * per;
+            q[c] = sums(static_cast<std::size_t>(i), static_cast<std::size_t>(j),
+                        static_cast<std::size_t>(k), static_cast<std::size_t>(c)) *
+                   per;
           f.U.push_back(q[0]);
           f.V.push_back(q[1]);
           f.W.push_back(q[2]);

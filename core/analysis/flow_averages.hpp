@@ -30,7 +30,7 @@ class FlowAverages {
  public:
   explicit FlowAverages(const FluidGrid& grid);
 
-  void reset();                             // a window opens
+  void reset();                            // a window opens
   void sample(const FluidSolver& solver);  // one kernel launch, nothing read back
   long long samples() const { return samples_; }
   // The sub-boxes of the dunes present in `dunes` (the tracker's last measures).

@@ -2,6 +2,7 @@
 // a lattice, moved, split, exchanged and wrapped across the periodic boundary.
 #include "base/errors.hpp"
 #include "core/analysis/dune_morphology.hpp"
+#include "tests/analysis/dune_test_helpers.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -11,28 +12,7 @@ using namespace barchan;
 
 namespace {
 
-constexpr double r = 1e-4;  // grain radius [m]
-constexpr double d = 2 * r;
-
-DuneMapSettings map_settings() {
-  DuneMapSettings s;
-  s.cell = 2 * d;
-  s.min_height = 1.5 * d;
-  s.min_grains = 20;
-  s.box_lo = {0, 0, 0};
-  s.box_hi = {0.04, 0.01, 0.02};
-  s.periodic_z = true;
-  s.density = 2500;
-  return s;
-}
-
-// A block of nx x ny x nz touching grains with its lower corner at (x0, 0, z0), origin tag `tag`.
-void add_block(HostGrains& g, double x0, double z0, int nx, int ny, int nz, int tag) {
-  for (int i = 0; i < nx; ++i)
-    for (int j = 0; j < ny; ++j)
-      for (int k = 0; k < nz; ++k)
-        g.add({x0 + r + i * d, r + j * d, z0 + r + k * d}, r, {}, {}, tag);
-}
+using namespace dune_test;
 
 const DuneMeasure& named(const std::vector<DuneMeasure>& m, const std::string& name) {
   for (const DuneMeasure& x : m)

@@ -83,6 +83,21 @@ TEST_CASE("a misspelt key exits 2 with one line naming file:line and the key, wr
   CHECK_FALSE(fs::exists(dir / "out"));
 }
 
+namespace {
+
+// A scene `text` run in `dir` exits 2 with one line containing `expect`, writing nothing.
+void check_refused(const fs::path& dir, const std::string& text, const char* expect) {
+  write(dir / "scene.toml", text);
+  const Result r = run(barchan() + " run scene.toml", dir);
+  INFO(text);
+  CHECK(r.exit_code == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK_THAT(r.err, Contains(expect));
+  CHECK_FALSE(fs::exists(dir / "out"));
+}
+
+}  // namespace
+
 TEST_CASE("every scene error kind exits 2 and writes nothing", "[cli]") {
   const auto dir = scratch("error_kinds");
   struct Case {
@@ -97,15 +112,7 @@ TEST_CASE("every scene error kind exits 2 and writes nothing", "[cli]") {
        "scene.toml:6: grains.initial_state: file '"},
       {"[run]\nend_time = 1e-3\ndt = 1e-4 1\n", "scene.toml:3:"},
   };
-  for (const auto& c : cases) {
-    write(dir / "scene.toml", c.text);
-    const Result r = run(barchan() + " run scene.toml", dir);
-    INFO(c.text);
-    CHECK(r.exit_code == 2);
-    CHECK(count_lines(r.err) == 1);
-    CHECK_THAT(r.err, Contains(c.expect));
-    CHECK_FALSE(fs::exists(dir / "out"));
-  }
+  for (const auto& c : cases) check_refused(dir, c.text, c.expect);
   const Result missing = run(barchan() + " run nosuch.toml", dir);
   CHECK(missing.exit_code == 2);
   CHECK_THAT(missing.err, Contains("scene file 'nosuch.toml' does not exist"));
@@ -345,15 +352,7 @@ TEST_CASE("the analyses refuse what they cannot do with one line naming the key,
        "[[window]]\nstart = 0.4\nend = 0.6\n",
        "[[window]] table 2 starts at 0.4 s, before the window before it ends (0.5 s)"},
   };
-  for (const auto& c : cases) {
-    write(dir / "scene.toml", falling_grains + c.text);
-    const Result r = run(barchan() + " run scene.toml", dir);
-    INFO(c.text);
-    CHECK(r.exit_code == 2);
-    CHECK(count_lines(r.err) == 1);
-    CHECK_THAT(r.err, Contains(c.expect));
-    CHECK_FALSE(fs::exists(dir / "out"));
-  }
+  for (const auto& c : cases) check_refused(dir, falling_grains + c.text, c.expect);
 }
 
 TEST_CASE("resume continues a run bit for bit: N/2 steps, checkpoint, resume, N/2 steps equal N",
