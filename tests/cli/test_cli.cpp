@@ -578,11 +578,12 @@ TEST_CASE("a grains scene settles, reports its DEM figures and writes a state th
             slurp(dir / "second" / "summary.json"))["results"]["grains"]["count"] == 300);
 }
 
-TEST_CASE("the channel precursor runs and its stored field starts a later scene on another grid",
-          "[cli]") {
+TEST_CASE(
+    "the precursor chain runs: the spin-up's stored field starts the precursor on another grid",
+    "[cli]") {
   const auto dir = scratch("precursor");
-  const std::string scene = std::string(BARCHAN_SOURCE_DIR) + "/cases/channel_precursor.toml";
-  const Result r = run(barchan() + " run '" + scene +
+  const std::string cases = std::string(BARCHAN_SOURCE_DIR) + "/cases/";
+  const Result r = run(barchan() + " run '" + cases + "channel_spinup.toml" +
                            "' --out first --set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8 "
                            "--set run.end_time=0.05 --set fluid.statistics_from=0.02 "
                            "--set fluid.statistics_every=2",
@@ -602,19 +603,21 @@ TEST_CASE("the channel precursor runs and its stored field starts a later scene 
   REQUIRE(fs::file_size(dir / "first" / "fluid_final.field") ==
           16 + 8 * (3 + 4 + 13) + 8 * (16 * 12 * 8 * 2 + 16 * 13 * 8));
 
-  // A later scene on a finer grid starts from it (interpolated and projected).
-  write(dir / "later.toml",
-        "[run]\nend_time = 0.005\ndt = 0.005\n[fluid]\nenabled = true\n"
-        "nx = 24\nny = 16\nnz = 12\ninitial_field = \"first/fluid_final.field\"\n");
-  const Result later = run(barchan() + " run later.toml --out second", dir);
+  // The precursor on a finer grid starts from it (interpolated and projected).
+  const std::string precursor = barchan() + " run '" + cases + "channel_precursor.toml" +
+                                "' --set fluid.initial_field=first/fluid_final.field "
+                                "--set fluid.nx=24 --set fluid.ny=16 --set fluid.nz=12 "
+                                "--set run.end_time=0.02 --set fluid.statistics_from=0";
+  const Result later = run(precursor + " --out second", dir);
   REQUIRE(later.exit_code == 0);
   const auto second = nlohmann::json::parse(slurp(dir / "second" / "summary.json"));
+  CHECK(second["results"]["fluid"]["cells"] == 24 * 16 * 12);
   CHECK(second["results"]["fluid"]["bulk_velocity_m_s"].get<double>() ==
         Approx(0.28).epsilon(1e-12));
 
   // A damaged field is an input error naming the file; nothing is written.
   fs::resize_file(dir / "first" / "fluid_final.field", 1000);
-  const Result bad = run(barchan() + " run later.toml --out third", dir);
+  const Result bad = run(precursor + " --out third", dir);
   CHECK(bad.exit_code == 2);
   CHECK_THAT(bad.err, Contains("fluid_final.field: stored fluid field truncated"));
   CHECK_FALSE(fs::exists(dir / "third"));
@@ -627,7 +630,8 @@ TEST_CASE(
   const auto dir = scratch("single_barchan");
   const std::string cases = std::string(BARCHAN_SOURCE_DIR) + "/cases/";
   const std::string grid = " --set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8";
-  REQUIRE(run(barchan() + " run '" + cases + "channel_precursor.toml' --out precursor" + grid +
+  // The chain's first link stands in for the precursor (a laminar start, as the spin-up is).
+  REQUIRE(run(barchan() + " run '" + cases + "channel_spinup.toml' --out precursor" + grid +
                   " --set run.end_time=0.05",
               dir)
               .exit_code == 0);
@@ -869,7 +873,7 @@ TEST_CASE(
               .exit_code == 0);
   // 0.015 s is no multiple of the 0.01 s step: snapshots at the first step past each multiple.
   REQUIRE(run(barchan() + " run '" + cases +
-                  "channel_precursor.toml' --out fluid --set fluid.nx=16 "
+                  "channel_spinup.toml' --out fluid --set fluid.nx=16 "
                   "--set fluid.ny=12 --set fluid.nz=8 --set run.end_time=0.05 "
                   "--set output.snapshot_every=0.015 --set output.timeseries_every=1",
               dir)
@@ -899,7 +903,7 @@ TEST_CASE("a snapshot that cannot be written ends the run with one error line an
   // MPI's PMIx keeps its shared-memory store in files, which the limit would break: hash instead.
   const Result r = run("PMIX_MCA_gds=hash bash -c \"trap '' XFSZ; ulimit -f 40; exec " + barchan() +
                            " run '" + BARCHAN_SOURCE_DIR +
-                           "/cases/channel_precursor.toml' --out full "
+                           "/cases/channel_spinup.toml' --out full "
                            "--set fluid.nx=16 --set fluid.ny=12 --set fluid.nz=8 "
                            "--set run.end_time=0.05 --set output.snapshot_every=0.01\"",
                        dir);
