@@ -51,6 +51,8 @@ barchan_catch_test(NAME unit_fluid TARGET barchan_unit_tests TAGS "[fluid]" LABE
 barchan_catch_test(NAME unit_coupling TARGET barchan_unit_tests TAGS "[coupling]" LABELS unit)
 barchan_catch_test(NAME unit_budget TARGET barchan_unit_tests TAGS "[budget]" LABELS unit)
 barchan_catch_test(NAME unit_dunes TARGET barchan_unit_tests TAGS "[dunes]" LABELS unit)
+barchan_catch_test(NAME unit_motion TARGET barchan_unit_tests TAGS "[motion]" LABELS unit)
+barchan_catch_test(NAME unit_windows TARGET barchan_unit_tests TAGS "[windows]" LABELS unit)
 barchan_catch_test(NAME unit_repose TARGET barchan_unit_tests TAGS "[repose]" LABELS unit slow)
 barchan_catch_test(NAME unit_insertion TARGET barchan_unit_tests TAGS "[insertion]" LABELS unit)
 barchan_catch_test(NAME unit_files TARGET barchan_unit_tests TAGS "[files]" LABELS unit)
