@@ -40,11 +40,12 @@ std::vector<T> x_fastest(const std::vector<T>& cells, int cells_x, int cells_z) 
   return out;
 }
 
+using CellList = std::vector<double> WindowResult::*;  // which map of a result
 struct MapField {
   const char* name;
   const char* unit;
   const char* description;
-  std::vector<double> WindowResult::*cells;
+  CellList cells;
 };
 const MapField map_fields[] = {
     {"m_dot", "kg/s",
