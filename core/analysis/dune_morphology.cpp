@@ -20,12 +20,6 @@ namespace {
 constexpr double pi = 3.14159265358979323846;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-// `d` moved into (-period/2, period/2] when the axis is periodic.
-double minimal_image(double d, double period, bool periodic) {
-  if (!periodic) return d;
-  return d - period * std::round(d / period);
-}
-
 // The dune with the most votes (its grains), -1 when there are none.
 int most_voted(const std::map<int, long long>& votes) {
   const auto best = std::max_element(

@@ -27,6 +27,7 @@
 #include "core/dem/grain_set.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <unordered_map>
@@ -64,6 +65,12 @@ struct DuneMeasure {
   double separation = 0;  // centroid distance to the nearest other dune (NaN: none) [m]
   double celerity = 0;    // dC_x/dt fitted over the celerity window (NaN: under 2 rows) [m/s]
 };
+
+// `d` moved into (-period/2, period/2] when the axis is periodic (the minimum image of a separation
+// along one axis), unchanged otherwise.
+inline double minimal_image(double d, double period, bool periodic) {
+  return periodic ? d - period * std::round(d / period) : d;
+}
 
 class DuneTracker {
  public:

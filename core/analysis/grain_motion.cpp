@@ -18,10 +18,6 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
-double minimal_image(double d, double period, bool periodic) {
-  return periodic ? d - period * std::round(d / period) : d;
-}
-
 }  // namespace
 
 ExchangePolar exchange_polar(const ExchangeEvent& e, const DuneTracker& tracker) {

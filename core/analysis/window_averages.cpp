@@ -14,10 +14,6 @@ namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-double minimal_image(double d, double period, bool periodic) {
-  return periodic ? d - period * std::round(d / period) : d;
-}
-
 double mean(const std::vector<double>& v) {
   return v.empty() ? nan : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
