@@ -4,9 +4,11 @@
 // removals at an open outlet leave it intact. A motion starts at the first sample above the
 // threshold; it ends at the first sample below it that the next `debounce` seconds of samples
 // confirm (a shorter dip does not end it). At its start the motion records the dune under the grain
-// (the dune cell of the tracker's latest top-view map) and that dune's centroid; at its end a grain
-// that left one dune and stopped in another appends one ExchangeEvent to a buffer through an atomic
-// index. No value travels to the host here: the host reads the buffer at the tracker's cadence.
+// (the dune cell of the tracker's latest top-view map) and that dune's centroid. A grain that
+// leaves a dune keeps that departure through any motions that start on the bare floor, until one
+// ends in a dune's cells: if that dune is another, the grain appends one ExchangeEvent to a buffer
+// through an atomic index (its start is the departure, its end that last motion's). No value
+// travels to the host here: the host reads the buffer at the tracker's cadence.
 #pragma once
 
 #include "base/kokkos_compat.hpp"
@@ -47,9 +49,9 @@ struct DuneLabelMap {
 struct ExchangeEvent {
   std::int64_t id = -1;
   int from = -1, to = -1;
-  real start_time = 0, start_x = 0, start_z = 0;  // where and when the motion started
+  real start_time = 0, start_x = 0, start_z = 0;  // where and when it left `from`
   real centroid_x = 0, centroid_z = 0;            // the source dune's centroid then
-  real end_time = 0, end_x = 0, end_z = 0;        // the first sample below the threshold
+  real end_time = 0, end_x = 0, end_z = 0;        // its last motion's first sample below
   real recorded = 0;                              // the sample that confirmed the end
   int on_stoss = 0;                               // 1: it stopped upstream of the target's crest
 };
@@ -62,7 +64,7 @@ struct MotionState {
   Kokkos::View<real*, MemSpace> start_time;
   Kokkos::View<real* [2], MemSpace> start_at;        // (x, z)
   Kokkos::View<real* [2], MemSpace> start_centroid;  // the source dune's centroid (x, z)
-  Kokkos::View<int*, MemSpace> start_dune;           // -1: it started outside every dune
+  Kokkos::View<int*, MemSpace> start_dune;           // the open departure's dune, -1: none
 };
 
 // Counters on the device: events appended since the last read (may pass the buffer's extent, which
@@ -93,14 +95,16 @@ struct SampleMotion {
       if (!above) return;
       state.moving(id) = 1;
       state.below_since(id) = -1;
+      Kokkos::atomic_increment(&counters.count(MotionCounters::started));
+      const int d = map.dune_at(x, z);
+      // A grain on its way from a dune that rested on the floor keeps its departure.
+      if (d < 0 && state.start_dune(id) >= 0) return;
       state.start_time(id) = time;
       state.start_at(id, 0) = x;
       state.start_at(id, 1) = z;
-      const int d = map.dune_at(x, z);
       state.start_dune(id) = d;
       state.start_centroid(id, 0) = d >= 0 ? map.dune(d, 0) : real(0);
       state.start_centroid(id, 1) = d >= 0 ? map.dune(d, 1) : real(0);
-      Kokkos::atomic_increment(&counters.count(MotionCounters::started));
       return;
     }
     if (above) {
@@ -118,7 +122,9 @@ struct SampleMotion {
     const int from = state.start_dune(id);
     const real end_x = state.below_at(id, 0), end_z = state.below_at(id, 1);
     const int to = map.dune_at(end_x, end_z);
-    if (from < 0 || to < 0 || from == to) return;
+    if (to < 0) return;         // on the floor: a departure stays open until it stops in a dune
+    state.start_dune(id) = -1;  // it stopped in a dune: its next motion is a new departure
+    if (from < 0 || from == to) return;
     const long long slot = Kokkos::atomic_fetch_add(&counters.count(MotionCounters::events), 1LL);
     if (slot >= static_cast<long long>(events.extent(0))) return;  // the host reports the overflow
     ExchangeEvent e;

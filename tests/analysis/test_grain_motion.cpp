@@ -1,5 +1,6 @@
 // GrainMotion on grains whose motions are set by hand: one grain pushed above and below the
-// threshold, and grains carried from one block-shaped dune to another (DuneTracker's map).
+// threshold, and grains carried from one block-shaped dune to another (DuneTracker's map), directly
+// or with a rest on the floor between.
 #include "core/analysis/flow_averages.hpp"
 #include "core/analysis/grain_motion.hpp"
 #include "core/analysis/window_averages.hpp"
@@ -95,7 +96,7 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
   motion.sample(grains, 0.06);  // the four start on up
   // They land: on down's stoss side, on down past its crest, on the bare floor, back on up.
   const std::array<double, 3> landing[4] = {
-      {0.0210, top, 0.0100}, {0.0228, top, 0.0100}, {0.0350, r, 0.0100}, {0.0140, top, 0.0060}};
+      {0.0210, top, 0.0100}, {0.0228, top, 0.0100}, {0.0350, r, 0.0100}, {0.0140, top, 0.0050}};
   for (std::size_t k = 0; k < 4; ++k) {
     g.x[first + k] = landing[k];
     g.v[first + k] = {0, 0, 0};
@@ -124,6 +125,37 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
     CHECK(p.source_displacement_z == Approx(0).margin(1e-12));
   }
   CHECK(motion.take_events().empty());  // the buffer was emptied
+
+  // The grain on the floor goes on and stops on down: it left up at 0.06 from 1 mm downstream of
+  // (cx - a, cz) (up having moved 1 mm). The grain back on up leaves it again at 0.08, rests on the
+  // floor, and stops on down at 0.11.
+  const std::size_t on_floor = first + 2, back_on_up = first + 3;
+  const auto step = [&](double time, std::size_t k, std::array<double, 3> at, double speed) {
+    g.x[k] = at;
+    g.v[k] = {speed, 0, 0};
+    upload(g, grains);
+    motion.sample(grains, time);
+  };
+  step(0.08, on_floor, landing[2], 0.05);
+  step(0.08, back_on_up, landing[3], 0.05);
+  step(0.09, on_floor, {0.0212, top, 0.0095}, 0);
+  step(0.09, back_on_up, {0.0350, r, 0.0060}, 0);
+  step(0.10, back_on_up, {0.0350, r, 0.0060}, 0.05);
+  step(0.11, back_on_up, {0.0214, top, 0.0090}, 0);
+  const std::vector<ExchangeEvent> later = motion.take_events();
+  CHECK(motion.motions_started() == 7);
+  CHECK(motion.motions_ended() == 7);
+  REQUIRE(later.size() == 2);
+  CHECK(later[0].id == g.id[on_floor]);
+  CHECK(later[0].start_time == 0.06);
+  CHECK(later[0].start_x == cx + 1e-3 - a);
+  CHECK(later[0].end_time == 0.09);
+  CHECK(later[0].on_stoss == 1);
+  CHECK(std::abs(exchange_polar(later[0], tracker).angle_deg) == Approx(180).epsilon(1e-9));
+  CHECK(later[1].id == g.id[back_on_up]);
+  CHECK(later[1].start_time == 0.08);
+  CHECK(later[1].start_x == landing[3][0]);
+  CHECK(later[1].end_time == 0.11);
 }
 
 TEST_CASE("More exchange events than the buffer holds stop the run instead of being lost",
