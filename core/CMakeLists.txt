@@ -41,6 +41,7 @@ add_library(barchan_core
   coupling/coupling.cpp
   analysis/channel_statistics.cpp
   analysis/dune_morphology.cpp
+  analysis/exchange_tracks.cpp
   analysis/grain_motion.cpp
   analysis/window_averages.cpp
   analysis/flow_averages.cpp

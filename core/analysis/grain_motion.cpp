@@ -13,6 +13,7 @@ namespace barchan {
 
 using kernels::analysis::ExchangeEvent;
 using kernels::analysis::MotionCounters;
+using kernels::analysis::TrackSample;
 
 namespace {
 
@@ -35,7 +36,7 @@ ExchangePolar exchange_polar(const ExchangeEvent& e, const DuneTracker& tracker)
 }
 
 GrainMotion::GrainMotion(const MotionSettings& settings, std::int64_t id_capacity,
-                         std::int64_t event_capacity)
+                         std::int64_t event_capacity, std::int64_t track_capacity)
     : settings_(settings) {
   const auto n = static_cast<std::size_t>(std::max<std::int64_t>(id_capacity, 0));
   state_.moving = decltype(state_.moving)("motion.moving", n);
@@ -50,6 +51,11 @@ GrainMotion::GrainMotion(const MotionSettings& settings, std::int64_t id_capacit
   counters_.count = decltype(counters_.count)("motion.counters", 3);
   events_ = decltype(events_)("motion.events",
                               static_cast<std::size_t>(std::max<std::int64_t>(event_capacity, 1)));
+  const bool tracks = settings.track_every > 0;
+  tracks_ = decltype(tracks_)(
+      "motion.tracks",
+      tracks ? static_cast<std::size_t>(std::max<std::int64_t>(track_capacity, 1)) : 0);
+  track_count_ = decltype(track_count_)("motion.track_count");
   map_.label = decltype(map_.label)("motion.map_label", 1);
   map_.dune = decltype(map_.dune)("motion.map_dunes", 1);
   Kokkos::deep_copy(map_.label, -1);
@@ -90,6 +96,41 @@ void GrainMotion::sample(const kernels::dem::GrainViews& grains, double time) {
   sample.debounce = settings_.debounce;
   sample.time = time;
   Kokkos::parallel_for("analysis::sample_motion", RangePolicy(0, grains.count), sample);
+  if (!(settings_.track_every > 0)) return;
+  // One point per cadence tick: at the first run step at or past it.
+  const auto tick = static_cast<long long>(std::floor(time / settings_.track_every + 1e-9));
+  if (tick <= track_tick_) return;
+  track_tick_ = tick;
+  kernels::analysis::SampleTracks points{grains, state_, tracks_, track_count_};
+  points.time = time;
+  Kokkos::parallel_for("analysis::sample_tracks", RangePolicy(0, grains.count), points);
+}
+
+std::vector<TrackSample> GrainMotion::take_tracks() {
+  std::vector<TrackSample> out;
+  if (tracks_.extent(0) == 0) return out;
+  long long recorded = 0;
+  Kokkos::deep_copy(recorded, track_count_);
+  const auto capacity = static_cast<long long>(tracks_.extent(0));
+  if (recorded > capacity)
+    throw RunError(fmt::format(
+        "exchange tracks: {} points since the last dune map, more than the {} the buffer holds; "
+        "make dunes.every shorter or motion.track_every longer",
+        recorded, capacity));
+  if (recorded == 0) return out;
+  const auto filled = Kokkos::subview(tracks_, std::make_pair(0LL, recorded));
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), filled);
+  out.assign(host.data(), host.data() + recorded);
+  Kokkos::deep_copy(track_count_, 0LL);
+  return out;
+}
+
+std::vector<double> GrainMotion::open_departures() const {
+  const auto dune = Kokkos::create_mirror_view_and_copy(HostSpace(), state_.start_dune);
+  const auto time = Kokkos::create_mirror_view_and_copy(HostSpace(), state_.start_time);
+  std::vector<double> out(dune.extent(0));
+  for (std::size_t id = 0; id < out.size(); ++id) out[id] = dune(id) >= 0 ? time(id) : -1.0;
+  return out;
 }
 
 std::vector<ExchangeEvent> GrainMotion::take_events() {
@@ -128,6 +169,7 @@ long long GrainMotion::motions_ended() const {
 void GrainMotion::serialize(Archive& a) {
   a.value("motion.threshold_speed", settings_.threshold_speed);
   a.value("motion.debounce", settings_.debounce);
+  a.value("motion.track_tick", track_tick_);
   a.view("motion.moving", state_.moving);
   a.view("motion.below_since", state_.below_since);
   a.view("motion.below_at", state_.below_at);

@@ -393,6 +393,15 @@ void add_motion_keys(std::vector<KeySpec>& k) {
   k.push_back(real_key("motion", "debounce", 0.0, at_least(0.0), "s",
                        "a motion ends at the first sample below the threshold only when the "
                        "samples of the next this many seconds stay below it (0: at once)"));
+  k.push_back(real_key("motion", "track_every", 0.0, at_least(0.0), "s",
+                       "write the paths of exchanged grains to tracks.csv, a point every this many "
+                       "seconds while they move (0: no tracks)"));
+  k.push_back(integer_key("motion", "track_points", 200, Range{2, 1000000, true, true}, "",
+                          "the most points a track keeps; a longer trip keeps every second point, "
+                          "then every fourth, ..."));
+  k.push_back(integer_key("motion", "track_max", 1000, at_least(1), "tracks",
+                          "the most tracks written in a run; later exchanges are counted in "
+                          "summary.json but not traced"));
 }
 
 void add_window_keys(std::vector<KeySpec>& k) {

@@ -74,9 +74,18 @@ OutputSettings output_settings_from_scene(const Scene& scene) {
   return s;
 }
 
+TrackSettings track_settings_from_scene(const Scene& scene) {
+  TrackSettings s;
+  s.every = scene.real("motion.track_every");
+  s.points = static_cast<int>(scene.integer("motion.track_points"));
+  s.max_tracks = scene.integer("motion.track_max");
+  return s;
+}
+
 MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver* fluid) {
   MotionSettings s;
   s.debounce = scene.real("motion.debounce");
+  s.track_every = scene.real("motion.track_every");
   if (scene.real("motion.speed") > 0) {
     s.threshold_speed = scene.real("motion.speed");
     return s;

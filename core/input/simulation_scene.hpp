@@ -3,6 +3,7 @@
 #pragma once
 
 #include "core/analysis/dune_morphology.hpp"
+#include "core/analysis/exchange_tracks.hpp"
 #include "core/analysis/grain_motion.hpp"
 #include "core/analysis/window_averages.hpp"
 #include "core/coupling/coupling.hpp"
@@ -57,10 +58,13 @@ struct OutputSettings {
 };
 OutputSettings output_settings_from_scene(const Scene& scene);
 
-// The motion threshold and debounce of [motion]: motion.speed, else motion.threshold times
-// motion.friction_velocity, else times `fluid`'s friction velocity now (null: no fluid). Throws
-// InputError naming the key when there is no threshold to be had.
+// The motion threshold, debounce and track cadence of [motion]: motion.speed, else motion.threshold
+// times motion.friction_velocity, else times `fluid`'s friction velocity now (null: no fluid).
+// Throws InputError naming the key when there is no threshold to be had.
 MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver* fluid);
+
+// The exchange tracks of [motion] (motion.track_every, track_points, track_max).
+TrackSettings track_settings_from_scene(const Scene& scene);
 
 // The windows of [windows] and its [[window]] tables. Throws InputError naming the table when a
 // window ends before it starts or overlaps the one before, or when there is none.

@@ -17,18 +17,26 @@ std::string ExchangeOutput::csv_header() {
          "end_z_m,end_on_stoss\n";
 }
 
+std::string ExchangeOutput::tracks_header() {
+  return "time_s,grain_id,from_dune,to_dune,point_time_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,fx_N,"
+         "fy_N,fz_N\n";
+}
+
 void ExchangeOutput::start(const Simulation&, const OutputStart& start) {
   if (!parallel::is_root()) return;
-  const std::string path = (std::filesystem::path(start.dir) / "exchange.csv").string();
-  if (!start.same_directory) {
-    file_.open(path, csv_header());
-    return;
-  }
-  const long long dropped = file_.open_after(path, csv_header(), start.time * (1 + 1e-10));
-  if (dropped > 0)
-    start.log->line(
-        fmt::format("exchange.csv: {} rows after step {} dropped (they are computed again)",
-                    dropped, start.step));
+  const auto open = [&](CsvFile& file, const char* name, const std::string& header) {
+    const std::string path = (std::filesystem::path(start.dir) / name).string();
+    if (!start.same_directory) {
+      file.open(path, header);
+      return;
+    }
+    const long long dropped = file.open_after(path, header, start.time * (1 + 1e-10));
+    if (dropped > 0)
+      start.log->line(fmt::format("{}: {} rows after step {} dropped (they are computed again)",
+                                  name, dropped, start.step));
+  };
+  open(file_, "exchange.csv", csv_header());
+  if (tracking()) open(tracks_file_, "tracks.csv", tracks_header());
 }
 
 void ExchangeOutput::write(const Simulation& simulation, const RunMoment& now) {
@@ -43,6 +51,7 @@ void ExchangeOutput::write(const Simulation& simulation, const RunMoment& now) {
 
 void ExchangeOutput::write_events() {
   const std::vector<kernels::analysis::ExchangeEvent> events = motion_.take_events();
+  if (tracking()) write_tracks(events);
   if (events.empty()) return;
   const DuneTracker& tracker = dunes_.tracker();
   const std::size_t dunes = tracker.names().size();
@@ -64,9 +73,27 @@ void ExchangeOutput::write_events() {
   file_.append(rows);
 }
 
+void ExchangeOutput::write_tracks(const std::vector<kernels::analysis::ExchangeEvent>& events) {
+  tracks_.add(motion_.take_tracks());
+  const std::vector<ExchangeTrack> tracks = tracks_.take(events);
+  tracks_.release_closed(motion_.open_departures());
+  const std::vector<std::string>& names = dunes_.tracker().names();
+  std::string rows;
+  for (const ExchangeTrack& t : tracks)
+    for (const TrackPoint& p : t.points)
+      rows += fmt::format(
+          "{:.12g},{},{},{},{:.12g},{:.9g},{:.9g},{:.9g},{:.6g},{:.6g},{:.6g},{:.6g},"
+          "{:.6g},{:.6g}\n",
+          t.event.recorded, t.event.id, names[static_cast<std::size_t>(t.event.from)],
+          names[static_cast<std::size_t>(t.event.to)], p.time, p.x[0], p.x[1], p.x[2], p.v[0],
+          p.v[1], p.v[2], p.force[0], p.force[1], p.force[2]);
+  if (!rows.empty()) tracks_file_.append(rows);
+}
+
 void ExchangeOutput::flush() {
   write_events();
   file_.flush();
+  if (tracking()) tracks_file_.flush();
 }
 
 void ExchangeOutput::close(const Simulation&) {
@@ -78,6 +105,7 @@ void ExchangeOutput::serialize(Archive& a) {
   a.value("exchange.mapped_measures", mapped_measures_);
   a.values("exchange.exchanged", exchanged_);
   a.values("exchange.on_stoss", on_stoss_);
+  if (tracking()) tracks_.serialize(a);
 }
 
 void ExchangeOutput::report(nlohmann::ordered_json& results) const {
@@ -87,6 +115,10 @@ void ExchangeOutput::report(nlohmann::ordered_json& results) const {
                              {"debounce_s", motion_.settings().debounce},
                              {"motions_started", motion_.motions_started()},
                              {"motions_ended", motion_.motions_ended()}};
+  if (tracking())
+    out["tracks"] = {{"every_s", tracks_.settings().every},
+                     {"written", tracks_.taken()},
+                     {"not_written", tracks_.not_taken()}};
   auto count = [&](const std::vector<long long>& v, std::size_t from, std::size_t to) {
     return from * dunes + to < v.size() ? v[from * dunes + to] : 0LL;
   };

@@ -25,6 +25,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -79,9 +80,15 @@ std::unique_ptr<ExchangeOutput> exchange_output(const Scene& scene, const Simula
         "{}: [motion] keeps a state per grain id, and the ids run to {} for {} grains; renumber "
         "the grains of the initial state",
         scene.origin("motion.enabled"), ids - 1, grains));
-  return std::make_unique<ExchangeOutput>(dunes,
-                                          motion_settings_from_scene(scene, simulation.fluid()),
-                                          ids, std::max<std::int64_t>(4096, grains));
+  // Track points between two reads (one per grain and cadence tick; a read at every dune map).
+  const TrackSettings tracks = track_settings_from_scene(scene);
+  const std::int64_t ticks =
+      tracks.every > 0
+          ? static_cast<std::int64_t>(std::floor(scene.real("dunes.every") / tracks.every)) + 2
+          : 0;
+  return std::make_unique<ExchangeOutput>(
+      dunes, motion_settings_from_scene(scene, simulation.fluid()), tracks, ids,
+      std::max<std::int64_t>(4096, grains), ticks * grains);
 }
 
 // The outputs of a run, in the order they write after each step and close at the end

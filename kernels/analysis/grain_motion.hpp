@@ -7,8 +7,10 @@
 // (the dune cell of the tracker's latest top-view map) and that dune's centroid. A grain that
 // leaves a dune keeps that departure through any motions that start on the bare floor, until one
 // ends in a dune's cells: if that dune is another, the grain appends one ExchangeEvent to a buffer
-// through an atomic index (its start is the departure, its end that last motion's). No value
-// travels to the host here: the host reads the buffer at the tracker's cadence.
+// through an atomic index (its start is the departure, its end that last motion's). At the track
+// cadence a second kernel appends a point (position, velocity, force) for every moving grain with
+// an open departure. No value travels to the host here: the host reads both buffers at the
+// tracker's cadence.
 #pragma once
 
 #include "base/kokkos_compat.hpp"
@@ -142,6 +144,45 @@ struct SampleMotion {
     e.recorded = time;
     e.on_stoss = map.upstream_of_crest(to, end_x) ? 1 : 0;
     events(slot) = e;
+  }
+};
+
+// One point of an exchange track: a grain on its way from a dune (an open departure) while it
+// moves, with its resultant force m_p a.
+struct TrackSample {
+  std::int64_t id = -1;
+  real departure = 0;  // when the open departure began [s]: which trip the point belongs to
+  real time = 0;
+  real x[3] = {0, 0, 0}, v[3] = {0, 0, 0}, force[3] = {0, 0, 0};
+};
+
+// One track sample of every moving grain with an open departure, after SampleMotion at the same
+// time (the functor of a RangePolicy over the grains), appended through an atomic index.
+struct SampleTracks {
+  dem::GrainViews grains;
+  MotionState state;
+  Kokkos::View<TrackSample*, MemSpace> samples;
+  Kokkos::View<long long, MemSpace> count;  // appended since the last read (may pass the extent)
+  real time = 0;
+
+  KOKKOS_INLINE_FUNCTION void operator()(const int i) const {
+    const std::int64_t id = grains.id(i);
+    if (id < 0 || id >= static_cast<std::int64_t>(state.moving.extent(0))) return;
+    if (!state.moving(id) || state.start_dune(id) < 0) return;
+    const long long slot = Kokkos::atomic_fetch_add(&count(), 1LL);
+    if (slot >= static_cast<long long>(samples.extent(0))) return;  // the host reports it
+    TrackSample s;
+    s.id = id;
+    s.departure = state.start_time(id);
+    s.time = time;
+    // The resultant m_p a = m_p F / (m_p + C_vm rho_f V) (inv_mass holds the added mass).
+    const real share = grains.mass(i) * grains.inv_mass(i);
+    for (int a = 0; a < 3; ++a) {
+      s.x[a] = grains.x(i, a);
+      s.v[a] = grains.v(i, a);
+      s.force[a] = share * grains.force(i, a);
+    }
+    samples(slot) = s;
   }
 };
 

@@ -1,6 +1,7 @@
 // GrainMotion on grains whose motions are set by hand: one grain pushed above and below the
 // threshold, and grains carried from one block-shaped dune to another (DuneTracker's map), directly
 // or with a rest on the floor between.
+#include "core/analysis/exchange_tracks.hpp"
 #include "core/analysis/flow_averages.hpp"
 #include "core/analysis/grain_motion.hpp"
 #include "core/analysis/window_averages.hpp"
@@ -8,10 +9,13 @@
 
 #include "base/errors.hpp"
 #include "core/dem/grain_set.hpp"
+#include "core/io/archive.hpp"
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 using namespace barchan;
 using kernels::analysis::ExchangeEvent;
@@ -87,8 +91,11 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
   REQUIRE(dunes[0].centroid_x == Approx(cx + 1e-3).epsilon(1e-12));
   REQUIRE(dunes[1].crest_x == Approx(0.0225).epsilon(1e-12));
 
+  for (std::size_t k = 0; k < 4; ++k) g.force[first + k] = {1e-6 * double(k + 1), 0, -2e-6};
   kernels::dem::GrainViews grains = make_grain_views(g, 2500);
-  GrainMotion motion({0.01, 0}, static_cast<std::int64_t>(g.size()), 64);
+  // Track points every 10 ms, assembled by ExchangeTracks as the exchange output does.
+  GrainMotion motion({0.01, 0, 0.01}, static_cast<std::int64_t>(g.size()), 64, 64);
+  ExchangeTracks tracks(TrackSettings{0.01, 200, 1000});
   motion.set_dune_map(tracker, dunes);
   motion.sample(grains, 0.05);  // all at rest
   for (std::size_t k = 0; k < 4; ++k) g.v[first + k] = {0.05, 0, 0};
@@ -126,6 +133,24 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
   }
   CHECK(motion.take_events().empty());  // the buffer was emptied
 
+  // One track point each, at 0.06, of the four on their way (0.05: at rest; 0.07: stopped), with
+  // the resultant force.
+  const std::vector<kernels::analysis::TrackSample> points = motion.take_tracks();
+  REQUIRE(points.size() == 4);
+  for (const auto& p : points) {
+    CHECK(p.time == 0.06);
+    CHECK(p.departure == 0.06);
+    CHECK(p.v[0] == 0.05);
+    const auto k = static_cast<std::size_t>(p.id - g.id[first]);
+    CHECK(p.force[0] == Approx(1e-6 * double(k + 1)).epsilon(1e-12));
+    CHECK(p.force[2] == Approx(-2e-6).epsilon(1e-12));
+  }
+  tracks.add(points);
+  REQUIRE(tracks.take(events).size() == 2);
+  // The trip back to up closed; the one resting on the floor stays open.
+  tracks.release_closed(motion.open_departures());
+  CHECK(tracks.trips() == 1);
+
   // The grain on the floor goes on and stops on down: it left up at 0.06 from 1 mm downstream of
   // (cx - a, cz) (up having moved 1 mm). The grain back on up leaves it again at 0.08, rests on the
   // floor, and stops on down at 0.11.
@@ -156,6 +181,87 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
   CHECK(later[1].start_time == 0.08);
   CHECK(later[1].start_x == landing[3][0]);
   CHECK(later[1].end_time == 0.11);
+
+  // Their tracks: the floor grain's points at 0.06 and 0.08; the other's of its second trip only,
+  // at 0.09 (still moving) and 0.10 (off the floor again), not its first trip's at 0.06.
+  tracks.add(motion.take_tracks());
+  const std::vector<ExchangeTrack> traced = tracks.take(later);
+  REQUIRE(traced.size() == 2);
+  const auto times = [](const ExchangeTrack& t) {
+    std::vector<double> out;
+    for (const TrackPoint& p : t.points) out.push_back(p.time);
+    return out;
+  };
+  CHECK(traced[0].event.id == g.id[on_floor]);
+  CHECK(times(traced[0]) == std::vector<double>{0.06, 0.08});
+  CHECK(traced[0].points[1].x[0] == landing[2][0]);
+  CHECK(traced[1].event.id == g.id[back_on_up]);
+  CHECK(times(traced[1]) == std::vector<double>{0.09, 0.10});
+  CHECK(tracks.trips() == 0);
+  CHECK(tracks.taken() == 4);
+}
+
+TEST_CASE("A long trip's track keeps evenly spaced points, and tracks stop at track_max",
+          "[motion]") {
+  ExchangeTracks tracks(TrackSettings{0.01, 4, 2});
+  std::vector<kernels::analysis::TrackSample> samples;
+  for (int n = 0; n < 13; ++n) {
+    kernels::analysis::TrackSample s;
+    s.id = 7;
+    s.departure = 0.5;
+    s.time = 0.5 + 0.01 * n;
+    s.x[0] = n;
+    samples.push_back(s);
+  }
+  // In two reads and out of order, as the device's threads leave them.
+  std::reverse(samples.begin(), samples.begin() + 6);
+  tracks.add({samples.begin(), samples.begin() + 6});
+  tracks.add({samples.begin() + 6, samples.begin() + 10});
+  // Through a checkpoint, then the last three samples.
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "barchan_exchange_tracks.bin").string();
+  {
+    CheckpointWriter out(path);
+    Archive a(out);
+    tracks.serialize(a);
+    out.commit();
+  }
+  ExchangeTracks loaded(TrackSettings{0.01, 4, 2});
+  {
+    CheckpointReader in(path);
+    Archive a(in);
+    loaded.serialize(a);
+    in.finish();
+  }
+  std::filesystem::remove(path);
+  loaded.add({samples.begin() + 10, samples.end()});
+  ExchangeEvent e;
+  e.id = 7;
+  e.start_time = 0.5;
+  const std::vector<ExchangeTrack> one = loaded.take({e});
+  REQUIRE(one.size() == 1);
+  // Four points at most: 0-3, then 0, 2, 4, 6, then 0, 4, 8, 12.
+  std::vector<double> x;
+  for (const TrackPoint& p : one[0].points) x.push_back(p.x[0]);
+  CHECK(x == std::vector<double>{0, 4, 8, 12});
+  tracks = loaded;
+  // A trip of another departure than the event's is no track of it.
+  kernels::analysis::TrackSample s = samples[0];
+  s.id = 8;
+  tracks.add({s});
+  e.id = 8;
+  e.start_time = 0.25;
+  CHECK(tracks.take({e}).empty());
+  // Two tracks at most: the third exchange is counted, not traced.
+  for (const std::int64_t id : {9, 10}) {
+    s.id = id;
+    tracks.add({s});
+    e.id = id;
+    e.start_time = s.departure;
+    tracks.take({e});
+  }
+  CHECK(tracks.taken() == 2);
+  CHECK(tracks.not_taken() == 1);
 }
 
 TEST_CASE("More exchange events than the buffer holds stop the run instead of being lost",

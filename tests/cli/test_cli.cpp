@@ -412,7 +412,7 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // once the time loop has begun (timeseries.csv exists).
   write(dir / "long.toml", falling_grains +
                                "[dunes]\nevery = 1e-3\nmin_grains = 5\nmin_height = 0.6\n"
-                               "[motion]\nspeed = 0.02\ndebounce = 2e-3\n"
+                               "[motion]\nspeed = 0.02\ndebounce = 2e-3\ntrack_every = 1e-3\n"
                                "[windows]\n[[window]]\nstart = 0.02\nend = 0.12\n"
                                "[[window]]\nstart = 0.15\nend = 0.4\n"
                                "[output]\ntimeseries_every = 10\ncheckpoint_every_steps = 100\n");
@@ -456,7 +456,7 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   // In place: the same timeseries.csv and final state as the run that was never stopped, and one
   // log with both parts.
   for (const char* file : {"grains_final.csv", "timeseries.csv", "dunes.csv", "exchange.csv",
-                           "windows/profiles.csv", "windows/force_histograms.csv"})
+                           "tracks.csv", "windows/profiles.csv", "windows/force_histograms.csv"})
     same_output(slurp(dir / "cut" / file), slurp(dir / "whole" / file), slurp(dir / "again" / file),
                 file);
   // The windows: the first complete, the second cut short by the run's end at 0.3 s.
@@ -482,6 +482,9 @@ TEST_CASE("SIGTERM writes a checkpoint; resuming it in place ends as the uninter
   CHECK(motions["motions_ended"].get<long long>() > 0);
   CHECK(summary["results"]["exchange"]["motions_started"] == motions["motions_started"]);
   CHECK(summary["results"]["exchange"]["motions_ended"] == motions["motions_ended"]);
+  // One dune: no exchange, so no track, but the open trips went through the checkpoint.
+  CHECK(summary["results"]["exchange"]["tracks"] == motions["tracks"]);
+  CHECK(motions["tracks"]["written"] == 0);
   const std::string log = slurp(dir / "cut" / "log.txt");
   CHECK_THAT(log, Contains("interrupted by signal 15") && Contains("resumed from") &&
                       Contains("done: 3000 steps"));
