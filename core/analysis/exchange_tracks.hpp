@@ -18,8 +18,8 @@ namespace barchan {
 class Archive;
 
 struct TrackSettings {
-  double every = 0;           // track cadence [s] (0: no tracks)
-  int points = 200;           // the most points a track keeps
+  double every = 0;             // track cadence [s] (0: no tracks)
+  int points = 200;             // the most points a track keeps
   long long max_tracks = 1000;  // the most tracks written in a run
 };
 

@@ -19,6 +19,17 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
+// The first `n` entries of a device buffer, on the host.
+template <class T>
+std::vector<T> read_first(const Kokkos::View<T*, MemSpace>& buffer, long long n) {
+  std::vector<T> out(static_cast<std::size_t>(n));
+  if (n == 0) return out;
+  const auto host = Kokkos::create_mirror_view_and_copy(
+      HostSpace(), Kokkos::subview(buffer, std::make_pair(0LL, n)));
+  for (long long k = 0; k < n; ++k) out[static_cast<std::size_t>(k)] = host(k);
+  return out;
+}
+
 }  // namespace
 
 ExchangePolar exchange_polar(const ExchangeEvent& e, const DuneTracker& tracker) {
@@ -107,8 +118,7 @@ void GrainMotion::sample(const kernels::dem::GrainViews& grains, double time) {
 }
 
 std::vector<TrackSample> GrainMotion::take_tracks() {
-  std::vector<TrackSample> out;
-  if (tracks_.extent(0) == 0) return out;
+  if (tracks_.extent(0) == 0) return {};
   long long recorded = 0;
   Kokkos::deep_copy(recorded, track_count_);
   const auto capacity = static_cast<long long>(tracks_.extent(0));
@@ -117,10 +127,7 @@ std::vector<TrackSample> GrainMotion::take_tracks() {
         "exchange tracks: {} points since the last dune map, more than the {} the buffer holds; "
         "make dunes.every shorter or motion.track_every longer",
         recorded, capacity));
-  if (recorded == 0) return out;
-  const auto filled = Kokkos::subview(tracks_, std::make_pair(0LL, recorded));
-  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), filled);
-  out.assign(host.data(), host.data() + recorded);
+  std::vector<TrackSample> out = read_first(tracks_, recorded);
   Kokkos::deep_copy(track_count_, 0LL);
   return out;
 }
@@ -142,13 +149,8 @@ std::vector<ExchangeEvent> GrainMotion::take_events() {
         "exchange analysis: {} grains changed dunes since the last dune map, more than the {} the "
         "buffer holds; make dunes.every shorter",
         recorded, capacity));
-  std::vector<ExchangeEvent> out(static_cast<std::size_t>(recorded));
-  if (recorded > 0) {
-    const auto filled = Kokkos::subview(events_, std::make_pair(0LL, recorded));
-    const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), filled);
-    for (long long k = 0; k < recorded; ++k) out[static_cast<std::size_t>(k)] = host(k);
-    Kokkos::deep_copy(Kokkos::subview(counters_.count, MotionCounters::events), 0LL);
-  }
+  std::vector<ExchangeEvent> out = read_first(events_, recorded);
+  Kokkos::deep_copy(Kokkos::subview(counters_.count, MotionCounters::events), 0LL);
   // The atomic slots' order depends on the threads; the file's does not.
   std::sort(out.begin(), out.end(), [](const ExchangeEvent& a, const ExchangeEvent& b) {
     return a.recorded != b.recorded ? a.recorded < b.recorded : a.id < b.id;
