@@ -17,8 +17,8 @@ namespace barchan {
 
 class Archive;
 
+// The cadence is MotionSettings::track_every: the device samples, this class only assembles.
 struct TrackSettings {
-  double every = 0;             // track cadence [s] (0: no tracks)
   int points = 200;             // the most points a track keeps
   long long max_tracks = 1000;  // the most tracks written in a run
 };

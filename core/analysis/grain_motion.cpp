@@ -19,9 +19,13 @@ namespace {
 
 constexpr double pi = 3.14159265358979323846;
 
-// The first `n` entries of a device buffer, on the host.
+// The first `n` entries of a device buffer, on the host. A buffer that was asked to hold more
+// (its atomic index passed the extent) is a RunError: `overflow` with the count and the extent.
 template <class T>
-std::vector<T> read_first(const Kokkos::View<T*, MemSpace>& buffer, long long n) {
+std::vector<T> read_first(const Kokkos::View<T*, MemSpace>& buffer, long long n,
+                          const char* overflow) {
+  const auto capacity = static_cast<long long>(buffer.extent(0));
+  if (n > capacity) throw RunError(fmt::format(fmt::runtime(overflow), n, capacity));
   std::vector<T> out(static_cast<std::size_t>(n));
   if (n == 0) return out;
   const auto host = Kokkos::create_mirror_view_and_copy(
@@ -121,13 +125,10 @@ std::vector<TrackSample> GrainMotion::take_tracks() {
   if (tracks_.extent(0) == 0) return {};
   long long recorded = 0;
   Kokkos::deep_copy(recorded, track_count_);
-  const auto capacity = static_cast<long long>(tracks_.extent(0));
-  if (recorded > capacity)
-    throw RunError(fmt::format(
-        "exchange tracks: {} points since the last dune map, more than the {} the buffer holds; "
-        "make dunes.every shorter or motion.track_every longer",
-        recorded, capacity));
-  std::vector<TrackSample> out = read_first(tracks_, recorded);
+  std::vector<TrackSample> out = read_first(
+      tracks_, recorded,
+      "exchange tracks: {} points since the last dune map, more than the {} the buffer holds; "
+      "make dunes.every shorter or motion.track_every longer");
   Kokkos::deep_copy(track_count_, 0LL);
   return out;
 }
@@ -143,13 +144,10 @@ std::vector<double> GrainMotion::open_departures() const {
 std::vector<ExchangeEvent> GrainMotion::take_events() {
   const auto counts = Kokkos::create_mirror_view_and_copy(HostSpace(), counters_.count);
   const long long recorded = counts(MotionCounters::events);
-  const auto capacity = static_cast<long long>(events_.extent(0));
-  if (recorded > capacity)
-    throw RunError(fmt::format(
-        "exchange analysis: {} grains changed dunes since the last dune map, more than the {} the "
-        "buffer holds; make dunes.every shorter",
-        recorded, capacity));
-  std::vector<ExchangeEvent> out = read_first(events_, recorded);
+  std::vector<ExchangeEvent> out = read_first(
+      events_, recorded,
+      "exchange analysis: {} grains changed dunes since the last dune map, more than the {} the "
+      "buffer holds; make dunes.every shorter");
   Kokkos::deep_copy(Kokkos::subview(counters_.count, MotionCounters::events), 0LL);
   // The atomic slots' order depends on the threads; the file's does not.
   std::sort(out.begin(), out.end(), [](const ExchangeEvent& a, const ExchangeEvent& b) {

@@ -76,7 +76,6 @@ OutputSettings output_settings_from_scene(const Scene& scene) {
 
 TrackSettings track_settings_from_scene(const Scene& scene) {
   TrackSettings s;
-  s.every = scene.real("motion.track_every");
   s.points = static_cast<int>(scene.integer("motion.track_points"));
   s.max_tracks = scene.integer("motion.track_max");
   return s;

@@ -63,7 +63,7 @@ OutputSettings output_settings_from_scene(const Scene& scene);
 // Throws InputError naming the key when there is no threshold to be had.
 MotionSettings motion_settings_from_scene(const Scene& scene, const FluidSolver* fluid);
 
-// The exchange tracks of [motion] (motion.track_every, track_points, track_max).
+// How the exchange tracks of [motion] are kept (motion.track_points, track_max).
 TrackSettings track_settings_from_scene(const Scene& scene);
 
 // The windows of [windows] and its [[window]] tables. Throws InputError naming the table when a

@@ -116,7 +116,7 @@ void ExchangeOutput::report(nlohmann::ordered_json& results) const {
                              {"motions_started", motion_.motions_started()},
                              {"motions_ended", motion_.motions_ended()}};
   if (tracking())
-    out["tracks"] = {{"every_s", tracks_.settings().every},
+    out["tracks"] = {{"every_s", motion_.settings().track_every},
                      {"written", tracks_.taken()},
                      {"not_written", tracks_.not_taken()}};
   auto count = [&](const std::vector<long long>& v, std::size_t from, std::size_t to) {

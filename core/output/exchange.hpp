@@ -41,7 +41,7 @@ class ExchangeOutput final : public Output {
  private:
   void write_events();  // the recorded events to exchange.csv and the counts, tracks to tracks.csv
   void write_tracks(const std::vector<kernels::analysis::ExchangeEvent>& events);
-  bool tracking() const { return tracks_.settings().every > 0; }
+  bool tracking() const { return motion_.settings().track_every > 0; }
 
   const DunesOutput& dunes_;
   GrainMotion motion_;

@@ -81,14 +81,14 @@ std::unique_ptr<ExchangeOutput> exchange_output(const Scene& scene, const Simula
         "the grains of the initial state",
         scene.origin("motion.enabled"), ids - 1, grains));
   // Track points between two reads (one per grain and cadence tick; a read at every dune map).
-  const TrackSettings tracks = track_settings_from_scene(scene);
+  const MotionSettings motion = motion_settings_from_scene(scene, simulation.fluid());
   const std::int64_t ticks =
-      tracks.every > 0
-          ? static_cast<std::int64_t>(std::floor(scene.real("dunes.every") / tracks.every)) + 2
+      motion.track_every > 0
+          ? static_cast<std::int64_t>(std::floor(scene.real("dunes.every") / motion.track_every)) +
+                2
           : 0;
-  return std::make_unique<ExchangeOutput>(
-      dunes, motion_settings_from_scene(scene, simulation.fluid()), tracks, ids,
-      std::max<std::int64_t>(4096, grains), ticks * grains);
+  return std::make_unique<ExchangeOutput>(dunes, motion, track_settings_from_scene(scene), ids,
+                                          std::max<std::int64_t>(4096, grains), ticks * grains);
 }
 
 // The outputs of a run, in the order they write after each step and close at the end

@@ -95,7 +95,7 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
   kernels::dem::GrainViews grains = make_grain_views(g, 2500);
   // Track points every 10 ms, assembled by ExchangeTracks as the exchange output does.
   GrainMotion motion({0.01, 0, 0.01}, static_cast<std::int64_t>(g.size()), 64, 64);
-  ExchangeTracks tracks(TrackSettings{0.01, 200, 1000});
+  ExchangeTracks tracks(TrackSettings{200, 1000});
   motion.set_dune_map(tracker, dunes);
   motion.sample(grains, 0.05);  // all at rest
   for (std::size_t k = 0; k < 4; ++k) g.v[first + k] = {0.05, 0, 0};
@@ -203,7 +203,7 @@ TEST_CASE("Grains carried from one dune to the other give the expected exchange 
 
 TEST_CASE("A long trip's track keeps evenly spaced points, and tracks stop at track_max",
           "[motion]") {
-  ExchangeTracks tracks(TrackSettings{0.01, 4, 2});
+  ExchangeTracks tracks(TrackSettings{4, 2});
   std::vector<kernels::analysis::TrackSample> samples;
   for (int n = 0; n < 13; ++n) {
     kernels::analysis::TrackSample s;
@@ -226,7 +226,7 @@ TEST_CASE("A long trip's track keeps evenly spaced points, and tracks stop at tr
     tracks.serialize(a);
     out.commit();
   }
-  ExchangeTracks loaded(TrackSettings{0.01, 4, 2});
+  ExchangeTracks loaded(TrackSettings{4, 2});
   {
     CheckpointReader in(path);
     Archive a(in);
