@@ -103,6 +103,20 @@ struct WallPartner {
   KOKKOS_FORCEINLINE_FUNCTION real smaller_radius(const ContactGrain& i) const { return i.radius; }
 };
 
+// The largest overlap / smaller diameter among one grain's contacts, kept as the fraction itself
+// (compared by cross-multiplying, diameters > 0) so that the guard divides once per grain, not
+// once per contact.
+struct WorstOverlap {
+  real overlap = 0, diameter = 1;
+  KOKKOS_FORCEINLINE_FUNCTION void raise(real contact_overlap, real smaller_diameter) {
+    if (contact_overlap * diameter > overlap * smaller_diameter) {
+      overlap = contact_overlap;
+      diameter = smaller_diameter;
+    }
+  }
+  KOKKOS_FORCEINLINE_FUNCTION real ratio() const { return overlap / diameter; }
+};
+
 // The one contact-geometry setup of both kernels: grain i touching `partner` with unit normal
 // `normal` (partner -> i) and overlap `overlap` > 0.
 template <class Partner>
@@ -227,7 +241,7 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
         const real ri = grain.radius;
         const int listed = departed ? 0 : (count(i) < capacity ? count(i) : capacity);
         Vec3 f_i, t_i;
-        real worst = 0;  // largest overlap / smaller diameter of grain i's contacts
+        WorstOverlap worst;  // of grain i's contacts
         for (int s = 0; s < listed; ++s) {
           const int j = partner(i, s);
           bool j_sleeps = false, freeze = false, watch = false;
@@ -268,8 +282,7 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
             atomic_add3(force, j, -out.force_i);
             atomic_add3(torque, j, out.torque_j);
           }
-          const real ratio = overlap / (2 * other.smaller_radius(grain));
-          if (ratio > worst) worst = ratio;
+          worst.raise(overlap, 2 * other.smaller_radius(grain));
         }
         // Only the walls near grain i at the list's build (the bulk of a bed has none); a
         // contact with one ends while the wall is still near, so its springs are cleared then.
@@ -289,8 +302,7 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           const ContactForces out = resolve_contact<Law>(law, c, dt, wall_shear, wall_roll, i, w);
           f_i += out.force_i;
           t_i += out.torque_i;
-          const real ratio = overlap / (2 * wall.smaller_radius(grain));
-          if (ratio > worst) worst = ratio;
+          worst.raise(overlap, 2 * wall.smaller_radius(grain));
         }
         if (i_sleeps) {
           // nothing to add
@@ -301,9 +313,11 @@ void contact_forces(const GrainViews& g, const Box& box, const NeighbourList& li
           atomic_add3(force, i, f_i);
           atomic_add3(torque, i, t_i);
         }
+        const real worst_ratio = worst.ratio();
         DemStatus& st = status(slot);
-        raise_to(st.worst_overlap, worst);
-        if (worst > guard.overlap_limit) note_fault(st.overlap, guard.target.step, id(i), worst);
+        raise_to(st.worst_overlap, worst_ratio);
+        if (worst_ratio > guard.overlap_limit)
+          note_fault(st.overlap, guard.target.step, id(i), worst_ratio);
       });
 }
 

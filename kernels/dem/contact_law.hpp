@@ -91,19 +91,19 @@ KOKKOS_FORCEINLINE_FUNCTION ContactForces HertzMindlin<Rolling>::forces(const Co
   real f_n = k_n * c.overlap - gamma_n * v_n;
   if (f_n < 0) f_n = 0;
 
-  // Relative velocity of the two surfaces at the contact point, and its tangential part.
-  const Vec3 v_contact = c.v_rel - cross(c.omega_i * c.arm_i + c.omega_j * c.arm_j, n);
-  const Vec3 v_t = v_contact - n * dot(v_contact, n);
+  // Tangential relative velocity of the two surfaces at the contact point: the rotational part
+  // omega x n is already in the tangent plane, so only v_rel's normal part is taken away.
+  const Vec3 v_t = c.v_rel - n * v_n - cross(c.omega_i * c.arm_i + c.omega_j * c.arm_j, n);
 
-  // Tangential spring: accumulate, project onto the current tangent plane, cap (Coulomb).
+  // Tangential spring: accumulate, project onto the current tangent plane, cap (Coulomb). The cap
+  // compares squares, so a sticking contact (most of a bed's) takes no square root.
   shear += v_t * dt;
   shear -= n * dot(shear, n);
   Vec3 f_t = -(shear * k_t) - v_t * gamma_t;
   const real f_t_max = model.friction * f_n;
-  const real f_t_mag = norm(f_t);
-  if (f_t_mag > f_t_max) {
-    const real ratio = f_t_mag > 0 ? f_t_max / f_t_mag : real(0);
-    f_t = f_t * ratio;
+  const real f_t_mag2 = dot(f_t, f_t);
+  if (f_t_mag2 > f_t_max * f_t_max) {
+    f_t = f_t * (f_t_max / compat::math::sqrt(f_t_mag2));  // f_t_mag2 > 0 here
     shear = -(f_t + v_t * gamma_t) * (real(1) / k_t);
   }
 
