@@ -370,7 +370,9 @@ nlohmann::ordered_json Coupling::report() const {
         {"interpolation", ct.seconds("interpolation")},
         {"forces", ct.seconds("forces")},
         {"balance_check", ct.seconds("balance")}}},
-      {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0}};
+      {"coupling_fraction_of_step", step_s > 0 ? coupling_s / step_s : 0.0},
+      // Applied by the DEM's integration kernel: their cost is then in "dem", and "forces" is 0.
+      {"fluid_forces_in_dem_integration", forces_fused_}};
   if (fluid_.settings().volume_averaged) {
     // The grains' pressure and viscous forces, which the volume-averaged fluid carries itself,
     // and its variable-coefficient pressure solves (three per fluid step).
@@ -422,10 +424,29 @@ void Coupling::serialize(Archive& a) {
 }
 
 void Coupling::add_forces(const DemForceState& dem) {
-  auto phase = timer_.scope("forces");
   ++substeps_;
   ++substeps_in_exchanged_;
+  forces_fused_ = dem.applied_by_integration;
+  if (forces_fused_) return;  // the integration kernel adds them (fused_integrator)
+  auto phase = timer_.scope("forces");
   force_kernel_(dem.grains, state_, parameters_);
+}
+
+std::unique_ptr<GrainIntegrator> Coupling::fused_integrator(const Vec3& gravity, bool sleep) const {
+  return dispatch(
+      [&](auto drag, auto with_voidage, auto virtual_mass, auto buoyancy,
+          auto implicit) -> std::unique_ptr<GrainIntegrator> {
+        using Drag = std::conditional_t<decltype(drag)::value == DragLaw::di_felice, DiFeliceDrag,
+                                        SchillerNaumannDrag>;
+        using OnGrain =
+            FluidForceOnGrain<Drag, decltype(with_voidage)::value, decltype(virtual_mass)::value,
+                              decltype(buoyancy)::value, decltype(implicit)::value>;
+        // Made afresh at every integration: the grains' and the samples' Views move with reorders.
+        return make_integrator_with_finish_force(
+            gravity, sleep, [this]() { return OnGrain(dem_.grains(), state_, parameters_); });
+      },
+      one_of<DragLaw::di_felice, DragLaw::schiller_naumann>{settings_.drag}, settings_.voidage,
+      settings_.virtual_mass, settings_.buoyancy, settings_.implicit_drag);
 }
 
 void Coupling::before_layout_change(const kernels::dem::GrainViews& grains) {

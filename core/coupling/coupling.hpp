@@ -70,6 +70,9 @@ class Coupling final : public GrainForceContribution {
   const char* name() const override { return "fluid"; }
   void add_forces(const DemForceState& dem) override;
   double speed_limit() const override { return largest_fluid_speed_; }
+  // The fluid forces applied by the integration kernel (FluidForceOnGrain as its FinishForce).
+  std::unique_ptr<GrainIntegrator> fused_integrator(const kernels::Vec3& gravity,
+                                                    bool sleep) const override;
   void before_layout_change(const kernels::dem::GrainViews& grains) override;
   void after_layout_change(const kernels::dem::GrainViews& grains) override;
 
@@ -141,9 +144,10 @@ class Coupling final : public GrainForceContribution {
   kernels::fluid::Velocity acceleration_;  // Du/Dt on the faces (virtual mass)
   kernels::fluid::Velocity scratch_, previous_velocity_;
   bool have_previous_velocity_ = false;
-  bool solid_current_ = false;     // solid_ projected by this step's feed_fluid()
-  bool feeds_fraction_ = false;    // volume-averaged and two-way: the fluid gets the solid fraction
-  int substeps_ = 0;               // DEM substeps since the last feed_fluid()
+  bool solid_current_ = false;   // solid_ projected by this step's feed_fluid()
+  bool feeds_fraction_ = false;  // volume-averaged and two-way: the fluid gets the solid fraction
+  bool forces_fused_ = false;    // the last substep's fluid forces came from the DEM's integration
+  int substeps_ = 0;             // DEM substeps since the last feed_fluid()
   int substeps_in_exchanged_ = 0;  // ... since state_.exchanged was last zeroed
   std::array<double, 3> pending_unexchanged_{0, 0, 0}, unexchanged_force_{0, 0, 0};
   std::array<double, 3> pending_grain_force_{0, 0, 0};  // sums flushed since the last feed

@@ -158,17 +158,33 @@ void DemEngine::add_force_contribution(GrainForceContribution& contribution) {
     throw std::logic_error(std::string("DemEngine: the force contribution '") +
                            contribution.name() + "' is already in the list");
   forces_.push_back(&contribution);
+  // The first contribution that can be fused into the integration kernel is (the still water's
+  // body force is for scenes without a fluid, so a fused integrator has the weight alone).
+  if (fused_ == nullptr && settings_.still_water == StillWaterDrag::none) {
+    const Vec3 gravity(settings_.gravity[0], settings_.gravity[1], settings_.gravity[2]);
+    fused_integrator_ = contribution.fused_integrator(gravity, settings_.sleep.enabled);
+    if (fused_integrator_) fused_ = &contribution;
+  }
 }
 
 void DemEngine::remove_force_contribution(const GrainForceContribution& contribution) {
   forces_.erase(std::remove(forces_.begin(), forces_.end(), &contribution), forces_.end());
+  if (fused_ == &contribution) {
+    fused_ = nullptr;
+    fused_integrator_.reset();
+  }
 }
 
 std::vector<std::string> DemEngine::force_contribution_names() const {
   std::vector<std::string> names;
   for (const GrainForceContribution* contribution : forces_)
-    names.emplace_back(contribution->name());
+    if (contribution != fused_) names.emplace_back(contribution->name());
+  if (fused_ != nullptr) names.emplace_back(fused_->name());  // applied at the finish, last
   return names;
+}
+
+const GrainIntegrator& DemEngine::integrator() const {
+  return fused_integrator_ ? *fused_integrator_ : *integrator_;
 }
 
 void DemEngine::permute(const IntView& order, int rows) {
@@ -261,7 +277,15 @@ void DemEngine::compute_forces(long long step) {
   const DemForceState state{
       grains_,       box_,         walls_, list_, history_.current, float_history_.current,
       wall_history_, settings_.dt, guard,  sleep};
-  for (GrainForceContribution* contribution : forces_) contribution->add_forces(state);
+  for (GrainForceContribution* contribution : forces_) {
+    if (contribution != fused_) {
+      contribution->add_forces(state);
+      continue;
+    }
+    DemForceState fused_state = state;
+    fused_state.applied_by_integration = true;
+    contribution->add_forces(fused_state);
+  }
 }
 
 void DemEngine::clear_status() {
@@ -311,7 +335,7 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
   Kokkos::Profiling::pushRegion("barchan::dem_substeps");
   {
     auto phase = timer_.scope("integrate");
-    integrator_->integrate(grains_, box_, dt, {false, true}, checks, sleep);
+    integrator().integrate(grains_, box_, dt, {false, true}, checks, sleep);
   }
   if (rebuild_first) {
     auto phase = timer_.scope("neighbours");
@@ -332,7 +356,7 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
     checks.target.step = last ? step : step + 1;
     checks.batch_end = last;
     auto phase = timer_.scope("integrate");
-    integrator_->integrate(grains_, box_, dt, {true, !last}, checks, sleep);
+    integrator().integrate(grains_, box_, dt, {true, !last}, checks, sleep);
   }
   Kokkos::Profiling::popRegion();
   steps_ += substeps;

@@ -76,7 +76,9 @@ class DemEngine {
   // at its end), else several. A guard's fault stops it with RunError naming the step and grain.
   void advance(int substeps);
   // Appends a force contribution from outside the DEM (the coupling's fluid forces) after the
-  // DEM's own, from the next force evaluation on. Not owned: it must outlive the engine's steps.
+  // DEM's own, from the next force evaluation on; the first one that offers a fused integrator is
+  // applied by the integration kernel (GrainForceContribution::fused_integrator). Not owned: it
+  // must outlive the engine's steps.
   void add_force_contribution(GrainForceContribution& contribution);  // once (logic_error else)
   // Takes an appended contribution out again (its owner is going away); no-op when absent.
   void remove_force_contribution(const GrainForceContribution& contribution);
@@ -163,7 +165,12 @@ class DemEngine {
   kernels::dem::SleepRule sleep_rule_;
   kernels::dem::WallSet walls_;
   kernels::dem::Vec3View x_at_build_;
-  std::unique_ptr<GrainIntegrator> integrator_;                      // with the body forces
+  std::unique_ptr<GrainIntegrator> integrator_;  // with the body forces
+  // A contribution the integration kernel applies (GrainForceContribution::fused_integrator),
+  // and that integrator, which then replaces integrator_ in the batches.
+  const GrainForceContribution* fused_ = nullptr;
+  std::unique_ptr<GrainIntegrator> fused_integrator_;
+  const GrainIntegrator& integrator() const;                         // the one the batches use
   std::vector<std::unique_ptr<GrainForceContribution>> own_forces_;  // the DEM's own
   std::vector<GrainForceContribution*> forces_;  // what compute_forces() adds, in order
   bool any_open_ = false;

@@ -13,22 +13,6 @@ using kernels::Vec3;
 
 namespace {
 
-template <bool Sleep, class Body>
-class Integrator final : public GrainIntegrator {
- public:
-  explicit Integrator(const Body& body) : body_(body) {}
-  void integrate(const GrainViews& grains, const Box& box, real dt, IntegrationPart part,
-                 const IntegrationChecks& checks, const SleepIntegration& sleep) const override {
-    kernels::dem::integrate<Sleep>(grains, box, dt, part, body_, checks, sleep);
-  }
-  void set_body_forces(const GrainViews& grains) const override {
-    kernels::dem::set_body_forces(grains, body_);
-  }
-
- private:
-  Body body_;
-};
-
 template <class Law, bool FullList, bool AnyOpen, bool Sleep, class Spring>
 class Contacts final : public GrainForceContribution {
  public:
@@ -51,6 +35,10 @@ class Contacts final : public GrainForceContribution {
 };
 
 }  // namespace
+
+std::unique_ptr<GrainIntegrator> GrainForceContribution::fused_integrator(const Vec3&, bool) const {
+  return nullptr;
+}
 
 std::unique_ptr<GrainIntegrator> make_integrator(const Vec3& gravity, StillWaterDrag drag,
                                                  const StillWater& water, bool sleep) {

@@ -10,6 +10,7 @@
 #include "kernels/dem/integrate.hpp"
 
 #include <memory>
+#include <utility>
 
 namespace barchan {
 
@@ -26,7 +27,12 @@ struct DemForceState {
   real dt;  // the step; 0 for the forces at t = 0 (the springs do not advance)
   kernels::dem::ContactGuard guard;   // where contacts report overlaps (status.hpp)
   kernels::dem::SleepContacts sleep;  // the sleeping grains, when the engine has them
+  // True for the contribution whose force the integration kernel applies (fused_integrator):
+  // its add_forces keeps its books and launches nothing.
+  bool applied_by_integration = false;
 };
+
+class GrainIntegrator;
 
 // One contribution to the grains' forces and torques, called once per force evaluation (host
 // side: one virtual call per substep; its kernels are templates chosen when it was made). It may
@@ -44,6 +50,14 @@ class GrainForceContribution {
   // after, with the new ones.
   virtual void before_layout_change(const kernels::dem::GrainViews&) {}
   virtual void after_layout_change(const kernels::dem::GrainViews&) {}
+  // A contribution whose force on a grain needs every other force on it first, and nothing of
+  // other grains, may instead be applied by the DEM's integration kernel as the first thing of
+  // each step's finish, saving a launch per substep (the coupling's fluid forces do). It returns
+  // that integrator (make_integrator_with_finish_force, for the weight and the DEM's sleeping
+  // rule); nullptr: never fused. The DEM fuses at most one contribution, applies it after all the
+  // others, and still calls its add_forces every substep (DemForceState::applied_by_integration).
+  virtual std::unique_ptr<GrainIntegrator> fused_integrator(const kernels::Vec3& gravity,
+                                                            bool sleep) const;
 };
 
 // The water at rest around settling grains (one-way, no fluid solver): off, or its drag law.
@@ -66,6 +80,47 @@ class GrainIntegrator {
 // with `sleep`, the sleeping grains' rule in the kernel (else it is compiled out).
 std::unique_ptr<GrainIntegrator> make_integrator(const kernels::Vec3& gravity, StillWaterDrag drag,
                                                  const kernels::dem::StillWater& water, bool sleep);
+
+// What a plain integrator applies at a step's finish: nothing.
+struct NoFinishForceSource {
+  kernels::dem::NoFinishForce operator()() const { return {}; }
+};
+
+// The integration kernel's instance for a Body, the sleeping rule and a FinishForce
+// (integrate.hpp), which `finish_source()` gives afresh at every call: its Views may have been
+// reallocated since the last one.
+template <bool Sleep, class Body, class FinishSource = NoFinishForceSource>
+class Integrator final : public GrainIntegrator {
+ public:
+  explicit Integrator(const Body& body, FinishSource finish_source = {})
+      : body_(body), finish_source_(std::move(finish_source)) {}
+  void integrate(const kernels::dem::GrainViews& grains, const kernels::dem::Box& box, real dt,
+                 kernels::dem::IntegrationPart part, const kernels::dem::IntegrationChecks& checks,
+                 const kernels::dem::SleepIntegration& sleep) const override {
+    kernels::dem::integrate<Sleep>(grains, box, dt, part, body_, checks, sleep, finish_source_());
+  }
+  void set_body_forces(const kernels::dem::GrainViews& grains) const override {
+    kernels::dem::set_body_forces(grains, body_);
+  }
+
+ private:
+  Body body_;
+  FinishSource finish_source_;
+};
+
+// The weight m g (a scene with a fluid has no still water) and, at each step's finish, the
+// FinishForce that finish_source() returns: a fused contribution's integrator.
+template <class FinishSource>
+std::unique_ptr<GrainIntegrator> make_integrator_with_finish_force(const kernels::Vec3& gravity,
+                                                                   bool sleep,
+                                                                   FinishSource finish_source) {
+  using kernels::dem::Weight;
+  if (sleep)
+    return std::make_unique<Integrator<true, Weight, FinishSource>>(Weight{gravity},
+                                                                    std::move(finish_source));
+  return std::make_unique<Integrator<false, Weight, FinishSource>>(Weight{gravity},
+                                                                   std::move(finish_source));
+}
 
 // "contacts": Hertz-Mindlin with `rolling` over the Verlet list (full or half) and against
 // DemForceState::walls, in one kernel; with `any_open`, grains past an open axis touch nothing;

@@ -53,40 +53,58 @@ struct FluidForceParameters {
   Vec3 gravity{0, -9.81, 0};
 };
 
-// Adds the fluid forces to grains.force, which must already hold every other force (gravity,
-// contacts, walls): the virtual mass needs the total. ImplicitDrag: also sums each grain's drag
-// coefficient for the fluid's semi-implicit drag.
+// The fluid force on one grain in one substep, given the grain's force so far, which must already
+// hold every other force (gravity, contacts, walls): the virtual mass needs the total. It returns
+// the new total and adds what the fluid receives to `exchanged`; ImplicitDrag: also sums the
+// grain's drag coefficient for the fluid's semi-implicit drag. Applied either by its own kernel
+// (add_fluid_forces) or by the DEM's integration kernel as the first thing of a step's finish
+// (kernels/dem/integrate.hpp, FinishForce), which saves a launch per substep.
+template <class DragLaw, bool Voidage, bool VirtualMass, bool Buoyancy, bool ImplicitDrag>
+struct FluidForceOnGrain {
+  dem::RealView radius, inv_mass;
+  GrainFluidState state;
+  FluidForceParameters fp;
+
+  static constexpr bool applies = true;  // FinishForce: a force to add
+
+  FluidForceOnGrain(const dem::GrainViews& grains, const GrainFluidState& fluid_state,
+                    const FluidForceParameters& parameters)
+      : radius(grains.radius), inv_mass(grains.inv_mass), state(fluid_state), fp(parameters) {}
+
+  // Grain p at `velocity` with `force_so_far` on it.
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 operator()(const int p, const Vec3& force_so_far,
+                                              const Vec3& velocity) const {
+    const real r = radius(p), volume = grain_volume(r);
+    const Vec3 slip = load3(state.u_fluid, p) - velocity;
+    const real speed = norm(slip);
+    const real beta =
+        Voidage  // Di Felice only (coupling.cpp)
+            ? DiFeliceDrag::coefficient_from_parts(speed, state.drag_root(p), state.drag_scale(p))
+            : DragLaw::coefficient(speed, 2 * r, fp.density, fp.viscosity, 1);
+    if constexpr (ImplicitDrag) state.drag_coefficient_sum(p) += beta;
+    Vec3 fluid = load3(state.fixed, p) + slip * beta;
+    Vec3 total = force_so_far + fluid;
+    if constexpr (Buoyancy) total = total - fp.gravity * (fp.density * volume);
+    if constexpr (VirtualMass) {
+      // dv/dt of this substep with the added mass in inv_mass; its reaction -m_a dv/dt.
+      const real added = fp.added_mass * fp.density * volume;
+      fluid = fluid - total * (added * inv_mass(p));
+    }
+    store3(state.exchanged, p, load3(state.exchanged, p) + fluid);
+    return total;
+  }
+};
+
+// Adds the fluid forces to grains.force in a kernel of their own (FluidForceOnGrain).
 template <class DragLaw, bool Voidage, bool VirtualMass, bool Buoyancy, bool ImplicitDrag>
 void add_fluid_forces(const dem::GrainViews& grains, const GrainFluidState& state,
                       const FluidForceParameters& fp) {
-  const auto v = grains.v, force = grains.force;
-  const auto radius = grains.radius, inv_mass = grains.inv_mass;
-  const auto u_fluid = state.u_fluid, fixed = state.fixed, exchanged = state.exchanged;
-  const auto drag_root = state.drag_root, drag_scale = state.drag_scale;
-  const auto beta_sum = state.drag_coefficient_sum;
+  const FluidForceOnGrain<DragLaw, Voidage, VirtualMass, Buoyancy, ImplicitDrag> on_grain(
+      grains, state, fp);
+  const auto force = grains.force, v = grains.v;
   Kokkos::parallel_for(
-      "coupling::fluid_forces", RangePolicy(0, grains.count), KOKKOS_LAMBDA(const int p) {
-        const real r = radius(p), volume = grain_volume(r);
-        const Vec3 slip = load3(u_fluid, p) - load3(v, p);
-        const real speed = norm(slip);
-        // Plain `if` on the template flags: they fold away, and nvcc refuses a lambda's first
-        // capture inside `if constexpr`.
-        const real beta =
-            Voidage  // Di Felice only (coupling.cpp)
-                ? DiFeliceDrag::coefficient_from_parts(speed, drag_root(p), drag_scale(p))
-                : DragLaw::coefficient(speed, 2 * r, fp.density, fp.viscosity, 1);
-        if (ImplicitDrag) beta_sum(p) += beta;
-        Vec3 fluid = load3(fixed, p) + slip * beta;
-        Vec3 total = load3(force, p) + fluid;
-        if (Buoyancy) total = total - fp.gravity * (fp.density * volume);
-        if (VirtualMass) {
-          // dv/dt of this substep with the added mass in inv_mass; its reaction -m_a dv/dt.
-          const real added = fp.added_mass * fp.density * volume;
-          fluid = fluid - total * (added * inv_mass(p));
-        }
-        store3(force, p, total);
-        store3(exchanged, p, load3(exchanged, p) + fluid);
-      });
+      "coupling::fluid_forces", RangePolicy(0, grains.count),
+      KOKKOS_LAMBDA(const int p) { store3(force, p, on_grain(p, load3(force, p), load3(v, p))); });
 }
 
 // exchanged -= substeps * unexchanged for every grain (the volume-averaged form's exchange: drag

@@ -49,10 +49,25 @@ struct SleepIntegration {
   SleepRule rule;
 };
 
-// One integration kernel over every grain (wrapping positions on periodic axes).
-template <bool Sleep, class Body>
+// A per-grain force the kernel adds first thing when it finishes a step, to the forces every
+// force contribution left (the coupling's fluid force, which needs them all: one launch per substep
+// fewer than a kernel of its own). A FinishForce has `static constexpr bool applies` and
+// `Vec3 operator()(int grain, const Vec3& force_so_far, const Vec3& velocity) const` returning
+// the new total (velocity: the grain's before the kick); this one adds nothing.
+struct NoFinishForce {
+  static constexpr bool applies = false;
+  KOKKOS_FORCEINLINE_FUNCTION Vec3 operator()(int, const Vec3& force_so_far, const Vec3&) const {
+    return force_so_far;
+  }
+};
+
+// One integration kernel over every grain (wrapping positions on periodic axes). With a
+// FinishForce that applies, a finishing call also writes the total force back, so that grains'
+// forces hold it after the batch as they would after the force's own kernel.
+template <bool Sleep, class Body, class FinishForce = NoFinishForce>
 void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart part, const Body& body,
-               const IntegrationChecks& checks, const SleepIntegration& sleep) {
+               const IntegrationChecks& checks, const SleepIntegration& sleep,
+               const FinishForce& finish_force = {}) {
   const auto x = g.x, v = g.v, omega = g.omega, force = g.force, torque = g.torque;
   const auto inv_mass = g.inv_mass, inv_inertia = g.inv_inertia, mass = g.mass;
   const auto radius = g.radius;
@@ -72,11 +87,17 @@ void integrate(const GrainViews& g, const Box& box, real dt, IntegrationPart par
         (void)sleep_state;
         (void)wake;
         (void)rest_force;
+        (void)finish_force;
         DemStatus& s = status(slot);
         Vec3 vi = load3(v, i), wi = load3(omega, i), xi = load3(x, i);
         real im = inv_mass(i), ii = inv_inertia(i);
         if (part.finish) {
-          const Vec3 fi = load3(force, i), ti = load3(torque, i);
+          const Vec3 ti = load3(torque, i);
+          Vec3 fi = load3(force, i);
+          if constexpr (FinishForce::applies) {
+            fi = finish_force(i, fi, vi);
+            if (!part.start) store3(force, i, fi);  // else the body force replaces it below
+          }
           vi = vi + fi * (half * im);
           wi = wi + ti * (half * ii);
           const real sum = xi.x + xi.y + xi.z + vi.x + vi.y + vi.z;

@@ -692,8 +692,11 @@ TEST_CASE(
   const auto& coupling = results["coupling"];
   CHECK(coupling["worst_momentum_balance_error"].get<double>() < 1e-12);
   CHECK(coupling["fluid_force_on_grains_n"][0].get<double>() > 0);  // the flow drags the pile
-  for (const char* part : {"dem", "fluid", "projection", "interpolation", "forces"})
+  for (const char* part : {"dem", "fluid", "projection", "interpolation"})
     CHECK(coupling["cost_split_s"][part].get<double>() > 0);
+  // The fluid forces are applied by the DEM's integration kernel, their time counted there.
+  CHECK(coupling["fluid_forces_in_dem_integration"] == true);
+  CHECK(coupling["cost_split_s"]["forces"].get<double>() == 0);
   CHECK_THAT(slurp(dir / "coupled" / "timeseries.csv"),
              Contains("bed_averaged_flux_m2_s,fluid_force_on_grains_x"));
 }

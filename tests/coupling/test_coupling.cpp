@@ -19,6 +19,7 @@
 #include <array>
 #include <cmath>
 #include <iomanip>
+#include <optional>
 #include <random>
 
 using namespace barchan;
@@ -292,6 +293,100 @@ TEST_CASE("every coupled step balances momentum between the grains and the fluid
     }
     CHECK(dem.rebuilds() > rebuilds);
     CHECK(coupling.worst_balance_error() <= 1e-12);
+  }
+}
+
+namespace {
+
+// The coupling as a contribution that is never fused: its fluid forces through their own kernel.
+class OwnKernelCoupling final : public GrainForceContribution {
+ public:
+  OwnKernelCoupling(Coupling& coupling, DemEngine& dem) : coupling_(coupling), dem_(dem) {
+    dem.add_force_contribution(*this);
+  }
+  ~OwnKernelCoupling() override { dem_.remove_force_contribution(*this); }
+  const char* name() const override { return coupling_.name(); }
+  void add_forces(const DemForceState& state) override { coupling_.add_forces(state); }
+  double speed_limit() const override { return coupling_.speed_limit(); }
+  void before_layout_change(const kernels::dem::GrainViews& g) override {
+    coupling_.before_layout_change(g);
+  }
+  void after_layout_change(const kernels::dem::GrainViews& g) override {
+    coupling_.after_layout_change(g);
+  }
+
+ private:
+  Coupling& coupling_;
+  DemEngine& dem_;
+};
+
+}  // namespace
+
+TEST_CASE(
+    "the fluid forces applied by the integration kernel step bit for bit as their own kernel "
+    "does",
+    "[coupling]") {
+  // Falling grains in a sheared channel, every force on, reordered at every rebuild; the paper's
+  // form with explicit drag, and the volume-averaged one with the implicit drag.
+  for (const bool averaged : {false, true}) {
+    FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
+    fs.forcing = FluidForcing::flow_rate;
+    fs.bulk_velocity = 0.05;
+    fs.subgrid.model = SubgridModel::wale;
+    fs.volume_averaged = averaged;
+    fs.implicit_source = averaged;
+    CouplingSettings cs;
+    cs.volume_averaged = averaged;
+    cs.implicit_drag = averaged;
+    DemSettings ds = grains_in(fs, 2e-6);
+    ds.reorder_every = 1;
+    const HostGrains start = testing::lattice_grains({0, 0, 0}, {6e-3, 1.5e-3, 4e-3}, 0.3e-3, 80e-6,
+                                                     120e-6, 20e-6, 0.01, 9);
+    struct Run {
+      HostGrains grains;
+      kernels::fluid::HostVelocity velocity;
+      std::vector<std::string> contributions;
+    };
+    auto run = [&](bool fused) {
+      FluidSolver fluid(fs);
+      fluid.set_laminar_perturbed(0.2, 5);
+      DemEngine dem(ds, start);
+      Coupling coupling(cs, fluid, dem);
+      std::optional<OwnKernelCoupling> own;
+      if (fused)
+        dem.add_force_contribution(coupling);
+      else
+        own.emplace(coupling, dem);
+      for (int step = 0; step < 6; ++step) coupled_step(coupling, fluid, dem, 2e-4, 100);
+      return Run{dem.host_grains(), fluid.host_velocity(), dem.force_contribution_names()};
+    };
+    const Run fused = run(true), own = run(false);
+    CHECK(fused.contributions == own.contributions);
+    REQUIRE(fused.grains.size() == own.grains.size());
+    std::size_t moved = 0, differ = 0;
+    for (std::size_t i = 0; i < own.grains.size(); ++i) {
+      if (own.grains.x[i] != start.x[i]) ++moved;
+      if (fused.grains.x[i] != own.grains.x[i] || fused.grains.v[i] != own.grains.v[i] ||
+          fused.grains.omega[i] != own.grains.omega[i] ||
+          fused.grains.force[i] != own.grains.force[i])
+        ++differ;
+    }
+    INFO((averaged ? "volume-averaged" : "paper's form")
+         << ": " << differ << " of " << own.grains.size() << " grains differ");
+    CHECK(moved == own.grains.size());
+    CHECK(differ == 0);
+    for (const auto& [a, b] :
+         {std::pair{fused.velocity.u, own.velocity.u}, std::pair{fused.velocity.v, own.velocity.v},
+          std::pair{fused.velocity.w, own.velocity.w}}) {
+      REQUIRE(a.size() == b.size());
+      std::size_t nonzero = 0, unequal = 0;
+      for (std::size_t n = 0; n < a.size(); ++n) {
+        nonzero += a.data()[n] != 0;
+        unequal += a.data()[n] != b.data()[n];
+      }
+      CHECK(nonzero > 0);
+      CHECK(unequal == 0);
+    }
   }
 }
 

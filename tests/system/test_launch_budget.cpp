@@ -3,10 +3,10 @@
 // launches per substep and no blocking reduction, fence, deep copy or allocation inside a batch of
 // substeps; a DEM-only run reads its status every batch (<= 0.1 deep copies and fences per
 // substep with rebuilds); a coupled run's substeps inside a fluid step touch the host not at all
-// (but for the list's overflow check at a rebuild). The coupled substep launches 3 kernels
-// (integration, contacts, the coupling's fluid forces) plus the batch's closing integration and
-// the rebuilds' kernels: over 3 per substep by those, which fusing the fluid forces into the
-// integration would remove. The Serial build counts the same calls a CUDA build would make.
+// (but for the list's overflow check at a rebuild). The coupled substep launches 2 kernels
+// (contacts, and the integration, which applies the coupling's fluid forces) plus the batch's
+// closing integration and the rebuilds' kernels, at most 3 per substep in all. The Serial build
+// counts the same calls a CUDA build would make.
 #include "core/simulation/simulation.hpp"
 #include "perf/kokkos_counter.hpp"
 #include "tests/dem/dem_test_helpers.hpp"
@@ -91,10 +91,11 @@ TEST_CASE("a coupled run's DEM substeps inside a fluid step never touch the host
   show("coupled, inside the DEM substeps, per substep", in_loop, substeps);
   INFO("substeps " << substeps << ", rebuilds " << dem.rebuilds() - rebuilds);
   REQUIRE(substeps >= 10 * fluid_steps);
-  // Integration, contacts and fluid forces per substep, the batch's last integration, and at most
-  // 8 kernels per rebuild (bins: clear, count, scan, clear, scatter; list; history).
+  // Contacts and the integration with the fluid forces per substep, the batch's last integration,
+  // and at most 8 kernels per rebuild (bins: clear, count, scan, clear, scatter; list; history).
   const long long rebuilt = dem.rebuilds() - rebuilds;
-  CHECK(in_loop.launches <= 3 * substeps + (dem.status_reads() - batches) + 8 * rebuilt);
+  CHECK(in_loop.launches <= 2 * substeps + (dem.status_reads() - batches) + 8 * rebuilt);
+  CHECK(in_loop.launches <= 3 * substeps);  // the device budget
   CHECK(in_loop.reductions <= rebuilt);
   CHECK(in_loop.deep_copies == 0);
   CHECK(in_loop.fences == 0);
