@@ -2,7 +2,8 @@
 // set by the integration kernel right after each drift (GrainIntegrator); then an ordered list of
 // force contributions adds to them, each the interface GrainForceContribution and reading what
 // DemForceState gives: the DEM's own "contacts" (grain-grain and grain-wall in one kernel), then
-// those appended from outside (the coupling's fluid forces, which need every other force first).
+// those appended from outside (the coupling's fluid forces, which need every other force first,
+// and which the integration kernel applies itself when it finishes a step: fused_integrator).
 #pragma once
 
 #include "kernels/dem/body_forces.hpp"

@@ -346,6 +346,7 @@ TEST_CASE(
       HostGrains grains;
       kernels::fluid::HostVelocity velocity;
       std::vector<std::string> contributions;
+      bool in_integration;  // the coupling's report: its forces came from the integration kernel
     };
     auto run = [&](bool fused) {
       FluidSolver fluid(fs);
@@ -358,9 +359,12 @@ TEST_CASE(
       else
         own.emplace(coupling, dem);
       for (int step = 0; step < 6; ++step) coupled_step(coupling, fluid, dem, 2e-4, 100);
-      return Run{dem.host_grains(), fluid.host_velocity(), dem.force_contribution_names()};
+      return Run{dem.host_grains(), fluid.host_velocity(), dem.force_contribution_names(),
+                 coupling.report().at("fluid_forces_in_dem_integration").get<bool>()};
     };
     const Run fused = run(true), own = run(false);
+    CHECK(fused.in_integration);
+    CHECK_FALSE(own.in_integration);
     CHECK(fused.contributions == own.contributions);
     REQUIRE(fused.grains.size() == own.grains.size());
     std::size_t moved = 0, differ = 0;
