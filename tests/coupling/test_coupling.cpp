@@ -46,6 +46,16 @@ FluidSettings water_box(int nx, int ny, int nz, double lx, double ly, double lz,
   return s;
 }
 
+// The sheared channel of the coupled tests: 12 x 16 x 8 cells over 6 x 4 x 4 mm (stretched in y),
+// the flow rate held at a bulk velocity of 0.05 m/s, WALE.
+FluidSettings sheared_channel() {
+  FluidSettings s = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
+  s.forcing = FluidForcing::flow_rate;
+  s.bulk_velocity = 0.05;
+  s.subgrid.model = SubgridModel::wale;
+  return s;
+}
+
 // Glass grains in the fluid's box: periodic in x and z, walls at the bottom and the top.
 DemSettings grains_in(const FluidSettings& f, double dt) {
   DemSettings s;
@@ -265,10 +275,7 @@ double terminal_velocity(double d, double rho_p, double rho_f, double nu, double
 TEST_CASE("every coupled step balances momentum between the grains and the fluid", "[coupling]") {
   // A sheared channel over falling grains, every force on, and the DEM reordering its grains at
   // every rebuild, so that the per-grain sums are flushed mid-step as well.
-  FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
-  fs.forcing = FluidForcing::flow_rate;
-  fs.bulk_velocity = 0.05;
-  fs.subgrid.model = SubgridModel::wale;
+  FluidSettings fs = sheared_channel();
   FluidSolver fluid(fs);
   fluid.set_laminar_perturbed(0.2, 5);
   DemSettings ds = grains_in(fs, 2e-6);
@@ -329,10 +336,7 @@ TEST_CASE(
   // Falling grains in a sheared channel, every force on, reordered at every rebuild; the paper's
   // form with explicit drag, and the volume-averaged one with the implicit drag.
   for (const bool averaged : {false, true}) {
-    FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
-    fs.forcing = FluidForcing::flow_rate;
-    fs.bulk_velocity = 0.05;
-    fs.subgrid.model = SubgridModel::wale;
+    FluidSettings fs = sheared_channel();
     fs.volume_averaged = averaged;
     fs.implicit_source = averaged;
     CouplingSettings cs;
@@ -757,10 +761,7 @@ TEST_CASE("volume-averaged: with eps = 1 everywhere the fluid step is the paper'
   // A sheared, perturbed channel with every term of the step on: WALE, flow-rate forcing, a
   // momentum source, explicit and implicit wall-normal diffusion.
   for (const bool implicit_diffusion : {false, true}) {
-    FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
-    fs.forcing = FluidForcing::flow_rate;
-    fs.bulk_velocity = 0.05;
-    fs.subgrid.model = SubgridModel::wale;
+    FluidSettings fs = sheared_channel();
     fs.implicit_diffusion = implicit_diffusion;
     FluidSolver paper(fs);
     fs.volume_averaged = true;
@@ -812,10 +813,7 @@ TEST_CASE(
   // while div u alone does not, and the fluid receives exactly minus the grains' drag and virtual
   // mass (their pressure-gradient and viscous forces are the fluid's own -eps grad p and
   // div(eps tau)).
-  FluidSettings fs = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
-  fs.forcing = FluidForcing::flow_rate;
-  fs.bulk_velocity = 0.05;
-  fs.subgrid.model = SubgridModel::wale;
+  FluidSettings fs = sheared_channel();
   fs.volume_averaged = true;
   for (const bool implicit : {false, true}) {
     fs.implicit_source = implicit;
