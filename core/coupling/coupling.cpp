@@ -24,6 +24,23 @@ namespace fluid = kernels::fluid;
 
 namespace {
 
+// Calls each(OnGrain*) with a null pointer typed as the FluidForceOnGrain of the settings' drag
+// law and switches (32 instances) and returns its result: the one place the switches pick it.
+template <class Each>
+auto with_fluid_force_type(const CouplingSettings& s, Each&& each) {
+  return dispatch(
+      [&](auto drag, auto with_voidage, auto virtual_mass, auto buoyancy, auto implicit) {
+        using Drag = std::conditional_t<decltype(drag)::value == DragLaw::di_felice, DiFeliceDrag,
+                                        SchillerNaumannDrag>;
+        using OnGrain =
+            FluidForceOnGrain<Drag, decltype(with_voidage)::value, decltype(virtual_mass)::value,
+                              decltype(buoyancy)::value, decltype(implicit)::value>;
+        return each(static_cast<OnGrain*>(nullptr));
+      },
+      one_of<DragLaw::di_felice, DragLaw::schiller_naumann>{s.drag}, s.voidage, s.virtual_mass,
+      s.buoyancy, s.implicit_drag);
+}
+
 // The most control volumes a kernel of half width h covers on a uniform axis of spacing d.
 int uniform_span(double h, double d) {
   return static_cast<int>(std::floor(2 * h / d)) + 2;
@@ -107,17 +124,10 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
   settings_.implicit_drag = settings.implicit_drag && settings.two_way;
   const bool voidage = settings.voidage && settings.drag == DragLaw::di_felice;
   settings_.voidage = voidage;
-  // The force kernel for this drag law and these switches (32 instances, chosen once).
-  force_kernel_ = dispatch(
-      [](auto drag, auto with_voidage, auto virtual_mass, auto buoyancy,
-         auto implicit) -> ForceKernel {
-        using Drag = std::conditional_t<decltype(drag)::value == DragLaw::di_felice, DiFeliceDrag,
-                                        SchillerNaumannDrag>;
-        return add_fluid_forces<Drag, decltype(with_voidage)::value, decltype(virtual_mass)::value,
-                                decltype(buoyancy)::value, decltype(implicit)::value>;
-      },
-      one_of<DragLaw::di_felice, DragLaw::schiller_naumann>{settings.drag}, voidage,
-      settings.virtual_mass, settings.buoyancy, settings_.implicit_drag);
+  // The force kernel for this drag law and these switches (chosen once).
+  force_kernel_ = with_fluid_force_type(settings_, [](auto* on_grain) -> ForceKernel {
+    return add_fluid_forces<std::remove_pointer_t<decltype(on_grain)>>;
+  });
 
   if (voidage || feeds_fraction_) solid_ = fluid::make_field("coupling::solid_fraction", g);
   if (settings.viscous_force || settings.virtual_mass) {
@@ -433,20 +443,12 @@ void Coupling::add_forces(const DemForceState& dem) {
 }
 
 std::unique_ptr<GrainIntegrator> Coupling::fused_integrator(const Vec3& gravity, bool sleep) const {
-  return dispatch(
-      [&](auto drag, auto with_voidage, auto virtual_mass, auto buoyancy,
-          auto implicit) -> std::unique_ptr<GrainIntegrator> {
-        using Drag = std::conditional_t<decltype(drag)::value == DragLaw::di_felice, DiFeliceDrag,
-                                        SchillerNaumannDrag>;
-        using OnGrain =
-            FluidForceOnGrain<Drag, decltype(with_voidage)::value, decltype(virtual_mass)::value,
-                              decltype(buoyancy)::value, decltype(implicit)::value>;
-        // Made afresh at every integration: the grains' and the samples' Views move with reorders.
-        return make_integrator_with_finish_force(
-            gravity, sleep, [this]() { return OnGrain(dem_.grains(), state_, parameters_); });
-      },
-      one_of<DragLaw::di_felice, DragLaw::schiller_naumann>{settings_.drag}, settings_.voidage,
-      settings_.virtual_mass, settings_.buoyancy, settings_.implicit_drag);
+  return with_fluid_force_type(settings_, [&](auto* on_grain) -> std::unique_ptr<GrainIntegrator> {
+    using OnGrain = std::remove_pointer_t<decltype(on_grain)>;
+    // Made afresh at every integration: the grains' and the samples' Views move with reorders.
+    return make_integrator_with_finish_force(
+        gravity, sleep, [this]() { return OnGrain(dem_.grains(), state_, parameters_); });
+  });
 }
 
 void Coupling::before_layout_change(const kernels::dem::GrainViews& grains) {

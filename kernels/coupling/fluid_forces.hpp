@@ -95,12 +95,11 @@ struct FluidForceOnGrain {
   }
 };
 
-// Adds the fluid forces to grains.force in a kernel of their own (FluidForceOnGrain).
-template <class DragLaw, bool Voidage, bool VirtualMass, bool Buoyancy, bool ImplicitDrag>
+// Adds the fluid forces to grains.force in a kernel of their own (OnGrain a FluidForceOnGrain).
+template <class OnGrain>
 void add_fluid_forces(const dem::GrainViews& grains, const GrainFluidState& state,
                       const FluidForceParameters& fp) {
-  const FluidForceOnGrain<DragLaw, Voidage, VirtualMass, Buoyancy, ImplicitDrag> on_grain(
-      grains, state, fp);
+  const OnGrain on_grain(grains, state, fp);
   const auto force = grains.force, v = grains.v;
   Kokkos::parallel_for(
       "coupling::fluid_forces", RangePolicy(0, grains.count),

@@ -51,14 +51,11 @@ struct SleepIntegration {
 
 // A per-grain force the kernel adds first thing when it finishes a step, to the forces every
 // force contribution left (the coupling's fluid force, which needs them all: one launch per substep
-// fewer than a kernel of its own). A FinishForce has `static constexpr bool applies` and
-// `Vec3 operator()(int grain, const Vec3& force_so_far, const Vec3& velocity) const` returning
-// the new total (velocity: the grain's before the kick); this one adds nothing.
+// fewer than a kernel of its own). A FinishForce has `static constexpr bool applies` and, when it
+// applies, `Vec3 operator()(int grain, const Vec3& force_so_far, const Vec3& velocity) const`
+// returning the new total (velocity: the grain's before the kick). This one adds nothing.
 struct NoFinishForce {
   static constexpr bool applies = false;
-  KOKKOS_FORCEINLINE_FUNCTION Vec3 operator()(int, const Vec3& force_so_far, const Vec3&) const {
-    return force_so_far;
-  }
 };
 
 // One integration kernel over every grain (wrapping positions on periodic axes). With a

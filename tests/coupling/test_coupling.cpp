@@ -977,7 +977,9 @@ TEST_CASE(
       kernels::coupling::FluidForceParameters fp;
       fp.density = rho;
       fp.viscosity = nu;
-      kernels::coupling::add_fluid_forces<DiFeliceDrag, true, false, false, false>(g, state, fp);
+      kernels::coupling::add_fluid_forces<
+          kernels::coupling::FluidForceOnGrain<DiFeliceDrag, true, false, false, false>>(g, state,
+                                                                                         fp);
       const HostGrains out = copy_to_host(g);
       CHECK(out.force[0][0] == Approx(expected).epsilon(1e-12));
     }
