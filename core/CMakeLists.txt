@@ -30,6 +30,8 @@ add_library(barchan_core
   io/checkpoint.cpp
   dem/contact_model.cpp
   dem/dem_engine.cpp
+  dem/dem_engine_decomposition.cpp
+  dem/grain_decomposition.cpp
   dem/grain_forces.cpp
   dem/grain_insertion.cpp
   dem/grain_set.cpp

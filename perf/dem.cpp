@@ -8,10 +8,13 @@
 // each substep asks of Kokkos (perf/kokkos_counter.hpp) and prints one JSON line last. With
 // --write-bed FILE it also writes the settled bed as a LIGGGHTS data file, so that the peer runs
 // the very same bed (scripts/bench dem does that); --bed FILE times such a bed without settling,
-// so that two builds step the same grains.
+// so that two builds step the same grains. Under mpiexec the bed is spatially decomposed across the
+// ranks (grains.distribution spatial; docs/numerics.md, "Spatial decomposition of the DEM"), the
+// time of a repeat is the slowest rank's, and rank 0 prints.
 #include "core/dem/dem_engine.hpp"
 #include "core/dem/grain_insertion.hpp"
 #include "core/system/build_info.hpp"
+#include "core/system/parallel.hpp"
 #include "perf/kokkos_counter.hpp"
 
 #include <fmt/format.h>
@@ -22,8 +25,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <unordered_map>
@@ -133,12 +138,31 @@ double modelled_bytes_per_grain_step(double listed, double touching, bool half_l
   return integrate + own + listed * per_listed + touching * per_touching;
 }
 
-// Listed partners and touching partners per grain in the current list (host copies).
+// Every rank's listed pairs as (smaller id, larger id), each once (collective).
+std::set<std::pair<std::int64_t, std::int64_t>> listed_pairs(const DemEngine& engine) {
+  std::vector<char> mine;
+  for (auto [a, b] : engine.listed_pairs_by_id()) {
+    const std::int64_t ids[2] = {std::min(a, b), std::max(a, b)};
+    const char* p = reinterpret_cast<const char*>(ids);
+    mine.insert(mine.end(), p, p + sizeof(ids));
+  }
+  std::set<std::pair<std::int64_t, std::int64_t>> pairs;
+  for (const std::vector<char>& part : parallel::all_gather(mine))
+    for (std::size_t at = 0; at + 2 * sizeof(std::int64_t) <= part.size();
+         at += 2 * sizeof(std::int64_t)) {
+      std::int64_t ids[2];
+      std::memcpy(ids, part.data() + at, sizeof(ids));
+      pairs.emplace(ids[0], ids[1]);
+    }
+  return pairs;
+}
+
+// Distinct pairs within reach and touching pairs per grain in the current list (host copies).
 std::pair<double, double> list_occupancy(const DemEngine& engine) {
   const HostGrains g = engine.host_grains();
   std::unordered_map<std::int64_t, std::size_t> row;
   for (std::size_t i = 0; i < g.size(); ++i) row[g.id[i]] = i;
-  const auto pairs = engine.listed_pairs_by_id();
+  const auto pairs = listed_pairs(engine);
   double touching = 0;
   for (const auto& [a, b] : pairs) {
     const auto& xa = g.x[row[a]];
@@ -153,6 +177,7 @@ std::pair<double, double> list_occupancy(const DemEngine& engine) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  parallel::MpiSession mpi(argc, argv);
   Kokkos::ScopeGuard kokkos(argc, argv);
   long long particles = 20000;
   int steps = 1000, repeats = 3;
@@ -196,6 +221,7 @@ int main(int argc, char** argv) {
   s.dt = 1.9e-6;
   s.skin = 5e-5;
   s.float_history = history == "float";
+  if (parallel::size() > 1) s.distribution = GrainDistribution::spatial;
   s.list_kind = list == "half"   ? NeighbourListKind::half
                 : list == "full" ? NeighbourListKind::full
                                  : NeighbourListKind::automatic;
@@ -245,11 +271,15 @@ int main(int argc, char** argv) {
     engine.advance(static_cast<int>(std::min<long long>(batch, settle_steps - done)));
   const double settle_s = std::chrono::duration<double>(wall_clock() - t_settle).count();
   const double insert_s = std::chrono::duration<double>(t_settle - t_insert).count();
-  if (!bed_file.empty()) write_liggghts_data(engine.host_grains(), s, bed_file);
-  std::cerr << fmt::format(
-      "bench dem: N = {}, box {:.3g} x {:.3g} x {:.3g} mm, settled {} steps "
-      "in {:.1f} s\n",
-      particles, 1e3 * width, 1e3 * s.box_hi[1], 1e3 * width, settle_steps, settle_s);
+  if (!bed_file.empty()) {
+    const HostGrains settled = engine.host_grains();
+    if (parallel::is_root()) write_liggghts_data(settled, s, bed_file);
+  }
+  if (parallel::is_root())
+    std::cerr << fmt::format(
+        "bench dem: N = {}, box {:.3g} x {:.3g} x {:.3g} mm, settled {} steps "
+        "in {:.1f} s\n",
+        particles, 1e3 * width, 1e3 * s.box_hi[1], 1e3 * width, settle_steps, settle_s);
 
   const int sleeping_before = engine.sleeping_grains();
   std::vector<double> rates;
@@ -259,9 +289,10 @@ int main(int argc, char** argv) {
   const perf::KokkosCounts counts_before = perf::kokkos_counts();
   for (int r = 0; r < repeats; ++r) {
     const PhaseTimer before = engine.timer();
+    parallel::any(false);  // every rank starts together
     const auto start = wall_clock();
     for (int done = 0; done < steps; done += batch) engine.advance(std::min(batch, steps - done));
-    const double wall = std::chrono::duration<double>(wall_clock() - start).count();
+    const double wall = parallel::max(std::chrono::duration<double>(wall_clock() - start).count());
     rates.push_back(static_cast<double>(particles) * steps / wall);
     if (r == repeats - 1) {
       for (const auto& [name, totals] : engine.timer().phases()) {
@@ -276,8 +307,8 @@ int main(int argc, char** argv) {
   const double substeps = static_cast<double>(steps) * repeats;
   std::vector<double> sorted = rates;
   std::sort(sorted.begin(), sorted.end());
-  const auto pairs = engine.listed_pairs_by_id();
-  const auto [listed, touching] = list_occupancy(engine);
+  const auto [within_reach, touching] = list_occupancy(engine);
+  const double listed = (engine.full_list() ? 2 : 1) * within_reach;  // slots per grain
   nlohmann::ordered_json result = {
       {"bench", "dem"},
       {"particles", particles},
@@ -285,7 +316,7 @@ int main(int argc, char** argv) {
       {"repeats", repeats},
       {"particle_steps_per_s", sorted[sorted.size() / 2]},
       {"particle_steps_per_s_best", sorted.back()},
-      {"neighbors_per_particle", (engine.full_list() ? 1.0 : 2.0) * pairs.size() / particles},
+      {"neighbors_per_particle", 2 * within_reach},
       {"neighbour_list", engine.full_list() ? "full" : "half"},
       {"history_precision", history},
       {"sleep", s.sleep.enabled},
@@ -295,7 +326,7 @@ int main(int argc, char** argv) {
       {"bytes_per_grain_step_modelled",
        modelled_bytes_per_grain_step(listed, touching, !engine.full_list(),
                                      s.float_history ? sizeof(float) : sizeof(double))},
-      {"touching_per_particle", (engine.full_list() ? 1.0 : 2.0) * touching},
+      {"touching_per_particle", 2 * touching},
       {"batch", batch},
       {"launches_per_substep", counts.launches / substeps},
       {"fences_per_substep",
@@ -309,9 +340,11 @@ int main(int argc, char** argv) {
       {"settle_steps", settle_steps},
       {"settle_s", settle_s},
       {"insert_s", insert_s},
+      {"ranks", parallel::size()},
+      {"decomposition", engine.report().value("decomposition", nlohmann::ordered_json())},
       {"execution_space", ExecSpace::name()},
       {"build", build_info_json()},
   };
-  std::cout << result.dump() << std::endl;
+  if (parallel::is_root()) std::cout << result.dump() << std::endl;
   return 0;
 }

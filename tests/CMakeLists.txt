@@ -7,7 +7,7 @@ include(BarchanTesting)
 add_executable(barchan_unit_tests main.cpp
   analysis/test_dune_morphology.cpp analysis/test_grain_motion.cpp
   coupling/test_coupling.cpp
-  dem/test_dem_contact.cpp dem/test_dem_engine.cpp dem/test_dem_repose.cpp
+  dem/test_dem_contact.cpp dem/test_dem_decomposition.cpp dem/test_dem_engine.cpp dem/test_dem_repose.cpp
   dem/test_dem_guards.cpp dem/test_dem_sleep.cpp dem/test_grain_insertion.cpp dem/test_still_water.cpp
   fluid/test_fluid_poisson.cpp fluid/test_fluid_solver.cpp
   input/test_scene.cpp
@@ -60,6 +60,8 @@ barchan_catch_test(NAME unit_checkpoint TARGET barchan_unit_tests TAGS "[checkpo
 barchan_catch_test(NAME unit_outputs TARGET barchan_unit_tests TAGS "[outputs]" LABELS unit)
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
                    RANKS 1 2)
+barchan_catch_test(NAME unit_decomposition TARGET barchan_unit_tests TAGS "[decomposition]"
+                   LABELS unit mpi RANKS 1 2 3)
 barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)
 barchan_catch_test(NAME cli_snapshots TARGET barchan_cli_tests TAGS "[snapshots]" LABELS scene)
 barchan_catch_test(NAME scene_piles TARGET barchan_cli_tests TAGS "[piles]" LABELS scene slow)
@@ -84,6 +86,15 @@ set_tests_properties(bench_script_dem PROPERTIES
   LABELS unit
   ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
   PASS_REGULAR_EXPRESSION "\\{\"bench\": \"dem\", \"particles\": 300, \"steps\": 20, \"particle_steps_per_s\": [0-9]")
+if(BARCHAN_ENABLE_MPI)
+  add_test(NAME bench_script_mpi
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench mpi --particles 300 --steps 20 --repeats 1
+                   --settle-steps 50)
+  set_tests_properties(bench_script_mpi PROPERTIES
+    LABELS "unit;mpi"
+    ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
+    PASS_REGULAR_EXPRESSION "\\{\"bench\": \"mpi\", \"dem\": \\{\"particles\": 300, .*\"speedup_2_ranks\": [0-9]")
+endif()
 add_test(NAME bench_script_dem_dt
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench dem-dt --fractions 0.3 --grains 100
                  --out ${BARCHAN_TEST_SCRATCH}/bench_dem_dt)

@@ -3,6 +3,7 @@
 
 #include "base/errors.hpp"
 #include "core/io/archive.hpp"
+#include "core/system/parallel.hpp"
 #include "kernels/dem/gather.hpp"
 #include "kernels/dem/integrate.hpp"
 #include "kernels/dem/open_boundaries.hpp"
@@ -12,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -140,6 +142,15 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
     sleep_rule_.wake_acceleration = settings.sleep.wake_force * g;
   }
   if (any_open_) remove_outside_open_axes();
+  decomposed_ = settings.distribution == GrainDistribution::spatial && parallel::size() > 1;
+  if (decomposed_) {
+    if (sleep || any_open_)
+      throw InputError(fmt::format(
+          "grains: the DEM's spatial decomposition across {} ranks does not support {} yet",
+          parallel::size(), sleep ? "sleeping grains (grains.sleep)" : "open boundaries"));
+    decomposition_ = GrainDecomposition(box_, parallel::size());
+    keep_owned_grains();
+  }
   rebuild(false);
   // Forces at t = 0 for the first half kick; dt = 0 leaves the contact history as it is.
   clear_status();
@@ -149,7 +160,7 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   compute_forces(0);
   settings_.dt = dt;
   read_status(0);
-  max_speed_ = max_speed(grains_);
+  max_speed_ = decomposed_ ? parallel::max(max_speed(grains_)) : max_speed(grains_);
   clear_status();
 }
 
@@ -215,14 +226,18 @@ void DemEngine::set_added_mass(double coefficient, double fluid_density) {
 }
 
 void DemEngine::rebuild(bool reorder) {
-  rebuild_from(grain_span(grains_), reorder);
+  const GrainSpan span = global_span(grain_span(grains_));
+  if (decomposed_) redistribute(reorder);
+  rebuild_from(span, reorder);
 }
 
+// Decomposed, the caller has redistributed the grains first (which sorted the owned rows on a
+// reorder).
 void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
   const CellGrid grid = make_cell_grid(span, box_, reach_);
   bin_grains(grains_, grid, bins_);
   const int n = grains_.count;
-  if (reorder) {
+  if (reorder && !decomposed_) {
     permute(bins_.sorted, n);
     bin_grains(grains_, grid, bins_);
   }
@@ -338,9 +353,13 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
     integrator().integrate(grains_, box_, dt, {false, true}, checks, sleep);
   }
   if (rebuild_first) {
-    auto phase = timer_.scope("neighbours");
     const bool reorder =
         settings_.reorder_every > 0 && (rebuilds_ + 1) % settings_.reorder_every == 0;
+    if (decomposed_) {
+      auto phase = timer_.scope("migration");  // grains to their new owners, fresh ghosts
+      redistribute(reorder);
+    }
+    auto phase = timer_.scope("neighbours");
     rebuild_from(span_, reorder);
     checks.x_at_build = x_at_build_;  // Views a reorder may have swapped
     sleep.state = sleep_;
@@ -348,6 +367,10 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
   checks.overrun = true;
   for (int s = 0; s < substeps; ++s) {
     const long long step = steps_ + 1 + s;
+    if (decomposed_) {
+      auto phase = timer_.scope("ghosts");  // the ghosts' motion from their owners
+      refresh_ghosts();
+    }
     {
       auto phase = timer_.scope("contacts");
       compute_forces(step);
@@ -381,33 +404,52 @@ void DemEngine::read_status(int slot) {
   const StatusFault* first = nullptr;
   for (const StatusFault* f : {&s.overlap, &s.overrun, &s.non_finite})
     if (f->step >= 0 && (!first || f->step < first->step)) first = f;
+  std::string message;
   if (first == &s.overlap)
-    throw RunError(fmt::format(
+    message = fmt::format(
         "grains: at DEM step {} (t = {:g} s) grain {} overlaps by {:.2f} % of the smaller "
         "diameter (limit {:g} %): the time step is too large for these grains or they were placed "
         "overlapping",
         first->step, first->step * settings_.dt, first->grain, 100 * first->value,
-        100 * settings_.overlap_limit));
-  if (first == &s.overrun)
-    throw RunError(fmt::format(
+        100 * settings_.overlap_limit);
+  else if (first == &s.overrun)
+    message = fmt::format(
         "grains: at DEM step {} (t = {:g} s) grain {} had moved {:.3g} m since the Verlet list "
         "was built, more than half the skin ({:g} m), within a batch: a contact may have been "
         "missed; raise grains.skin",
-        first->step, first->step * settings_.dt, first->grain, first->value, 0.5 * settings_.skin));
-  if (first == &s.non_finite)
-    throw RunError(
-        fmt::format("grains: at DEM step {} (t = {:g} s) grain {} has a non-finite position or "
-                    "velocity",
-                    first->step, first->step * settings_.dt, first->grain));
+        first->step, first->step * settings_.dt, first->grain, first->value, 0.5 * settings_.skin);
+  else if (first == &s.non_finite)
+    message = fmt::format(
+        "grains: at DEM step {} (t = {:g} s) grain {} has a non-finite position or "
+        "velocity",
+        first->step, first->step * settings_.dt, first->grain);
+  if (decomposed_) {
+    // The earliest fault of any rank stops every rank, with its holder's message.
+    const long long mine = first ? first->step : std::numeric_limits<long long>::max();
+    const long long earliest = -parallel::max(-mine);
+    const int holder = parallel::first_rank_with(first != nullptr && first->step == earliest);
+    if (holder >= 0) message = parallel::broadcast(message, holder);
+  }
+  if (!message.empty()) throw RunError(message);
   if (s.max_displacement2 > 0) displacement_ = std::sqrt(s.max_displacement2);
   if (s.max_speed2 > 0) max_speed_ = std::sqrt(s.max_speed2);
   for (int a = 0; a < 3; ++a) {
     span_.lo[a] = s.span_lo[a];
     span_.hi[a] = s.span_hi[a];
   }
+  if (decomposed_) {  // the batches' lengths and the bins' grid are the same on every rank
+    last_overlap_ratio_ = parallel::max(last_overlap_ratio_);
+    displacement_ = parallel::max(displacement_);
+    max_speed_ = parallel::max(max_speed_);
+    span_ = global_span(span_);
+  }
 }
 
 void DemEngine::serialize(Archive& a) {
+  if (decomposed_)
+    throw InputError(fmt::format(
+        "checkpoint '{}': a spatially decomposed DEM is not checkpointed yet (run it replicated)",
+        a.path()));
   a.value("dem.count", grains_.count);
   a.value("dem.list_capacity", list_.capacity);
   // The Views, saved whole: the grains in their current order, the Verlet list and the positions
@@ -467,7 +509,12 @@ HostGrains DemEngine::host_grains() const {
   const std::vector<char> asleep = sleeping_flags();  // inverse mass 0, as a fixed grain's
   for (int i = 0; i < grains_.count; ++i)
     if (asleep[i]) h.fixed[i] = 0;
-  return h;
+  if (!decomposed_) return h;
+  return gather_by_id(h);
+}
+
+long long DemEngine::total_grains() const {
+  return decomposed_ ? parallel::sum(static_cast<long long>(grains_.count)) : grains_.count;
 }
 
 std::vector<char> DemEngine::sleeping_flags() const {
@@ -483,15 +530,22 @@ int DemEngine::sleeping_grains() const {
 }
 
 nlohmann::ordered_json DemEngine::report() const {
-  nlohmann::ordered_json r = {{"count", grains_.count},
-                              {"removed", removed_grains_},
-                              {"removed_mass_kg", removed_mass_},
-                              {"dem_dt_s", settings_.dt},
-                              {"dem_steps", steps_},
-                              {"kinetic_energy_j", kinetic_energy(grains_)},
-                              {"neighbour_rebuilds", rebuilds_},
-                              {"phase_seconds", timer_.seconds_json()}};
+  nlohmann::ordered_json r = {
+      {"count", total_grains()},
+      {"removed", removed_grains_},
+      {"removed_mass_kg", removed_mass_},
+      {"dem_dt_s", settings_.dt},
+      {"dem_steps", steps_},
+      {"kinetic_energy_j",
+       decomposed_ ? parallel::sum(kinetic_energy(grains_)) : kinetic_energy(grains_)},
+      {"neighbour_rebuilds", rebuilds_},
+      {"phase_seconds", timer_.seconds_json()}};
   if (settings_.sleep.enabled) r["sleeping_at_end"] = sleeping_grains();
+  if (decomposed_)
+    r["decomposition"] = {{"ranks", decomposition_.ranks()},
+                          {"grid", {decomposition_.columns(), decomposition_.rows()}},
+                          {"imbalance", imbalance_},
+                          {"rebalances", rebalances_}};
   return r;
 }
 

@@ -12,6 +12,7 @@
 #pragma once
 
 #include "core/dem/contact_model.hpp"
+#include "core/dem/grain_decomposition.hpp"
 #include "core/dem/grain_forces.hpp"
 #include "core/dem/grain_set.hpp"
 #include "core/system/phase_timer.hpp"
@@ -30,6 +31,11 @@ class Archive;
 enum class GrainBoundary { periodic, wall, open };
 // Half or full Verlet list; automatic: half on host backends, full on devices.
 enum class NeighbourListKind { automatic, half, full };
+
+// How the grains are shared between MPI ranks: every rank integrating every grain (replicated, the
+// default), or each owning those of its sub-domain with ghosts of its neighbours'
+// (grain_decomposition.hpp; docs/numerics.md, "Spatial decomposition of the DEM").
+enum class GrainDistribution { replicated, spatial };
 
 // Sleeping grains (kernels/dem/sleep.hpp): off by default.
 struct SleepSettings {
@@ -64,6 +70,9 @@ struct DemSettings {
   int initial_capacity = 12;   // neighbour slots per grain to start with (grows on demand)
   bool float_history = false;  // the pairs' springs stored in float (arithmetic in real)
   SleepSettings sleep;
+  GrainDistribution distribution = GrainDistribution::replicated;
+  // Spatial: new cuts at a rebuild when the most grains on a rank would exceed the mean by this.
+  double rebalance_imbalance = 1.1;
 };
 
 class DemEngine {
@@ -95,9 +104,18 @@ class DemEngine {
   // history slots, the counters. A restored engine steps bit for bit as the saved one would.
   void serialize(Archive& a);  // loading throws InputError when it does not fit
 
+  // This rank's grains: all of them unless spatially decomposed (then the owned rows, and the
+  // ghosts after them).
   const kernels::dem::GrainViews& grains() const { return grains_; }
-  HostGrains host_grains() const;  // sleepers are not fixed grains there
-  int sleeping_grains() const;     // 0 without sleeping grains
+  // Every grain (sleepers are not fixed grains there); spatially decomposed, every rank's owned
+  // grains on every rank, in id order (collective).
+  HostGrains host_grains() const;
+  long long total_grains() const;  // over every rank (collective when decomposed)
+  bool decomposed() const { return decomposed_; }
+  const GrainDecomposition& decomposition() const { return decomposition_; }
+  double imbalance() const { return imbalance_; }  // at the last rebuild (1 when replicated)
+  long long rebalances() const { return rebalances_; }
+  int sleeping_grains() const;  // 0 without sleeping grains
   // Per grain in host_grains()' order: 1 while asleep (all 0 without sleeping grains).
   std::vector<char> sleeping_flags() const;
   const DemSettings& settings() const { return settings_; }
@@ -128,6 +146,15 @@ class DemEngine {
   void rebuild_from(const kernels::dem::GrainSpan& span, bool reorder);
   void remove_outside_open_axes();
   void permute(const kernels::dem::IntView& order, int rows);
+  // Spatial decomposition: keeps only this rank's grains (at construction); at every rebuild,
+  // drops the ghosts, moves grains whose owner changed (rebalancing when due) with their contact
+  // and wall history, sorts the owned rows by cell on a reorder, and appends fresh ghosts
+  // (collective); before every force evaluation, refreshes the ghosts' motion from their owners.
+  void keep_owned_grains();
+  void redistribute(bool reorder);
+  void refresh_ghosts();
+  // The span of every rank's grains (the grid of the bins must hold the ghosts too).
+  kernels::dem::GrainSpan global_span(const kernels::dem::GrainSpan& mine) const;
 
   DemSettings settings_;
   kernels::dem::Box box_;
@@ -185,6 +212,14 @@ class DemEngine {
   double displacement_ = 0, max_speed_ = 0;
   kernels::dem::GrainSpan span_{};
   bool pending_rebuild_ = false;
+  // Spatial decomposition: the cuts, the owned rows each rank gets ghosts of (per rank) and the
+  // ghosts each rank sends (per rank, appended in rank order), the imbalance at the last rebuild.
+  bool decomposed_ = false;
+  GrainDecomposition decomposition_;
+  std::vector<std::vector<int>> ghost_rows_sent_;
+  std::vector<int> ghosts_received_;
+  double imbalance_ = 1;
+  long long rebalances_ = 0;
   PhaseTimer timer_;
 };
 

@@ -5,6 +5,9 @@
 #include <mpi.h>
 #endif
 
+#include <algorithm>
+#include <stdexcept>
+
 namespace barchan::parallel {
 
 #if defined(BARCHAN_HAVE_MPI)
@@ -79,6 +82,93 @@ bool any(bool local) {
   return global != 0;
 }
 
+double min(double local) {
+  double global = local;
+  if (active()) MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
+  return global;
+}
+
+long long max(long long local) {
+  long long global = local;
+  if (active()) MPI_Allreduce(&local, &global, 1, MPI_LONG_LONG, MPI_MAX, MPI_COMM_WORLD);
+  return global;
+}
+
+void sum_in_place(std::vector<double>& values) {
+  if (active() && !values.empty())
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM,
+                  MPI_COMM_WORLD);
+}
+
+int first_rank_with(bool has) {
+  int mine = has ? rank() : size(), first = mine;
+  if (active()) MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  return first < size() ? first : -1;
+}
+
+std::string broadcast(const std::string& text, int root) {
+  if (!active()) return text;
+  long long length = static_cast<long long>(text.size());
+  MPI_Bcast(&length, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  std::string out = rank() == root ? text : std::string(static_cast<std::size_t>(length), '\0');
+  if (length > 0) MPI_Bcast(out.data(), static_cast<int>(length), MPI_CHAR, root, MPI_COMM_WORLD);
+  return out;
+}
+
+namespace {
+// Displacements of buffers laid end to end; throws past MPI's int counts.
+std::vector<int> displacements(const std::vector<int>& counts) {
+  std::vector<int> at(counts.size(), 0);
+  long long running = 0;
+  for (std::size_t r = 0; r < counts.size(); ++r) {
+    at[r] = static_cast<int>(running);
+    running += counts[r];
+    if (running > 2147483647LL)
+      throw std::runtime_error("parallel: an exchange of more than 2 GiB in one call");
+  }
+  return at;
+}
+}  // namespace
+
+std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing) {
+  const int ranks = size();
+  if (static_cast<int>(outgoing.size()) != ranks)
+    throw std::logic_error("parallel::exchange: one buffer per rank");
+  if (!active()) return outgoing;
+  std::vector<int> send_counts(ranks), receive_counts(ranks);
+  for (int r = 0; r < ranks; ++r) send_counts[r] = static_cast<int>(outgoing[r].size());
+  MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  const std::vector<int> send_at = displacements(send_counts);
+  const std::vector<int> receive_at = displacements(receive_counts);
+  std::vector<char> send(static_cast<std::size_t>(send_at.back() + send_counts.back()));
+  for (int r = 0; r < ranks; ++r)
+    std::copy(outgoing[r].begin(), outgoing[r].end(), send.begin() + send_at[r]);
+  std::vector<char> receive(static_cast<std::size_t>(receive_at.back() + receive_counts.back()));
+  MPI_Alltoallv(send.data(), send_counts.data(), send_at.data(), MPI_CHAR, receive.data(),
+                receive_counts.data(), receive_at.data(), MPI_CHAR, MPI_COMM_WORLD);
+  std::vector<std::vector<char>> incoming(ranks);
+  for (int r = 0; r < ranks; ++r)
+    incoming[r].assign(receive.begin() + receive_at[r],
+                       receive.begin() + receive_at[r] + receive_counts[r]);
+  return incoming;
+}
+
+std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
+  if (!active()) return {mine};
+  const int ranks = size();
+  int count = static_cast<int>(mine.size());
+  std::vector<int> counts(ranks);
+  MPI_Allgather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  const std::vector<int> at = displacements(counts);
+  std::vector<char> all(static_cast<std::size_t>(at.back() + counts.back()));
+  MPI_Allgatherv(mine.data(), count, MPI_CHAR, all.data(), counts.data(), at.data(), MPI_CHAR,
+                 MPI_COMM_WORLD);
+  std::vector<std::vector<char>> out(ranks);
+  for (int r = 0; r < ranks; ++r)
+    out[r].assign(all.begin() + at[r], all.begin() + at[r] + counts[r]);
+  return out;
+}
+
 #else
 
 MpiSession::MpiSession(int&, char**&) {}
@@ -106,6 +196,25 @@ long long sum(long long local) {
 }
 bool any(bool local) {
   return local;
+}
+double min(double local) {
+  return local;
+}
+long long max(long long local) {
+  return local;
+}
+void sum_in_place(std::vector<double>&) {}
+int first_rank_with(bool has) {
+  return has ? 0 : -1;
+}
+std::string broadcast(const std::string& text, int) {
+  return text;
+}
+std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing) {
+  return outgoing;
+}
+std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
+  return {mine};
 }
 
 #endif

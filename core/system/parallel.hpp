@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace barchan::parallel {
 
@@ -26,5 +27,18 @@ double max(double local);
 long long sum(long long local);
 // True on every rank when it is true on any rank (e.g. "stop": a signal reached one of them).
 bool any(bool local);
+double min(double local);
+long long max(long long local);
+// Element by element over every rank (in place; every rank passes the same length).
+void sum_in_place(std::vector<double>& values);
+// The lowest rank whose `has` is true, or -1 when none is.
+int first_rank_with(bool has);
+// `text` as `root` holds it, on every rank.
+std::string broadcast(const std::string& text, int root);
+// Byte buffers to every rank (outgoing[r] for rank r; the own one is passed through) in, the
+// buffers every rank sent here out (incoming[r] from rank r): one all-to-all exchange.
+std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing);
+// Every rank's buffer, in rank order, on every rank.
+std::vector<std::vector<char>> all_gather(const std::vector<char>& mine);
 
 }  // namespace barchan::parallel

@@ -36,7 +36,12 @@ struct GrainArrays {
   ViewOf<RealView> radius, mass, inv_mass, inv_inertia;
   ViewOf<IdView> id;    // global id, never reused
   ViewOf<IntView> tag;  // origin tag (which pile a grain came from)
+  // Rows [0, count) are the grains this rank owns: every per-grain kernel runs over them. Under a
+  // spatial decomposition (core/dem/grain_decomposition.hpp) rows [count, count + ghosts) hold
+  // copies of other ranks' grains near this rank's sub-domain, which only the binning, the
+  // neighbour list and the contacts read as partners.
   int count = 0;
+  int ghosts = 0;
 };
 using GrainViews = GrainArrays<OnDevice>;    // what the kernels take
 using HostGrainViews = GrainArrays<OnHost>;  // their host mirrors

@@ -91,8 +91,9 @@ inline void grow_to(IntView& view, int size, const char* label) {
                  size + size / 4 + 16);
 }
 
+// Bins every row, ghosts included (grains.hpp).
 inline void bin_grains(const GrainViews& g, const CellGrid& grid, CellBins& bins) {
-  const int n = g.count, cells = grid.cells();
+  const int n = g.count + g.ghosts, cells = grid.cells();
   bins.grid = grid;
   grow_to(bins.cell_of, n, "dem::cell_of");
   grow_to(bins.sorted, n, "dem::sorted");
@@ -162,7 +163,10 @@ struct NeighbourList {
   bool full = false;  // false: half list (partners with a larger id only)
 };
 
-// Builds `list` for all grains (and their near walls among `walls`); returns the largest count,
+// Builds `list` for the owned grains (and their near walls among `walls`), their partners among all
+// binned rows: a half list keeps a pair of owned grains in the row of the smaller id and a pair
+// with a ghost in the owned grain's row (the ghost's owner lists it too, so each rank computes the
+// force on its own grain, as LAMMPS' `newton off` across ranks); returns the largest count,
 // which exceeds list.capacity when the slots overflowed (the caller grows the capacity and builds
 // again: no pair is ever dropped).
 inline int build_neighbour_list(const GrainViews& g, const Box& box, const WallSet& walls,
@@ -201,7 +205,7 @@ inline int build_neighbour_list(const GrainViews& g, const Box& box, const WallS
               const int cell = grid.flat(rx.cells[a], ry.cells[b], rz.cells[e]);
               for (int k = start(cell); k < start(cell + 1); ++k) {
                 const int j = sorted(k);
-                if (full ? j == i : id(j) <= idi) continue;
+                if (full ? j == i : (j < n && id(j) <= idi)) continue;
                 const Vec3 d = box.minimum_image(xi - load3(x, j));
                 const real reach = ri + radius(j) + skin;
                 if (dot(d, d) < reach * reach) {

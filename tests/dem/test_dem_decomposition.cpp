@@ -1,0 +1,155 @@
+// The DEM's spatial decomposition across MPI ranks (ctest runs these at 1, 2 and 3 ranks): a
+// compressed, drifting bed stepped decomposed agrees grain by grain with the same bed stepped
+// replicated on every rank, through rebuilds that move grains between ranks and rebalances; count,
+// mass and momentum are kept; a guard's fault stops every rank naming the grain and the step.
+#include <catch2/catch.hpp>
+
+#include "base/errors.hpp"
+#include "core/system/parallel.hpp"
+#include "tests/dem/dem_test_helpers.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <regex>
+#include <string>
+
+using namespace barchan;
+using namespace barchan::testing;
+
+namespace {
+
+constexpr double spacing = 1.99e-4;  // lattice of grains of radius up to 1e-4 m: every neighbour
+                                     // pressed in by up to 0.5 % of a diameter
+
+// x and z periodic (12 spacings each), walls in y well clear of the grains.
+DemSettings bed_settings() {
+  DemSettings s;
+  s.gravity = {0, 0, 0};
+  s.box_lo = {0, 0, 0};
+  s.box_hi = {12 * spacing, 8 * spacing, 12 * spacing};
+  s.boundary = {GrainBoundary::periodic, GrainBoundary::wall, GrainBoundary::periodic};
+  s.dt = 1e-6;
+  s.skin = 2e-5;
+  return s;
+}
+
+// 12 x 6 x 12 grains, random motion of 0.05 m/s on a drift of 0.5 m/s along x: within 200 steps
+// the list is rebuilt about twenty times and the grains near every cut cross it.
+HostGrains drifting_bed() {
+  HostGrains g = lattice_grains({0, spacing, 0}, {12 * spacing, 7 * spacing, 12 * spacing},
+                                spacing, 0.97e-4, 1e-4, 1e-7, 0.05, 7);
+  for (auto& v : g.v) v[0] += 0.5;
+  return g;
+}
+
+std::map<std::int64_t, std::size_t> index_by_id(const HostGrains& g) {
+  std::map<std::int64_t, std::size_t> at;
+  for (std::size_t i = 0; i < g.size(); ++i) at[g.id[i]] = i;
+  return at;
+}
+
+std::array<double, 3> momentum(const HostGrains& g, double density) {
+  std::array<double, 3> p{0, 0, 0};
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double m = density * 4.0 / 3.0 * M_PI * std::pow(g.radius[i], 3);
+    for (int a = 0; a < 3; ++a) p[a] += m * g.v[i][a];
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("a spatially decomposed DEM steps a bed as the replicated one does", "[decomposition]") {
+  const DemSettings replicated_settings = bed_settings();
+  DemSettings spatial = replicated_settings;
+  spatial.distribution = GrainDistribution::spatial;
+  DemSettings rebalancing = spatial;
+  rebalancing.rebalance_imbalance = 1 + 1e-12;  // new cuts at every rebuild
+  const HostGrains bed = drifting_bed();
+  const long long n = static_cast<long long>(bed.size());
+  const int ranks = parallel::size();
+
+  DemEngine replicated(replicated_settings, bed);
+  DemEngine decomposed(spatial, bed);
+  DemEngine rebalanced(rebalancing, bed);
+  CHECK(decomposed.decomposed() == (ranks > 1));
+  CHECK(decomposed.total_grains() == n);
+  if (ranks > 1) {
+    CHECK(decomposed.grains().count < n);
+    CHECK(decomposed.grains().ghosts > 0);
+    CHECK(decomposed.decomposition().ranks() == ranks);
+  }
+  const double density = replicated_settings.material.density;
+  const std::array<double, 3> p0 = momentum(bed, density);
+
+  for (int k = 0; k < 4; ++k) {
+    replicated.advance(50);
+    decomposed.advance(50);
+    rebalanced.advance(50);
+  }
+  CHECK(replicated.rebuilds() >= 10);
+  if (ranks > 1) CHECK(rebalanced.rebalances() > 0);
+
+  const HostGrains reference = replicated.host_grains();
+  const auto reference_at = index_by_id(reference);
+  const double length = replicated_settings.box_hi[0];
+  for (const DemEngine* engine : {&decomposed, &rebalanced}) {
+    const HostGrains g = engine->host_grains();  // every rank's, in id order
+    REQUIRE(static_cast<long long>(g.size()) == n);
+    CHECK(engine->total_grains() == n);
+    double worst_x = 0, worst_v = 0, mass = 0, reference_mass = 0;
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      const std::size_t r = reference_at.at(g.id[i]);
+      for (int a = 0; a < 3; ++a) {
+        double dx = g.x[i][a] - reference.x[r][a];
+        if (a != 1) dx -= length * std::round(dx / length);  // periodic x and z
+        worst_x = std::max(worst_x, std::abs(dx));
+        worst_v = std::max(worst_v, std::abs(g.v[i][a] - reference.v[r][a]));
+      }
+      mass += std::pow(g.radius[i], 3);
+      reference_mass += std::pow(reference.radius[r], 3);
+    }
+    INFO("ranks " << ranks << ": largest position difference " << worst_x << " m, velocity "
+                  << worst_v << " m/s");
+    CHECK(worst_x <= 1e-10 * length);
+    CHECK(worst_v <= 1e-10 * 0.5);
+    CHECK(mass == reference_mass);  // the same radii, summed in the same (id) order
+    // No walls or gravity touch the bed: the momentum is that of the start, to round-off.
+    const std::array<double, 3> p = momentum(g, density);
+    for (int a = 0; a < 3; ++a) CHECK(std::abs(p[a] - p0[a]) <= 1e-12 * std::abs(p0[0]));
+  }
+}
+
+TEST_CASE("a spatially decomposed DEM's guard stops every rank naming the grain and the step",
+          "[decomposition]") {
+  DemSettings s = bed_settings();
+  s.distribution = GrainDistribution::spatial;
+  // Two grains fired at each other at 20 m/s: the overlap guard fires within a few steps, on
+  // whichever rank owns them (at 3 ranks, one rank owns none).
+  HostGrains pair;
+  pair.add({5.5 * spacing, 4 * spacing, 6 * spacing}, 1e-4, {20, 0, 0});
+  pair.add({6.5 * spacing + 1e-6, 4 * spacing, 6 * spacing}, 1e-4, {-20, 0, 0});
+  DemSettings replicated = s;
+  replicated.distribution = GrainDistribution::replicated;
+  const auto fault = [&pair](const DemSettings& settings) {
+    DemEngine engine(settings, pair);
+    try {
+      engine.advance(200);
+    } catch (const RunError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::string expected = fault(replicated);
+  const std::string message = fault(s);
+  INFO(message);
+  REQUIRE(!message.empty());
+  const std::regex step("at DEM step ([0-9]+) .* grain ([01]) overlaps");
+  std::smatch found, reference;
+  REQUIRE(std::regex_search(message, found, step));
+  REQUIRE(std::regex_search(expected, reference, step));
+  CHECK(found[1] == reference[1]);  // the same step as without the decomposition
+  // The same message on every rank: rank 0's length and text against each rank's own.
+  CHECK(parallel::broadcast(message, 0) == message);
+}
