@@ -170,25 +170,39 @@ void DemEngine::redistribute(bool reorder) {
     ++rebalances_;
     imbalance_ = assign();
   }
+  std::vector<int> kept;
+  for (int i = 0; i < n; ++i)
+    if (destination[i] == me) kept.push_back(i);
 
   with_history([&](auto& history) {
+    using History = std::decay_t<decltype(history.current)>;
     using Spring = typename std::decay_t<decltype(history.current.shear)>::value_type;
     using Entry = SpringEntry<Spring>;
-    // Every owned grain's springs. A half list holds a pair of owned grains in one row only, so
-    // the other grain gets the mirror image (the springs seen from it are the negatives, bit for
-    // bit): after the move either may own the pair, or both as ghosts of each other.
-    std::vector<std::vector<Entry>> springs(n);
-    const int rows = std::min(n, history.current.rows());
-    if (rows > 0) {
+    // The springs that travel: a leaving grain's own, and, since a half list holds a pair of
+    // owned grains in one row only, the mirror image for the other grain of every pair that a
+    // leaving grain is part of (the springs seen from it are the negatives, bit for bit): after
+    // the move both ranks compute the pair, each from its own grain. A pair of two grains that
+    // stay keeps its one row. History slot s of row i is the list's partner(i, s) (rematched at
+    // the last rebuild).
+    std::vector<std::vector<Entry>> carried(n), mirrored_here(n);
+    // (No list yet at the first build: nothing is touching.)
+    const bool listed_before = static_cast<int>(list_.count.extent(0)) == n;
+    const int old_rows = listed_before ? std::min(n, history.current.rows()) : 0;
+    const int old_capacity = history.current.capacity();
+    if (old_rows > 0) {
       const auto partner_id = on_host(history.current.partner_id);
       const auto shear = on_host(history.current.shear), roll = on_host(history.current.roll);
-      std::unordered_map<std::int64_t, int> row_of;
-      if (!list_.full)
-        for (int i = 0; i < n; ++i) row_of[h.id(i)] = i;
-      for (int i = 0; i < rows; ++i)
-        for (int s = 0; s < history.current.capacity(); ++s) {
+      const auto partner = on_host(list_.partner);
+      const auto listed = on_host(list_.count);
+      const int list_capacity = list_.capacity;
+      for (int i = 0; i < old_rows; ++i) {
+        const bool leaves = destination[i] != me;
+        const int slots = std::min({listed(i), list_capacity, old_capacity});
+        for (int s = 0; s < slots; ++s) {
+          const int j = partner(i, s);  // a ghost when j >= n: its own rank holds its side
+          const bool partner_leaves = j < n && destination[j] != me;
+          if (!leaves && !partner_leaves) continue;
           Entry e{partner_id(i, s), {}, {}};
-          if (e.partner < 0) continue;
           bool nonzero = false;
           for (int k = 0; k < 3; ++k) {
             e.shear[k] = shear(i, s, k);
@@ -196,29 +210,20 @@ void DemEngine::redistribute(bool reorder) {
             nonzero = nonzero || e.shear[k] != 0 || e.roll[k] != 0;
           }
           if (!nonzero) continue;
-          springs[i].push_back(e);
-          const auto other = list_.full ? row_of.end() : row_of.find(e.partner);
-          if (other == row_of.end()) continue;
+          if (leaves) carried[i].push_back(e);
+          if (list_.full || j >= n) continue;
           Entry mirror{h.id(i), {}, {}};
           for (int k = 0; k < 3; ++k) {
             mirror.shear[k] = -e.shear[k];
             mirror.roll[k] = -e.roll[k];
           }
-          springs[other->second].push_back(mirror);
+          (partner_leaves ? carried[j] : mirrored_here[j]).push_back(mirror);
         }
+      }
     }
 
-    // Records: the grain fields, the wall-history row, the springs (count, entries).
-    const auto put_grain = [&](int i, std::vector<char>& out) {
-      for_each_grain_field([&](const char*, const auto& view) { put_row(view, i, out); }, h);
-    };
-    const auto put_record = [&](int i, std::vector<char>& out) {
-      put_grain(i, out);
-      put_row(wall_shear, i, out);
-      put_row(wall_roll, i, out);
-      put(out, static_cast<int>(springs[i].size()));
-      for (const Entry& e : springs[i]) put(out, e);
-    };
+    // A record: the grain fields (for_each_grain_field's order, x first), the wall-history row,
+    // the springs (count, entries). Ghosts carry the grain fields only.
     std::size_t grain_bytes = 0;
     for_each_grain_field(
         [&](const char*, const auto& view) {
@@ -229,68 +234,78 @@ void DemEngine::redistribute(bool reorder) {
         },
         h);
     const std::size_t wall_bytes = 2 * walls_.count * 3 * sizeof(real);
-    const auto skip_record = [&](const char* p) {
-      p += grain_bytes + wall_bytes;
-      int count = 0;
-      p = get(p, count);
-      return p + count * sizeof(Entry);
-    };
-
-    // The moves: kept grains first (in their order), then the arrivals in rank order.
-    GrainRecords owned;
     std::vector<std::vector<char>> outgoing(ranks);
     for (int i = 0; i < n; ++i) {
-      if (destination[i] != me) {
-        put_record(i, outgoing[destination[i]]);
-        continue;
-      }
-      owned.start.push_back(owned.bytes.size());
-      put_record(i, owned.bytes);
+      if (destination[i] == me) continue;
+      std::vector<char>& out = outgoing[destination[i]];
+      for_each_grain_field([&](const char*, const auto& view) { put_row(view, i, out); }, h);
+      put_row(wall_shear, i, out);
+      put_row(wall_roll, i, out);
+      put(out, static_cast<int>(carried[i].size()));
+      for (const Entry& e : carried[i]) put(out, e);
     }
-    outgoing[me].clear();
+    GrainRecords arrivals;
     const std::vector<std::vector<char>> arrived = parallel::exchange(outgoing);
     for (int r = 0; r < ranks; ++r)
-      if (r != me) split_records(arrived[r], owned, skip_record);
-    const int owned_count = owned.size();
+      if (r != me)
+        split_records(arrived[r], arrivals, [&](const char* p) {
+          int count = 0;
+          p = get(p + grain_bytes + wall_bytes, count);
+          return p + count * sizeof(Entry);
+        });
 
-    // The owned rows' order: as they are, or sorted by the cell of the bins (a reorder).
-    std::vector<int> order(owned_count);
-    std::iota(order.begin(), order.end(), 0);
-    if (reorder && owned_count > 0) {
+    // The new owned rows: the grains that stay (source >= 0, their old row), then the arrivals
+    // (source -1 - k for record k); on a reorder sorted by the cell of the bins.
+    const int owned = static_cast<int>(kept.size()) + arrivals.size();
+    std::vector<int> source(kept);
+    for (int k = 0; k < arrivals.size(); ++k) source.push_back(-1 - k);
+    const auto position = [&](int src) {
+      return src >= 0 ? std::array<double, 3>{h.x(src, 0), h.x(src, 1), h.x(src, 2)}
+                      : arrivals.position(-1 - src);
+    };
+    if (reorder && owned > 0) {
       GrainSpan span;
       for (int a = 0; a < 3; ++a) {
         span.lo[a] = std::numeric_limits<real>::max();
         span.hi[a] = -span.lo[a];
       }
-      std::vector<int> cell(owned_count);
-      for (int k = 0; k < owned_count; ++k) {
-        const auto p = owned.position(k);
+      std::vector<std::array<double, 3>> at(owned);
+      for (int k = 0; k < owned; ++k) {
+        at[k] = position(source[k]);
         for (int a = 0; a < 3; ++a) {
-          span.lo[a] = std::min(span.lo[a], p[a]);
-          span.hi[a] = std::max(span.hi[a], p[a]);
+          span.lo[a] = std::min(span.lo[a], at[k][a]);
+          span.hi[a] = std::max(span.hi[a], at[k][a]);
         }
       }
       const CellGrid grid = make_cell_grid(span, box_, reach_);
-      for (int k = 0; k < owned_count; ++k) {
-        const auto p = owned.position(k);
-        cell[k] = grid.flat(grid.axis_cell(0, p[0]), grid.axis_cell(1, p[1]),
-                            grid.axis_cell(2, p[2]));
-      }
+      std::vector<int> cell(owned), order(owned);
+      for (int k = 0; k < owned; ++k)
+        cell[k] = grid.flat(grid.axis_cell(0, at[k][0]), grid.axis_cell(1, at[k][1]),
+                            grid.axis_cell(2, at[k][2]));
+      std::iota(order.begin(), order.end(), 0);
       std::stable_sort(order.begin(), order.end(),
                        [&cell](int a, int b) { return cell[a] < cell[b]; });
+      std::vector<int> sorted(owned);
+      for (int k = 0; k < owned; ++k) sorted[k] = source[order[k]];
+      source.swap(sorted);
     }
 
     // Ghosts: each owned grain to every other rank whose sub-domain it is within reach of.
     ghost_rows_sent_.assign(ranks, {});
     ghosts_received_.assign(ranks, 0);
     std::vector<std::vector<char>> ghost_out(ranks);
-    for (int k = 0; k < owned_count; ++k) {
-      const auto p = owned.position(order[k]);
+    for (int k = 0; k < owned; ++k) {
+      const auto p = position(source[k]);
       for (int r = 0; r < ranks; ++r) {
         if (r == me || !decomposition_.near(r, p[0], p[2], reach_)) continue;
         ghost_rows_sent_[r].push_back(k);
-        const char* record = owned.at(order[k]);
-        ghost_out[r].insert(ghost_out[r].end(), record, record + grain_bytes);
+        if (source[k] >= 0) {
+          for_each_grain_field(
+              [&](const char*, const auto& view) { put_row(view, source[k], ghost_out[r]); }, h);
+        } else {
+          const char* record = arrivals.at(-1 - source[k]);
+          ghost_out[r].insert(ghost_out[r].end(), record, record + grain_bytes);
+        }
       }
     }
     const std::vector<std::vector<char>> ghost_in = parallel::exchange(ghost_out);
@@ -300,71 +315,122 @@ void DemEngine::redistribute(bool reorder) {
       ghost_count += ghosts_received_[r];
     }
 
-    // The new arrays: owned rows, then the ghosts in rank order.
+    // The new arrays: the rows that stay gathered on the device (row 0 stands in for the others),
+    // then the arrivals and the ghosts written through host mirrors.
+    IntView order(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::migration_order"),
+                  owned + ghost_count);
+    const auto order_h = Kokkos::create_mirror_view(order);
+    for (int k = 0; k < owned + ghost_count; ++k)
+      order_h(k) = k < owned && source[k] >= 0 ? source[k] : 0;
+    Kokkos::deep_copy(order, order_h);
+    const auto gathered = [&](const auto& in, int rows) {
+      std::decay_t<decltype(in)> out;
+      if (n > 0)
+        gather_rows(in, order, rows, out);
+      else
+        out = allocate_like(in, rows);
+      return out;
+    };
     for (GrainForceContribution* contribution : forces_)
       contribution->before_layout_change(grains_);
     GrainViews g;
     HostGrainViews gh;
-    g.count = gh.count = owned_count;
+    g.count = gh.count = owned;
     g.ghosts = gh.ghosts = ghost_count;
+    for_each_grain_field([&](const char*, const auto& old,
+                             auto& view) { view = gathered(old, owned + ghost_count); },
+                         grains_, g);
     for_each_grain_field(
-        [&](const char*, const auto& old, auto& view, auto& mirror) {
-          view = allocate_like(old, owned_count + ghost_count);
-          mirror = Kokkos::create_mirror_view(view);
-        },
-        grains_, g, gh);
+        [](const char*, const auto& view, auto& mirror) { mirror = on_host(view); }, g, gh);
     WallHistory walls;
-    walls.shear = allocate_like(wall_history_.shear, owned_count);
-    walls.roll = allocate_like(wall_history_.roll, owned_count);
-    const auto walls_shear_h = Kokkos::create_mirror_view(walls.shear);
-    const auto walls_roll_h = Kokkos::create_mirror_view(walls.roll);
-    std::size_t most_springs = 1;
-    std::vector<std::vector<Entry>> placed(owned_count);
-    for (int k = 0; k < owned_count; ++k) {
-      const char* p = owned.at(order[k]);
-      for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, k, p); }, gh);
-      p = get_row(walls_shear_h, k, p);
-      p = get_row(walls_roll_h, k, p);
-      int count = 0;
-      p = get(p, count);
-      placed[k].resize(count);
-      for (int e = 0; e < count; ++e) p = get(p, placed[k][e]);
-      most_springs = std::max(most_springs, placed[k].size());
+    walls.shear = gathered(wall_history_.shear, owned);
+    walls.roll = gathered(wall_history_.roll, owned);
+    const auto walls_shear_h = on_host(walls.shear), walls_roll_h = on_host(walls.roll);
+
+    // The springs: the kept rows' slots as they were, the mirrors in their free slots, the
+    // arrivals' entries; the capacity grows (every row then rewritten) only when they do not fit.
+    std::vector<std::vector<Entry>> arriving(owned);
+    std::size_t needed = std::max(1, old_capacity);
+    const auto partner_id_old = on_host(history.current.partner_id);
+    std::vector<int> used(owned, 0);
+    for (int k = 0; k < owned; ++k) {
+      const int src = source[k];
+      if (src < 0) {
+        const char* p = arrivals.at(-1 - src);
+        for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, k, p); }, gh);
+        p = get_row(walls_shear_h, k, p);
+        p = get_row(walls_roll_h, k, p);
+        int count = 0;
+        p = get(p, count);
+        arriving[k].resize(count);
+        for (int e = 0; e < count; ++e) p = get(p, arriving[k][e]);
+      } else if (!mirrored_here[src].empty()) {
+        for (int s = 0; s < old_capacity; ++s) used[k] += partner_id_old(src, s) >= 0 ? 1 : 0;
+        arriving[k] = mirrored_here[src];
+      }
+      needed = std::max(needed, used[k] + arriving[k].size());
     }
-    int row = owned_count;
+    int row = owned;
     for (int r = 0; r < ranks; ++r) {
       const char* p = ghost_in[r].data();
       for (int k = 0; k < ghosts_received_[r]; ++k, ++row)
-        for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, row, p); },
-                             gh);
+        for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, row, p); }, gh);
     }
-    for_each_grain_field([](const char*, auto& view, auto& mirror) { Kokkos::deep_copy(view, mirror); },
-                         g, gh);
+    for_each_grain_field(
+        [](const char*, auto& view, const auto& mirror) { Kokkos::deep_copy(view, mirror); }, g,
+        gh);
     Kokkos::deep_copy(walls.shear, walls_shear_h);
     Kokkos::deep_copy(walls.roll, walls_roll_h);
 
-    using History = std::decay_t<decltype(history.current)>;
-    History moved(owned_count, static_cast<int>(most_springs), false);
-    const auto id_h = Kokkos::create_mirror_view(moved.partner_id);
-    const auto shear_h = Kokkos::create_mirror_view(moved.shear);
-    const auto roll_h = Kokkos::create_mirror_view(moved.roll);
-    for (int k = 0; k < owned_count; ++k)
-      for (std::size_t s = 0; s < most_springs; ++s) {
-        const bool used = s < placed[k].size();
-        id_h(k, s) = used ? placed[k][s].partner : -1;
-        for (int c = 0; c < 3; ++c) {
-          shear_h(k, s, c) = used ? placed[k][s].shear[c] : Spring(0);
-          roll_h(k, s, c) = used ? placed[k][s].roll[c] : Spring(0);
+    const bool grows = static_cast<int>(needed) > old_capacity || old_rows == 0;
+    History moved;
+    if (grows) {
+      moved = History(owned, static_cast<int>(needed), false);
+    } else {
+      moved.partner_id = gathered(history.current.partner_id, owned);
+      moved.shear = gathered(history.current.shear, owned);
+      moved.roll = gathered(history.current.roll, owned);
+      moved.frozen = history.current.frozen;  // no columns: sleeping grains are refused
+    }
+    const auto id_h = on_host(moved.partner_id);
+    const auto shear_h = on_host(moved.shear), roll_h = on_host(moved.roll);
+    const auto shear_old = on_host(history.current.shear), roll_old = on_host(history.current.roll);
+    const int capacity = moved.capacity();
+    for (int k = 0; k < owned; ++k) {
+      const int src = source[k];
+      if (!grows && src >= 0 && arriving[k].empty()) continue;  // gathered as it was
+      // Rewritten: the old slots first (a kept row), then the entries that arrive.
+      int s = 0;
+      if (src >= 0 && src < old_rows)
+        for (int o = 0; o < old_capacity; ++o) {
+          if (partner_id_old(src, o) < 0) continue;
+          id_h(k, s) = partner_id_old(src, o);
+          for (int c = 0; c < 3; ++c) {
+            shear_h(k, s, c) = shear_old(src, o, c);
+            roll_h(k, s, c) = roll_old(src, o, c);
+          }
+          ++s;
         }
+      for (const Entry& e : arriving[k]) {
+        id_h(k, s) = e.partner;
+        for (int c = 0; c < 3; ++c) {
+          shear_h(k, s, c) = e.shear[c];
+          roll_h(k, s, c) = e.roll[c];
+        }
+        ++s;
       }
+      for (; s < capacity; ++s) {
+        id_h(k, s) = -1;
+        for (int c = 0; c < 3; ++c) shear_h(k, s, c) = roll_h(k, s, c) = Spring(0);
+      }
+    }
     Kokkos::deep_copy(moved.partner_id, id_h);
     Kokkos::deep_copy(moved.shear, shear_h);
     Kokkos::deep_copy(moved.roll, roll_h);
     history.current = moved;
     grains_ = g;
     wall_history_ = walls;
-    for (GrainForceContribution* contribution : forces_)
-      contribution->after_layout_change(grains_);
+    for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
   });
 }
 

@@ -104,9 +104,8 @@ void GrainDecomposition::balance(const std::vector<double>& x, const std::vector
   parallel::sum_in_place(per_column);
   z_cuts_.clear();
   for (int c = 0; c < columns_; ++c)
-    z_cuts_.push_back(equal_count_cuts(per_column.data() + static_cast<std::size_t>(c) *
-                                                               histogram_bins,
-                                       rows_, lo_z, hi_z));
+    z_cuts_.push_back(equal_count_cuts(
+        per_column.data() + static_cast<std::size_t>(c) * histogram_bins, rows_, lo_z, hi_z));
 }
 
 int GrainDecomposition::owner(double x, double z) const {
