@@ -542,10 +542,13 @@ nlohmann::ordered_json DemEngine::report() const {
       {"phase_seconds", timer_.seconds_json()}};
   if (settings_.sleep.enabled) r["sleeping_at_end"] = sleeping_grains();
   if (decomposed_)
-    r["decomposition"] = {{"ranks", decomposition_.ranks()},
-                          {"grid", {decomposition_.columns(), decomposition_.rows()}},
-                          {"imbalance", imbalance_},
-                          {"rebalances", rebalances_}};
+    r["decomposition"] = {
+        {"ranks", decomposition_.ranks()},
+        {"grid", {decomposition_.columns(), decomposition_.rows()}},
+        {"most_grains_on_a_rank", parallel::max(static_cast<long long>(grains_.count))},
+        {"ghosts", parallel::sum(static_cast<long long>(grains_.ghosts))},  // over every rank
+        {"imbalance", imbalance_},
+        {"rebalances", rebalances_}};
   return r;
 }
 

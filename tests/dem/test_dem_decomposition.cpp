@@ -35,10 +35,10 @@ DemSettings bed_settings() {
 }
 
 // 12 x 6 x 12 grains, random motion of 0.05 m/s on a drift of 0.5 m/s along x: within 200 steps
-// the list is rebuilt about twenty times and the grains near every cut cross it.
+// the list is rebuilt 29 times and the grains near every cut cross it.
 HostGrains drifting_bed() {
-  HostGrains g = lattice_grains({0, spacing, 0}, {12 * spacing, 7 * spacing, 12 * spacing},
-                                spacing, 0.97e-4, 1e-4, 1e-7, 0.05, 7);
+  HostGrains g = lattice_grains({0, spacing, 0}, {12 * spacing, 7 * spacing, 12 * spacing}, spacing,
+                                0.97e-4, 1e-4, 1e-7, 0.05, 7);
   for (auto& v : g.v) v[0] += 0.5;
   return g;
 }
