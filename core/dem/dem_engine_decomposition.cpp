@@ -445,7 +445,9 @@ void DemEngine::refresh_ghosts() {
       put_row(v, i, outgoing[r]);
       put_row(omega, i, outgoing[r]);
     }
-  const std::vector<std::vector<char>> incoming = parallel::exchange(outgoing);
+  std::vector<std::size_t> expected(ranks);  // known since the rebuild: no counts exchanged
+  for (int r = 0; r < ranks; ++r) expected[r] = ghosts_received_[r] * 9 * sizeof(real);
+  const std::vector<std::vector<char>> incoming = parallel::exchange(outgoing, expected);
   int row = grains_.count;
   for (int r = 0; r < ranks; ++r) {
     const char* p = incoming[r].data();

@@ -153,6 +153,38 @@ std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& ou
   return incoming;
 }
 
+std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing,
+                                        const std::vector<std::size_t>& incoming_bytes) {
+  const int ranks = size(), me = rank();
+  if (static_cast<int>(outgoing.size()) != ranks ||
+      static_cast<int>(incoming_bytes.size()) != ranks)
+    throw std::logic_error("parallel::exchange: one buffer and one size per rank");
+  std::vector<std::vector<char>> incoming(ranks);
+  incoming[me] = outgoing[me];
+  if (!active()) return incoming;
+  std::vector<MPI_Request> requests;
+  constexpr int tag = 7;
+  for (int r = 0; r < ranks; ++r) {
+    if (r == me || incoming_bytes[r] == 0) continue;
+    if (incoming_bytes[r] > 2147483647u)
+      throw std::runtime_error("parallel: a message of more than 2 GiB");
+    incoming[r].resize(incoming_bytes[r]);
+    requests.emplace_back();
+    MPI_Irecv(incoming[r].data(), static_cast<int>(incoming_bytes[r]), MPI_CHAR, r, tag,
+              MPI_COMM_WORLD, &requests.back());
+  }
+  for (int r = 0; r < ranks; ++r) {
+    if (r == me || outgoing[r].empty()) continue;
+    if (outgoing[r].size() > 2147483647u)
+      throw std::runtime_error("parallel: a message of more than 2 GiB");
+    requests.emplace_back();
+    MPI_Isend(outgoing[r].data(), static_cast<int>(outgoing[r].size()), MPI_CHAR, r, tag,
+              MPI_COMM_WORLD, &requests.back());
+  }
+  MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
+  return incoming;
+}
+
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
   if (!active()) return {mine};
   const int ranks = size();
@@ -211,6 +243,10 @@ std::string broadcast(const std::string& text, int) {
   return text;
 }
 std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing) {
+  return outgoing;
+}
+std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing,
+                                        const std::vector<std::size_t>&) {
   return outgoing;
 }
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {

@@ -38,6 +38,11 @@ std::string broadcast(const std::string& text, int root);
 // Byte buffers to every rank (outgoing[r] for rank r; the own one is passed through) in, the
 // buffers every rank sent here out (incoming[r] from rank r): one all-to-all exchange.
 std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing);
+// The same when each rank already knows how many bytes every other rank sends it
+// (incoming_bytes[r]): point-to-point messages between the ranks that have something to say, no
+// collective call (the ghosts' refresh between two rebuilds).
+std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing,
+                                        const std::vector<std::size_t>& incoming_bytes);
 // Every rank's buffer, in rank order, on every rank.
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine);
 
