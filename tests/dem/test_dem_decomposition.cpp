@@ -153,3 +153,18 @@ TEST_CASE("a spatially decomposed DEM's guard stops every rank naming the grain 
   // The same message on every rank: rank 0's length and text against each rank's own.
   CHECK(parallel::broadcast(message, 0) == message);
 }
+
+TEST_CASE("a spatially decomposed DEM refuses what it does not support yet, in one line",
+          "[decomposition]") {
+  if (parallel::size() == 1) return;  // one rank never decomposes
+  DemSettings s = bed_settings();
+  s.distribution = GrainDistribution::spatial;
+  const HostGrains bed = drifting_bed();
+  DemSettings sleeping = s;
+  sleeping.sleep.enabled = true;
+  CHECK_THROWS_WITH(DemEngine(sleeping, bed),
+                    Catch::Contains("does not support sleeping grains (grains.sleep) yet"));
+  DemSettings open = s;
+  open.boundary[0] = GrainBoundary::open;
+  CHECK_THROWS_WITH(DemEngine(open, bed), Catch::Contains("does not support open boundaries"));
+}
