@@ -8,7 +8,8 @@
 // substep, which the kernels record in a device status that the host reads once per batch
 // (docs/numerics.md, "The DEM batch"). Optionally, grains at rest are put to sleep and cost
 // nothing until something disturbs them (kernels/dem/sleep.hpp, docs/numerics.md "Sleeping
-// grains").
+// grains"). Under MPI it may own only the grains of one sub-domain, with ghosts of its neighbours'
+// (GrainDistribution::spatial; docs/numerics.md, "Spatial decomposition of the DEM").
 #pragma once
 
 #include "core/dem/contact_model.hpp"
@@ -97,7 +98,8 @@ class DemEngine {
   // Translational inertia m + coefficient rho_f V for every moving grain (virtual mass integrated
   // implicitly); fixed grains stay fixed. Gravity and contacts keep the grain's own mass.
   void set_added_mass(double coefficient, double fluid_density);
-  void rebuild(bool reorder);  // neighbour list now (and a reorder), history kept
+  // Neighbour list now (and a reorder), history kept; decomposed, collective (grains move first).
+  void rebuild(bool reorder);
 
   // Checkpoint (archive.hpp): every piece of state a step reads, saved whole: the grains in
   // their current order, the Verlet list and the positions it was built from, the contact and wall
@@ -212,8 +214,8 @@ class DemEngine {
   double displacement_ = 0, max_speed_ = 0;
   kernels::dem::GrainSpan span_{};
   bool pending_rebuild_ = false;
-  // Spatial decomposition: the cuts, the owned rows each rank gets ghosts of (per rank) and the
-  // ghosts each rank sends (per rank, appended in rank order), the imbalance at the last rebuild.
+  // Spatial decomposition: the cuts; per rank r, the owned rows sent to r as its ghosts and the
+  // number of ghosts received from r (appended in rank order); the imbalance at the last rebuild.
   bool decomposed_ = false;
   GrainDecomposition decomposition_;
   std::vector<std::vector<int>> ghost_rows_sent_;

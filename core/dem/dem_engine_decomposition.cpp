@@ -135,6 +135,11 @@ void DemEngine::keep_owned_grains() {
   for (std::size_t k = 0; k < kept.size(); ++k) order_host(k) = kept[k];
   Kokkos::deep_copy(order, order_host);
   permute(order, static_cast<int>(kept.size()));
+  // The spares now hold every grain; decomposed, nothing gathers into them again (a migration
+  // builds new arrays), so they are let go.
+  const auto release = [](const char*, auto& spare) { spare = std::decay_t<decltype(spare)>(); };
+  for_each_grain_field(release, spare_grains_);
+  for_each_wall_history_field(release, spare_wall_history_);
   imbalance_ = grain_imbalance(grains_.count);
 }
 
