@@ -214,9 +214,14 @@ def main():
         with open(args.baseline) as f:
             baseline = json.load(f)
     tolerance = baseline.get("tolerance", DEFAULT_TOLERANCE)
+    # One record per build and processor, so that each machine kind compares with its own.
+    records = baseline.get(form, [])
+    if isinstance(records, dict):
+        records = [records]
     if args.update_baseline:
         baseline.setdefault("tolerance", DEFAULT_TOLERANCE)
-        baseline[form] = {"build": identity, "cases": cases}
+        baseline[form] = [r for r in records if r["build"] != identity] + [
+            {"build": identity, "cases": cases}]
         os.makedirs(os.path.dirname(os.path.abspath(args.baseline)), exist_ok=True)
         tmp = args.baseline + ".partial"
         with open(tmp, "w") as f:
@@ -227,13 +232,13 @@ def main():
         print(json.dumps({"bench": "regress", "form": form, "updated": True, "cases": cases}))
         return 0
 
-    recorded = baseline.get(form)
+    recorded = next((r for r in records if r["build"] == identity), None)
     result = {"bench": "regress", "form": form, "compared": False, "passed": False,
               "failures": [], "cases": cases}
-    if recorded is None or recorded["build"] != identity:
-        why = ("there is no baseline of this form" if recorded is None else
-               f"the baseline was recorded by another build ({recorded['build']}; this is "
-               f"{identity})")
+    if recorded is None:
+        why = ("there is no baseline of this form" if not records else
+               f"the baselines were recorded by other builds or processors "
+               f"({', '.join(str(r['build']) for r in records)}; this is {identity})")
         result["why_not_compared"] = why
         print(f"regress: nothing compared: {why}; scripts/bench regress --update-baseline "
               f"records one", file=sys.stderr)
