@@ -289,7 +289,7 @@ int main(int argc, char** argv) {
   const perf::KokkosCounts counts_before = perf::kokkos_counts();
   for (int r = 0; r < repeats; ++r) {
     const PhaseTimer before = engine.timer();
-    parallel::any(false);  // every rank starts together
+    parallel::any(false);  // a barrier: every rank starts the clock together
     const auto start = wall_clock();
     for (int done = 0; done < steps; done += batch) engine.advance(std::min(batch, steps - done));
     const double wall = parallel::max(std::chrono::duration<double>(wall_clock() - start).count());
@@ -308,7 +308,8 @@ int main(int argc, char** argv) {
   std::vector<double> sorted = rates;
   std::sort(sorted.begin(), sorted.end());
   const auto [within_reach, touching] = list_occupancy(engine);
-  const double listed = (engine.full_list() ? 2 : 1) * within_reach;  // slots per grain
+  const double slots_per_pair = engine.full_list() ? 2 : 1;  // a full list has both orders
+  const double listed = slots_per_pair * within_reach, touching_slots = slots_per_pair * touching;
   nlohmann::ordered_json result = {
       {"bench", "dem"},
       {"particles", particles},
@@ -324,7 +325,7 @@ int main(int argc, char** argv) {
       {"sleeping_at_end", engine.sleeping_grains()},
       {"bytes_per_particle", engine.bytes_per_grain()},
       {"bytes_per_grain_step_modelled",
-       modelled_bytes_per_grain_step(listed, touching, !engine.full_list(),
+       modelled_bytes_per_grain_step(listed, touching_slots, !engine.full_list(),
                                      s.float_history ? sizeof(float) : sizeof(double))},
       {"touching_per_particle", 2 * touching},
       {"batch", batch},
