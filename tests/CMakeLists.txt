@@ -89,7 +89,7 @@ set_tests_properties(bench_script_dem PROPERTIES
 if(BARCHAN_ENABLE_MPI)
   add_test(NAME bench_script_mpi
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench mpi --particles 300 --steps 20 --repeats 1
-                   --settle-steps 50)
+                   --settle-steps 50 --no-peer)
   set_tests_properties(bench_script_mpi PROPERTIES
     LABELS "unit;mpi"
     ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
