@@ -160,7 +160,7 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   compute_forces(0);
   settings_.dt = dt;
   read_status(0);
-  max_speed_ = decomposed_ ? parallel::max(max_speed(grains_)) : max_speed(grains_);
+  max_speed_ = max_speed();
   clear_status();
 }
 
@@ -517,6 +517,21 @@ long long DemEngine::total_grains() const {
   return decomposed_ ? parallel::sum(static_cast<long long>(grains_.count)) : grains_.count;
 }
 
+double DemEngine::kinetic_energy() const {
+  const double mine = kernels::dem::kinetic_energy(grains_);
+  return decomposed_ ? parallel::sum(mine) : mine;
+}
+
+double DemEngine::max_speed() const {
+  const double mine = kernels::dem::max_speed(grains_);
+  return decomposed_ ? parallel::max(mine) : mine;
+}
+
+double DemEngine::volume_flux_x() const {
+  const double mine = kernels::dem::volume_flux_x(grains_);
+  return decomposed_ ? parallel::sum(mine) : mine;
+}
+
 std::vector<char> DemEngine::sleeping_flags() const {
   std::vector<char> flags(grains_.count, 0);
   if (!settings_.sleep.enabled) return flags;
@@ -530,16 +545,14 @@ int DemEngine::sleeping_grains() const {
 }
 
 nlohmann::ordered_json DemEngine::report() const {
-  nlohmann::ordered_json r = {
-      {"count", total_grains()},
-      {"removed", removed_grains_},
-      {"removed_mass_kg", removed_mass_},
-      {"dem_dt_s", settings_.dt},
-      {"dem_steps", steps_},
-      {"kinetic_energy_j",
-       decomposed_ ? parallel::sum(kinetic_energy(grains_)) : kinetic_energy(grains_)},
-      {"neighbour_rebuilds", rebuilds_},
-      {"phase_seconds", timer_.seconds_json()}};
+  nlohmann::ordered_json r = {{"count", total_grains()},
+                              {"removed", removed_grains_},
+                              {"removed_mass_kg", removed_mass_},
+                              {"dem_dt_s", settings_.dt},
+                              {"dem_steps", steps_},
+                              {"kinetic_energy_j", kinetic_energy()},
+                              {"neighbour_rebuilds", rebuilds_},
+                              {"phase_seconds", timer_.seconds_json()}};
   if (settings_.sleep.enabled) r["sleeping_at_end"] = sleeping_grains();
   if (decomposed_)
     r["decomposition"] = {

@@ -112,7 +112,12 @@ class DemEngine {
   // Every grain (sleepers are not fixed grains there); spatially decomposed, every rank's owned
   // grains on every rank, in id order (collective).
   HostGrains host_grains() const;
-  long long total_grains() const;  // over every rank (collective when decomposed)
+  // Over every rank's grains (collective when decomposed): their count, kinetic energy [J],
+  // largest speed [m/s] and streamwise volume flux sum V v_x [m^4/s].
+  long long total_grains() const;
+  double kinetic_energy() const;
+  double max_speed() const;
+  double volume_flux_x() const;
   bool decomposed() const { return decomposed_; }
   const GrainDecomposition& decomposition() const { return decomposition_; }
   double imbalance() const { return imbalance_; }  // at the last rebuild (1 when replicated)

@@ -4,7 +4,6 @@
 #include "core/io/run_log.hpp"
 #include "core/simulation/simulation.hpp"
 #include "core/system/parallel.hpp"
-#include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>
 
@@ -57,10 +56,10 @@ std::vector<double> TimeseriesOutput::row(const Simulation& simulation) {
   std::vector<double> row{static_cast<double>(simulation.steps()), simulation.time(),
                           simulation.last_dt()};
   if (const DemEngine* dem = simulation.dem()) {
-    row.push_back(dem->grains().count);
+    row.push_back(static_cast<double>(dem->total_grains()));
     row.push_back(static_cast<double>(dem->removed_grains()));
-    row.push_back(kernels::dem::kinetic_energy(dem->grains()));
-    row.push_back(kernels::dem::max_speed(dem->grains()));
+    row.push_back(dem->kinetic_energy());
+    row.push_back(dem->max_speed());
     row.push_back(dem->max_overlap_ratio());
     row.push_back(static_cast<double>(dem->rebuilds()));
   }
@@ -75,7 +74,7 @@ std::vector<double> TimeseriesOutput::row(const Simulation& simulation) {
   if (const Coupling* coupling = simulation.coupling()) {
     const auto& box = simulation.dem()->settings();
     const double bed_area = (box.box_hi[0] - box.box_lo[0]) * (box.box_hi[2] - box.box_lo[2]);
-    row.push_back(kernels::dem::volume_flux_x(simulation.dem()->grains()) / bed_area);
+    row.push_back(simulation.dem()->volume_flux_x() / bed_area);
     for (const double f : coupling->grain_force()) row.push_back(f);
     row.push_back(coupling->worst_balance_error());
   }

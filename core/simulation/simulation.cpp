@@ -4,7 +4,6 @@
 #include "base/errors.hpp"
 #include "core/analysis/pile_shape.hpp"
 #include "core/io/archive.hpp"
-#include "kernels/dem/integrate.hpp"
 
 #include <fmt/format.h>
 
@@ -75,7 +74,7 @@ void Simulation::step(PhaseTimer& timer) {
             ? dem_substeps_
             : std::max(1, static_cast<int>(std::ceil(last_dt_ / dem_->settings().dt - 1e-9)));
     // One batch: the DEM's status is read once, at its end (grains leave only then).
-    particle_steps_ += static_cast<long long>(dem_->grains().count) * substeps;
+    particle_steps_ += dem_->total_grains() * substeps;
     dem_->advance(substeps);
   }
   ++steps_;
@@ -90,7 +89,7 @@ void Simulation::step(PhaseTimer& timer) {
 
 void Simulation::update_settled() {
   if (!dem_ || !(timing_.settled_speed > 0)) return;
-  if (kernels::dem::max_speed(dem_->grains()) >= timing_.settled_speed)
+  if (dem_->max_speed() >= timing_.settled_speed)
     slow_since_ = -1;
   else if (slow_since_ < 0)
     slow_since_ = time_;

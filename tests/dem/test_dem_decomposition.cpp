@@ -91,6 +91,13 @@ TEST_CASE("a spatially decomposed DEM steps a bed as the replicated one does", "
   CHECK(replicated.rebuilds() >= 10);
   if (ranks > 1) CHECK(rebalanced.rebalances() > 0);
 
+  // The sums over every rank, as the outputs read them.
+  for (const DemEngine* engine : {&decomposed, &rebalanced}) {
+    CHECK(engine->kinetic_energy() == Approx(replicated.kinetic_energy()).epsilon(1e-12));
+    CHECK(engine->max_speed() == Approx(replicated.max_speed()).epsilon(1e-12));
+    CHECK(engine->volume_flux_x() == Approx(replicated.volume_flux_x()).epsilon(1e-12));
+    CHECK(engine->report()["count"] == n);
+  }
   const HostGrains reference = replicated.host_grains();
   const auto reference_at = index_by_id(reference);
   const double length = replicated_settings.box_hi[0];
