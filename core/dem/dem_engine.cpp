@@ -446,10 +446,20 @@ void DemEngine::read_status(int slot) {
 }
 
 void DemEngine::serialize(Archive& a) {
-  if (decomposed_)
-    throw InputError(fmt::format(
-        "checkpoint '{}': a spatially decomposed DEM is not checkpointed yet (run it replicated)",
-        a.path()));
+  // Decomposed, the file holds the gathered state of one rank with every grain; the engine's own
+  // comes back however the writing ends.
+  struct Restore {
+    DemEngine& engine;
+    bool swapped;
+    ~Restore() {
+      if (swapped) engine.swap_gathered();
+    }
+  } restore{*this, decomposed_ && a.saving()};
+  if (restore.swapped) {
+    if (!gathered_)
+      throw std::logic_error("DemEngine: gather_for_checkpoint() must precede a decomposed save");
+    swap_gathered();
+  }
   a.value("dem.count", grains_.count);
   a.value("dem.list_capacity", list_.capacity);
   // The Views, saved whole: the grains in their current order, the Verlet list and the positions
@@ -502,6 +512,13 @@ void DemEngine::serialize(Archive& a) {
   }
   a.value("dem.pending_rebuild", pending_rebuild_);
   if (a.loading()) clear_status();
+  if (a.loading() && decomposed_) {
+    // Every grain was read: keep this rank's, with both sides of their springs, and rebuild.
+    grains_.ghosts = 0;
+    complete_both_sides();
+    keep_owned_grains();
+    pending_rebuild_ = true;
+  }
 }
 
 HostGrains DemEngine::host_grains() const {

@@ -104,7 +104,11 @@ class DemEngine {
   // Checkpoint (archive.hpp): every piece of state a step reads, saved whole: the grains in
   // their current order, the Verlet list and the positions it was built from, the contact and wall
   // history slots, the counters. A restored engine steps bit for bit as the saved one would.
-  void serialize(Archive& a);  // loading throws InputError when it does not fit
+  // Decomposed, the file is that of one rank (every grain in id order, both sides of every
+  // pair's springs, a rebuild due), written by the rank that calls serialize() after every rank
+  // called gather_for_checkpoint(); loading on any rank count keeps each rank's own grains.
+  void serialize(Archive& a);    // loading throws InputError when it does not fit
+  void gather_for_checkpoint();  // collective when decomposed; a no-op otherwise
 
   // This rank's grains: all of them unless spatially decomposed (then the owned rows, and the
   // ghosts after them).
@@ -158,6 +162,10 @@ class DemEngine {
   // and wall history, sorts the owned rows by cell on a reorder, and appends fresh ghosts
   // (collective); before every force evaluation, refreshes the ghosts' motion from their owners.
   void keep_owned_grains();
+  // Every pair's springs in both grains' rows (the mirror image added where one is missing),
+  // over all the rows a loaded checkpoint holds.
+  void complete_both_sides();
+  void swap_gathered();  // exchanges the engine's state with gathered_'s (to write it)
   void redistribute(bool reorder);
   void refresh_ghosts();
   // The span of every rank's grains (the grid of the bins must hold the ghosts too).
@@ -227,6 +235,9 @@ class DemEngine {
   std::vector<int> ghosts_received_;
   double imbalance_ = 1;
   long long rebalances_ = 0;
+  // What gather_for_checkpoint() collected: the state of one rank holding every grain.
+  struct GatheredState;
+  std::shared_ptr<GatheredState> gathered_;
   PhaseTimer timer_;
 };
 

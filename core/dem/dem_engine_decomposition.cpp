@@ -105,6 +105,65 @@ void split_records(const std::vector<char>& buffer, GrainRecords& into, Skip&& s
   }
 }
 
+// Bytes of one grain's fields as put_row writes them (for_each_grain_field's order).
+std::size_t grain_row_bytes(const HostGrainViews& h) {
+  std::size_t bytes = 0;
+  for_each_grain_field(
+      [&](const char*, const auto& view) {
+        using View = std::decay_t<decltype(view)>;
+        std::size_t elements = 1;
+        for (int r = 1; r < static_cast<int>(View::rank); ++r) elements *= view.extent(r);
+        bytes += elements * sizeof(typename View::value_type);
+      },
+      h);
+  return bytes;
+}
+
+// Springs per row as entries: the nonzero slots of a history's host copies (rows < rows).
+template <class Entry, class IdView, class SpringView>
+std::vector<std::vector<Entry>> spring_entries(const IdView& partner_id, const SpringView& shear,
+                                               const SpringView& roll, int rows) {
+  std::vector<std::vector<Entry>> entries(rows);
+  for (int i = 0; i < rows; ++i)
+    for (std::size_t s = 0; s < partner_id.extent(1); ++s) {
+      Entry e{partner_id(i, s), {}, {}};
+      if (e.partner < 0) continue;
+      bool nonzero = false;
+      for (int k = 0; k < 3; ++k) {
+        e.shear[k] = shear(i, s, k);
+        e.roll[k] = roll(i, s, k);
+        nonzero = nonzero || e.shear[k] != 0 || e.roll[k] != 0;
+      }
+      if (nonzero) entries[i].push_back(e);
+    }
+  return entries;
+}
+
+// A history of `rows` rows holding `entries` (capacity: the most of any row, at least 1).
+template <class History, class Entry>
+History history_of(const std::vector<std::vector<Entry>>& entries) {
+  std::size_t most = 1;
+  for (const auto& row : entries) most = std::max(most, row.size());
+  History h(static_cast<int>(entries.size()), static_cast<int>(most), false);
+  const auto id = Kokkos::create_mirror_view(h.partner_id);
+  const auto shear = Kokkos::create_mirror_view(h.shear);
+  const auto roll = Kokkos::create_mirror_view(h.roll);
+  using Spring = typename std::decay_t<decltype(shear)>::value_type;
+  for (std::size_t i = 0; i < entries.size(); ++i)
+    for (std::size_t s = 0; s < most; ++s) {
+      const bool used = s < entries[i].size();
+      id(i, s) = used ? entries[i][s].partner : -1;
+      for (int k = 0; k < 3; ++k) {
+        shear(i, s, k) = used ? entries[i][s].shear[k] : Spring(0);
+        roll(i, s, k) = used ? entries[i][s].roll[k] : Spring(0);
+      }
+    }
+  Kokkos::deep_copy(h.partner_id, id);
+  Kokkos::deep_copy(h.shear, shear);
+  Kokkos::deep_copy(h.roll, roll);
+  return h;
+}
+
 }  // namespace
 
 GrainSpan DemEngine::global_span(const GrainSpan& mine) const {
@@ -188,24 +247,28 @@ void DemEngine::redistribute(bool reorder) {
     // leaving grain is part of (the springs seen from it are the negatives, bit for bit): after
     // the move both ranks compute the pair, each from its own grain. A pair of two grains that
     // stay keeps its one row. History slot s of row i is the list's partner(i, s) (rematched at
-    // the last rebuild).
+    // the last rebuild), except before the first build (no springs yet) and after a checkpoint
+    // was loaded (no list, and every pair's springs already on both sides): then the slots are
+    // read by partner id alone and nothing is mirrored.
     std::vector<std::vector<Entry>> carried(n), mirrored_here(n);
-    // (No list yet at the first build: nothing is touching.)
-    const bool listed_before = static_cast<int>(list_.count.extent(0)) == n;
-    const int old_rows = listed_before ? std::min(n, history.current.rows()) : 0;
+    const bool listed_before = static_cast<int>(list_.count.extent(0)) == n &&
+                               static_cast<int>(list_.partner.extent(0)) == n;
+    const int old_rows = std::min(n, history.current.rows());
     const int old_capacity = history.current.capacity();
-    if (old_rows > 0) {
+    if (old_rows > 0 && old_capacity > 0) {
       const auto partner_id = on_host(history.current.partner_id);
       const auto shear = on_host(history.current.shear), roll = on_host(history.current.roll);
       const auto partner = on_host(list_.partner);
       const auto listed = on_host(list_.count);
-      const int list_capacity = list_.capacity;
       for (int i = 0; i < old_rows; ++i) {
         const bool leaves = destination[i] != me;
-        const int slots = std::min({listed(i), list_capacity, old_capacity});
-        for (int s = 0; s < slots; ++s) {
-          const int j = partner(i, s);  // a ghost when j >= n: its own rank holds its side
-          const bool partner_leaves = j < n && destination[j] != me;
+        const int listed_slots = listed_before ? std::min(listed(i), list_.capacity) : 0;
+        for (int s = 0; s < old_capacity; ++s) {
+          if (partner_id(i, s) < 0) continue;
+          // The partner's row: a ghost when j >= n (its own rank holds its side); -1 unknown.
+          const int j = s < listed_slots ? partner(i, s) : -1;
+          const bool partner_owned = j >= 0 && j < n;
+          const bool partner_leaves = partner_owned && destination[j] != me;
           if (!leaves && !partner_leaves) continue;
           Entry e{partner_id(i, s), {}, {}};
           bool nonzero = false;
@@ -216,7 +279,7 @@ void DemEngine::redistribute(bool reorder) {
           }
           if (!nonzero) continue;
           if (leaves) carried[i].push_back(e);
-          if (list_.full || j >= n) continue;
+          if (list_.full || !partner_owned) continue;
           Entry mirror{h.id(i), {}, {}};
           for (int k = 0; k < 3; ++k) {
             mirror.shear[k] = -e.shear[k];
@@ -229,15 +292,7 @@ void DemEngine::redistribute(bool reorder) {
 
     // A record: the grain fields (for_each_grain_field's order, x first), the wall-history row,
     // the springs (count, entries). Ghosts carry the grain fields only.
-    std::size_t grain_bytes = 0;
-    for_each_grain_field(
-        [&](const char*, const auto& view) {
-          using View = std::decay_t<decltype(view)>;
-          std::size_t elements = 1;
-          for (int r = 1; r < static_cast<int>(View::rank); ++r) elements *= view.extent(r);
-          grain_bytes += elements * sizeof(typename View::value_type);
-        },
-        h);
+    const std::size_t grain_bytes = grain_row_bytes(h);
     const std::size_t wall_bytes = 2 * walls_.count * 3 * sizeof(real);
     std::vector<std::vector<char>> outgoing(ranks);
     for (int i = 0; i < n; ++i) {
@@ -465,6 +520,166 @@ void DemEngine::refresh_ghosts() {
   Kokkos::deep_copy(grains_.x, x);
   Kokkos::deep_copy(grains_.v, v);
   Kokkos::deep_copy(grains_.omega, omega);
+}
+
+struct DemEngine::GatheredState {
+  GrainViews grains;
+  NeighbourList list;
+  Vec3View x_at_build;
+  ContactHistory<double> history;
+  ContactHistory<float> float_history;
+  WallHistory walls;
+  bool pending_rebuild = true;  // a resumed run rebuilds its list (and decomposition) first
+};
+
+void DemEngine::gather_for_checkpoint() {
+  if (!decomposed_) return;
+  const int n = grains_.count;
+  const HostGrainViews h = host_mirror(grains_);
+  const auto wall_shear = on_host(wall_history_.shear), wall_roll = on_host(wall_history_.roll);
+  const auto built = on_host(x_at_build_);
+  const std::size_t grain_bytes = grain_row_bytes(h);
+  const std::size_t wall_bytes = 2 * walls_.count * 3 * sizeof(real);
+  auto state = std::make_shared<GatheredState>();
+  with_history([&](auto& history) {
+    using History = std::decay_t<decltype(history.current)>;
+    using Spring = typename std::decay_t<decltype(history.current.shear)>::value_type;
+    using Entry = SpringEntry<Spring>;
+    const auto springs =
+        spring_entries<Entry>(on_host(history.current.partner_id), on_host(history.current.shear),
+                              on_host(history.current.roll), std::min(n, history.current.rows()));
+    // Each owned grain as a record: its fields, x at the list's build, its wall-history row, its
+    // springs (count, entries); every rank's records on every rank.
+    std::vector<char> mine;
+    for (int i = 0; i < n; ++i) {
+      for_each_grain_field([&](const char*, const auto& view) { put_row(view, i, mine); }, h);
+      put_row(built, i, mine);
+      put_row(wall_shear, i, mine);
+      put_row(wall_roll, i, mine);
+      const std::vector<Entry> none;
+      const std::vector<Entry>& own = i < static_cast<int>(springs.size()) ? springs[i] : none;
+      put(mine, static_cast<int>(own.size()));
+      for (const Entry& e : own) put(mine, e);
+    }
+    GrainRecords all;
+    for (const std::vector<char>& part : parallel::all_gather(mine))
+      split_records(part, all, [&](const char* p) {
+        int count = 0;
+        p = get(p + grain_bytes + 3 * sizeof(real) + wall_bytes, count);
+        return p + count * sizeof(Entry);
+      });
+    const int total = all.size();
+    GrainViews g;
+    HostGrainViews gh;
+    g.count = gh.count = total;
+    for_each_grain_field(
+        [&](const char*, const auto& old, auto& view, auto& mirror) {
+          view = allocate_like(old, total);
+          mirror = Kokkos::create_mirror_view(view);
+        },
+        grains_, g, gh);
+    Vec3View x_built(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), total);
+    const auto x_built_h = Kokkos::create_mirror_view(x_built);
+    WallHistory walls;
+    walls.shear = allocate_like(wall_history_.shear, total);
+    walls.roll = allocate_like(wall_history_.roll, total);
+    const auto walls_shear_h = Kokkos::create_mirror_view(walls.shear);
+    const auto walls_roll_h = Kokkos::create_mirror_view(walls.roll);
+    // The rows in id order: each record's id read where its fields hold it.
+    std::vector<std::pair<std::int64_t, int>> by_id(total);
+    for (int k = 0; k < total; ++k) {
+      std::int64_t id = 0;
+      const char* p = all.at(k);
+      for_each_grain_field(
+          [&](const char* name, const auto& view) {
+            using View = std::decay_t<decltype(view)>;
+            std::size_t elements = 1;
+            for (int r = 1; r < static_cast<int>(View::rank); ++r) elements *= view.extent(r);
+            if (std::string(name) == "id") get(p, id);
+            p += elements * sizeof(typename View::value_type);
+          },
+          h);
+      by_id[k] = {id, k};
+    }
+    std::sort(by_id.begin(), by_id.end());
+    std::vector<std::vector<Entry>> placed(total);
+    for (int row = 0; row < total; ++row) {
+      const char* p = all.at(by_id[row].second);
+      for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, row, p); }, gh);
+      p = get_row(x_built_h, row, p);
+      p = get_row(walls_shear_h, row, p);
+      p = get_row(walls_roll_h, row, p);
+      int count = 0;
+      p = get(p, count);
+      placed[row].resize(count);
+      for (int e = 0; e < count; ++e) p = get(p, placed[row][e]);
+    }
+    for_each_grain_field(
+        [](const char*, auto& view, const auto& mirror) { Kokkos::deep_copy(view, mirror); }, g,
+        gh);
+    Kokkos::deep_copy(x_built, x_built_h);
+    Kokkos::deep_copy(walls.shear, walls_shear_h);
+    Kokkos::deep_copy(walls.roll, walls_roll_h);
+    state->grains = g;
+    state->x_at_build = x_built;
+    state->walls = walls;
+    // No list: the resumed run builds one before its first force evaluation.
+    state->list.capacity = 1;
+    state->list.skin = list_.skin;
+    state->list.full = list_.full;
+    state->list.partner = Kokkos::View<int**, MemSpace>("dem::partner", total, 1);
+    state->list.count = IntView("dem::partner_count", total);
+    state->list.near_walls = decltype(list_.near_walls)("dem::near_walls", total);
+    if constexpr (std::is_same_v<Spring, double>)
+      state->history = history_of<History>(placed);
+    else
+      state->float_history = history_of<History>(placed);
+  });
+  gathered_ = state;
+}
+
+void DemEngine::swap_gathered() {
+  std::swap(grains_, gathered_->grains);
+  std::swap(list_, gathered_->list);
+  std::swap(x_at_build_, gathered_->x_at_build);
+  std::swap(history_.current, gathered_->history);
+  std::swap(float_history_.current, gathered_->float_history);
+  std::swap(wall_history_, gathered_->walls);
+  std::swap(pending_rebuild_, gathered_->pending_rebuild);
+}
+
+void DemEngine::complete_both_sides() {
+  with_history([&](auto& history) {
+    using History = std::decay_t<decltype(history.current)>;
+    using Spring = typename std::decay_t<decltype(history.current.shear)>::value_type;
+    using Entry = SpringEntry<Spring>;
+    const int rows = std::min(grains_.count, history.current.rows());
+    std::vector<std::vector<Entry>> springs =
+        spring_entries<Entry>(on_host(history.current.partner_id), on_host(history.current.shear),
+                              on_host(history.current.roll), rows);
+    const auto id = on_host(grains_.id);
+    std::unordered_map<std::int64_t, int> row_of;
+    for (int i = 0; i < rows; ++i) row_of[id(i)] = i;
+    const std::vector<std::vector<Entry>> held = springs;
+    bool added = false;
+    for (int i = 0; i < rows; ++i)
+      for (const Entry& e : held[i]) {
+        const auto other = row_of.find(e.partner);
+        if (other == row_of.end()) continue;
+        std::vector<Entry>& theirs = springs[other->second];
+        const bool has = std::any_of(theirs.begin(), theirs.end(),
+                                     [&](const Entry& t) { return t.partner == id(i); });
+        if (has) continue;
+        Entry mirror{id(i), {}, {}};
+        for (int k = 0; k < 3; ++k) {
+          mirror.shear[k] = -e.shear[k];
+          mirror.roll[k] = -e.roll[k];
+        }
+        theirs.push_back(mirror);
+        added = true;
+      }
+    if (added || rows != history.current.rows()) history.current = history_of<History>(springs);
+  });
 }
 
 }  // namespace barchan

@@ -1,15 +1,19 @@
 // The DEM's spatial decomposition across MPI ranks (ctest runs these at 1, 2 and 3 ranks): a
 // compressed, drifting bed stepped decomposed agrees grain by grain with the same bed stepped
 // replicated on every rank, through rebuilds that move grains between ranks and rebalances; count,
-// mass and momentum are kept; a guard's fault stops every rank naming the grain and the step.
+// mass and momentum are kept; a checkpoint resumes on another rank count; a guard's fault stops
+// every rank naming the grain and the step.
 #include <catch2/catch.hpp>
 
 #include "base/errors.hpp"
+#include "core/io/archive.hpp"
+#include "core/io/checkpoint.hpp"
 #include "core/system/parallel.hpp"
 #include "tests/dem/dem_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <regex>
 #include <string>
@@ -126,6 +130,78 @@ TEST_CASE("a spatially decomposed DEM steps a bed as the replicated one does", "
     const std::array<double, 3> p = momentum(g, density);
     for (int a = 0; a < 3; ++a) CHECK(std::abs(p[a] - p0[a]) <= 1e-12 * std::abs(p0[0]));
   }
+}
+
+// The largest position difference between two engines' grains, matched by id (collective).
+double largest_difference(const DemEngine& a, const DemEngine& b, double length) {
+  const HostGrains ga = a.host_grains(), gb = b.host_grains();
+  const auto at = index_by_id(ga);
+  REQUIRE(ga.size() == gb.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < gb.size(); ++i) {
+    const std::size_t r = at.at(gb.id[i]);
+    for (int k = 0; k < 3; ++k) {
+      double dx = gb.x[i][k] - ga.x[r][k];
+      if (k != 1) dx -= length * std::round(dx / length);
+      worst = std::max(worst, std::abs(dx));
+    }
+  }
+  return worst;
+}
+
+TEST_CASE("a spatially decomposed DEM's checkpoint resumes on one rank and on its own ranks",
+          "[decomposition]") {
+  namespace fs = std::filesystem;
+  const DemSettings replicated_settings = bed_settings();
+  DemSettings spatial = replicated_settings;
+  spatial.distribution = GrainDistribution::spatial;
+  const HostGrains bed = drifting_bed();
+  const double length = replicated_settings.box_hi[0];
+  const int ranks = parallel::size();
+  const fs::path dir =
+      fs::temp_directory_path() / ("barchan_test_decomposition_" + std::to_string(ranks));
+  if (parallel::is_root()) fs::create_directories(dir);
+  const auto save = [&](DemEngine& engine, const fs::path& path) {
+    engine.gather_for_checkpoint();  // every rank
+    if (parallel::is_root()) {
+      CheckpointWriter out(path.string());
+      Archive a(out);
+      engine.serialize(a);
+      out.commit();
+    }
+    parallel::any(false);  // the file is whole before anyone reads it
+  };
+  const auto load = [](DemEngine& engine, const fs::path& path) {
+    CheckpointReader in(path.string());
+    Archive a(in);
+    engine.serialize(a);
+  };
+
+  DemEngine reference(replicated_settings, bed), decomposed(spatial, bed);
+  reference.advance(100);
+  decomposed.advance(100);
+  save(decomposed, dir / "decomposed.ckpt");
+  save(reference, dir / "replicated.ckpt");
+  // Resumed from the decomposed run's file on one rank's engine and on these ranks; and from the
+  // replicated run's file (one side of each pair's springs) on these ranks.
+  DemEngine on_one(replicated_settings, bed), on_these(spatial, bed), from_one(spatial, bed);
+  load(on_one, dir / "decomposed.ckpt");
+  load(on_these, dir / "decomposed.ckpt");
+  load(from_one, dir / "replicated.ckpt");
+  CHECK(on_these.total_grains() == static_cast<long long>(bed.size()));
+  CHECK(on_one.steps() == 100);
+  // A control that the comparison can fail: the same grains restarted without their springs.
+  DemEngine springless(replicated_settings, reference.host_grains());
+  for (DemEngine* engine : {&reference, &decomposed, &on_one, &on_these, &from_one, &springless})
+    engine->advance(100);
+  CHECK(largest_difference(reference, springless, length) > 1e-10 * length);
+  for (const DemEngine* engine : {&decomposed, &on_one, &on_these, &from_one}) {
+    const double worst = largest_difference(reference, *engine, length);
+    INFO("ranks " << ranks << ": largest position difference " << worst << " m");
+    CHECK(worst <= 1e-10 * length);
+  }
+  CHECK(reference.steps() == 200);
+  if (parallel::is_root()) fs::remove_all(dir);
 }
 
 TEST_CASE("a spatially decomposed DEM's guard stops every rank naming the grain and the step",
