@@ -116,6 +116,9 @@ class DemEngine {
   // Every grain (sleepers are not fixed grains there); spatially decomposed, every rank's owned
   // grains on every rank, in id order (collective).
   HostGrains host_grains() const;
+  // Every grain's fields as the kernels hold them: grains() itself when replicated; decomposed,
+  // every rank's owned rows gathered on every rank, in id order (collective).
+  kernels::dem::GrainViews all_grains() const;
   // Over every rank's grains (collective when decomposed): their count, kinetic energy [J],
   // largest speed [m/s] and streamwise volume flux sum V v_x [m^4/s].
   long long total_grains() const;

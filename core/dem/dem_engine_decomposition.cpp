@@ -522,6 +522,49 @@ void DemEngine::refresh_ghosts() {
   Kokkos::deep_copy(grains_.omega, omega);
 }
 
+kernels::dem::GrainViews DemEngine::all_grains() const {
+  if (!decomposed_) return grains_;
+  const HostGrainViews h = host_mirror(grains_);
+  const std::size_t grain_bytes = grain_row_bytes(h);
+  std::vector<char> mine;
+  for (int i = 0; i < grains_.count; ++i)
+    for_each_grain_field([&](const char*, const auto& view) { put_row(view, i, mine); }, h);
+  std::vector<char> all;
+  for (const std::vector<char>& part : parallel::all_gather(mine))
+    all.insert(all.end(), part.begin(), part.end());
+  const int total = static_cast<int>(all.size() / grain_bytes);
+  GrainViews g;
+  HostGrainViews gh;
+  g.count = gh.count = total;
+  for_each_grain_field(
+      [&](const char*, const auto& old, auto& view, auto& mirror) {
+        view = allocate_like(old, total);
+        mirror = Kokkos::create_mirror_view(view);
+      },
+      grains_, g, gh);
+  for (int k = 0; k < total; ++k) {
+    const char* p = all.data() + k * grain_bytes;
+    for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, k, p); }, gh);
+  }
+  // In id order: the rows gathered once more through the engine's own row gather.
+  std::vector<int> order(total);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&gh](int a, int b) { return gh.id(a) < gh.id(b); });
+  IntView order_view(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::id_order"), total);
+  const auto order_h = Kokkos::create_mirror_view(order_view);
+  for (int k = 0; k < total; ++k) order_h(k) = order[k];
+  Kokkos::deep_copy(order_view, order_h);
+  GrainViews sorted;
+  sorted.count = total;
+  for_each_grain_field(
+      [&](const char*, auto& view, const auto& mirror, auto& out) {
+        Kokkos::deep_copy(view, mirror);
+        gather_rows(view, order_view, total, out);
+      },
+      g, gh, sorted);
+  return sorted;
+}
+
 struct DemEngine::GatheredState {
   GrainViews grains;
   NeighbourList list;

@@ -9,6 +9,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 namespace barchan {
 
 SimulationSetup simulation_setup_from_scene(const Scene& scene) {
@@ -23,7 +25,16 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene) {
   if (scene.enabled("grains")) {
     const HostGrains grains = initial_grains_from_scene(scene);
     setup.dem_substeps = dem_substeps(scene, grains);
-    setup.dem = std::make_unique<DemEngine>(dem_settings_from_scene(scene, grains), grains);
+    DemSettings dem = dem_settings_from_scene(scene, grains);
+    // On several ranks the grains are decomposed in space (docs/numerics.md, "Spatial
+    // decomposition of the DEM"), except with what does not decompose yet, which replicates:
+    // sleeping grains, open boundaries and the per-grain analyses ([motion], [windows]).
+    const bool open = std::find(dem.boundary.begin(), dem.boundary.end(), GrainBoundary::open) !=
+                      dem.boundary.end();
+    if (parallel::size() > 1 && !dem.sleep.enabled && !open && !scene.enabled("motion") &&
+        !scene.enabled("windows"))
+      dem.distribution = GrainDistribution::spatial;
+    setup.dem = std::make_unique<DemEngine>(dem, grains);
     t.settled_speed = scene.real("grains.settled_speed");
     t.settled_window = scene.real("grains.settled_window");
   }

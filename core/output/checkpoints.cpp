@@ -39,6 +39,7 @@ bool CheckpointOutput::due(const Simulation& simulation, const RunMoment& now) c
 void CheckpointOutput::write(const Simulation& simulation, const RunMoment& now) {
   for (const auto& output : outputs_) output->flush();  // every row so far is on the disk with it
   const double began = log_->elapsed_s();
+  simulation_.gather_for_checkpoint();  // every rank
   if (parallel::is_root()) {
     CheckpointWriter out((fs::path(dir_) / checkpoint_file).string());
     Archive a(out);
@@ -58,10 +59,9 @@ void CheckpointOutput::write(const Simulation& simulation, const RunMoment& now)
 }
 
 void FinalStateOutput::close(const Simulation& simulation) {
-  if (!parallel::is_root()) return;
-  if (simulation.dem())
-    write_grain_state((fs::path(dir_) / "grains_final.csv").string(),
-                      simulation.dem()->host_grains());
+  const HostGrains grains = simulation.dem() ? simulation.dem()->host_grains() : HostGrains();
+  if (!parallel::is_root()) return;  // host_grains() gathers on every rank first
+  if (simulation.dem()) write_grain_state((fs::path(dir_) / "grains_final.csv").string(), grains);
   if (simulation.fluid())
     write_fluid_field((fs::path(dir_) / "fluid_final.field").string(), *simulation.fluid());
 }

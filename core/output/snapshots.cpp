@@ -95,9 +95,10 @@ std::vector<typename HostView::non_const_value_type> rows_of(const HostView& v, 
   return flat;
 }
 
-void write_grains(const std::string& path, const DemEngine& dem, double time, long long step,
-                  int index) {
-  const kernels::dem::HostGrainViews g = host_mirror(dem.grains());
+// `grains`: every grain (DemEngine::all_grains()).
+void write_grains(const std::string& path, const DemEngine& dem,
+                  const kernels::dem::GrainViews& grains, double time, long long step, int index) {
+  const kernels::dem::HostGrainViews g = host_mirror(grains);
   const std::size_t n = static_cast<std::size_t>(g.count);
   Hdf5File file(path);
   write_header(file, "barchan grains snapshot 1", time, step, index);
@@ -119,7 +120,9 @@ void write_grains(const std::string& path, const DemEngine& dem, double time, lo
   // whole; docs/outputs.md): inv_mass holds 1 / (m_p + C_vm rho_f V), 1 / m_p without it. A
   // fixed grain (inv_mass 0) does not accelerate; its force is the applied one. A sleeping grain
   // (inv_mass 0 while it sleeps, docs/numerics.md) is held at rest: its resultant is 0.
-  const std::vector<char> asleep = dem.sleeping_flags();
+  // (A decomposed engine has no sleeping grains.)
+  const std::vector<char> asleep =
+      dem.decomposed() ? std::vector<char>(n, 0) : dem.sleeping_flags();
   std::vector<double> resultant(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
     fixed[i] = g.inv_mass(i) == 0 && !asleep[i] ? 1 : 0;
@@ -296,9 +299,12 @@ void SnapshotsOutput::start(const Simulation&, const OutputStart& start) {
 
 void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) {
   std::string failure;
+  // Every grain, gathered on every rank when the DEM is decomposed.
+  const kernels::dem::GrainViews grains =
+      simulation.dem() ? simulation.dem()->all_grains() : kernels::dem::GrainViews();
   if (parallel::is_root()) {
     try {
-      write_on_root(simulation);
+      write_on_root(simulation, grains);
     } catch (const std::exception& e) {  // any failure reaches every rank
       failure = e.what();
     }
@@ -315,7 +321,8 @@ void SnapshotsOutput::close(const Simulation&) {
                            written_, directory_));
 }
 
-void SnapshotsOutput::write_on_root(const Simulation& simulation) {
+void SnapshotsOutput::write_on_root(const Simulation& simulation,
+                                    const kernels::dem::GrainViews& all_grains) {
   const int index = written_;
   if (series_.empty()) {  // the first here (a run resumed elsewhere continues the numbering)
     std::error_code ec;
@@ -329,8 +336,8 @@ void SnapshotsOutput::write_on_root(const Simulation& simulation) {
   const fs::path dir(directory_);
   long long grains = -1;
   if (const DemEngine* dem = simulation.dem()) {
-    write_grains((dir / file_name("grains", index)).string(), *dem, time, step, index);
-    grains = dem->grains().count;
+    write_grains((dir / file_name("grains", index)).string(), *dem, all_grains, time, step, index);
+    grains = all_grains.count;
   }
   if (const FluidSolver* fluid = simulation.fluid()) {
     write_fluid((dir / file_name("fluid", index)).string(), *fluid, simulation.coupling(), time,

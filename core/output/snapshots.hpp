@@ -15,6 +15,7 @@
 #pragma once
 
 #include "core/output/output.hpp"
+#include "kernels/dem/grains.hpp"
 
 #include <string>
 #include <vector>
@@ -41,7 +42,7 @@ class SnapshotsOutput final : public Output {
   void serialize(Archive& a) override;
 
  private:
-  void write_on_root(const Simulation& simulation);
+  void write_on_root(const Simulation& simulation, const kernels::dem::GrainViews& all_grains);
 
   struct Entry {  // no padding: saved whole in checkpoints
     long long index;

@@ -237,6 +237,9 @@ int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outpu
   signals::install_stop_handlers();
   try {
     open_run(log, scene, dir, start);
+    if (const DemEngine* dem = simulation.dem(); dem && dem->decomposed())
+      log.line(fmt::format("grains: decomposed in space across {} ranks, {}; imbalance {:.3f}",
+                           parallel::size(), dem->decomposition().describe(), dem->imbalance()));
     if (const int sig = time_loop(simulation, outputs, dir, start, log, timer); sig != 0) {
       status = "interrupted";
       exit_code = 128 + sig;

@@ -45,6 +45,11 @@ class Simulation {
 
   // The modules, for output: null where the scene does not enable them.
   const DemEngine* dem() const { return dem_.get(); }
+  // Before a checkpoint is written: what every rank must do first (collective; the DEM's gather
+  // when it is decomposed).
+  void gather_for_checkpoint() {
+    if (dem_) dem_->gather_for_checkpoint();
+  }
   const FluidSolver* fluid() const { return fluid_.get(); }
   const Coupling* coupling() const { return coupling_.get(); }
 

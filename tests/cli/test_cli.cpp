@@ -8,10 +8,14 @@
 
 #include <sys/wait.h>
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -941,4 +945,73 @@ TEST_CASE("on two MPI ranks (the DEM replicated) rank 0 alone writes the snapsho
   INFO(check.out);
   CHECK(check.exit_code == 0);
   CHECK_THAT(check.out, Contains("grains: ok: 3 grains snapshots"));
+}
+
+namespace {
+// grains_final.csv's positions by grain id.
+std::map<long long, std::array<double, 3>> final_positions(const std::string& csv) {
+  std::map<long long, std::array<double, 3>> at;
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);  // id,tag,x,y,z,...
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string cell;
+    std::vector<double> values;
+    while (std::getline(fields, cell, ',')) values.push_back(std::stod(cell));
+    if (values.size() >= 5)
+      at[static_cast<long long>(values[0])] = {values[2], values[3], values[4]};
+  }
+  return at;
+}
+
+// The largest difference between two runs' final positions (the same grains in both).
+double largest_difference(const fs::path& a, const fs::path& b) {
+  const auto pa = final_positions(slurp(a / "grains_final.csv"));
+  const auto pb = final_positions(slurp(b / "grains_final.csv"));
+  REQUIRE(pa.size() == pb.size());
+  double worst = 0;
+  for (const auto& [id, x] : pa)
+    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(x[k] - pb.at(id)[k]));
+  return worst;
+}
+}  // namespace
+
+TEST_CASE(
+    "a DEM-only scene decomposed on 2 and 3 ranks ends where one rank does, and its "
+    "checkpoints resume on any rank count",
+    "[cli]") {
+  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
+  if (mpiexec.empty()) return;  // a build without MPI
+  const auto dir = scratch("ranks");
+  std::string scene = falling_grains;
+  scene.replace(scene.find("count = 60"), 10, "count = 200");
+  write(dir / "grains.toml", scene + "[output]\ncheckpoint_every_steps = 10\n");
+  const double box = 2e-3;
+  REQUIRE(run(barchan() + " run grains.toml --out one", dir).exit_code == 0);
+  for (const int ranks : {2, 3}) {
+    const std::string out = "on_" + std::to_string(ranks);
+    const Result r = run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() +
+                             " run grains.toml --out " + out,
+                         dir);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
+    CHECK_THAT(slurp(dir / out / "log.txt"),
+               Contains("grains: decomposed in space across " + std::to_string(ranks) + " ranks"));
+    const auto summary = nlohmann::json::parse(slurp(dir / out / "summary.json"));
+    CHECK(summary["ranks"] == ranks);
+    CHECK(summary["results"]["grains"]["count"] == 200);
+  }
+  // The 2-rank run's checkpoint of step 10 resumed on 1 and on 3 ranks.
+  for (const int ranks : {1, 3}) {
+    const std::string out = "from_2_on_" + std::to_string(ranks);
+    const std::string launch =
+        ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
+    const Result r = run(launch + " resume on_2/checkpoint.previous.bin --out " + out, dir);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(nlohmann::json::parse(slurp(dir / out / "summary.json"))["resumed"]["at_step"] == 10);
+    CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
+  }
 }
