@@ -144,10 +144,11 @@ DemEngine::DemEngine(const DemSettings& settings, const HostGrains& grains) : se
   if (any_open_) remove_outside_open_axes();
   decomposed_ = settings.distribution == GrainDistribution::spatial && parallel::size() > 1;
   if (decomposed_) {
-    if (sleep || any_open_)
+    if (sleep)
       throw InputError(fmt::format(
-          "grains: the DEM's spatial decomposition across {} ranks does not support {} yet",
-          parallel::size(), sleep ? "sleeping grains (grains.sleep)" : "open boundaries"));
+          "grains: the DEM's spatial decomposition across {} ranks does not support sleeping "
+          "grains (grains.sleep) yet",
+          parallel::size()));
     decomposition_ = GrainDecomposition(box_, parallel::size());
     keep_owned_grains();
   }
@@ -270,15 +271,21 @@ void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
   ++rebuilds_;
 }
 
+// Decomposed, every rank takes part (each removes its own departed grains; the counts are global).
 void DemEngine::remove_outside_open_axes() {
   const OpenAxes& axes = open_;
   const Departures left = count_departures(grains_, box_, axes);
-  if (left.count == 0) return;
+  const long long leaving = decomposed_ ? parallel::sum(static_cast<long long>(left.count))
+                                        : static_cast<long long>(left.count);
+  if (leaving == 0) return;
   const int kept = grains_.count - left.count;
-  if (kept == 0) throw RunError("grains: every grain has left the domain");
-  permute(staying_grains(grains_, box_, axes, kept), kept);
-  removed_grains_ += left.count;
-  removed_mass_ += left.mass;
+  if (total_grains() - leaving == 0) throw RunError("grains: every grain has left the domain");
+  if (left.count > 0) {
+    grains_.ghosts = 0;  // the rebuild below brings them back
+    permute(staying_grains(grains_, box_, axes, kept), kept);
+  }
+  removed_grains_ += leaving;
+  removed_mass_ += decomposed_ ? parallel::sum(left.mass) : left.mass;
   pending_rebuild_ = true;  // the list still names the removed rows
 }
 
@@ -388,7 +395,10 @@ void DemEngine::run_batch(int substeps, bool rebuild_first) {
     auto phase = timer_.scope("checks");
     read_status(slot);
   }
-  if (any_open_ && status_host_(slot).departures > 0) {
+  const long long departures =
+      decomposed_ ? parallel::sum(static_cast<long long>(status_host_(slot).departures))
+                  : status_host_(slot).departures;
+  if (any_open_ && departures > 0) {
     auto phase = timer_.scope("boundaries");
     remove_outside_open_axes();
   }

@@ -244,33 +244,35 @@ void DemEngine::redistribute(bool reorder) {
     using Entry = SpringEntry<Spring>;
     // The springs that travel: a leaving grain's own, and, since a half list holds a pair of
     // owned grains in one row only, the mirror image for the other grain of every pair that a
-    // leaving grain is part of (the springs seen from it are the negatives, bit for bit): after
-    // the move both ranks compute the pair, each from its own grain. A pair of two grains that
-    // stay keeps its one row. History slot s of row i is the list's partner(i, s) (rematched at
-    // the last rebuild), except before the first build (no springs yet) and after a checkpoint
-    // was loaded (no list, and every pair's springs already on both sides): then the slots are
-    // read by partner id alone and nothing is mirrored.
+    // leaving grain is part of (the springs seen from it are the negatives, bit for bit), unless
+    // that grain's row holds the pair already (a full list; a loaded checkpoint): after the move
+    // both ranks compute the pair, each from its own grain. A pair of two grains that stay keeps
+    // its row. The pair's other grain is found by id among the owned rows (none: a ghost, whose
+    // own rank holds its side).
     std::vector<std::vector<Entry>> carried(n), mirrored_here(n);
-    const bool listed_before = static_cast<int>(list_.count.extent(0)) == n &&
-                               static_cast<int>(list_.partner.extent(0)) == n;
     const int old_rows = std::min(n, history.current.rows());
     const int old_capacity = history.current.capacity();
     if (old_rows > 0 && old_capacity > 0) {
       const auto partner_id = on_host(history.current.partner_id);
       const auto shear = on_host(history.current.shear), roll = on_host(history.current.roll);
-      const auto partner = on_host(list_.partner);
-      const auto listed = on_host(list_.count);
+      std::int64_t largest_id = -1;
+      for (int i = 0; i < n; ++i) largest_id = std::max(largest_id, h.id(i));
+      std::vector<int> row_of_id(static_cast<std::size_t>(largest_id + 1), -1);
+      for (int i = 0; i < old_rows; ++i) row_of_id[h.id(i)] = i;
+      const auto holds = [&](int row, std::int64_t id) {
+        for (int s = 0; s < old_capacity; ++s)
+          if (partner_id(row, s) == id) return true;
+        return false;
+      };
       for (int i = 0; i < old_rows; ++i) {
         const bool leaves = destination[i] != me;
-        const int listed_slots = listed_before ? std::min(listed(i), list_.capacity) : 0;
         for (int s = 0; s < old_capacity; ++s) {
-          if (partner_id(i, s) < 0) continue;
-          // The partner's row: a ghost when j >= n (its own rank holds its side); -1 unknown.
-          const int j = s < listed_slots ? partner(i, s) : -1;
-          const bool partner_owned = j >= 0 && j < n;
-          const bool partner_leaves = partner_owned && destination[j] != me;
+          const std::int64_t pid = partner_id(i, s);
+          if (pid < 0) continue;
+          const int j = pid <= largest_id ? row_of_id[pid] : -1;
+          const bool partner_leaves = j >= 0 && destination[j] != me;
           if (!leaves && !partner_leaves) continue;
-          Entry e{partner_id(i, s), {}, {}};
+          Entry e{pid, {}, {}};
           bool nonzero = false;
           for (int k = 0; k < 3; ++k) {
             e.shear[k] = shear(i, s, k);
@@ -279,7 +281,7 @@ void DemEngine::redistribute(bool reorder) {
           }
           if (!nonzero) continue;
           if (leaves) carried[i].push_back(e);
-          if (list_.full || !partner_owned) continue;
+          if (j < 0 || holds(j, h.id(i))) continue;
           Entry mirror{h.id(i), {}, {}};
           for (int k = 0; k < 3; ++k) {
             mirror.shear[k] = -e.shear[k];

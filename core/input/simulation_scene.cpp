@@ -9,8 +9,6 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
-
 namespace barchan {
 
 SimulationSetup simulation_setup_from_scene(const Scene& scene) {
@@ -28,10 +26,8 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene) {
     DemSettings dem = dem_settings_from_scene(scene, grains);
     // On several ranks the grains are decomposed in space (docs/numerics.md, "Spatial
     // decomposition of the DEM"), except with what does not decompose yet, which replicates:
-    // sleeping grains, open boundaries and the per-grain analyses ([motion], [windows]).
-    const bool open = std::find(dem.boundary.begin(), dem.boundary.end(), GrainBoundary::open) !=
-                      dem.boundary.end();
-    if (parallel::size() > 1 && !dem.sleep.enabled && !open && !scene.enabled("motion") &&
+    // sleeping grains and the per-grain analyses ([motion], [windows]).
+    if (parallel::size() > 1 && !dem.sleep.enabled && !scene.enabled("motion") &&
         !scene.enabled("windows"))
       dem.distribution = GrainDistribution::spatial;
     setup.dem = std::make_unique<DemEngine>(dem, grains);

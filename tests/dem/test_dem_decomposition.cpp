@@ -237,8 +237,7 @@ TEST_CASE("a spatially decomposed DEM's guard stops every rank naming the grain 
   CHECK(parallel::broadcast(message, 0) == message);
 }
 
-TEST_CASE("a spatially decomposed DEM refuses what it does not support yet, in one line",
-          "[decomposition]") {
+TEST_CASE("a spatially decomposed DEM refuses sleeping grains, in one line", "[decomposition]") {
   if (parallel::size() == 1) return;  // one rank never decomposes
   DemSettings s = bed_settings();
   s.distribution = GrainDistribution::spatial;
@@ -247,7 +246,25 @@ TEST_CASE("a spatially decomposed DEM refuses what it does not support yet, in o
   sleeping.sleep.enabled = true;
   CHECK_THROWS_WITH(DemEngine(sleeping, bed),
                     Catch::Contains("does not support sleeping grains (grains.sleep) yet"));
-  DemSettings open = s;
-  open.boundary[0] = GrainBoundary::open;
-  CHECK_THROWS_WITH(DemEngine(open, bed), Catch::Contains("does not support open boundaries"));
+}
+
+TEST_CASE("a spatially decomposed DEM removes grains at an open outlet as the replicated one does",
+          "[decomposition]") {
+  DemSettings replicated_settings = bed_settings();
+  replicated_settings.boundary[0] = GrainBoundary::open;
+  DemSettings spatial = replicated_settings;
+  spatial.distribution = GrainDistribution::spatial;
+  HostGrains bed = drifting_bed();
+  for (auto& v : bed.v) v[0] += 1.5;  // 2 m/s: two layers leave through x = lx in 200 steps
+  DemEngine replicated(replicated_settings, bed), decomposed(spatial, bed);
+  for (int k = 0; k < 4; ++k) {
+    replicated.advance(50);
+    decomposed.advance(50);
+  }
+  CHECK(replicated.removed_grains() >= 24);
+  CHECK(decomposed.removed_grains() == replicated.removed_grains());
+  CHECK(decomposed.removed_mass() == Approx(replicated.removed_mass()).epsilon(1e-12));
+  CHECK(decomposed.total_grains() == replicated.total_grains());
+  CHECK(largest_difference(replicated, decomposed, replicated_settings.box_hi[0]) <=
+        1e-10 * replicated_settings.box_hi[0]);
 }
