@@ -35,6 +35,22 @@ const char* get(const char* in, T& value) {
   return in + sizeof(T);
 }
 
+// A list of trivially copyable entries: its count, then the entries.
+template <class Entry>
+void put_entries(std::vector<char>& out, const std::vector<Entry>& entries) {
+  put(out, static_cast<int>(entries.size()));
+  for (const Entry& e : entries) put(out, e);
+}
+
+template <class Entry>
+const char* get_entries(const char* in, std::vector<Entry>& entries) {
+  int count = 0;
+  in = get(in, count);
+  entries.resize(count);
+  for (Entry& e : entries) in = get(in, e);
+  return in;
+}
+
 // Row i of a host View of rank 1 to 3, element by element (any layout).
 template <class View>
 void put_row(const View& v, int i, std::vector<char>& out) {
@@ -117,6 +133,19 @@ std::size_t grain_row_bytes(const HostGrainViews& h) {
       },
       h);
   return bytes;
+}
+
+// Grain arrays of `rows` rows shaped like `like`'s (unset), with their host mirrors in `mirrors`.
+GrainViews grains_like(const GrainViews& like, int rows, HostGrainViews& mirrors) {
+  GrainViews g;
+  g.count = mirrors.count = rows;
+  for_each_grain_field(
+      [&](const char*, const auto& old, auto& view, auto& mirror) {
+        view = allocate_like(old, rows);
+        mirror = Kokkos::create_mirror_view(view);
+      },
+      like, g, mirrors);
+  return g;
 }
 
 // Springs per row as entries: the nonzero slots of a history's host copies (rows < rows).
@@ -303,8 +332,7 @@ void DemEngine::redistribute(bool reorder) {
       for_each_grain_field([&](const char*, const auto& view) { put_row(view, i, out); }, h);
       put_row(wall_shear, i, out);
       put_row(wall_roll, i, out);
-      put(out, static_cast<int>(carried[i].size()));
-      for (const Entry& e : carried[i]) put(out, e);
+      put_entries(out, carried[i]);
     }
     GrainRecords arrivals;
     const std::vector<std::vector<char>> arrived = parallel::exchange(outgoing);
@@ -422,10 +450,7 @@ void DemEngine::redistribute(bool reorder) {
         for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, k, p); }, gh);
         p = get_row(walls_shear_h, k, p);
         p = get_row(walls_roll_h, k, p);
-        int count = 0;
-        p = get(p, count);
-        arriving[k].resize(count);
-        for (int e = 0; e < count; ++e) p = get(p, arriving[k][e]);
+        get_entries(p, arriving[k]);
       } else if (!mirrored_here[src].empty()) {
         for (int s = 0; s < old_capacity; ++s) used[k] += partner_id_old(src, s) >= 0 ? 1 : 0;
         arriving[k] = mirrored_here[src];
@@ -535,15 +560,8 @@ kernels::dem::GrainViews DemEngine::all_grains() const {
   for (const std::vector<char>& part : parallel::all_gather(mine))
     all.insert(all.end(), part.begin(), part.end());
   const int total = static_cast<int>(all.size() / grain_bytes);
-  GrainViews g;
   HostGrainViews gh;
-  g.count = gh.count = total;
-  for_each_grain_field(
-      [&](const char*, const auto& old, auto& view, auto& mirror) {
-        view = allocate_like(old, total);
-        mirror = Kokkos::create_mirror_view(view);
-      },
-      grains_, g, gh);
+  GrainViews g = grains_like(grains_, total, gh);
   for (int k = 0; k < total; ++k) {
     const char* p = all.data() + k * grain_bytes;
     for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, k, p); }, gh);
@@ -601,10 +619,7 @@ void DemEngine::gather_for_checkpoint() {
       put_row(built, i, mine);
       put_row(wall_shear, i, mine);
       put_row(wall_roll, i, mine);
-      const std::vector<Entry> none;
-      const std::vector<Entry>& own = i < static_cast<int>(springs.size()) ? springs[i] : none;
-      put(mine, static_cast<int>(own.size()));
-      for (const Entry& e : own) put(mine, e);
+      put_entries(mine, i < static_cast<int>(springs.size()) ? springs[i] : std::vector<Entry>());
     }
     GrainRecords all;
     for (const std::vector<char>& part : parallel::all_gather(mine))
@@ -614,15 +629,8 @@ void DemEngine::gather_for_checkpoint() {
         return p + count * sizeof(Entry);
       });
     const int total = all.size();
-    GrainViews g;
     HostGrainViews gh;
-    g.count = gh.count = total;
-    for_each_grain_field(
-        [&](const char*, const auto& old, auto& view, auto& mirror) {
-          view = allocate_like(old, total);
-          mirror = Kokkos::create_mirror_view(view);
-        },
-        grains_, g, gh);
+    GrainViews g = grains_like(grains_, total, gh);
     Vec3View x_built(Kokkos::view_alloc(Kokkos::WithoutInitializing, "dem::x_at_build"), total);
     const auto x_built_h = Kokkos::create_mirror_view(x_built);
     WallHistory walls;
@@ -654,10 +662,7 @@ void DemEngine::gather_for_checkpoint() {
       p = get_row(x_built_h, row, p);
       p = get_row(walls_shear_h, row, p);
       p = get_row(walls_roll_h, row, p);
-      int count = 0;
-      p = get(p, count);
-      placed[row].resize(count);
-      for (int e = 0; e < count; ++e) p = get(p, placed[row][e]);
+      get_entries(p, placed[row]);
     }
     for_each_grain_field(
         [](const char*, auto& view, const auto& mirror) { Kokkos::deep_copy(view, mirror); }, g,
