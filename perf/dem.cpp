@@ -289,7 +289,7 @@ int main(int argc, char** argv) {
   const perf::KokkosCounts counts_before = perf::kokkos_counts();
   for (int r = 0; r < repeats; ++r) {
     const PhaseTimer before = engine.timer();
-    parallel::any(false);  // a barrier: every rank starts the clock together
+    parallel::barrier();  // every rank starts the clock together
     const auto start = wall_clock();
     for (int done = 0; done < steps; done += batch) engine.advance(std::min(batch, steps - done));
     const double wall = parallel::max(std::chrono::duration<double>(wall_clock() - start).count());

@@ -532,12 +532,12 @@ void DemEngine::serialize(Archive& a) {
 }
 
 HostGrains DemEngine::host_grains() const {
+  if (decomposed_) return copy_to_host(all_grains());  // no sleepers when decomposed
   HostGrains h = copy_to_host(grains_);
   const std::vector<char> asleep = sleeping_flags();  // inverse mass 0, as a fixed grain's
   for (int i = 0; i < grains_.count; ++i)
     if (asleep[i]) h.fixed[i] = 0;
-  if (!decomposed_) return h;
-  return gather_by_id(h);
+  return h;
 }
 
 long long DemEngine::total_grains() const {

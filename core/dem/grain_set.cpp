@@ -1,11 +1,8 @@
 // Host <-> device copies of the grains (see grain_set.hpp).
 #include "core/dem/grain_set.hpp"
 
-#include "core/system/parallel.hpp"
-
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <string>
 #include <type_traits>
 
@@ -88,50 +85,6 @@ HostGrains copy_to_host(const kernels::dem::GrainViews& g) {
     h.tag.push_back(d.tag(i));
     h.fixed.push_back(d.inv_mass(i) == 0 ? 1 : 0);
   }
-  return h;
-}
-
-namespace {
-// One grain of HostGrains as gather_by_id sends it.
-struct GrainRecord {
-  std::array<double, 3> x, v, omega, force, torque;
-  double radius;
-  std::int64_t id;
-  int tag;
-  std::uint8_t fixed;
-};
-}  // namespace
-
-HostGrains gather_by_id(const HostGrains& mine) {
-  if (parallel::size() == 1) return mine;
-  std::vector<char> bytes(mine.size() * sizeof(GrainRecord));
-  for (std::size_t i = 0; i < mine.size(); ++i) {
-    const GrainRecord r{mine.x[i],      mine.v[i],  mine.omega[i], mine.force[i], mine.torque[i],
-                        mine.radius[i], mine.id[i], mine.tag[i],   mine.fixed[i]};
-    std::memcpy(bytes.data() + i * sizeof(GrainRecord), &r, sizeof(GrainRecord));
-  }
-  std::vector<GrainRecord> all;
-  for (const std::vector<char>& part : parallel::all_gather(bytes))
-    for (std::size_t at = 0; at + sizeof(GrainRecord) <= part.size(); at += sizeof(GrainRecord)) {
-      GrainRecord r;
-      std::memcpy(&r, part.data() + at, sizeof(GrainRecord));
-      all.push_back(r);
-    }
-  std::sort(all.begin(), all.end(),
-            [](const GrainRecord& a, const GrainRecord& b) { return a.id < b.id; });
-  HostGrains h;
-  for (const GrainRecord& r : all) {
-    h.x.push_back(r.x);
-    h.v.push_back(r.v);
-    h.omega.push_back(r.omega);
-    h.force.push_back(r.force);
-    h.torque.push_back(r.torque);
-    h.radius.push_back(r.radius);
-    h.id.push_back(r.id);
-    h.tag.push_back(r.tag);
-    h.fixed.push_back(r.fixed);
-  }
-  h.next_id = static_cast<std::int64_t>(parallel::max(static_cast<long long>(mine.next_id)));
   return h;
 }
 

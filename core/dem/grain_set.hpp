@@ -31,8 +31,6 @@ struct HostGrains {
 // (contacts use it) but gets zero inverse mass and inertia, so the integrator never moves it.
 kernels::dem::GrainViews make_grain_views(const HostGrains& host, double density);
 HostGrains copy_to_host(const kernels::dem::GrainViews& grains);
-// Every rank's `mine` on every rank, in id order (collective; `mine` itself on one rank).
-HostGrains gather_by_id(const HostGrains& mine);
 // Every grain field copied into host mirrors (the Views themselves where memory is the host's).
 kernels::dem::HostGrainViews host_mirror(const kernels::dem::GrainViews& grains);
 

@@ -20,6 +20,14 @@ bool active() {
   MPI_Finalized(&finalised);
   return initialised && !finalised;
 }
+
+// One value reduced over every rank (the value itself when MPI is not running).
+template <class T>
+T all_reduce(T local, MPI_Datatype type, MPI_Op op) {
+  T global = local;
+  if (active()) MPI_Allreduce(&local, &global, 1, type, op, MPI_COMM_WORLD);
+  return global;
+}
 }  // namespace
 
 MpiSession::MpiSession(int& argc, char**& argv) {
@@ -59,39 +67,31 @@ std::string mpi_library() {
 }
 
 double sum(double local) {
-  double global = local;
-  if (active()) MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
-  return global;
+  return all_reduce(local, MPI_DOUBLE, MPI_SUM);
 }
 
 double max(double local) {
-  double global = local;
-  if (active()) MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-  return global;
+  return all_reduce(local, MPI_DOUBLE, MPI_MAX);
 }
 
 long long sum(long long local) {
-  long long global = local;
-  if (active()) MPI_Allreduce(&local, &global, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
-  return global;
+  return all_reduce(local, MPI_LONG_LONG, MPI_SUM);
 }
 
 bool any(bool local) {
-  int flag = local ? 1 : 0, global = flag;
-  if (active()) MPI_Allreduce(&flag, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-  return global != 0;
+  return all_reduce(local ? 1 : 0, MPI_INT, MPI_MAX) != 0;
 }
 
 double min(double local) {
-  double global = local;
-  if (active()) MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
-  return global;
+  return all_reduce(local, MPI_DOUBLE, MPI_MIN);
 }
 
 long long max(long long local) {
-  long long global = local;
-  if (active()) MPI_Allreduce(&local, &global, 1, MPI_LONG_LONG, MPI_MAX, MPI_COMM_WORLD);
-  return global;
+  return all_reduce(local, MPI_LONG_LONG, MPI_MAX);
+}
+
+void barrier() {
+  if (active()) MPI_Barrier(MPI_COMM_WORLD);
 }
 
 void sum_in_place(std::vector<double>& values) {
@@ -101,8 +101,7 @@ void sum_in_place(std::vector<double>& values) {
 }
 
 int first_rank_with(bool has) {
-  int mine = has ? rank() : size(), first = mine;
-  if (active()) MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  const int first = all_reduce(has ? rank() : size(), MPI_INT, MPI_MIN);
   return first < size() ? first : -1;
 }
 
@@ -236,6 +235,7 @@ long long max(long long local) {
   return local;
 }
 void sum_in_place(std::vector<double>&) {}
+void barrier() {}
 int first_rank_with(bool has) {
   return has ? 0 : -1;
 }

@@ -29,6 +29,7 @@ long long sum(long long local);
 bool any(bool local);
 double min(double local);
 long long max(long long local);
+void barrier();  // every rank waits for every other
 // Element by element over every rank (in place; every rank passes the same length).
 void sum_in_place(std::vector<double>& values);
 // The lowest rank whose `has` is true, or -1 when none is.

@@ -169,7 +169,7 @@ TEST_CASE("a spatially decomposed DEM's checkpoint resumes on one rank and on it
       engine.serialize(a);
       out.commit();
     }
-    parallel::any(false);  // the file is whole before anyone reads it
+    parallel::barrier();  // the file is whole before anyone reads it
   };
   const auto load = [](DemEngine& engine, const fs::path& path) {
     CheckpointReader in(path.string());
