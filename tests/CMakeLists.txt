@@ -6,7 +6,7 @@ include(BarchanTesting)
 
 add_executable(barchan_unit_tests main.cpp
   analysis/test_dune_morphology.cpp analysis/test_grain_motion.cpp
-  coupling/test_coupling.cpp
+  coupling/test_coupling.cpp coupling/test_coupling_decomposition.cpp
   dem/test_dem_contact.cpp dem/test_dem_decomposition.cpp dem/test_dem_engine.cpp dem/test_dem_repose.cpp
   dem/test_dem_guards.cpp dem/test_dem_sleep.cpp dem/test_grain_insertion.cpp dem/test_still_water.cpp
   fluid/test_fluid_poisson.cpp fluid/test_fluid_solver.cpp

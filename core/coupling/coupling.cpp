@@ -4,6 +4,7 @@
 #include "base/dispatch.hpp"
 #include "base/errors.hpp"
 #include "core/io/archive.hpp"
+#include "core/system/parallel.hpp"
 #include "kernels/coupling/sampling.hpp"
 #include "kernels/fluid/momentum.hpp"
 
@@ -11,7 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <type_traits>
 #include <vector>
@@ -139,8 +142,10 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     previous_velocity_ = fluid::make_velocity("coupling::previous_velocity", g);
     dem.set_added_mass(settings.added_mass_coefficient, parameters_.density);
   }
-  if (voidage || feeds_fraction_)
+  if (voidage || feeds_fraction_) {
     add_solid_fraction(dem.grains(), filter_, solid_);  // before the first fluid step
+    sum_over_ranks(solid_);
+  }
   if (feeds_fraction_) fluid.set_solid_fraction(solid_);
   sample_grains(dem.grains());
 }
@@ -148,11 +153,24 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
 View3D<real> Coupling::current_solid_fraction() const {
   const View3D<real> solid = fluid::make_field("coupling::current_solid_fraction", filter_.g);
   add_solid_fraction(dem_.grains(), filter_, solid);
+  sum_over_ranks(solid);
   return solid;
 }
 
+void Coupling::sum_over_ranks(const View3D<real>& field) const {
+  if (!dem_.decomposed()) return;
+  const auto host = Kokkos::create_mirror_view(field);  // the field itself on host backends
+  Kokkos::deep_copy(host, field);
+  parallel::sum_in_place(host.data(), host.span());
+  Kokkos::deep_copy(field, host);
+}
+
+void Coupling::sum_over_ranks(const fluid::Velocity& field) const {
+  for (const View3D<real>* component : {&field.u, &field.v, &field.w}) sum_over_ranks(*component);
+}
+
 void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
-  if (grains.count == 0 || !settings_.two_way) return;
+  if (!settings_.two_way) return;  // (a rank of a decomposed DEM may hold no grains: it adds 0)
   if (state_.unexchanged.extent(0) > 0) {
     const Vec3 removed = remove_unexchanged(state_, substeps_in_exchanged_, grains.count);
     pending_unexchanged_[0] += removed.x;
@@ -189,7 +207,11 @@ void Coupling::feed_fluid() {
     auto phase = timer_.scope("projection");
     // The grains do not move during the fluid step: their volume fraction for the next sample is
     // projected in the same pass.
-    flush(dem_.grains(), settings_.voidage || feeds_fraction_);
+    const bool with_solid = settings_.voidage || feeds_fraction_;
+    flush(dem_.grains(), with_solid);
+    sum_over_ranks(source);
+    if (settings_.implicit_drag) sum_over_ranks(fluid_.source_coefficient());
+    if (with_solid) sum_over_ranks(solid_);
     if (feeds_fraction_) fluid_.set_solid_fraction(solid_);
     // The summed force densities of every substep -> the mean momentum source per unit mass.
     scale_fields(source, -1 / (parameters_.density * substeps_));
@@ -199,6 +221,16 @@ void Coupling::feed_fluid() {
   auto phase = timer_.scope("balance");
   const Vec3 fluid = face_integral(source, fluid_.grid().views()) * parameters_.density;
   fluid_force_ = {fluid.x, fluid.y, fluid.z};
+  if (dem_.decomposed()) {  // each rank summed its own grains' forces
+    std::vector<double> pending{pending_grain_force_[0], pending_grain_force_[1],
+                                pending_grain_force_[2], pending_unexchanged_[0],
+                                pending_unexchanged_[1], pending_unexchanged_[2]};
+    parallel::sum_in_place(pending);
+    for (int a = 0; a < 3; ++a) {
+      pending_grain_force_[a] = pending[a];
+      pending_unexchanged_[a] = pending[3 + a];
+    }
+  }
   double imbalance = 0, magnitude = 0;
   for (int a = 0; a < 3; ++a) {
     unexchanged_force_[a] = pending_unexchanged_[a] / substeps_;
@@ -216,7 +248,12 @@ void Coupling::compute_stress_and_acceleration(double dt_fluid) {
   // above the highest grain (grains rise far less than that in one fluid step), plus the
   // interpolation stencil. A bed in a deep channel pays for its own layer, not for the channel.
   const kernels::dem::GrainViews& grains = dem_.grains();
-  const double reach = highest_grain_top(grains) + 10 * 2 * largest_radius(grains);
+  double top = highest_grain_top(grains), radius = largest_radius(grains);
+  if (dem_.decomposed()) {  // every rank computes the same rows of the replicated fluid
+    top = parallel::max(top);
+    radius = parallel::max(radius);
+  }
+  const double reach = top + 10 * 2 * radius;
   const std::vector<double>& yc = fluid_.grid().y_centre();
   fluid::GridViews g = fluid_.grid().views();
   int rows = 1;
@@ -281,6 +318,7 @@ void Coupling::sample_fluid(double dt_fluid) {
         !solid_current_) {  // not projected by feed_fluid (first step, one-way)
       Kokkos::deep_copy(solid_, 0.0);
       add_solid_fraction(dem_.grains(), filter_, solid_, scatters_.solid);
+      sum_over_ranks(solid_);
     }
     solid_current_ = false;
   }
@@ -290,21 +328,8 @@ void Coupling::sample_fluid(double dt_fluid) {
 }
 
 void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
-  const int n = grains.count;
-  if (static_cast<int>(state_.u_fluid.extent(0)) != n) {
-    state_.u_fluid = kernels::dem::Vec3View("coupling::u_fluid", n);
-    state_.fixed = kernels::dem::Vec3View("coupling::fixed_force", n);
-    state_.exchanged = kernels::dem::Vec3View("coupling::exchanged_force", n);
-    if (settings_.implicit_drag)
-      state_.drag_coefficient_sum = kernels::dem::RealView("coupling::drag_coefficient_sum", n);
-    if (feeds_fraction_ && (settings_.pressure_force || settings_.viscous_force))
-      state_.unexchanged = kernels::dem::Vec3View("coupling::unexchanged_force", n);
-    if (settings_.voidage) {
-      state_.voidage = kernels::dem::RealView("coupling::voidage", n);
-      state_.drag_root = kernels::dem::RealView("coupling::drag_root", n);
-      state_.drag_scale = kernels::dem::RealView("coupling::drag_scale", n);
-    }
-  }
+  if (static_cast<int>(state_.u_fluid.extent(0)) != grains.count)
+    allocate_grain_state(grains.count);
   FrozenFluid frozen{filter_.g,
                      fluid_.velocity(),
                      stress_,
@@ -316,7 +341,16 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
                    settings_.pressure_force, settings_.viscous_force, settings_.virtual_mass};
   sample_frozen_fluid(grains, frozen, on, parameters_, state_);
   substeps_in_exchanged_ = 0;
-  const DragTimeScales t = drag_time_scales(grains, state_, on, parameters_, feeds_fraction_);
+  DragTimeScales t = drag_time_scales(grains, state_, on, parameters_, feeds_fraction_);
+  if (dem_.decomposed()) {  // the fluid step they set is the same on every rank
+    const double none = std::numeric_limits<double>::infinity();  // 0 stands for none
+    const double shortest = parallel::min(t.shortest_response > 0 ? t.shortest_response : none);
+    t.shortest_response = shortest < none ? shortest : 0;
+    t.largest_fluid_rate = parallel::max(t.largest_fluid_rate);
+    t.largest_added_mass_ratio = parallel::max(t.largest_added_mass_ratio);
+    t.largest_fluid_speed = parallel::max(t.largest_fluid_speed);
+    t.smallest_voidage = parallel::min(t.smallest_voidage);
+  }
   if (t.shortest_response > 0 &&
       (shortest_drag_time_ == 0 || t.shortest_response < shortest_drag_time_))
     shortest_drag_time_ = t.shortest_response;
@@ -399,16 +433,36 @@ nlohmann::ordered_json Coupling::report() const {
 }
 
 void Coupling::serialize(Archive& a) {
-  // The per-grain Views (some unallocated: the switches that need them are off); they follow the
-  // grain count, so their shape may change.
-  a.view("coupling.u_fluid", state_.u_fluid);
-  a.view("coupling.fixed", state_.fixed);
-  a.view("coupling.voidage", state_.voidage);
-  a.view("coupling.drag_root", state_.drag_root);
-  a.view("coupling.drag_scale", state_.drag_scale);
-  a.view("coupling.exchanged", state_.exchanged);
-  a.view("coupling.drag_coefficient_sum", state_.drag_coefficient_sum);
-  a.view("coupling.unexchanged", state_.unexchanged);
+  // The per-grain state by grain id: this rank's rows, or, decomposed, every rank's as
+  // gather_for_checkpoint() collected them (the DEM's file holds every grain too).
+  const bool gathered = a.saving() && dem_.decomposed();
+  if (gathered && gathered_.width == 0)
+    throw std::logic_error("Coupling: gather_for_checkpoint() must precede a decomposed save");
+  GrainStateRows rows =
+      a.saving() && !gathered ? grain_state_rows(dem_.grains()) : GrainStateRows();
+  GrainStateRows& saved = gathered ? gathered_ : rows;
+  const int width = grain_state_width();
+  a.value("coupling.grain_state_width", saved.width);
+  a.values("coupling.grain_ids", saved.ids);
+  a.values("coupling.grain_state", saved.values);
+  if (a.loading()) {
+    if (saved.width != width || saved.values.size() != saved.ids.size() * width)
+      throw InputError(fmt::format(
+          "checkpoint '{}' holds {} coupling values per grain, this scene's coupling keeps {} "
+          "(its forces and formulation differ from the run that wrote it)",
+          a.path(), saved.width, width));
+    // The DEM was restored first: its rows (on this rank) name the grains to take.
+    try {
+      restore_grain_state(dem_.grains(), saved);
+    } catch (const std::logic_error&) {
+      throw InputError(
+          fmt::format("checkpoint '{}': its coupling state lacks grains its DEM "
+                      "state holds",
+                      a.path()));
+    }
+  }
+  gathered_ = {};
+  if (a.loading() && dem_.decomposed()) hold_partial_sums_on_root(false);
   a.velocity("coupling.stress", stress_);
   a.velocity("coupling.acceleration", acceleration_);
   a.velocity("coupling.advection", scratch_);
@@ -451,14 +505,183 @@ std::unique_ptr<GrainIntegrator> Coupling::fused_integrator(const Vec3& gravity,
   });
 }
 
-void Coupling::before_layout_change(const kernels::dem::GrainViews& grains) {
+void Coupling::before_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) {
+  if (change == LayoutChange::loaded) return;  // serialize() restores the state afterwards
   auto phase = timer_.scope("layout_change");
-  flush(grains, false);
+  // The departing grains' reaction so far reaches the fluid (the others' with it: a flush at the
+  // same moment on every rank count).
+  if (change == LayoutChange::removal) flush(grains, false);
+  carried_ = grain_state_rows(grains);
 }
 
-void Coupling::after_layout_change(const kernels::dem::GrainViews& grains) {
+void Coupling::after_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) {
+  if (change == LayoutChange::loaded) return;
   auto phase = timer_.scope("layout_change");
-  sample_grains(grains);
+  if (change == LayoutChange::migration) {
+    // The arrivals' state is on the ranks they left: every rank's departures to every rank.
+    const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), grains.id);
+    std::vector<std::int64_t> here(id.data(), id.data() + grains.count);
+    std::sort(here.begin(), here.end());
+    GrainStateRows leaving;
+    leaving.width = carried_.width;
+    for (std::size_t r = 0; r < carried_.ids.size(); ++r) {
+      if (std::binary_search(here.begin(), here.end(), carried_.ids[r])) continue;
+      leaving.ids.push_back(carried_.ids[r]);
+      const auto row = carried_.values.begin() + r * carried_.width;
+      leaving.values.insert(leaving.values.end(), row, row + carried_.width);
+    }
+    const GrainStateRows arrived = all_ranks_rows(leaving);
+    carried_.ids.insert(carried_.ids.end(), arrived.ids.begin(), arrived.ids.end());
+    carried_.values.insert(carried_.values.end(), arrived.values.begin(), arrived.values.end());
+  }
+  restore_grain_state(grains, carried_);
+  carried_ = {};
+}
+
+template <class Each>
+void Coupling::for_each_grain_state(Each&& each) {
+  const bool voidage = settings_.voidage;
+  each("coupling::u_fluid", state_.u_fluid, true);
+  each("coupling::fixed_force", state_.fixed, true);
+  each("coupling::exchanged_force", state_.exchanged, true);
+  each("coupling::drag_coefficient_sum", state_.drag_coefficient_sum, settings_.implicit_drag);
+  each("coupling::unexchanged_force", state_.unexchanged,
+       feeds_fraction_ && (settings_.pressure_force || settings_.viscous_force));
+  each("coupling::voidage", state_.voidage, voidage);
+  each("coupling::drag_root", state_.drag_root, voidage);
+  each("coupling::drag_scale", state_.drag_scale, voidage);
+}
+
+void Coupling::allocate_grain_state(int n) {
+  for_each_grain_state([n](const char* label, auto& view, bool kept) {
+    if (kept) view = std::decay_t<decltype(view)>(std::string(label), n);
+  });
+}
+
+int Coupling::grain_state_width() {
+  int width = 0;
+  for_each_grain_state([&](const char*, const auto& view, bool kept) {
+    if (kept) width += std::decay_t<decltype(view)>::rank == 1 ? 1 : 3;
+  });
+  return width;
+}
+
+Coupling::GrainStateRows Coupling::grain_state_rows(const kernels::dem::GrainViews& grains) {
+  const int n = grains.count;
+  GrainStateRows rows;
+  rows.width = grain_state_width();
+  if (n == 0) return rows;
+  const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), grains.id);
+  rows.ids.assign(id.data(), id.data() + n);
+  rows.values.resize(static_cast<std::size_t>(n) * rows.width);
+  int offset = 0;
+  for_each_grain_state([&](const char*, const auto& view, bool kept) {
+    if (!kept) return;
+    const auto h = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), view);
+    for (int i = 0; i < n; ++i) {
+      double* row = &rows.values[static_cast<std::size_t>(i) * rows.width + offset];
+      if constexpr (std::decay_t<decltype(view)>::rank == 1)
+        row[0] = h(i);
+      else
+        for (int k = 0; k < 3; ++k) row[k] = h(i, k);
+    }
+    offset += std::decay_t<decltype(view)>::rank == 1 ? 1 : 3;
+  });
+  return rows;
+}
+
+void Coupling::restore_grain_state(const kernels::dem::GrainViews& grains,
+                                   const GrainStateRows& rows) {
+  const int n = grains.count;
+  const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), grains.id);
+  std::int64_t largest = -1;
+  for (const std::int64_t i : rows.ids) largest = std::max(largest, i);
+  std::vector<int> row_of_id(static_cast<std::size_t>(largest + 1), -1);
+  for (std::size_t r = 0; r < rows.ids.size(); ++r) row_of_id[rows.ids[r]] = static_cast<int>(r);
+  std::vector<int> source(n);
+  for (int i = 0; i < n; ++i) {
+    source[i] = id(i) >= 0 && id(i) <= largest ? row_of_id[id(i)] : -1;
+    if (source[i] < 0)
+      throw std::logic_error(fmt::format("Coupling: no state for grain {}", id(i)));
+  }
+  if (static_cast<int>(state_.u_fluid.extent(0)) != n) allocate_grain_state(n);
+  int offset = 0;
+  for_each_grain_state([&](const char*, auto& view, bool kept) {
+    if (!kept) return;
+    const auto h = Kokkos::create_mirror_view(view);
+    for (int i = 0; i < n; ++i) {
+      const double* row = &rows.values[static_cast<std::size_t>(source[i]) * rows.width + offset];
+      if constexpr (std::decay_t<decltype(view)>::rank == 1)
+        h(i) = row[0];
+      else
+        for (int k = 0; k < 3; ++k) h(i, k) = row[k];
+    }
+    Kokkos::deep_copy(view, h);
+    offset += std::decay_t<decltype(view)>::rank == 1 ? 1 : 3;
+  });
+}
+
+Coupling::GrainStateRows Coupling::all_ranks_rows(const GrainStateRows& mine) const {
+  // A record: the id, then the values.
+  std::vector<char> bytes(mine.ids.size() * (sizeof(std::int64_t) + mine.width * sizeof(double)));
+  char* p = bytes.data();
+  for (std::size_t r = 0; r < mine.ids.size(); ++r) {
+    std::memcpy(p, &mine.ids[r], sizeof(std::int64_t));
+    p += sizeof(std::int64_t);
+    std::memcpy(p, &mine.values[r * mine.width], mine.width * sizeof(double));
+    p += mine.width * sizeof(double);
+  }
+  GrainStateRows all;
+  all.width = mine.width;
+  for (const std::vector<char>& part : parallel::all_gather(bytes))
+    for (const char* q = part.data(); q < part.data() + part.size();) {
+      std::int64_t id = 0;
+      std::memcpy(&id, q, sizeof(id));
+      q += sizeof(id);
+      all.ids.push_back(id);
+      const std::size_t at = all.values.size();
+      all.values.resize(at + mine.width);
+      std::memcpy(&all.values[at], q, mine.width * sizeof(double));
+      q += mine.width * sizeof(double);
+    }
+  return all;
+}
+
+void Coupling::gather_for_checkpoint() {
+  if (!dem_.decomposed()) return;
+  // The state of one rank holding every grain, in id order.
+  GrainStateRows all = all_ranks_rows(grain_state_rows(dem_.grains()));
+  std::vector<std::size_t> order(all.ids.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&all](auto a, auto b) { return all.ids[a] < all.ids[b]; });
+  gathered_.width = all.width;
+  gathered_.ids.clear();
+  gathered_.values.clear();
+  for (const std::size_t r : order) {
+    gathered_.ids.push_back(all.ids[r]);
+    const auto row = all.values.begin() + r * all.width;
+    gathered_.values.insert(gathered_.values.end(), row, row + all.width);
+  }
+  hold_partial_sums_on_root(true);
+}
+
+void Coupling::hold_partial_sums_on_root(bool sum_first) {
+  if (!settings_.two_way) return;
+  if (sum_first) sum_over_ranks(fluid_.source());
+  if (sum_first && settings_.implicit_drag) sum_over_ranks(fluid_.source_coefficient());
+  std::vector<double> pending{pending_grain_force_[0], pending_grain_force_[1],
+                              pending_grain_force_[2], pending_unexchanged_[0],
+                              pending_unexchanged_[1], pending_unexchanged_[2]};
+  if (sum_first) parallel::sum_in_place(pending);
+  if (!parallel::is_root()) {
+    zero_fields(fluid_.source());
+    if (settings_.implicit_drag) Kokkos::deep_copy(fluid_.source_coefficient(), 0.0);
+    pending.assign(pending.size(), 0.0);
+  }
+  for (int a = 0; a < 3; ++a) {
+    pending_grain_force_[a] = pending[a];
+    pending_unexchanged_[a] = pending[3 + a];
+  }
 }
 
 }  // namespace barchan

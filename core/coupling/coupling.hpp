@@ -25,6 +25,8 @@
 #include <nlohmann/json.hpp>
 
 #include <array>
+#include <cstdint>
+#include <vector>
 
 namespace barchan {
 
@@ -73,8 +75,11 @@ class Coupling final : public GrainForceContribution {
   // The fluid forces applied by the integration kernel (FluidForceOnGrain as its FinishForce).
   std::unique_ptr<GrainIntegrator> fused_integrator(const kernels::Vec3& gravity,
                                                     bool sleep) const override;
-  void before_layout_change(const kernels::dem::GrainViews& grains) override;
-  void after_layout_change(const kernels::dem::GrainViews& grains) override;
+  // The per-grain state travels with the grains by id (a removal flushes the sums first, so
+  // that the departing grains' reaction reaches the fluid); decomposed, the migrants' state
+  // comes from the ranks they left.
+  void before_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) override;
+  void after_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) override;
 
   const CouplingSettings& settings() const { return settings_; }
   // Solid volume fraction at the cell centres (filled by sample_fluid when the voidage is used).
@@ -116,16 +121,45 @@ class Coupling final : public GrainForceContribution {
   // split of the coupled step between the DEM, the fluid and the coupling's parts.
   nlohmann::ordered_json report() const;
 
-  // Checkpoint (archive.hpp): the per-grain sums and samples, the fields it keeps between
-  // fluid steps (solid fraction, stress divergence, Du/Dt and the velocity it differences) and the
-  // exchange's counters and extremes. Restore after the DemEngine's (the grain rows must match).
+  // Checkpoint (archive.hpp): the per-grain sums and samples by grain id, the fields it keeps
+  // between fluid steps (solid fraction, stress divergence, Du/Dt and the velocity it differences)
+  // and the exchange's counters and extremes. Restore after the DemEngine's and the fluid's (it
+  // takes the state of the grains the DEM holds). With a decomposed DEM, every rank first calls
+  // gather_for_checkpoint(): every grain's state, and the sums the ranks hold apart, on the root.
   void serialize(Archive& a);
+  void gather_for_checkpoint();  // collective when the DEM is decomposed; a no-op otherwise
 
  private:
   // Projects the per-grain sums into the fluid's fields (and the solid fraction when asked).
   void flush(const kernels::dem::GrainViews& grains, bool with_solid);
   void sample_grains(const kernels::dem::GrainViews& grains);
   void compute_stress_and_acceleration(double dt_fluid);
+  // Decomposed DEM: each rank projected its own grains; summed over the ranks, every rank holds
+  // the field of all of them (the fluid is replicated). A no-op otherwise.
+  void sum_over_ranks(const View3D<real>& field) const;
+  void sum_over_ranks(const kernels::fluid::Velocity& field) const;
+
+  // The per-grain state (state_'s Views), row by row with the grains' ids: what a change of the
+  // DEM's rows carries across and what a checkpoint holds.
+  struct GrainStateRows {
+    int width = 0;  // values per grain
+    std::vector<std::int64_t> ids;
+    std::vector<double> values;  // ids.size() x width
+  };
+  // each(label, view, kept) over state_'s Views; kept: these settings use it.
+  template <class Each>
+  void for_each_grain_state(Each&& each);
+  void allocate_grain_state(int n);  // the Views the settings use, n rows
+  int grain_state_width();           // their values per grain
+  GrainStateRows grain_state_rows(const kernels::dem::GrainViews& grains);
+  // state_ for `grains`' rows, each from the row of its id in `rows` (every one must be there).
+  void restore_grain_state(const kernels::dem::GrainViews& grains, const GrainStateRows& rows);
+  GrainStateRows all_ranks_rows(const GrainStateRows& mine) const;  // every rank's, by id
+  // Decomposed: what the ranks sum apart between two feeds (the source fields and the grains'
+  // force sums, which a removal's flush adds to) held on the root alone, the other ranks' zeroed,
+  // so that a checkpoint has all of it and the sum over ranks stays the same. sum_first false:
+  // every rank holds the root's already (a loaded checkpoint).
+  void hold_partial_sums_on_root(bool sum_first);
 
   using ForceKernel = void (*)(const kernels::dem::GrainViews&,
                                const kernels::coupling::GrainFluidState&,
@@ -139,6 +173,8 @@ class Coupling final : public GrainForceContribution {
   kernels::coupling::FluidForceParameters parameters_;
   kernels::coupling::GrainFluidState state_;
   ForceKernel force_kernel_ = nullptr;
+  GrainStateRows carried_;                 // across a layout change, between its before and after
+  GrainStateRows gathered_;                // every grain's, for a decomposed checkpoint
   View3D<real> solid_;                     // solid volume fraction (with the voidage)
   kernels::fluid::Velocity stress_;        // div(2 nu_eff S) on the faces (viscous or virtual mass)
   kernels::fluid::Velocity acceleration_;  // Du/Dt on the faces (virtual mass)

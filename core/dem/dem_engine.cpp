@@ -199,8 +199,9 @@ const GrainIntegrator& DemEngine::integrator() const {
   return fused_integrator_ ? *fused_integrator_ : *integrator_;
 }
 
-void DemEngine::permute(const IntView& order, int rows) {
-  for (GrainForceContribution* contribution : forces_) contribution->before_layout_change(grains_);
+void DemEngine::permute(const IntView& order, int rows, LayoutChange change) {
+  for (GrainForceContribution* contribution : forces_)
+    contribution->before_layout_change(grains_, change);
   const auto gather = [&](const char*, auto& view, auto& spare) {
     gather_rows(view, order, rows, spare);
     std::swap(view, spare);
@@ -212,7 +213,8 @@ void DemEngine::permute(const IntView& order, int rows) {
   });
   for_each_wall_history_field(gather, wall_history_, spare_wall_history_);
   if (settings_.sleep.enabled) for_each_sleep_field(gather, sleep_, spare_sleep_);
-  for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
+  for (GrainForceContribution* contribution : forces_)
+    contribution->after_layout_change(grains_, change);
 }
 
 void DemEngine::set_added_mass(double coefficient, double fluid_density) {
@@ -220,7 +222,10 @@ void DemEngine::set_added_mass(double coefficient, double fluid_density) {
   const real added_per_volume = coefficient * fluid_density;
   sleep_rule_.added_mass_per_volume = added_per_volume;  // a sleeper gets it when it wakes
   Kokkos::parallel_for(
-      "dem::added_mass", RangePolicy(0, grains_.count), KOKKOS_LAMBDA(const int i) {
+      // The ghosts too: contacts read a partner's inverse mass (they next come from their owners
+      // with it at the rebuild).
+      "dem::added_mass", RangePolicy(0, grains_.count + grains_.ghosts),
+      KOKKOS_LAMBDA(const int i) {
         if (inv_mass(i) > 0)
           inv_mass(i) = inverse_mass_with_added(mass(i), radius(i), added_per_volume);
       });
@@ -239,7 +244,7 @@ void DemEngine::rebuild_from(const GrainSpan& span, bool reorder) {
   bin_grains(grains_, grid, bins_);
   const int n = grains_.count;
   if (reorder && !decomposed_) {
-    permute(bins_.sorted, n);
+    permute(bins_.sorted, n, LayoutChange::reorder);
     bin_grains(grains_, grid, bins_);
   }
   for (;;) {
@@ -280,10 +285,9 @@ void DemEngine::remove_outside_open_axes() {
   if (leaving == 0) return;
   const int kept = grains_.count - left.count;
   if (total_grains() - leaving == 0) throw RunError("grains: every grain has left the domain");
-  if (left.count > 0) {
-    grains_.ghosts = 0;  // the rebuild below brings them back
-    permute(staying_grains(grains_, box_, axes, kept), kept);
-  }
+  // Every rank, with departures or not, so that the contributions hear of it at the same moment.
+  grains_.ghosts = 0;  // the rebuild below brings them back
+  permute(staying_grains(grains_, box_, axes, kept), kept, LayoutChange::removal);
   removed_grains_ += leaving;
   removed_mass_ += decomposed_ ? parallel::sum(left.mass) : left.mass;
   pending_rebuild_ = true;  // the list still names the removed rows

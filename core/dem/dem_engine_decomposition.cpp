@@ -222,7 +222,7 @@ void DemEngine::keep_owned_grains() {
   const auto order_host = Kokkos::create_mirror_view(order);
   for (std::size_t k = 0; k < kept.size(); ++k) order_host(k) = kept[k];
   Kokkos::deep_copy(order, order_host);
-  permute(order, static_cast<int>(kept.size()));
+  permute(order, static_cast<int>(kept.size()), LayoutChange::loaded);
   // The spares now hold every grain; decomposed, nothing gathers into them again (a migration
   // builds new arrays), so they are let go.
   const auto release = [](const char*, auto& spare) { spare = std::decay_t<decltype(spare)>(); };
@@ -422,7 +422,7 @@ void DemEngine::redistribute(bool reorder) {
       return out;
     };
     for (GrainForceContribution* contribution : forces_)
-      contribution->before_layout_change(grains_);
+      contribution->before_layout_change(grains_, LayoutChange::migration);
     GrainViews g;
     HostGrainViews gh;
     g.count = gh.count = owned;
@@ -517,7 +517,8 @@ void DemEngine::redistribute(bool reorder) {
     history.current = moved;
     grains_ = g;
     wall_history_ = walls;
-    for (GrainForceContribution* contribution : forces_) contribution->after_layout_change(grains_);
+    for (GrainForceContribution* contribution : forces_)
+      contribution->after_layout_change(grains_, LayoutChange::migration);
   });
 }
 

@@ -35,6 +35,14 @@ struct DemForceState {
 
 class GrainIntegrator;
 
+// Why the DEM's per-grain rows change (GrainForceContribution's layout hooks).
+enum class LayoutChange {
+  reorder,    // the same grains in a new order (a spatial sort)
+  removal,    // grains leave the run (an open outlet); the others may move up
+  migration,  // decomposed: grains move between ranks (every rank at once), and may be sorted
+  loaded,     // the rows were replaced by a checkpoint's; each contribution restores its own after
+};
+
 // One contribution to the grains' forces and torques, called once per force evaluation (host
 // side: one virtual call per substep; its kernels are templates chosen when it was made). It may
 // launch kernels but must not wait for them or read their results on the host.
@@ -47,10 +55,11 @@ class GrainForceContribution {
   // A speed this contribution does not drive grains beyond (the fluid's largest at the grains; 0
   // for none): with the grains' own speed it bounds how far they move within a batch.
   virtual double speed_limit() const { return 0; }
-  // Around every reorder or removal of grains (per-grain rows move): before, with the old rows;
-  // after, with the new ones.
-  virtual void before_layout_change(const kernels::dem::GrainViews&) {}
-  virtual void after_layout_change(const kernels::dem::GrainViews&) {}
+  // Around every change of the per-grain rows (LayoutChange says why): before, with the old rows;
+  // after, with the new ones. Decomposed, every rank is told at the same moment, so a
+  // contribution may exchange its per-grain state between ranks there.
+  virtual void before_layout_change(const kernels::dem::GrainViews&, LayoutChange) {}
+  virtual void after_layout_change(const kernels::dem::GrainViews&, LayoutChange) {}
   // A contribution whose force on a grain needs every other force on it first, and nothing of
   // other grains, may instead be applied by the DEM's integration kernel as the first thing of
   // each step's finish, saving a launch per substep (the coupling's fluid forces do). It returns

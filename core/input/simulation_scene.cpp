@@ -34,15 +34,9 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene) {
     t.settled_speed = scene.real("grains.settled_speed");
     t.settled_window = scene.real("grains.settled_window");
   }
-  if (scene.enabled("fluid")) {
-    // The fluid is not decomposed yet: more ranks would each compute the whole channel.
-    if (parallel::size() > 1)
-      throw InputError(
-          fmt::format("{}: [fluid] runs on one MPI rank in this build (no domain "
-                      "decomposition yet); run it without mpiexec or with -n 1",
-                      scene.origin("fluid.enabled")));
-    setup.fluid = fluid_solver_from_scene(scene);
-  }
+  // The fluid is not decomposed yet: on several ranks every rank steps the whole channel, the
+  // same on each (the coupling sums the grains' fields over the ranks first).
+  if (scene.enabled("fluid")) setup.fluid = fluid_solver_from_scene(scene);
   if (scene.enabled("coupling")) {
     if (!setup.dem || !setup.fluid)
       throw InputError(fmt::format("{}: [coupling] needs both [grains] and [fluid] enabled",

@@ -28,7 +28,8 @@ namespace barchan {
 
 // 2: outputs serialize themselves; 3: the DEM batch state (status-read results, pending rebuild);
 // 4: the contact history's precision (dem.float_history), the walls near each grain
-inline constexpr std::uint32_t checkpoint_format_version = 4;
+// 5: the coupling's per-grain state by grain id (coupling.grain_ids, .grain_state)
+inline constexpr std::uint32_t checkpoint_format_version = 5;
 
 // Writes a checkpoint through an AtomicFile: `path` holds the previous file until commit().
 class CheckpointWriter {

@@ -139,8 +139,10 @@ void write_grains(const std::string& path, const DemEngine& dem,
   file.commit();
 }
 
-void write_fluid(const std::string& path, const FluidSolver& fluid, const Coupling* coupling,
-                 double time, long long step, int index) {
+// `solid_fraction`: the coupling's (empty without one).
+void write_fluid(const std::string& path, const FluidSolver& fluid,
+                 const View3D<real>& solid_fraction, double time, long long step, int index) {
+  const bool coupling = solid_fraction.is_allocated();
   const FluidGrid& grid = fluid.grid();
   const auto& s = grid.spec();
   const int nx = s.nx, ny = s.ny, nz = s.nz;
@@ -148,8 +150,7 @@ void write_fluid(const std::string& path, const FluidSolver& fluid, const Coupli
   const auto phi = Kokkos::create_mirror_view_and_copy(HostSpace(), fluid.pressure());
   const auto nu_sgs = Kokkos::create_mirror_view_and_copy(HostSpace(), fluid.subgrid_viscosity());
   View3D<real>::HostMirror solid;
-  if (coupling)
-    solid = Kokkos::create_mirror_view_and_copy(HostSpace(), coupling->current_solid_fraction());
+  if (coupling) solid = Kokkos::create_mirror_view_and_copy(HostSpace(), solid_fraction);
 
   const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
   std::vector<double> u(cells), v(cells), w(cells), p(cells), fraction(cells, 1.0), nu(cells);
@@ -299,12 +300,15 @@ void SnapshotsOutput::start(const Simulation&, const OutputStart& start) {
 
 void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) {
   std::string failure;
-  // Every grain, gathered on every rank when the DEM is decomposed.
+  // Every grain, and their solid fraction, gathered on every rank when the DEM is decomposed.
   const kernels::dem::GrainViews grains =
       simulation.dem() ? simulation.dem()->all_grains() : kernels::dem::GrainViews();
+  const View3D<real> solid_fraction = simulation.fluid() && simulation.coupling()
+                                          ? simulation.coupling()->current_solid_fraction()
+                                          : View3D<real>();
   if (parallel::is_root()) {
     try {
-      write_on_root(simulation, grains);
+      write_on_root(simulation, grains, solid_fraction);
     } catch (const std::exception& e) {  // any failure reaches every rank
       failure = e.what();
     }
@@ -322,7 +326,8 @@ void SnapshotsOutput::close(const Simulation&) {
 }
 
 void SnapshotsOutput::write_on_root(const Simulation& simulation,
-                                    const kernels::dem::GrainViews& all_grains) {
+                                    const kernels::dem::GrainViews& all_grains,
+                                    const View3D<real>& solid_fraction) {
   const int index = written_;
   if (series_.empty()) {  // the first here (a run resumed elsewhere continues the numbering)
     std::error_code ec;
@@ -340,8 +345,8 @@ void SnapshotsOutput::write_on_root(const Simulation& simulation,
     grains = all_grains.count;
   }
   if (const FluidSolver* fluid = simulation.fluid()) {
-    write_fluid((dir / file_name("fluid", index)).string(), *fluid, simulation.coupling(), time,
-                step, index);
+    write_fluid((dir / file_name("fluid", index)).string(), *fluid, solid_fraction, time, step,
+                index);
     const auto& s = fluid->grid().spec();
     fluid_shape_ = {s.nx, s.ny, s.nz};
   }

@@ -42,7 +42,8 @@ class SnapshotsOutput final : public Output {
   void serialize(Archive& a) override;
 
  private:
-  void write_on_root(const Simulation& simulation, const kernels::dem::GrainViews& all_grains);
+  void write_on_root(const Simulation& simulation, const kernels::dem::GrainViews& all_grains,
+                     const View3D<real>& solid_fraction);
 
   struct Entry {  // no padding: saved whole in checkpoints
     long long index;

@@ -240,6 +240,11 @@ int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outpu
     if (const DemEngine* dem = simulation.dem(); dem && dem->decomposed())
       log.line(fmt::format("grains: decomposed in space across {} ranks, {}; imbalance {:.3f}",
                            parallel::size(), dem->decomposition().describe(), dem->imbalance()));
+    if (simulation.fluid() && parallel::size() > 1)
+      log.line(
+          fmt::format("fluid: replicated, every one of the {} ranks steps the whole channel "
+                      "(the fluid is not decomposed yet)",
+                      parallel::size()));
     if (const int sig = time_loop(simulation, outputs, dir, start, log, timer); sig != 0) {
       status = "interrupted";
       exit_code = 128 + sig;

@@ -49,6 +49,7 @@ class Simulation {
   // when it is decomposed).
   void gather_for_checkpoint() {
     if (dem_) dem_->gather_for_checkpoint();
+    if (coupling_) coupling_->gather_for_checkpoint();
   }
   const FluidSolver* fluid() const { return fluid_.get(); }
   const Coupling* coupling() const { return coupling_.get(); }

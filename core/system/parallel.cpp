@@ -94,10 +94,13 @@ void barrier() {
   if (active()) MPI_Barrier(MPI_COMM_WORLD);
 }
 
-void sum_in_place(std::vector<double>& values) {
-  if (active() && !values.empty())
-    MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM,
-                  MPI_COMM_WORLD);
+void sum_in_place(double* values, std::size_t count) {
+  if (!active()) return;
+  // In pieces an int counts (a field on a large grid may hold more).
+  constexpr std::size_t piece = std::size_t(1) << 30;
+  for (std::size_t at = 0; at < count; at += piece)
+    MPI_Allreduce(MPI_IN_PLACE, values + at, static_cast<int>(std::min(piece, count - at)),
+                  MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
 }
 
 int first_rank_with(bool has) {
@@ -234,7 +237,7 @@ double min(double local) {
 long long max(long long local) {
   return local;
 }
-void sum_in_place(std::vector<double>&) {}
+void sum_in_place(double*, std::size_t) {}
 void barrier() {}
 int first_rank_with(bool has) {
   return has ? 0 : -1;

@@ -2,6 +2,7 @@
 // diagnostic goes through. Without MPI (BARCHAN_ENABLE_MPI=OFF) or on one rank these are no-ops.
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -31,7 +32,10 @@ double min(double local);
 long long max(long long local);
 void barrier();  // every rank waits for every other
 // Element by element over every rank (in place; every rank passes the same length).
-void sum_in_place(std::vector<double>& values);
+void sum_in_place(double* values, std::size_t count);
+inline void sum_in_place(std::vector<double>& values) {
+  sum_in_place(values.data(), values.size());
+}
 // The lowest rank whose `has` is true, or -1 when none is.
 int first_rank_with(bool has);
 // `text` as `root` holds it, on every rank.

@@ -977,41 +977,88 @@ double largest_difference(const fs::path& a, const fs::path& b) {
 }
 }  // namespace
 
+// The last row's value of a timeseries.csv column.
+double last_value(const std::string& csv, const std::string& column) {
+  std::istringstream in(csv);
+  std::string header, line, last;
+  std::getline(in, header);
+  while (std::getline(in, line))
+    if (!line.empty()) last = line;
+  std::istringstream names(header), values(last);
+  std::string name, value;
+  while (std::getline(names, name, ',') && std::getline(values, value, ','))
+    if (name == column) return std::stod(value);
+  FAIL("no column " << column);
+  return 0;
+}
+
 TEST_CASE(
-    "a DEM-only scene decomposed on 2 and 3 ranks ends where one rank does, and its "
-    "checkpoints resume on any rank count",
+    "a DEM-only and a coupled scene, the grains decomposed on 2 and 3 ranks, end where one rank "
+    "does, and their checkpoints resume on any rank count",
     "[cli]") {
   const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
   if (mpiexec.empty()) return;  // a build without MPI
-  const auto dir = scratch("ranks");
-  std::string scene = falling_grains;
-  scene.replace(scene.find("count = 60"), 10, "count = 200");
-  write(dir / "grains.toml", scene + "[output]\ncheckpoint_every_steps = 10\n");
-  const double box = 2e-3;
-  REQUIRE(run(barchan() + " run grains.toml --out one", dir).exit_code == 0);
-  for (const int ranks : {2, 3}) {
-    const std::string out = "on_" + std::to_string(ranks);
-    const Result r = run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() +
-                             " run grains.toml --out " + out,
-                         dir);
-    INFO(r.err);
-    REQUIRE(r.exit_code == 0);
-    CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
-    CHECK_THAT(slurp(dir / out / "log.txt"),
-               Contains("grains: decomposed in space across " + std::to_string(ranks) + " ranks"));
-    const auto summary = nlohmann::json::parse(slurp(dir / out / "summary.json"));
-    CHECK(summary["ranks"] == ranks);
-    CHECK(summary["results"]["grains"]["count"] == 200);
+  std::string dem_only = falling_grains;
+  dem_only.replace(dem_only.find("count = 60"), 10, "count = 200");
+  std::string coupled = small_coupled_scene;  // 20 fluid steps, snapshots with the solid fraction
+  coupled.replace(coupled.find("count = 40"), 10, "count = 200");
+  coupled.replace(coupled.find("[output]\n"), 9, "[output]\ncheckpoint_every_steps = 10\n");
+  for (const auto& [name, scene, box] :
+       {std::tuple{"ranks", dem_only + "[output]\ncheckpoint_every_steps = 10\n", 2e-3},
+        std::tuple{"ranks_coupled", coupled, 4e-3}}) {
+    INFO(name);
+    const auto dir = scratch(name);
+    write(dir / "scene.toml", scene);
+    const bool with_fluid = scene.find("[fluid]") != std::string::npos;
+    REQUIRE(run(barchan() + " run scene.toml --out one", dir).exit_code == 0);
+    const std::string one_series = slurp(dir / "one" / "timeseries.csv");
+    for (const int ranks : {2, 3}) {
+      const std::string out = "on_" + std::to_string(ranks);
+      const Result r = run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() +
+                               " run scene.toml --out " + out,
+                           dir);
+      INFO(r.err);
+      REQUIRE(r.exit_code == 0);
+      CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
+      const std::string log = slurp(dir / out / "log.txt");
+      CHECK_THAT(
+          log, Contains("grains: decomposed in space across " + std::to_string(ranks) + " ranks"));
+      const auto summary = nlohmann::json::parse(slurp(dir / out / "summary.json"));
+      CHECK(summary["ranks"] == ranks);
+      CHECK(summary["results"]["grains"]["count"] == 200);
+      if (!with_fluid) continue;
+      // The fluid, replicated, summed the grains' sources over the ranks.
+      CHECK_THAT(log, Contains("fluid: replicated"));
+      const std::string series = slurp(dir / out / "timeseries.csv");
+      for (const char* column : {"fluid_kinetic_energy", "fluid_force_on_grains_x"}) {
+        INFO(column);
+        CHECK(last_value(series, column) == Approx(last_value(one_series, column)).epsilon(1e-12));
+      }
+      CHECK(summary["results"]["coupling"]["worst_momentum_balance_error"].get<double>() <= 1e-12);
+    }
+    // The 2-rank run's checkpoint of step 10 resumed on 1 and on 3 ranks.
+    for (const int ranks : {1, 3}) {
+      const std::string out = "from_2_on_" + std::to_string(ranks);
+      const std::string launch =
+          ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
+      const Result r = run(launch + " resume on_2/checkpoint.previous.bin --out " + out, dir);
+      INFO(r.err);
+      REQUIRE(r.exit_code == 0);
+      CHECK(nlohmann::json::parse(slurp(dir / out / "summary.json"))["resumed"]["at_step"] == 10);
+      CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
+    }
   }
-  // The 2-rank run's checkpoint of step 10 resumed on 1 and on 3 ranks.
-  for (const int ranks : {1, 3}) {
-    const std::string out = "from_2_on_" + std::to_string(ranks);
-    const std::string launch =
-        ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
-    const Result r = run(launch + " resume on_2/checkpoint.previous.bin --out " + out, dir);
-    INFO(r.err);
-    REQUIRE(r.exit_code == 0);
-    CHECK(nlohmann::json::parse(slurp(dir / out / "summary.json"))["resumed"]["at_step"] == 10);
-    CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
-  }
+}
+
+TEST_CASE("a fluid-only scene on 2 ranks ends with the fluid of one rank, bit for bit", "[cli]") {
+  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
+  if (mpiexec.empty()) return;
+  const auto dir = scratch("ranks_fluid");
+  write(dir / "channel.toml", small_channel);
+  REQUIRE(run(barchan() + " run channel.toml --out one", dir).exit_code == 0);
+  const Result r = run(mpiexec + " -n 2 " + barchan() + " run channel.toml --out two", dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK(slurp(dir / "two" / "fluid_final.field") == slurp(dir / "one" / "fluid_final.field"));
+  CHECK_THAT(slurp(dir / "two" / "log.txt"), Contains("fluid: replicated"));
 }

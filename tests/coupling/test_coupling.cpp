@@ -12,6 +12,7 @@
 #include "kernels/fluid/diagnostics.hpp"
 #include "kernels/fluid/projection.hpp"
 #include "kernels/fluid/weighted_laplacian.hpp"
+#include "tests/coupling/coupling_test_helpers.hpp"
 #include "tests/dem/dem_test_helpers.hpp"
 
 #include <catch2/catch.hpp>
@@ -23,6 +24,7 @@
 #include <random>
 
 using namespace barchan;
+using namespace barchan::testing;
 using kernels::Vec3;
 using kernels::fluid::SubgridModel;
 using kernels::fluid::WallType;
@@ -30,41 +32,6 @@ using kernels::fluid::WallType;
 namespace {
 
 const double pi = std::acos(-1.0);
-
-// A channel box of water (no forcing, no subgrid model) carrying the grains' reaction.
-FluidSettings water_box(int nx, int ny, int nz, double lx, double ly, double lz,
-                        double stretching) {
-  FluidSettings s;
-  s.grid = {nx, ny, nz, lx, ly, lz, stretching, WallType::no_slip, WallType::free_slip, 0};
-  s.viscosity = 1e-6;
-  s.density = 1000;
-  s.subgrid.model = SubgridModel::none;
-  s.forcing = FluidForcing::none;
-  s.bulk_velocity = 0;
-  s.momentum_source = true;
-  s.divergence_every = 1;
-  return s;
-}
-
-// The sheared channel of the coupled tests: 12 x 16 x 8 cells over 6 x 4 x 4 mm (stretched in y),
-// the flow rate held at a bulk velocity of 0.05 m/s, WALE.
-FluidSettings sheared_channel() {
-  FluidSettings s = water_box(12, 16, 8, 6e-3, 4e-3, 4e-3, 1.5);
-  s.forcing = FluidForcing::flow_rate;
-  s.bulk_velocity = 0.05;
-  s.subgrid.model = SubgridModel::wale;
-  return s;
-}
-
-// Glass grains in the fluid's box: periodic in x and z, walls at the bottom and the top.
-DemSettings grains_in(const FluidSettings& f, double dt) {
-  DemSettings s;
-  s.dt = dt;
-  s.box_lo = {0, 0, 0};
-  s.box_hi = {f.grid.lx, f.grid.ly, f.grid.lz};
-  s.boundary = {GrainBoundary::periodic, GrainBoundary::wall, GrainBoundary::periodic};
-  return s;
-}
 
 double sphere_volume(double r) {
   return 4.0 / 3.0 * pi * r * r * r;
@@ -250,14 +217,6 @@ TEST_CASE("interpolation reproduces linear fields exactly on the staggered stret
 
 namespace {
 
-// One coupled fluid step as Simulation takes it: feed, fluid step, sample, DEM substeps.
-void coupled_step(Coupling& coupling, FluidSolver& fluid, DemEngine& dem, double dt, int substeps) {
-  coupling.feed_fluid();
-  fluid.step(dt);
-  coupling.sample_fluid(dt);
-  for (int s = 0; s < substeps; ++s) dem.step();
-}
-
 // The terminal velocity of a grain of diameter d under its drag law: F_d(v) = (m - m_f) g.
 template <class Drag>
 double terminal_velocity(double d, double rho_p, double rho_f, double nu, double g) {
@@ -315,11 +274,11 @@ class OwnKernelCoupling final : public GrainForceContribution {
   const char* name() const override { return coupling_.name(); }
   void add_forces(const DemForceState& state) override { coupling_.add_forces(state); }
   double speed_limit() const override { return coupling_.speed_limit(); }
-  void before_layout_change(const kernels::dem::GrainViews& g) override {
-    coupling_.before_layout_change(g);
+  void before_layout_change(const kernels::dem::GrainViews& g, LayoutChange change) override {
+    coupling_.before_layout_change(g, change);
   }
-  void after_layout_change(const kernels::dem::GrainViews& g) override {
-    coupling_.after_layout_change(g);
+  void after_layout_change(const kernels::dem::GrainViews& g, LayoutChange change) override {
+    coupling_.after_layout_change(g, change);
   }
 
  private:
@@ -983,4 +942,45 @@ TEST_CASE(
       const HostGrains out = copy_to_host(g);
       CHECK(out.force[0][0] == Approx(expected).epsilon(1e-12));
     }
+}
+
+TEST_CASE("a grain leaving through an open outlet gives the fluid its reaction up to its departure",
+          "[coupling]") {
+  // Grain A crosses x = lx half-way through the first fluid step's 10 DEM steps; grain B, fixed
+  // far from it, stays. A and B never interact within the step, and the fluid is the same for
+  // all three runs until the second feed, which reports the grains' mean force over the first
+  // step: with A leaving (open), with A staying (periodic), and without A. A's share when it
+  // leaves is its force over the steps before its departure: about half of its whole step's.
+  const FluidSettings fs = sheared_channel();
+  const double r = 0.1e-3, dt = 2e-6;
+  const auto second_feed_force = [&](bool open, bool with_a) {
+    DemSettings ds = grains_in(fs, dt);
+    ds.gravity = {0, 0, 0};
+    if (open) ds.boundary[0] = GrainBoundary::open;
+    HostGrains g;
+    g.add({0.5 * fs.grid.lx, 2e-3, 0.5 * fs.grid.lz}, r, {}, {}, 0, /*is_fixed=*/true);
+    if (with_a) g.add({fs.grid.lx - 0.9e-6, 2e-3, 0.25 * fs.grid.lz}, r, {0.1, 0, 0});
+    FluidSolver fluid(fs);
+    fluid.set_laminar_perturbed(0.2, 5);
+    DemEngine dem(ds, g);
+    Coupling coupling(CouplingSettings(), fluid, dem);
+    dem.add_force_contribution(coupling);
+    coupled_step(coupling, fluid, dem, 10 * dt, 10);
+    CHECK(dem.removed_grains() == (open && with_a ? 1 : 0));
+    coupling.feed_fluid();
+    return coupling.grain_force();
+  };
+  const auto b_alone = second_feed_force(true, false);
+  const auto a_leaving = second_feed_force(true, true);
+  const auto a_staying = second_feed_force(false, true);
+  double leaving = 0, staying = 0;
+  for (int a = 0; a < 3; ++a) {
+    leaving += std::pow(a_leaving[a] - b_alone[a], 2);
+    staying += std::pow(a_staying[a] - b_alone[a], 2);
+  }
+  REQUIRE(staying > 0);
+  const double share = std::sqrt(leaving / staying);
+  INFO("the leaving grain's share of its whole step's force: " << share);
+  CHECK(share > 0.4);
+  CHECK(share < 0.6);
 }

@@ -187,8 +187,15 @@ class ConstantPush final : public GrainForceContribution {
         KOKKOS_LAMBDA(const int i) { force(i, 0) += 1e-6; });
     ++calls;
   }
-  void before_layout_change(const kernels::dem::GrainViews&) override { ++before; }
-  void after_layout_change(const kernels::dem::GrainViews&) override { ++after; }
+  void before_layout_change(const kernels::dem::GrainViews&, LayoutChange change) override {
+    ++before;
+    last = change;
+  }
+  void after_layout_change(const kernels::dem::GrainViews&, LayoutChange change) override {
+    ++after;
+    CHECK(change == last);
+  }
+  LayoutChange last = LayoutChange::loaded;
   int calls = 0, before = 0, after = 0;
 };
 
@@ -217,6 +224,7 @@ TEST_CASE("a step adds its force contributions in order, an appended one last", 
   engine.rebuild(/*reorder=*/true);
   CHECK(push.before == 1);
   CHECK(push.after == 1);
+  CHECK(push.last == LayoutChange::reorder);
 }
 
 TEST_CASE("for_each_grain_field names every array of GrainViews once, in order", "[dem]") {
