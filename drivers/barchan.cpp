@@ -24,15 +24,25 @@ void error_line(const std::string& message) {
   if (barchan::parallel::is_root()) std::fprintf(stderr, "barchan: error: %s\n", message.c_str());
 }
 
-void print_info(bool as_json) {
+// The build, and with a scene how it spreads over this launch's ranks (`distribution`).
+void print_info(bool as_json, const barchan::Scene* scene,
+                const std::vector<std::string>& distribution) {
   if (!barchan::parallel::is_root()) return;
+  const int ranks = barchan::parallel::size();
   if (as_json) {
-    std::cout << barchan::build_info_json().dump(2) << "\n";
+    nlohmann::ordered_json info = barchan::build_info_json();
+    if (scene)
+      info["scene"] = {{"name", scene->name()}, {"ranks", ranks}, {"distribution", distribution}};
+    std::cout << info.dump(2) << "\n";
     return;
   }
   for (const auto& [label, value] : barchan::build_info())
     std::cout << label << ":" << std::string(18 - std::min<std::size_t>(17, label.size()), ' ')
               << value << "\n";
+  if (!scene) return;
+  std::cout << "scene:" << std::string(13, ' ') << scene->name() << " on " << ranks
+            << (ranks == 1 ? " rank: nothing to spread" : " ranks") << "\n";
+  for (const std::string& line : distribution) std::cout << line << "\n";
 }
 
 }  // namespace
@@ -76,8 +86,15 @@ int main(int argc, char** argv) {
   resume->add_option("--out", out_dir, "output directory");
 
   bool info_json = false;
-  auto* info = app.add_subcommand("info", "what this binary was built with");
+  barchan::RunOptions info_scene;
+  auto* info = app.add_subcommand(
+      "info", "what this binary was built with; with a scene, how it spreads over the ranks");
   info->add_flag("--json", info_json, "print as JSON");
+  info->add_option("scene", info_scene.scene_path,
+                   "scene file (TOML): its grains' sub-domains and its fluid on this launch's "
+                   "ranks (mpiexec -n N barchan info SCENE)");
+  info->add_option("--set", info_scene.overrides, "override a scene key: section.key=value")
+      ->take_all();
 
   app.add_subcommand("params", "print every scene key with its type, default, range and doc");
 
@@ -95,9 +112,12 @@ int main(int argc, char** argv) {
   }
   // A scene is checked before anything starts, Kokkos included.
   std::optional<barchan::Scene> scene;
-  if (app.got_subcommand("run")) {
+  const barchan::RunOptions* scene_options = app.got_subcommand("run")        ? &run_options
+                                             : !info_scene.scene_path.empty() ? &info_scene
+                                                                              : nullptr;
+  if (scene_options) {
     try {
-      scene = barchan::Scene::load(run_options.scene_path, run_options.overrides);
+      scene = barchan::Scene::load(scene_options->scene_path, scene_options->overrides);
     } catch (const barchan::InputError& e) {
       error_line(e.what());
       return barchan::exit_input_error;
@@ -108,7 +128,14 @@ int main(int argc, char** argv) {
   char** kokkos_argv = arguments.kokkos.data();
   Kokkos::ScopeGuard kokkos(kokkos_argc, kokkos_argv);
   if (app.got_subcommand("info")) {
-    print_info(info_json);
+    std::vector<std::string> distribution;
+    if (scene) try {
+        distribution = barchan::scene_distribution_lines(*scene);  // every rank
+      } catch (const barchan::InputError& e) {
+        error_line(e.what());
+        return barchan::exit_input_error;
+      }
+    print_info(info_json, scene ? &*scene : nullptr, distribution);
     return 0;
   }
   if (!out_dir.empty()) run_options.out_dir = out_dir;

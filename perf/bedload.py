@@ -32,6 +32,9 @@ import subprocess
 import sys
 import time
 
+import bedload_flow
+from bedload_flow import G, NU, RHO_F, RHO_P
+
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--build", required=True, help="barchan build directory (bin/barchan)")
 parser.add_argument("--out", required=True, help="output directory")
@@ -51,10 +54,6 @@ root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 exe = os.path.join(args.build, "bin", "barchan")
 os.makedirs(args.out, exist_ok=True)
 
-RHO_F, RHO_P, NU, G = 1000.0, 2500.0, 1.0e-6, 9.81
-LX, LY, LZ = 0.010, 0.0052, 0.005  # cases/bedload*.toml [domain]
-
-
 def run(scene, out, sets):
     command = [exe, "run", os.path.join(root, "cases", scene), "--out", out, "--overwrite"]
     for s in sets:
@@ -64,32 +63,6 @@ def run(scene, out, sets):
     if done.returncode != 0:
         sys.exit(f"bench bedload: {scene} failed ({done.returncode}): {done.stderr.strip()}")
     return time.time() - start
-
-
-def read_grains(path):
-    with open(path) as f:
-        return [(float(r["y"]), float(r["radius"])) for r in csv.DictReader(f)]
-
-
-def bed_surface(grains, slab=10e-6):
-    """y where the plane-averaged solid fraction falls to half the bed's (bed: its lower half)."""
-    n = int(LY / slab) + 1
-    solid = [0.0] * n
-    for y, r in grains:
-        for k in range(max(0, int((y - r) / slab)), min(n, int((y + r) / slab) + 1)):
-            lo, hi = max(k * slab, y - r), min((k + 1) * slab, y + r)
-            if hi <= lo:
-                continue
-            # volume of the sphere between heights lo and hi: pi (r^2 s - s^3 / 3) for s = h - y
-            cap = lambda s: math.pi * (r * r * s - s ** 3 / 3)
-            solid[k] += cap(hi - y) - cap(lo - y)
-    fraction = [v / (slab * LX * LZ) for v in solid]
-    top = max(k for k in range(n) if fraction[k] > 0)
-    packing = sum(fraction[top // 8: top // 2]) / max(1, top // 2 - top // 8)
-    k = top
-    while k > 0 and fraction[k] < 0.5 * packing:
-        k -= 1
-    return (k + 1) * slab, packing
 
 
 def flux_series(path):
@@ -105,18 +78,13 @@ def flux_series(path):
 bed_dir = os.path.join(args.out, "bed")
 bed_sets = [f"insert[1].count={args.bed_grains}"] if args.bed_grains else []
 bed_wall = run("bedload_bed.toml", bed_dir, bed_sets)
-grains = read_grains(os.path.join(bed_dir, "grains_final.csv"))
-y_bed, packing = bed_surface(grains)
-d_mean = 2 * sum(r for _, r in grains) / len(grains)
+bed = bedload_flow.flow(os.path.join(bed_dir, "grains_final.csv"), args.shields)
+grains, y_bed, packing, d_mean = bed["grains"], bed["y_bed"], bed["packing"], bed["d_mean"]
 
 # 2. The flow at the Shields number asked for, at the mean diameter.
-u_star = math.sqrt(args.shields * (RHO_P - RHO_F) * G * d_mean / RHO_F)
-depth = LY - y_bed
+u_star, depth = bed["u_star"], bed["depth"]
 flow_dir = os.path.join(args.out, "flow")
-flow_sets = [f"grains.initial_state={os.path.join(bed_dir, 'grains_final.csv')}",
-             f"fluid.pressure_gradient={RHO_F * u_star ** 2 / depth!r}",
-             f"fluid.bulk_velocity={u_star ** 2 * depth / (3 * NU)!r}",
-             f"fluid.laminar_floor={y_bed!r}",
+flow_sets = [*bed["sets"],
              *args.extra_sets,
              f"run.end_time={args.end_time!r}"]
 if args.cost_only > 0:
@@ -146,7 +114,7 @@ if args.cost_only > 0:
             "pressure_solve": coupling[0].get("pressure_solve"),
         })
     result = {"bench": "bedload", "mode": "cost", "simulated_s": args.cost_only, "sets": args.extra_sets,
-              "repeats": args.repeats, "bed_grains": len(grains), "variants": rows}
+              "repeats": args.repeats, "bed_grains": grains, "variants": rows}
     with open(os.path.join(args.out, "bedload_cost.json"), "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps(result, separators=(",", ":")))
@@ -171,7 +139,7 @@ result = {
     "shields": args.shields,
     "u_star_m_s": u_star,
     "mean_diameter_m": d_mean,
-    "bed_grains": len(grains),
+    "bed_grains": grains,
     "bed_surface_m": y_bed,
     "bed_solid_fraction": packing,
     "simulated_s": t[-1],
@@ -206,7 +174,7 @@ try:
                label=f"Meyer-Peter-Mueller {laws['meyer_peter_mueller']:.2e}")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("q [m$^2$/s]")
-    ax.set_title(f"bedload on a flat bed, theta = {args.shields}, {len(grains)} grains")
+    ax.set_title(f"bedload on a flat bed, theta = {args.shields}, {grains} grains")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(args.out, "bedload_flux.png"), dpi=120)

@@ -8,7 +8,15 @@ falls on both alike. Prints one JSON line last: the medians, speedup_2_ranks and
 2-rank step spent exchanging grains (ghost refreshes and migrations). The peer, LIGGGHTS 3.8
 (Debian's, built with MPI), runs the same bed with the same model at 1 and 2 ranks in the same
 alternation (perf/liggghts/bed_run.in, its own "Loop time"; skipped with --no-peer or when it is
-not installed). The coupled run and the fluid are not decomposed yet; their entries say so.
+not installed).
+
+The coupled entry: the paper's grains sheared over a settled bed, two-way coupled
+(cases/bedload.toml over cases/bedload_bed.toml's bed, at the bedload bench's Shields number,
+perf/bedload_flow.py), run for --coupled-time simulated seconds at 1 and 2 ranks in the same
+alternation: the DEM decomposed, the fluid replicated on both ranks (docs/numerics.md, "Coupled
+runs on several ranks"). Its rate is fluid steps per wall second of stepping (summary.json's
+wall_s less the writing of outputs and the final checkpoint); the communication share is that of the DEM's ghost refreshes and migrations in the
+2-rank step. The fluid is not decomposed yet: its entry says so.
 """
 import argparse
 import json
@@ -20,6 +28,8 @@ import subprocess
 import sys
 import tempfile
 
+import bedload_flow
+
 here = os.path.dirname(os.path.abspath(__file__))
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -30,6 +40,13 @@ parser.add_argument("--repeats", type=int, default=3, help="runs at each rank co
 parser.add_argument("--settle-steps", type=int, help="settling steps (bench_dem's default: the fall)")
 parser.add_argument("--bed", help="a bed file bench_dem --write-bed wrote (skips the settling)")
 parser.add_argument("--no-peer", action="store_true", help="skip LIGGGHTS")
+parser.add_argument("--coupled-time", type=float, default=0.005,
+                    help="simulated seconds of the coupled run (0: skip it)")
+parser.add_argument("--coupled-bed", help="a settled bedload bed's grains_final.csv (skips settling)")
+parser.add_argument("--coupled-bed-grains", type=int, default=0,
+                    help="grains in the settled bed (0: the scene's 7000; fewer for a smoke test)")
+parser.add_argument("--coupled-bed-time", type=float, default=0,
+                    help="settle the bed at most this long (0: the scene's end_time)")
 args = parser.parse_args()
 
 bench = os.path.join(args.build, "bin", "bench_dem")
@@ -86,22 +103,89 @@ def peer_rate(ranks):
     return grains * args.steps / float(loops[0])
 
 
+barchan = os.path.join(args.build, "bin", "barchan")
+cases = os.path.join(os.path.dirname(here), "cases")
+
+
+def run_scene(ranks, scene, out, sets):
+    """summary.json of `barchan run` on `ranks` ranks."""
+    command = [mpiexec] + flags + ["-n", str(ranks), barchan, "run", os.path.join(cases, scene),
+                                   "--out", out, "--overwrite"]
+    for s in sets:
+        command += ["--set", s]
+    done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode != 0:
+        sys.exit(f"bench mpi: {scene} on {ranks} ranks failed: {done.stderr.strip()[-400:]}")
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+coupled_sets = None
+if args.coupled_time > 0:
+    coupled_bed = args.coupled_bed
+    if coupled_bed is None:  # settled on 2 ranks: a DEM-only scene decomposes
+        print("bench mpi: settling the bedload bed", file=sys.stderr)
+        bed_sets = ([f"insert[1].count={args.coupled_bed_grains}"]
+                    if args.coupled_bed_grains else [])
+        if args.coupled_bed_time > 0:
+            bed_sets.append(f"run.end_time={args.coupled_bed_time!r}")
+        run_scene(2, "bedload_bed.toml", os.path.join(work, "bedload_bed"), bed_sets)
+        coupled_bed = os.path.join(work, "bedload_bed", "grains_final.csv")
+    coupled_sets = bedload_flow.flow(coupled_bed, 0.087)["sets"] + [
+        f"run.end_time={args.coupled_time!r}"]
+
 runs = {1: [], 2: []}
 peer_runs = {1: [], 2: []}
+coupled_runs = {1: [], 2: []}
 for _ in range(args.repeats):
     for ranks in (1, 2):
         runs[ranks].append(last_json([mpiexec] + flags + ["-n", str(ranks), bench, "--bed", bed,
                                       "--steps", str(args.steps), "--repeats", "1"]))
         if peer:
             peer_runs[ranks].append(peer_rate(ranks))
+        if coupled_sets:
+            coupled_runs[ranks].append(run_scene(ranks, "bedload.toml",
+                                                 os.path.join(work, f"coupled_{ranks}"),
+                                                 coupled_sets))
 shutil.rmtree(work, ignore_errors=True)
+
+
+def coupled_entry():
+    if not coupled_sets:
+        return {"speedup_2_ranks": None, "status": "skipped (--coupled-time 0)"}
+    def stepping_s(r):  # the run's wall time less its writing (the final checkpoint, outputs)
+        return r["wall_s"] - sum(r["phases"].get(p, {"seconds": 0})["seconds"]
+                                 for p in ("checkpoint", "output"))
+
+    rate = {k: statistics.median(r["steps"] / stepping_s(r) for r in v)
+            for k, v in coupled_runs.items()}
+    two = sorted(coupled_runs[2], key=lambda r: r["wall_s"])[len(coupled_runs[2]) // 2]
+    grains = two["results"]["grains"]
+    dem_phases = grains["phase_seconds"]
+    exchange = sum(dem_phases.get(p, 0) for p in ("ghosts", "migration")) / stepping_s(two)
+    return {
+        "scene": "bedload (cases/bedload.toml over a settled bed)",
+        "grains": grains["count"],
+        "fluid_cells": two["results"]["fluid"]["cells"],
+        "simulated_s": args.coupled_time,
+        "fluid_steps": two["steps"],
+        "repeats": args.repeats,
+        "fluid_steps_per_s_1_rank": rate[1],
+        "fluid_steps_per_s_2_ranks": rate[2],
+        "speedup_2_ranks": rate[2] / rate[1],
+        "communication_fraction_2_ranks": exchange,
+        "phases_1_rank": sorted(coupled_runs[1], key=lambda r: r["wall_s"])[len(coupled_runs[1]) // 2]["phases"],
+        "phases_2_ranks": two["phases"],
+        "fluid": "replicated: both ranks step the whole channel",
+    }
+
 
 rate = {k: statistics.median(r["particle_steps_per_s"] for r in v) for k, v in runs.items()}
 exchange = statistics.median(
     sum(r["phases"].get(p, {"fraction": 0})["fraction"] for p in ("ghosts", "migration"))
     for r in runs[2])
 two = runs[2][len(runs[2]) // 2]
-not_yet = "not decomposed yet: every rank runs the whole fluid (issue 15)"
+not_yet = "not decomposed yet: every rank steps the whole fluid (issue 15)"
 result = {
     "bench": "mpi",
     "dem": {
@@ -120,7 +204,7 @@ result = {
         "peer_speedup_2_ranks":
             statistics.median(peer_runs[2]) / statistics.median(peer_runs[1]) if peer else None,
     },
-    "coupled": {"speedup_2_ranks": None, "status": not_yet},
+    "coupled": coupled_entry(),
     "fluid": {"speedup_2_ranks": None, "status": not_yet},
 }
 print(json.dumps(result))

@@ -135,15 +135,17 @@ std::vector<double> GrainDecomposition::sub_domain(int r) const {
   return {x_cuts_[column], x_cuts_[column + 1], z_cuts_[column][row], z_cuts_[column][row + 1]};
 }
 
-std::string GrainDecomposition::describe() const {
-  std::string text = fmt::format("{} x {} sub-domains (x, z)", columns_, rows_);
-  if (!balanced()) return text;
+std::vector<std::string> GrainDecomposition::describe(
+    const std::vector<std::string>& per_rank) const {
+  std::vector<std::string> lines{fmt::format("{} x {} sub-domains (x, z)", columns_, rows_)};
+  if (!balanced()) return lines;
   for (int r = 0; r < ranks(); ++r) {
     const std::vector<double> d = sub_domain(r);
-    text += fmt::format("; rank {}: x [{:.4g}, {:.4g}) z [{:.4g}, {:.4g}) m", r, d[0], d[1], d[2],
-                        d[3]);
+    lines.push_back(fmt::format("rank {}: x [{:.4g}, {:.4g}) z [{:.4g}, {:.4g}) m{}", r, d[0], d[1],
+                                d[2], d[3],
+                                r < static_cast<int>(per_rank.size()) ? per_rank[r] : ""));
   }
-  return text;
+  return lines;
 }
 
 double grain_imbalance(long long owned) {

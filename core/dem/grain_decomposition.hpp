@@ -34,8 +34,8 @@ class GrainDecomposition {
   int rows() const { return rows_; }        // along z, within each column
   // Rank r's sub-domain: x_lo, x_hi, z_lo, z_hi [m].
   std::vector<double> sub_domain(int r) const;
-  // One line: the grid and every rank's sub-domain.
-  std::string describe() const;
+  // The grid, then for every rank its sub-domain followed by per_rank[r] (when given).
+  std::vector<std::string> describe(const std::vector<std::string>& per_rank = {}) const;
 
  private:
   kernels::dem::Box box_;

@@ -225,6 +225,39 @@ nlohmann::ordered_json run_summary(const Scene& scene, const Simulation& simulat
   return summary;
 }
 
+// How the run is spread over the MPI ranks (collective; nothing on one rank): the grains'
+// sub-domains with each rank's grains and ghosts, or why they replicate; the fluid's cells.
+std::vector<std::string> distribution_lines(const Simulation& simulation) {
+  const int ranks = parallel::size();
+  std::vector<std::string> lines;
+  if (ranks == 1) return lines;
+  if (const DemEngine* dem = simulation.dem(); dem && dem->decomposed()) {
+    std::vector<double> owned(ranks, 0.0), ghosts(ranks, 0.0);  // exact below 2^53
+    owned[parallel::rank()] = dem->grains().count;
+    ghosts[parallel::rank()] = dem->grains().ghosts;
+    parallel::sum_in_place(owned);
+    parallel::sum_in_place(ghosts);
+    std::vector<std::string> per_rank;
+    for (int r = 0; r < ranks; ++r)
+      per_rank.push_back(fmt::format(", {:.0f} grains and {:.0f} ghosts", owned[r], ghosts[r]));
+    const std::vector<std::string> parts = dem->decomposition().describe(per_rank);
+    lines.push_back(fmt::format("grains: decomposed in space across {} ranks, {}, imbalance {:.3f}",
+                                ranks, parts[0], dem->imbalance()));
+    for (std::size_t k = 1; k < parts.size(); ++k) lines.push_back("  " + parts[k]);
+  } else if (dem) {
+    lines.push_back(fmt::format(
+        "grains: replicated, every one of the {} ranks steps all {} grains (sleeping grains and "
+        "[motion]/[windows] do not decompose yet)",
+        ranks, dem->total_grains()));
+  }
+  if (const FluidSolver* fluid = simulation.fluid())
+    lines.push_back(
+        fmt::format("fluid: replicated, every one of the {} ranks steps all {} cells "
+                    "(the fluid is not decomposed yet)",
+                    ranks, fluid->grid().cells()));
+  return lines;
+}
+
 int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outputs,
              const std::string& dir, const Start& start) {
   RunLog log;
@@ -237,14 +270,7 @@ int run_loop(const Scene& scene, Simulation& simulation, const OutputList& outpu
   signals::install_stop_handlers();
   try {
     open_run(log, scene, dir, start);
-    if (const DemEngine* dem = simulation.dem(); dem && dem->decomposed())
-      log.line(fmt::format("grains: decomposed in space across {} ranks, {}; imbalance {:.3f}",
-                           parallel::size(), dem->decomposition().describe(), dem->imbalance()));
-    if (simulation.fluid() && parallel::size() > 1)
-      log.line(
-          fmt::format("fluid: replicated, every one of the {} ranks steps the whole channel "
-                      "(the fluid is not decomposed yet)",
-                      parallel::size()));
+    for (const std::string& line : distribution_lines(simulation)) log.line(line);
     if (const int sig = time_loop(simulation, outputs, dir, start, log, timer); sig != 0) {
       status = "interrupted";
       exit_code = 128 + sig;
@@ -310,6 +336,11 @@ int run_scene(const Scene& scene, const RunOptions& options) {
   add_outputs(outputs, settings, scene, simulation, start.header);
   prepare_on_root(dir, options.overwrite);
   return run_loop(scene, simulation, outputs, dir, start);
+}
+
+std::vector<std::string> scene_distribution_lines(const Scene& scene) {
+  const Simulation simulation(scene);
+  return distribution_lines(simulation);
 }
 
 int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir) {

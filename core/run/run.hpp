@@ -33,4 +33,9 @@ int run_scene(const Scene& scene, const RunOptions& options);
 // written.
 int resume_run(const std::string& checkpoint, const std::optional<std::string>& out_dir);
 
+// How `scene` would be spread over the ranks of this launch, as log.txt's lines say it (built,
+// not stepped; collective): its grains' sub-domains with their grains and ghosts, and its fluid.
+// Nothing on one rank.
+std::vector<std::string> scene_distribution_lines(const Scene& scene);
+
 }  // namespace barchan

@@ -1023,12 +1023,22 @@ TEST_CASE(
       const std::string log = slurp(dir / out / "log.txt");
       CHECK_THAT(
           log, Contains("grains: decomposed in space across " + std::to_string(ranks) + " ranks"));
+      CHECK_THAT(log, Contains("rank " + std::to_string(ranks - 1) + ": x ["));
+      // barchan info says the same of the scene before it runs.
+      const Result info =
+          run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() + " info scene.toml", dir);
+      CHECK(info.exit_code == 0);
+      CHECK_THAT(info.out, Contains("grains: decomposed in space across " + std::to_string(ranks) +
+                                    " ranks"));
+      CHECK_THAT(info.out, Contains(" grains and "));
       const auto summary = nlohmann::json::parse(slurp(dir / out / "summary.json"));
       CHECK(summary["ranks"] == ranks);
       CHECK(summary["results"]["grains"]["count"] == 200);
       if (!with_fluid) continue;
       // The fluid, replicated, summed the grains' sources over the ranks.
       CHECK_THAT(log, Contains("fluid: replicated"));
+      CHECK_THAT(info.out, Contains("fluid: replicated, every one of the " + std::to_string(ranks) +
+                                    " ranks steps all 240 cells"));
       const std::string series = slurp(dir / out / "timeseries.csv");
       for (const char* column : {"fluid_kinetic_energy", "fluid_force_on_grains_x"}) {
         INFO(column);

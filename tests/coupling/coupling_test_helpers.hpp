@@ -8,9 +8,18 @@ namespace barchan::testing {
 
 // A channel box of water (no forcing, no subgrid model) carrying the grains' reaction.
 inline FluidSettings water_box(int nx, int ny, int nz, double lx, double ly, double lz,
-                        double stretching) {
+                               double stretching) {
   FluidSettings s;
-  s.grid = {nx, ny, nz, lx, ly, lz, stretching, kernels::fluid::WallType::no_slip, kernels::fluid::WallType::free_slip, 0};
+  s.grid = {nx,
+            ny,
+            nz,
+            lx,
+            ly,
+            lz,
+            stretching,
+            kernels::fluid::WallType::no_slip,
+            kernels::fluid::WallType::free_slip,
+            0};
   s.viscosity = 1e-6;
   s.density = 1000;
   s.subgrid.model = kernels::fluid::SubgridModel::none;
@@ -42,7 +51,8 @@ inline DemSettings grains_in(const FluidSettings& f, double dt) {
 }
 
 // One coupled fluid step as Simulation takes it: feed, fluid step, sample, DEM substeps.
-inline void coupled_step(Coupling& coupling, FluidSolver& fluid, DemEngine& dem, double dt, int substeps) {
+inline void coupled_step(Coupling& coupling, FluidSolver& fluid, DemEngine& dem, double dt,
+                         int substeps) {
   coupling.feed_fluid();
   fluid.step(dt);
   coupling.sample_fluid(dt);

@@ -42,9 +42,9 @@ FluidSettings channel(bool averaged) {
 // grains cross the cuts between the ranks at the rebuilds. The last column is `gap` spacings
 // from x = lx: with an open outlet there, it leaves after 40 (gap 0.1) or 50 (gap 0.25) steps.
 HostGrains drifting_bed(double gap) {
-  HostGrains g =
-      lattice_grains({(0.5 - gap) * spacing, 0, 0}, {(30.5 - gap) * spacing, 4.5 * spacing, 20.5 * spacing},
-                     spacing, 0.97e-4, 1.005e-4, 1e-7, 0.05, 11);
+  HostGrains g = lattice_grains({(0.5 - gap) * spacing, 0, 0},
+                                {(30.5 - gap) * spacing, 4.5 * spacing, 20.5 * spacing}, spacing,
+                                0.97e-4, 1.005e-4, 1e-7, 0.05, 11);
   for (auto& v : g.v) v[0] += 0.5;
   return g;
 }
@@ -123,8 +123,8 @@ struct Variant {
 TEST_CASE("a coupled run with the DEM decomposed steps as the replicated one does",
           "[decomposition]") {
   const int ranks = parallel::size();
-  for (const Variant variant : {Variant{"paper, open outlet", false},
-                                Variant{"volume-averaged, implicit drag", true}}) {
+  for (const Variant variant :
+       {Variant{"paper, open outlet", false}, Variant{"volume-averaged, implicit drag", true}}) {
     INFO(variant.name << " on " << ranks << " ranks");
     const FluidSettings fs = channel(variant.averaged);
     CouplingSettings cs;  // every force on
@@ -139,8 +139,8 @@ TEST_CASE("a coupled run with the DEM decomposed steps as the replicated one doe
     CoupledRun reference(fs, replicated, cs, bed), decomposed(fs, spatial, cs, bed);
     CHECK(decomposed.dem->decomposed() == (ranks > 1));
     const auto owned_ids = [&decomposed]() {
-      const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(),
-                                                          decomposed.dem->grains().id);
+      const auto id =
+          Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), decomposed.dem->grains().id);
       std::vector<std::int64_t> ids(id.data(), id.data() + decomposed.dem->grains().count);
       std::sort(ids.begin(), ids.end());
       return ids;
@@ -227,8 +227,7 @@ TEST_CASE("a coupled run's checkpoint with the DEM decomposed resumes on one ran
   for (const CoupledRun* run : {&decomposed, &on_one, &on_these}) {
     const double grains = largest_position_difference(*reference.dem, *run->dem);
     const double cells = relative_velocity_difference(*reference.fluid, *run->fluid);
-    INFO("ranks " << ranks << ": largest position difference " << grains << " m, fluid "
-                  << cells);
+    INFO("ranks " << ranks << ": largest position difference " << grains << " m, fluid " << cells);
     CHECK(grains <= 1e-10 * fluid.grid.lx);
     CHECK(cells <= 1e-12);
     CHECK(run->dem->total_grains() == reference.dem->total_grains());
