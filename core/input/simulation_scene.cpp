@@ -25,11 +25,9 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene) {
     setup.dem_substeps = dem_substeps(scene, grains);
     DemSettings dem = dem_settings_from_scene(scene, grains);
     // On several ranks the grains are decomposed in space (docs/numerics.md, "Spatial
-    // decomposition of the DEM"), except with what does not decompose yet, which replicates:
-    // sleeping grains and the per-grain analyses ([motion], [windows]).
-    if (parallel::size() > 1 && !dem.sleep.enabled && !scene.enabled("motion") &&
-        !scene.enabled("windows"))
-      dem.distribution = GrainDistribution::spatial;
+    // decomposition of the DEM"), except sleeping grains, which do not decompose yet: they
+    // replicate.
+    if (parallel::size() > 1 && !dem.sleep.enabled) dem.distribution = GrainDistribution::spatial;
     setup.dem = std::make_unique<DemEngine>(dem, grains);
     t.settled_speed = scene.real("grains.settled_speed");
     t.settled_window = scene.real("grains.settled_window");

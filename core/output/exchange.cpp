@@ -46,7 +46,9 @@ void ExchangeOutput::write(const Simulation& simulation, const RunMoment& now) {
     motion_.set_dune_map(dunes_.tracker(), dunes_.last());
     mapped_measures_ = dunes_.tracker().measures();
   }
-  motion_.sample(simulation.dem()->grains(), now.time);
+  // Every grain (decomposed: gathered on every rank, so that each holds every grain's motion by
+  // id and the same events; docs/numerics.md, "Coupled runs on several ranks").
+  motion_.sample(simulation.dem()->all_grains(), now.time);
 }
 
 void ExchangeOutput::write_events() {

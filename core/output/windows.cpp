@@ -105,9 +105,10 @@ void WindowsOutput::start(const Simulation&, const OutputStart& start) {
 void WindowsOutput::write(const Simulation& simulation, const RunMoment& now) {
   const DemEngine& dem = *simulation.dem();
   const auto& moving = exchange_.motion().moving();
-  if (averages_.sample(dem.grains(), moving, now.time)) {
+  const kernels::dem::GrainViews grains = dem.all_grains();  // every rank's, as [motion] reads
+  if (averages_.sample(grains, moving, now.time)) {
     finish_window(dem, true);
-    averages_.sample(dem.grains(), moving, now.time);  // the next window may open now
+    averages_.sample(grains, moving, now.time);  // the next window may open now
   }
   if (!flow_ || !averages_.open()) return;
   if (!flow_open_) {

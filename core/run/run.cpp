@@ -246,8 +246,8 @@ std::vector<std::string> distribution_lines(const Simulation& simulation) {
     for (std::size_t k = 1; k < parts.size(); ++k) lines.push_back("  " + parts[k]);
   } else if (dem) {
     lines.push_back(fmt::format(
-        "grains: replicated, every one of the {} ranks steps all {} grains (sleeping grains and "
-        "[motion]/[windows] do not decompose yet)",
+        "grains: replicated, every one of the {} ranks steps all {} grains (sleeping grains do "
+        "not decompose yet)",
         ranks, dem->total_grains()));
   }
   if (const FluidSolver* fluid = simulation.fluid())

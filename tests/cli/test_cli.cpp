@@ -1072,3 +1072,40 @@ TEST_CASE("a fluid-only scene on 2 ranks ends with the fluid of one rank, bit fo
   CHECK(slurp(dir / "two" / "fluid_final.field") == slurp(dir / "one" / "fluid_final.field"));
   CHECK_THAT(slurp(dir / "two" / "log.txt"), Contains("fluid: replicated"));
 }
+
+TEST_CASE("the grain-scale analyses of a scene decomposed on 2 ranks are those of one rank",
+          "[cli]") {
+  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
+  if (mpiexec.empty()) return;
+  const auto dir = scratch("ranks_analyses");
+  std::string scene = falling_grains;
+  scene.replace(scene.find("count = 60"), 10, "count = 200");
+  write(dir / "scene.toml", scene +
+                                "[dunes]\nevery = 1e-4\nmin_grains = 5\nmin_height = 0.6\n"
+                                "[motion]\nspeed = 0.02\ndebounce = 2e-4\ntrack_every = 1e-4\n"
+                                "[windows]\n[[window]]\nstart = 0.0005\nend = 0.0015\n");
+  REQUIRE(run(barchan() + " run scene.toml --out one", dir).exit_code == 0);
+  const Result r = run(mpiexec + " -n 2 " + barchan() + " run scene.toml --out two", dir);
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(slurp(dir / "two" / "log.txt"), Contains("grains: decomposed in space across 2"));
+  CHECK(largest_difference(dir / "one", dir / "two") <= 1e-10 * 2e-3);
+  const auto one = nlohmann::json::parse(slurp(dir / "one" / "summary.json"))["results"];
+  const auto two = nlohmann::json::parse(slurp(dir / "two" / "summary.json"))["results"];
+  // Every grain's motion, sampled from every rank's grains: the same starts, ends and trips.
+  CHECK(one["exchange"]["motions_started"].get<long long>() >= 200);
+  CHECK(two["exchange"].dump() == one["exchange"].dump());
+  for (const char* file : {"exchange.csv", "dunes.csv"})
+    CHECK(count_lines(slurp(dir / "two" / file)) == count_lines(slurp(dir / "one" / file)));
+  // The window's averages over the same grains.
+  REQUIRE(two["windows"].size() == 1);
+  REQUIRE(one["windows"].size() == 1);
+  CHECK(two["windows"][0]["complete"] == true);
+  CHECK(two["windows"][0]["dunes"].size() == one["windows"][0]["dunes"].size());
+  for (std::size_t d = 0; d < one["windows"][0]["dunes"].size(); ++d) {
+    const auto& a = one["windows"][0]["dunes"][d];
+    const auto& b = two["windows"][0]["dunes"][d];
+    CHECK(b["grains"] == a["grains"]);
+    CHECK(b["force_x_sd_n"].get<double>() == Approx(a["force_x_sd_n"].get<double>()).epsilon(1e-8));
+  }
+}
