@@ -47,7 +47,7 @@ void ExchangeOutput::write(const Simulation& simulation, const RunMoment& now) {
     mapped_measures_ = dunes_.tracker().measures();
   }
   // Every grain (decomposed: gathered on every rank, so that each holds every grain's motion by
-  // id and the same events; docs/numerics.md, "Coupled runs on several ranks").
+  // id and the same events; docs/numerics.md, "Spatial decomposition of the DEM").
   motion_.sample(simulation.dem()->all_grains(), now.time);
 }
 

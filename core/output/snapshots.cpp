@@ -300,7 +300,8 @@ void SnapshotsOutput::start(const Simulation&, const OutputStart& start) {
 
 void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) {
   std::string failure;
-  // Every grain, and their solid fraction, gathered on every rank when the DEM is decomposed.
+  // Every grain, gathered on every rank when the DEM is decomposed, and their solid fraction
+  // (summed over the ranks).
   const kernels::dem::GrainViews grains =
       simulation.dem() ? simulation.dem()->all_grains() : kernels::dem::GrainViews();
   const View3D<real> solid_fraction = simulation.fluid() && simulation.coupling()

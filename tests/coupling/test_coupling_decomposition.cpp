@@ -10,6 +10,7 @@
 #include "core/system/parallel.hpp"
 #include "tests/coupling/coupling_test_helpers.hpp"
 #include "tests/dem/dem_test_helpers.hpp"
+#include "tests/system/parallel_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -201,15 +202,13 @@ TEST_CASE("a coupled run's checkpoint with the DEM decomposed resumes on one ran
   CHECK(reference.dem->removed_grains() > 0);
   decomposed.steps(3, dt, 20);
   const fs::path file = dir / "coupled.ckpt";
-  decomposed.dem->gather_for_checkpoint();  // every rank, as Simulation's gather does
-  decomposed.coupling->gather_for_checkpoint();
-  if (parallel::is_root()) {
-    CheckpointWriter out(file.string());
-    Archive a(out);
-    decomposed.serialize(a);
-    out.commit();
-  }
-  parallel::barrier();  // the file is whole before anyone reads it
+  save_checkpoint_on_root(
+      file,
+      [&]() {  // as Simulation's gather does
+        decomposed.dem->gather_for_checkpoint();
+        decomposed.coupling->gather_for_checkpoint();
+      },
+      [&](Archive& a) { decomposed.serialize(a); });
   CoupledRun on_one(fluid, replicated, cs, bed), on_these(fluid, spatial, cs, bed),
       fresh(fluid, replicated, cs, bed);
   for (CoupledRun* run : {&on_one, &on_these, &fresh}) {

@@ -10,6 +10,7 @@
 #include "core/io/checkpoint.hpp"
 #include "core/system/parallel.hpp"
 #include "tests/dem/dem_test_helpers.hpp"
+#include "tests/system/parallel_test_helpers.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -162,14 +163,8 @@ TEST_CASE("a spatially decomposed DEM's checkpoint resumes on one rank and on it
       fs::temp_directory_path() / ("barchan_test_decomposition_" + std::to_string(ranks));
   if (parallel::is_root()) fs::create_directories(dir);
   const auto save = [&](DemEngine& engine, const fs::path& path) {
-    engine.gather_for_checkpoint();  // every rank
-    if (parallel::is_root()) {
-      CheckpointWriter out(path.string());
-      Archive a(out);
-      engine.serialize(a);
-      out.commit();
-    }
-    parallel::barrier();  // the file is whole before anyone reads it
+    save_checkpoint_on_root(
+        path, [&]() { engine.gather_for_checkpoint(); }, [&](Archive& a) { engine.serialize(a); });
   };
   const auto load = [](DemEngine& engine, const fs::path& path) {
     CheckpointReader in(path.string());
