@@ -506,36 +506,23 @@ std::unique_ptr<GrainIntegrator> Coupling::fused_integrator(const Vec3& gravity,
 }
 
 void Coupling::before_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) {
-  if (change == LayoutChange::loaded) return;  // serialize() restores the state afterwards
-  auto phase = timer_.scope("layout_change");
   // The departing grains' reaction so far reaches the fluid (the others' with it: a flush at the
-  // same moment on every rank count).
-  if (change == LayoutChange::removal) flush(grains, false);
-  carried_ = grain_state_rows(grains);
+  // same moment on every rank count). The DEM then moves the per-grain state (grain_columns).
+  if (change != LayoutChange::removal) return;
+  auto phase = timer_.scope("layout_change");
+  flush(grains, false);
 }
 
-void Coupling::after_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) {
-  if (change == LayoutChange::loaded) return;
-  auto phase = timer_.scope("layout_change");
-  if (change == LayoutChange::migration) {
-    // The arrivals' state is on the ranks they left: every rank's departures to every rank.
-    const auto id = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), grains.id);
-    std::vector<std::int64_t> here(id.data(), id.data() + grains.count);
-    std::sort(here.begin(), here.end());
-    GrainStateRows leaving;
-    leaving.width = carried_.width;
-    for (std::size_t r = 0; r < carried_.ids.size(); ++r) {
-      if (std::binary_search(here.begin(), here.end(), carried_.ids[r])) continue;
-      leaving.ids.push_back(carried_.ids[r]);
-      const auto row = carried_.values.begin() + r * carried_.width;
-      leaving.values.insert(leaving.values.end(), row, row + carried_.width);
-    }
-    const GrainStateRows arrived = all_ranks_rows(leaving);
-    carried_.ids.insert(carried_.ids.end(), arrived.ids.begin(), arrived.ids.end());
-    carried_.values.insert(carried_.values.end(), arrived.values.begin(), arrived.values.end());
-  }
-  restore_grain_state(grains, carried_);
-  carried_ = {};
+GrainColumns Coupling::grain_columns() {
+  GrainColumns columns;
+  for_each_grain_state([&](const char*, auto& view, bool kept) {
+    if (!kept) return;
+    if constexpr (std::decay_t<decltype(view)>::rank == 1)
+      columns.scalars.push_back(&view);
+    else
+      columns.vectors.push_back(&view);
+  });
+  return columns;
 }
 
 template <class Each>

@@ -75,11 +75,10 @@ class Coupling final : public GrainForceContribution {
   // The fluid forces applied by the integration kernel (FluidForceOnGrain as its FinishForce).
   std::unique_ptr<GrainIntegrator> fused_integrator(const kernels::Vec3& gravity,
                                                     bool sleep) const override;
-  // The per-grain state travels with the grains by id (a removal flushes the sums first, so
-  // that the departing grains' reaction reaches the fluid); decomposed, the migrants' state
-  // comes from the ranks they left.
+  // A removal flushes the sums first, so that the departing grains' reaction reaches the fluid.
   void before_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) override;
-  void after_layout_change(const kernels::dem::GrainViews& grains, LayoutChange change) override;
+  // The per-grain samples and sums, which the DEM moves with the grains (to their new rank too).
+  GrainColumns grain_columns() override;
 
   const CouplingSettings& settings() const { return settings_; }
   // Solid volume fraction at the cell centres (filled by sample_fluid when the voidage is used).
@@ -139,8 +138,8 @@ class Coupling final : public GrainForceContribution {
   void sum_over_ranks(const View3D<real>& field) const;
   void sum_over_ranks(const kernels::fluid::Velocity& field) const;
 
-  // The per-grain state (state_'s Views), row by row with the grains' ids: what a change of the
-  // DEM's rows carries across and what a checkpoint holds.
+  // The per-grain state (state_'s Views), row by row with the grains' ids: what a checkpoint
+  // holds.
   struct GrainStateRows {
     int width = 0;  // values per grain
     std::vector<std::int64_t> ids;
@@ -173,7 +172,6 @@ class Coupling final : public GrainForceContribution {
   kernels::coupling::FluidForceParameters parameters_;
   kernels::coupling::GrainFluidState state_;
   ForceKernel force_kernel_ = nullptr;
-  GrainStateRows carried_;                 // across a layout change, between its before and after
   GrainStateRows gathered_;                // every grain's, for a decomposed checkpoint
   View3D<real> solid_;                     // solid volume fraction (with the voidage)
   kernels::fluid::Velocity stress_;        // div(2 nu_eff S) on the faces (viscous or virtual mass)

@@ -202,6 +202,9 @@ const GrainIntegrator& DemEngine::integrator() const {
 void DemEngine::permute(const IntView& order, int rows, LayoutChange change) {
   for (GrainForceContribution* contribution : forces_)
     contribution->before_layout_change(grains_, change);
+  // The contributions' rows too (a loaded checkpoint's contributions restore their own).
+  const GrainColumns columns =
+      change == LayoutChange::loaded ? GrainColumns() : contribution_columns();
   const auto gather = [&](const char*, auto& view, auto& spare) {
     gather_rows(view, order, rows, spare);
     std::swap(view, spare);
@@ -213,8 +216,34 @@ void DemEngine::permute(const IntView& order, int rows, LayoutChange change) {
   });
   for_each_wall_history_field(gather, wall_history_, spare_wall_history_);
   if (settings_.sleep.enabled) for_each_sleep_field(gather, sleep_, spare_sleep_);
+  const auto move = [&](auto* column) {
+    std::decay_t<decltype(*column)> moved;
+    gather_rows(*column, order, rows, moved);
+    *column = moved;
+  };
+  for (RealView* column : columns.scalars) move(column);
+  for (Vec3View* column : columns.vectors) move(column);
   for (GrainForceContribution* contribution : forces_)
     contribution->after_layout_change(grains_, change);
+}
+
+GrainColumns DemEngine::contribution_columns() {
+  GrainColumns all;
+  for (GrainForceContribution* contribution : forces_) {
+    const GrainColumns c = contribution->grain_columns();
+    all.scalars.insert(all.scalars.end(), c.scalars.begin(), c.scalars.end());
+    all.vectors.insert(all.vectors.end(), c.vectors.begin(), c.vectors.end());
+  }
+  const auto check = [this](const auto* column) {  // one row per owned grain, as documented
+    if (static_cast<int>(column->extent(0)) != grains_.count)
+      throw std::logic_error(
+          fmt::format("DemEngine: a force contribution's column '{}' has {} "
+                      "rows for {} grains",
+                      column->label(), column->extent(0), grains_.count));
+  };
+  for (const RealView* column : all.scalars) check(column);
+  for (const Vec3View* column : all.vectors) check(column);
+  return all;
 }
 
 void DemEngine::set_added_mass(double coefficient, double fluid_density) {

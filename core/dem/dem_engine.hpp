@@ -160,6 +160,7 @@ class DemEngine {
   void rebuild_from(const kernels::dem::GrainSpan& span, bool reorder);
   void remove_outside_open_axes();
   void permute(const kernels::dem::IntView& order, int rows, LayoutChange change);
+  GrainColumns contribution_columns();  // every contribution's grain_columns(), in order
   // Spatial decomposition: keeps only this rank's grains (at construction); at every rebuild,
   // drops the ghosts, moves grains whose owner changed (rebalancing when due) with their contact
   // and wall history, sorts the owned rows by cell on a reorder, and appends fresh ghosts

@@ -325,6 +325,15 @@ void DemEngine::redistribute(bool reorder) {
     // the springs (count, entries). Ghosts carry the grain fields only.
     const std::size_t grain_bytes = grain_row_bytes(h);
     const std::size_t wall_bytes = 2 * walls_.count * 3 * sizeof(real);
+    // The force contributions' per-grain rows (the coupling's samples and sums) travel after the
+    // wall rows.
+    const GrainColumns columns = contribution_columns();
+    std::vector<decltype(on_host(RealView()))> scalars_h;
+    std::vector<decltype(on_host(Vec3View()))> vectors_h;
+    for (const RealView* c : columns.scalars) scalars_h.push_back(on_host(*c));
+    for (const Vec3View* c : columns.vectors) vectors_h.push_back(on_host(*c));
+    const std::size_t column_bytes =
+        (columns.scalars.size() + 3 * columns.vectors.size()) * sizeof(real);
     std::vector<std::vector<char>> outgoing(ranks);
     for (int i = 0; i < n; ++i) {
       if (destination[i] == me) continue;
@@ -332,6 +341,8 @@ void DemEngine::redistribute(bool reorder) {
       for_each_grain_field([&](const char*, const auto& view) { put_row(view, i, out); }, h);
       put_row(wall_shear, i, out);
       put_row(wall_roll, i, out);
+      for (const auto& c : scalars_h) put_row(c, i, out);
+      for (const auto& c : vectors_h) put_row(c, i, out);
       put_entries(out, carried[i]);
     }
     GrainRecords arrivals;
@@ -340,7 +351,7 @@ void DemEngine::redistribute(bool reorder) {
       if (r != me)
         split_records(arrived[r], arrivals, [&](const char* p) {
           int count = 0;
-          p = get(p + grain_bytes + wall_bytes, count);
+          p = get(p + grain_bytes + wall_bytes + column_bytes, count);
           return p + count * sizeof(Entry);
         });
 
@@ -436,6 +447,14 @@ void DemEngine::redistribute(bool reorder) {
     walls.shear = gathered(wall_history_.shear, owned);
     walls.roll = gathered(wall_history_.roll, owned);
     const auto walls_shear_h = on_host(walls.shear), walls_roll_h = on_host(walls.roll);
+    std::vector<RealView> moved_scalars;
+    std::vector<Vec3View> moved_vectors;
+    for (const RealView* c : columns.scalars) moved_scalars.push_back(gathered(*c, owned));
+    for (const Vec3View* c : columns.vectors) moved_vectors.push_back(gathered(*c, owned));
+    std::vector<decltype(on_host(RealView()))> moved_scalars_h;
+    std::vector<decltype(on_host(Vec3View()))> moved_vectors_h;
+    for (const RealView& c : moved_scalars) moved_scalars_h.push_back(on_host(c));
+    for (const Vec3View& c : moved_vectors) moved_vectors_h.push_back(on_host(c));
 
     // The springs: the kept rows' slots as they were, the mirrors in their free slots, the
     // arrivals' entries; the capacity grows (every row then rewritten) only when they do not fit.
@@ -450,6 +469,8 @@ void DemEngine::redistribute(bool reorder) {
         for_each_grain_field([&](const char*, const auto& view) { p = get_row(view, k, p); }, gh);
         p = get_row(walls_shear_h, k, p);
         p = get_row(walls_roll_h, k, p);
+        for (const auto& c : moved_scalars_h) p = get_row(c, k, p);
+        for (const auto& c : moved_vectors_h) p = get_row(c, k, p);
         get_entries(p, arriving[k]);
       } else if (!mirrored_here[src].empty()) {
         for (int s = 0; s < old_capacity; ++s) used[k] += partner_id_old(src, s) >= 0 ? 1 : 0;
@@ -468,6 +489,14 @@ void DemEngine::redistribute(bool reorder) {
         gh);
     Kokkos::deep_copy(walls.shear, walls_shear_h);
     Kokkos::deep_copy(walls.roll, walls_roll_h);
+    for (std::size_t c = 0; c < moved_scalars.size(); ++c) {
+      Kokkos::deep_copy(moved_scalars[c], moved_scalars_h[c]);
+      *columns.scalars[c] = moved_scalars[c];
+    }
+    for (std::size_t c = 0; c < moved_vectors.size(); ++c) {
+      Kokkos::deep_copy(moved_vectors[c], moved_vectors_h[c]);
+      *columns.vectors[c] = moved_vectors[c];
+    }
 
     const bool grows = static_cast<int>(needed) > old_capacity || old_rows == 0;
     History moved;

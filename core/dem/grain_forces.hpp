@@ -12,6 +12,7 @@
 
 #include <memory>
 #include <utility>
+#include <vector>
 
 namespace barchan {
 
@@ -43,6 +44,14 @@ enum class LayoutChange {
   loaded,     // the rows were replaced by a checkpoint's; each contribution restores its own after
 };
 
+// Per-grain state of a contribution, kept in rows parallel to the DEM's owned rows (one per owned
+// grain, in the same order): the DEM moves these rows with its own at every reorder, removal and
+// migration between ranks (on the device where its own rows move there).
+struct GrainColumns {
+  std::vector<kernels::dem::RealView*> scalars;
+  std::vector<kernels::dem::Vec3View*> vectors;
+};
+
 // One contribution to the grains' forces and torques, called once per force evaluation (host
 // side: one virtual call per substep; its kernels are templates chosen when it was made). It may
 // launch kernels but must not wait for them or read their results on the host.
@@ -56,10 +65,12 @@ class GrainForceContribution {
   // for none): with the grains' own speed it bounds how far they move within a batch.
   virtual double speed_limit() const { return 0; }
   // Around every change of the per-grain rows (LayoutChange says why): before, with the old rows;
-  // after, with the new ones. Decomposed, every rank is told at the same moment, so a
-  // contribution may exchange its per-grain state between ranks there.
+  // after, with the new ones (and the grain_columns() moved, except after `loaded`). Decomposed,
+  // every rank is told at the same moment.
   virtual void before_layout_change(const kernels::dem::GrainViews&, LayoutChange) {}
   virtual void after_layout_change(const kernels::dem::GrainViews&, LayoutChange) {}
+  // The per-grain state the DEM moves with its rows (none by default).
+  virtual GrainColumns grain_columns() { return {}; }
   // A contribution whose force on a grain needs every other force on it first, and nothing of
   // other grains, may instead be applied by the DEM's integration kernel as the first thing of
   // each step's finish, saving a launch per substep (the coupling's fluid forces do). It returns

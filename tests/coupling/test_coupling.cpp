@@ -277,9 +277,7 @@ class OwnKernelCoupling final : public GrainForceContribution {
   void before_layout_change(const kernels::dem::GrainViews& g, LayoutChange change) override {
     coupling_.before_layout_change(g, change);
   }
-  void after_layout_change(const kernels::dem::GrainViews& g, LayoutChange change) override {
-    coupling_.after_layout_change(g, change);
-  }
+  GrainColumns grain_columns() override { return coupling_.grain_columns(); }
 
  private:
   Coupling& coupling_;
