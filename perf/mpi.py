@@ -15,8 +15,9 @@ The coupled entry: the paper's grains sheared over a settled bed, two-way couple
 perf/bedload_flow.py), run for --coupled-time simulated seconds at 1 and 2 ranks in the same
 alternation: the DEM decomposed, the fluid replicated on both ranks (docs/numerics.md, "Coupled
 runs on several ranks"). Its rate is fluid steps per wall second of stepping (summary.json's
-wall_s less the writing of outputs and the final checkpoint); the communication share is that of the DEM's ghost refreshes and migrations in the
-2-rank step. The fluid is not decomposed yet: its entry says so.
+wall_s less the writing of outputs and the final checkpoint); the communication share is that of
+the DEM's ghost refreshes and migrations in the 2-rank step. The fluid is not decomposed yet: its
+entry says so.
 """
 import argparse
 import json
@@ -153,13 +154,17 @@ shutil.rmtree(work, ignore_errors=True)
 def coupled_entry():
     if not coupled_sets:
         return {"speedup_2_ranks": None, "status": "skipped (--coupled-time 0)"}
+
     def stepping_s(r):  # the run's wall time less its writing (the final checkpoint, outputs)
         return r["wall_s"] - sum(r["phases"].get(p, {"seconds": 0})["seconds"]
                                  for p in ("checkpoint", "output"))
 
+    def median_run(summaries):  # the run of the median wall time
+        return sorted(summaries, key=lambda r: r["wall_s"])[len(summaries) // 2]
+
     rate = {k: statistics.median(r["steps"] / stepping_s(r) for r in v)
             for k, v in coupled_runs.items()}
-    two = sorted(coupled_runs[2], key=lambda r: r["wall_s"])[len(coupled_runs[2]) // 2]
+    two = median_run(coupled_runs[2])
     grains = two["results"]["grains"]
     dem_phases = grains["phase_seconds"]
     exchange = sum(dem_phases.get(p, 0) for p in ("ghosts", "migration")) / stepping_s(two)
@@ -174,7 +179,7 @@ def coupled_entry():
         "fluid_steps_per_s_2_ranks": rate[2],
         "speedup_2_ranks": rate[2] / rate[1],
         "communication_fraction_2_ranks": exchange,
-        "phases_1_rank": sorted(coupled_runs[1], key=lambda r: r["wall_s"])[len(coupled_runs[1]) // 2]["phases"],
+        "phases_1_rank": median_run(coupled_runs[1])["phases"],
         "phases_2_ranks": two["phases"],
         "fluid": "replicated: both ranks step the whole channel",
     }
