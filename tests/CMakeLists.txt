@@ -61,7 +61,7 @@ barchan_catch_test(NAME unit_outputs TARGET barchan_unit_tests TAGS "[outputs]" 
 barchan_catch_test(NAME unit_parallel TARGET barchan_unit_tests TAGS "[mpi]" LABELS unit
                    RANKS 1 2)
 barchan_catch_test(NAME unit_decomposition TARGET barchan_unit_tests TAGS "[decomposition]"
-                   LABELS unit mpi RANKS 1 2 3)
+                   LABELS unit mpi RANKS 1 2 3 4)
 barchan_catch_test(NAME cli TARGET barchan_cli_tests TAGS "[cli]" LABELS scene)
 barchan_catch_test(NAME cli_snapshots TARGET barchan_cli_tests TAGS "[snapshots]" LABELS scene)
 barchan_catch_test(NAME scene_piles TARGET barchan_cli_tests TAGS "[piles]" LABELS scene slow)

@@ -1046,8 +1046,8 @@ TEST_CASE(
       }
       CHECK(summary["results"]["coupling"]["worst_momentum_balance_error"].get<double>() <= 1e-12);
     }
-    // The 2-rank run's checkpoint of step 10 resumed on 1 and on 3 ranks.
-    for (const int ranks : {1, 3}) {
+    // The 2-rank run's checkpoint of step 10 resumed on 1, 3 and 4 ranks.
+    for (const int ranks : {1, 3, 4}) {
       const std::string out = "from_2_on_" + std::to_string(ranks);
       const std::string launch =
           ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
