@@ -1060,17 +1060,24 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("a fluid-only scene on 2 ranks ends with the fluid of one rank, bit for bit", "[cli]") {
+TEST_CASE("a fluid-only scene on 2 and 3 ranks ends with the fluid of one rank, bit for bit",
+          "[cli]") {
   const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
   if (mpiexec.empty()) return;
   const auto dir = scratch("ranks_fluid");
   write(dir / "channel.toml", small_channel);
   REQUIRE(run(barchan() + " run channel.toml --out one", dir).exit_code == 0);
-  const Result r = run(mpiexec + " -n 2 " + barchan() + " run channel.toml --out two", dir);
-  INFO(r.err);
-  REQUIRE(r.exit_code == 0);
-  CHECK(slurp(dir / "two" / "fluid_final.field") == slurp(dir / "one" / "fluid_final.field"));
-  CHECK_THAT(slurp(dir / "two" / "log.txt"), Contains("fluid: replicated"));
+  for (const int ranks : {2, 3}) {
+    const std::string out = "on_" + std::to_string(ranks);
+    const Result r = run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() +
+                             " run channel.toml --out " + out,
+                         dir);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(slurp(dir / out / "fluid_final.field") == slurp(dir / "one" / "fluid_final.field"));
+    CHECK(slurp(dir / out / "timeseries.csv") == slurp(dir / "one" / "timeseries.csv"));
+    CHECK_THAT(slurp(dir / out / "log.txt"), Contains("fluid: replicated"));
+  }
 }
 
 TEST_CASE("the grain-scale analyses of a scene decomposed on 2 ranks are those of one rank",
