@@ -992,6 +992,12 @@ double last_value(const std::string& csv, const std::string& column) {
   return 0;
 }
 
+// The barchan command on `ranks` MPI ranks (through mpiexec past one).
+std::string barchan_on(int ranks) {
+  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
+  return ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
+}
+
 TEST_CASE(
     "a DEM-only and a coupled scene, the grains decomposed on 2 and 3 ranks, end where one rank "
     "does, and their checkpoints resume on any rank count",
@@ -1014,9 +1020,7 @@ TEST_CASE(
     const std::string one_series = slurp(dir / "one" / "timeseries.csv");
     for (const int ranks : {2, 3}) {
       const std::string out = "on_" + std::to_string(ranks);
-      const Result r = run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() +
-                               " run scene.toml --out " + out,
-                           dir);
+      const Result r = run(barchan_on(ranks) + " run scene.toml --out " + out, dir);
       INFO(r.err);
       REQUIRE(r.exit_code == 0);
       CHECK(largest_difference(dir / "one", dir / out) <= 1e-10 * box);
@@ -1025,8 +1029,7 @@ TEST_CASE(
           log, Contains("grains: decomposed in space across " + std::to_string(ranks) + " ranks"));
       CHECK_THAT(log, Contains("rank " + std::to_string(ranks - 1) + ": x ["));
       // barchan info says the same of the scene before it runs.
-      const Result info =
-          run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() + " info scene.toml", dir);
+      const Result info = run(barchan_on(ranks) + " info scene.toml", dir);
       CHECK(info.exit_code == 0);
       CHECK_THAT(info.out, Contains("grains: decomposed in space across " + std::to_string(ranks) +
                                     " ranks"));
@@ -1049,8 +1052,7 @@ TEST_CASE(
     // The 2-rank run's checkpoint of step 10 resumed on 1, 3 and 4 ranks.
     for (const int ranks : {1, 3, 4}) {
       const std::string out = "from_2_on_" + std::to_string(ranks);
-      const std::string launch =
-          ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
+      const std::string launch = barchan_on(ranks);
       const Result r = run(launch + " resume on_2/checkpoint.previous.bin --out " + out, dir);
       INFO(r.err);
       REQUIRE(r.exit_code == 0);
@@ -1069,9 +1071,7 @@ TEST_CASE("a fluid-only scene on 2 and 3 ranks ends with the fluid of one rank, 
   REQUIRE(run(barchan() + " run channel.toml --out one", dir).exit_code == 0);
   for (const int ranks : {2, 3}) {
     const std::string out = "on_" + std::to_string(ranks);
-    const Result r = run(mpiexec + " -n " + std::to_string(ranks) + " " + barchan() +
-                             " run channel.toml --out " + out,
-                         dir);
+    const Result r = run(barchan_on(ranks) + " run channel.toml --out " + out, dir);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
     CHECK(slurp(dir / out / "fluid_final.field") == slurp(dir / "one" / "fluid_final.field"));
@@ -1092,7 +1092,7 @@ TEST_CASE("the grain-scale analyses of a scene decomposed on 2 ranks are those o
                                 "[motion]\nspeed = 0.02\ndebounce = 2e-4\ntrack_every = 1e-4\n"
                                 "[windows]\n[[window]]\nstart = 0.0005\nend = 0.0015\n");
   REQUIRE(run(barchan() + " run scene.toml --out one", dir).exit_code == 0);
-  const Result r = run(mpiexec + " -n 2 " + barchan() + " run scene.toml --out two", dir);
+  const Result r = run(barchan_on(2) + " run scene.toml --out two", dir);
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   CHECK_THAT(slurp(dir / "two" / "log.txt"), Contains("grains: decomposed in space across 2"));

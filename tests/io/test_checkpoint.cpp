@@ -207,6 +207,13 @@ TEST_CASE("a coupled scene restarts bit for bit", "[checkpoint]") {
   });
 }
 
+TEST_CASE("a coupled checkpoint is refused by a coupling that keeps other per-grain state",
+          "[checkpoint]") {
+  // Without the voidage function the coupling keeps no voidage and drag parts per grain.
+  check_refused(coupled_scene, coupled_scene + "voidage = false\n", "coupling_state_refusal",
+                "holds 13 coupling values per grain, this scene's coupling keeps 10");
+}
+
 TEST_CASE("a volume-averaged coupled scene restarts bit for bit", "[checkpoint]") {
   check_restart_is_exact(coupled_scene + "formulation = \"volume_averaged\"\n", "volume_averaged",
                          8, [](const Simulation& at_checkpoint, const Simulation& end) {
