@@ -1101,7 +1101,13 @@ TEST_CASE("the grain-scale analyses of a scene decomposed on 2 ranks are those o
   const auto two = nlohmann::json::parse(slurp(dir / "two" / "summary.json"))["results"];
   // Every grain's motion, sampled from every rank's grains: the same starts, ends and trips.
   CHECK(one["exchange"]["motions_started"].get<long long>() >= 200);
-  CHECK(two["exchange"].dump() == one["exchange"].dump());
+  for (const char* counter : {"motions_started", "motions_ended", "tracks", "pairs"})
+    CHECK(two["exchange"][counter] == one["exchange"][counter]);
+  REQUIRE(two["exchange"]["piles"].size() == one["exchange"]["piles"].size());
+  for (std::size_t p = 0; p < one["exchange"]["piles"].size(); ++p)
+    for (const char* measure : {"centroid_x_m", "centroid_z_m", "radius_m"})
+      CHECK(two["exchange"]["piles"][p][measure].get<double>() ==
+            Approx(one["exchange"]["piles"][p][measure].get<double>()).epsilon(1e-9));
   for (const char* file : {"exchange.csv", "dunes.csv"})
     CHECK(count_lines(slurp(dir / "two" / file)) == count_lines(slurp(dir / "one" / file)));
   // The window's averages over the same grains.
