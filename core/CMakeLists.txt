@@ -37,6 +37,7 @@ add_library(barchan_core
   dem/grain_set.cpp
   fluid/fluid_field.cpp
   fluid/fluid_grid.cpp
+  fluid/fluid_slabs.cpp
   fluid/fluid_solver.cpp
   fluid/poisson_solver.cpp
   fluid/weighted_poisson.cpp

@@ -9,7 +9,7 @@ add_executable(barchan_unit_tests main.cpp
   coupling/test_coupling.cpp coupling/test_coupling_decomposition.cpp
   dem/test_dem_contact.cpp dem/test_dem_decomposition.cpp dem/test_dem_engine.cpp dem/test_dem_repose.cpp
   dem/test_dem_guards.cpp dem/test_dem_sleep.cpp dem/test_grain_insertion.cpp dem/test_still_water.cpp
-  fluid/test_fluid_poisson.cpp fluid/test_fluid_solver.cpp
+  fluid/test_fluid_poisson.cpp fluid/test_fluid_slabs.cpp fluid/test_fluid_solver.cpp
   input/test_scene.cpp
   io/test_checkpoint.cpp io/test_output_files.cpp
   output/test_outputs.cpp

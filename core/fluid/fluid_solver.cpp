@@ -24,9 +24,10 @@ using namespace kernels::fluid;
 FluidSolver::FluidSolver(const FluidSettings& settings)
     : settings_(settings),
       grid_(settings.grid),
-      poisson_(make_poisson_solver(grid_, settings.fft_threads)),
+      slabs_(grid_.views(), settings.decompose),
+      poisson_(make_poisson_solver(grid_, settings.fft_threads, &slabs_)),
       poisson_name_(poisson_->name()) {
-  const GridViews& g = grid_.views();
+  const GridViews& g = slabs_.local();
   velocity_ = make_velocity("fluid::velocity", g);
   previous_ = make_velocity("fluid::rhs_previous", g);
   delta_ = make_velocity("fluid::increment", g);
@@ -50,14 +51,15 @@ FluidSolver::FluidSolver(const FluidSettings& settings)
     Kokkos::deep_copy(fraction_, 1.0);
     for (const View3D<real>* f : {&face_fraction_.u, &face_fraction_.v, &face_fraction_.w})
       Kokkos::deep_copy(*f, 1.0);
-    weighted_poisson_ = std::make_unique<WeightedPoissonSolver>(grid_);
+    weighted_poisson_ = std::make_unique<WeightedPoissonSolver>(grid_, slabs_);
+    solid_slab_ = make_field("fluid::solid_fraction_slab", g);
   }
   if (settings.grid.top_velocity != 0 && settings.grid.top != WallType::no_slip)
     throw std::invalid_argument("a top wall velocity needs a no-slip top");
 }
 
 void FluidSolver::project(double factor, double u_shift) {
-  const GridViews& g = grid_.views();
+  const GridViews& g = slabs_.local();
   if (settings_.volume_averaged) {
     // u_shift (the flow-rate forcing, a uniform G dt on u, i.e. eps G dt on eps u) does change
     // div(eps u) where eps varies: it goes in before the solve.
@@ -65,7 +67,7 @@ void FluidSolver::project(double factor, double u_shift) {
       auto phase = timer_.scope("projection");
       if (u_shift != 0) {
         add_constant(velocity_.u, u_shift, g);
-        fill_velocity_ghosts(velocity_, g);
+        slabs_.fill_velocity_ghosts(velocity_);
       }
       flux_divergence(velocity_, face_fraction_, fraction_rate_, g, 1 / factor, rhs_);
     }
@@ -89,7 +91,7 @@ void FluidSolver::project(double factor, double u_shift) {
     }
     auto phase = timer_.scope("projection");
     subtract_gradient(velocity_, phi_, g, factor, 0);
-    fill_velocity_ghosts(velocity_, g);
+    slabs_.fill_velocity_ghosts(velocity_);
     return;
   }
   {
@@ -101,33 +103,27 @@ void FluidSolver::project(double factor, double u_shift) {
     poisson_->solve(rhs_, phi_);
   }
   auto phase = timer_.scope("projection");
-  fill_scalar_ghosts(phi_, g);
+  slabs_.fill_scalar_ghosts(phi_);
   subtract_gradient(velocity_, phi_, g, factor, u_shift);
-  fill_velocity_ghosts(velocity_, g);
+  slabs_.fill_velocity_ghosts(velocity_);
 }
 
 HostVelocity FluidSolver::host_velocity() const {
-  HostVelocity h{Kokkos::create_mirror(velocity_.u), Kokkos::create_mirror(velocity_.v),
-                 Kokkos::create_mirror(velocity_.w)};
-  Kokkos::deep_copy(h.u, velocity_.u);
-  Kokkos::deep_copy(h.v, velocity_.v);
-  Kokkos::deep_copy(h.w, velocity_.w);
-  return h;
+  return {slabs_.gather(velocity_.u), slabs_.gather(velocity_.v), slabs_.gather(velocity_.w)};
 }
 
 void FluidSolver::set_velocity(const HostVelocity& host) {
-  const GridViews& g = grid_.views();
-  Kokkos::deep_copy(velocity_.u, host.u);
-  Kokkos::deep_copy(velocity_.v, host.v);
-  Kokkos::deep_copy(velocity_.w, host.w);
-  fill_velocity_ghosts(velocity_, g);
+  slabs_.extract(host.u, velocity_.u);
+  slabs_.extract(host.v, velocity_.v);
+  slabs_.extract(host.w, velocity_.w);
+  slabs_.fill_velocity_ghosts(velocity_);
   project(1.0, 0.0);
   Kokkos::deep_copy(phi_, 0.0);  // the projection's phi is not a pressure
   update_subgrid_viscosity();
 }
 
 void FluidSolver::set_laminar_perturbed(double amplitude, unsigned seed, double floor) {
-  const GridViews& g = grid_.views();
+  const GridViews& g = slabs_.whole();  // every rank draws the whole field, then keeps its slab
   const auto& spec = grid_.spec();
   const bool closed = spec.top == WallType::no_slip && spec.bottom == WallType::no_slip;
   if (!(floor >= 0 && floor < spec.ly))
@@ -184,17 +180,17 @@ void FluidSolver::set_laminar_perturbed(double amplitude, unsigned seed, double 
 void FluidSolver::update_subgrid_viscosity() {
   if (settings_.subgrid.model == SubgridModel::none) return;
   auto phase = timer_.scope("subgrid");
-  const GridViews& g = grid_.views();
+  const GridViews& g = slabs_.local();
   SubgridParameters p = settings_.subgrid;
   p.nu = settings_.viscosity;
   if (p.model == SubgridModel::smagorinsky) p.u_tau = friction_velocity();
   kernels::fluid::subgrid_viscosity(velocity_, g, p, subgrid_length2_, nu_sgs_);
-  fill_viscosity_ghosts(nu_sgs_, g);
+  slabs_.fill_viscosity_ghosts(nu_sgs_);
 }
 
 template <bool ImplicitY, bool Subgrid, bool Source, bool Weighted>
 void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
-  const GridViews& g = grid_.views();
+  const GridViews& g = slabs_.local();
   BodyForce body;
   if (settings_.forcing == FluidForcing::pressure_gradient)
     body.x = settings_.pressure_gradient / settings_.density;
@@ -221,17 +217,13 @@ void FluidSolver::substep(const RK3Coefficients& rk, double dt) {
     if (settings_.implicit_source)
       apply_implicit_source<Weighted>(velocity_, step_start_, source_coefficient_, g,
                                       (rk.alpha + rk.beta) * dt, face_fraction_);
-    fill_velocity_ghosts(velocity_, g);
+    slabs_.fill_velocity_ghosts(velocity_);
   }
   if (settings_.forcing == FluidForcing::flow_rate) {
     auto phase = timer_.scope("forcing");
     // Weighted: the uniform shift s of u raises the superficial bulk by s mean(eps) (the flow rate
     // is what a flume holds; it is the plain bulk when eps = 1).
-    shift =
-        Weighted
-            ? (settings_.bulk_velocity - superficial_bulk_velocity(velocity_, face_fraction_, g)) /
-                  mean_u_face_fraction_
-            : settings_.bulk_velocity - kernels::fluid::bulk_velocity(velocity_, g);
+    shift = (settings_.bulk_velocity - bulk_velocity()) / (Weighted ? mean_u_face_fraction_ : 1);
   }
   step_shift_ += shift;
   project((rk.alpha + rk.beta) * dt, shift);
@@ -243,17 +235,17 @@ void FluidSolver::step(double dt) {
   // corrects its turbulence model once per time step.
   update_subgrid_viscosity();
   if (settings_.implicit_source) {
-    fill_periodic_ghosts(source_coefficient_, grid_.views());
+    slabs_.fill_periodic_ghosts(source_coefficient_);
     Kokkos::deep_copy(step_start_.u, velocity_.u);
     Kokkos::deep_copy(step_start_.v, velocity_.v);
     Kokkos::deep_copy(step_start_.w, velocity_.w);
   }
   if (settings_.volume_averaged) {
     if (have_previous_fraction_)
-      fraction_rate(fraction_, previous_fraction_, dt, grid_.views(), fraction_rate_);
+      fraction_rate(fraction_, previous_fraction_, dt, slabs_.local(), fraction_rate_);
     Kokkos::deep_copy(previous_fraction_, fraction_);
     have_previous_fraction_ = true;
-    mean_u_face_fraction_ = volume_mean(face_fraction_.u, grid_.views());
+    mean_u_face_fraction_ = slabs_.mean(volume_mean(face_fraction_.u, slabs_.local()));
   }
   for (const RK3Coefficients& rk : rk3_substeps)
     dispatch(
@@ -279,25 +271,78 @@ void FluidSolver::step(double dt) {
   }
 }
 
-void FluidSolver::serialize(Archive& a) {
-  a.velocity("fluid.velocity", velocity_);
-  a.velocity("fluid.rhs_previous", previous_);
-  if (settings_.momentum_source) a.velocity("fluid.source", source_);
-  if (settings_.implicit_source) {
-    a.velocity("fluid.step_start", step_start_);
-    a.view("fluid.source_coefficient", source_coefficient_, Archive::Extents::fixed);
+void FluidSolver::serialize_field(Archive& a, const std::string& name, const View3D<real>& slab) {
+  if (!slabs_.decomposed()) {
+    View3D<real> field = slab;
+    a.view(name, field, Archive::Extents::fixed);
+    return;
   }
-  a.view("fluid.pressure", phi_, Archive::Extents::fixed);
-  a.view("fluid.nu_sgs", nu_sgs_, Archive::Extents::fixed);
+  if (a.saving()) {
+    if (next_gathered_ >= gathered_.size())
+      throw std::logic_error("FluidSolver: gather_for_checkpoint() must precede a decomposed save");
+    a.view(name, gathered_[next_gathered_++]);
+    return;
+  }
+  const GridViews& whole = slabs_.whole();
+  FluidSlabs::HostField field("fluid::checkpoint_field", whole.nx + 2, whole.ny + 2, whole.nz + 2);
+  a.view(name, field, Archive::Extents::fixed);
+  slabs_.extract(field, slab);
+}
+
+// The fields in the order serialize() visits them: those of every form (`fractions` false), then
+// those of the volume-averaged form.
+template <class Each>
+void FluidSolver::each_saved_field(bool fractions, Each&& each) {
+  if (fractions) {
+    if (settings_.volume_averaged) {
+      each("fluid.previous_fraction", previous_fraction_);
+      each("fluid.fraction_rate", fraction_rate_);
+    }
+    return;
+  }
+  auto velocity = [&](const std::string& name, const Velocity& v) {
+    each(name + ".u", v.u);
+    each(name + ".v", v.v);
+    each(name + ".w", v.w);
+  };
+  velocity("fluid.velocity", velocity_);
+  velocity("fluid.rhs_previous", previous_);
+  if (settings_.momentum_source) velocity("fluid.source", source_);
+  if (settings_.implicit_source) {
+    velocity("fluid.step_start", step_start_);
+    each("fluid.source_coefficient", source_coefficient_);
+  }
+  each("fluid.pressure", phi_);
+  each("fluid.nu_sgs", nu_sgs_);
+}
+
+void FluidSolver::gather_for_checkpoint() {
+  gathered_.clear();
+  next_gathered_ = 0;
+  if (!slabs_.decomposed()) return;
+  for (const bool fractions : {false, true})
+    each_saved_field(fractions, [&](const std::string&, const View3D<real>& f) {
+      gathered_.push_back(slabs_.gather(f));  // every rank takes part; only the root saves
+    });
+}
+
+void FluidSolver::serialize(Archive& a) {
+  const auto field = [&](const std::string& name, const View3D<real>& f) {
+    serialize_field(a, name, f);
+  };
+  each_saved_field(false, field);
   a.value("fluid.time", time_);
   a.value("fluid.steps", steps_);
   a.value("fluid.mean_pressure_gradient", mean_pressure_gradient_);
   a.value("fluid.last_divergence", last_divergence_);
+  each_saved_field(true, field);
   if (settings_.volume_averaged) {
-    a.view("fluid.previous_fraction", previous_fraction_, Archive::Extents::fixed);
-    a.view("fluid.fraction_rate", fraction_rate_, Archive::Extents::fixed);
     a.value("fluid.have_previous_fraction", have_previous_fraction_);
     a.value("fluid.pressure_solves", pressure_solves_);
+  }
+  if (a.saving()) {  // the gathered copies are not kept between checkpoints
+    gathered_.clear();
+    next_gathered_ = 0;
   }
 }
 
@@ -319,8 +364,8 @@ nlohmann::ordered_json FluidSolver::report() const {
 }
 
 double FluidSolver::stable_dt(double dt_max) const {
-  const GridViews& g = grid_.views();
-  const double rate = advective_rate(velocity_, g);
+  const GridViews& g = slabs_.local();
+  const double rate = slabs_.max(advective_rate(velocity_, g));
   if (!std::isfinite(rate))
     throw RunError(
         fmt::format("fluid: the velocity is not finite at step {} (t = {:g} s)", steps_, time_));
@@ -328,7 +373,7 @@ double FluidSolver::stable_dt(double dt_max) const {
   if (rate > 0) dt = std::min(dt, settings_.cfl / rate);
   const double nu_max =
       settings_.viscosity +
-      (settings_.subgrid.model == SubgridModel::none ? 0.0 : max_interior(nu_sgs_, g));
+      (settings_.subgrid.model == SubgridModel::none ? 0.0 : slabs_.max(max_interior(nu_sgs_, g)));
   double inverse_squares = g.inv_dx * g.inv_dx + g.inv_dz * g.inv_dz;
   if (!settings_.implicit_diffusion) {
     double largest = 0;
@@ -342,8 +387,18 @@ double FluidSolver::stable_dt(double dt_max) const {
 void FluidSolver::set_solid_fraction(const View3D<real>& solid) {
   if (!settings_.volume_averaged)
     throw std::logic_error("set_solid_fraction needs a FluidSolver built with volume_averaged");
-  fluid_fraction_from_solid(solid, grid_.views(), fraction_, face_fraction_);
-  const double least = smallest_interior(fraction_, grid_.views());
+  const GridViews& g = slabs_.local();
+  View3D<real> slab = solid;
+  if (slabs_.decomposed()) {
+    slabs_.extract(solid, solid_slab_);
+    slab = solid_slab_;
+  }
+  fluid_fraction_at_centres(slab, g, fraction_);
+  slabs_.fill_scalar_ghosts(fraction_);
+  face_fractions(fraction_, g, face_fraction_);
+  for (const View3D<real>* f : {&face_fraction_.u, &face_fraction_.v, &face_fraction_.w})
+    slabs_.fill_scalar_ghosts(*f);
+  const double least = slabs_.min(smallest_interior(fraction_, g));
   if (!(least > 0))  // the momentum divides by eps
     throw RunError(fmt::format(
         "fluid: the grains' filtered solid fraction reaches {:.3g} in a cell before fluid step {} "
@@ -353,25 +408,27 @@ void FluidSolver::set_solid_fraction(const View3D<real>& solid) {
 }
 
 double FluidSolver::bulk_velocity() const {
-  return settings_.volume_averaged
-             ? superficial_bulk_velocity(velocity_, face_fraction_, grid_.views())
-             : kernels::fluid::bulk_velocity(velocity_, grid_.views());
+  const GridViews& g = slabs_.local();
+  return slabs_.mean(settings_.volume_averaged
+                         ? superficial_bulk_velocity(velocity_, face_fraction_, g)
+                         : kernels::fluid::bulk_velocity(velocity_, g));
 }
 double FluidSolver::kinetic_energy() const {
-  return kernels::fluid::kinetic_energy(velocity_, grid_.views());
+  return slabs_.sum(kernels::fluid::kinetic_energy(velocity_, slabs_.local()));
 }
 double FluidSolver::cfl(double dt) const {
-  return dt * advective_rate(velocity_, grid_.views());
+  return dt * slabs_.max(advective_rate(velocity_, slabs_.local()));
 }
 double FluidSolver::max_divergence_now() const {
-  return settings_.volume_averaged
-             ? max_abs_continuity(velocity_, face_fraction_, fraction_rate_, grid_.views())
-             : max_abs_divergence(velocity_, grid_.views());
+  const GridViews& g = slabs_.local();
+  return slabs_.max(settings_.volume_averaged
+                        ? max_abs_continuity(velocity_, face_fraction_, fraction_rate_, g)
+                        : max_abs_divergence(velocity_, g));
 }
 
 double FluidSolver::friction_velocity() const {
   return std::sqrt(settings_.viscosity *
-                   std::abs(mean_wall_gradients(velocity_, grid_.views()).bottom));
+                   std::abs(slabs_.mean(mean_wall_gradients(velocity_, slabs_.local()).bottom)));
 }
 
 }  // namespace barchan

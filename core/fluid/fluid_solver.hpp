@@ -17,6 +17,7 @@
 #pragma once
 
 #include "core/fluid/fluid_grid.hpp"
+#include "core/fluid/fluid_slabs.hpp"
 #include "core/fluid/poisson_solver.hpp"
 #include "core/fluid/weighted_poisson.hpp"
 #include "core/system/phase_timer.hpp"
@@ -55,6 +56,9 @@ struct FluidSettings {
   bool volume_averaged = false;  // CFDEM model A in the fluid fraction of set_solid_fraction
   double pressure_tolerance = 1e-10;  // relative residual of the weighted pressure solve
   int pressure_max_iterations = 200;  // ... and its most iterations (RunError beyond)
+  // Cut the grid into x slabs over the MPI ranks (fluid_slabs.hpp) where it has a plane and a z
+  // mode for each; otherwise every rank steps the whole grid.
+  bool decompose = false;
 };
 
 // The weighted pressure solves of the volume-averaged form so far.
@@ -69,7 +73,10 @@ class FluidSolver {
   explicit FluidSolver(const FluidSettings& settings);
 
   const FluidSettings& settings() const { return settings_; }
+  // The whole grid, and how it is cut: the fields below are this rank's slab
+  // (slabs().local()), which is the whole grid when slabs().decomposed() is false.
   const FluidGrid& grid() const { return grid_; }
+  const FluidSlabs& slabs() const { return slabs_; }
   const kernels::fluid::Velocity& velocity() const { return velocity_; }
   const View3D<real>& pressure() const { return phi_; }  // kinematic pressure P/rho at cell centres
   const View3D<real>& subgrid_viscosity() const { return nu_sgs_; }
@@ -81,20 +88,23 @@ class FluidSolver {
   const View3D<real>& source_coefficient() const { return source_coefficient_; }
   const kernels::fluid::Velocity& step_start_velocity() const { return step_start_; }
 
-  // A host copy of the velocity, ghosts included (host mirrors of the device fields).
+  // A host copy of the whole velocity field, ghosts included, on every rank (collective).
   kernels::fluid::HostVelocity host_velocity() const;
-  // Sets the velocity (interior values of host arrays shaped like the device fields), fills the
-  // ghosts and projects it onto the divergence-free fields.
+  // The same of a cell field of this solver's slab (pressure(), subgrid_viscosity(), ...).
+  FluidSlabs::HostField host_field(const View3D<real>& slab) const { return slabs_.gather(slab); }
+  // Sets the velocity from the interior values of host arrays of the whole grid (as
+  // host_velocity() gives them, the same on every rank), fills the ghosts and projects it onto
+  // the divergence-free fields (collective).
   void set_velocity(const kernels::fluid::HostVelocity& host_velocity);
   // Laminar profile of settings.bulk_velocity plus divergence-free perturbations of relative
   // amplitude `amplitude` (streamwise rolls and random noise, seeded), projected. With a floor
   // (m) the profile's bottom wall is at that height (the top of a bed) and the fluid below rests.
   void set_laminar_perturbed(double amplitude, unsigned seed, double floor = 0);
 
-  // Volume-averaged form: the fluid volume fraction is 1 - solid (solid at the cell centres,
-  // interior), from the next step on; RunError where it is not positive. Fluid fraction at the
-  // centres and on the faces, its rate d eps/dt in the last step (1/s), and the pressure solves so
-  // far.
+  // Volume-averaged form: the fluid volume fraction is 1 - solid (solid at the cell centres of
+  // the whole grid, interior, the same on every rank), from the next step on; RunError where it is
+  // not positive. Fluid fraction at the centres and on the faces, its rate d eps/dt in the last
+  // step (1/s), and the pressure solves so far.
   void set_solid_fraction(const View3D<real>& solid);
   const View3D<real>& fluid_fraction() const { return fraction_; }
   const kernels::fluid::Velocity& face_fraction() const { return face_fraction_; }
@@ -109,7 +119,10 @@ class FluidSolver {
   // the RK3 term of the last substep, the momentum source and its implicit part) and the scalars
   // (time, steps, mean pressure gradient, last divergence). The work arrays a step overwrites
   // before reading (increment, Poisson right-hand side, Thomas scratch) are not saved.
+  // The fields are those of the whole grid, whatever the ranks: saving a decomposed solver needs
+  // gather_for_checkpoint() on every rank first (collective), and then runs on one rank.
   void serialize(Archive& a);  // loading throws InputError for another grid
+  void gather_for_checkpoint();
 
   // summary.json's results.fluid: grid, steps, bulk velocity, forcing, wall units from the
   // instantaneous friction velocity (ChannelStatistics adds the time-averaged ones), phases.
@@ -139,12 +152,17 @@ class FluidSolver {
 
  private:
   void project(double factor, double u_shift);
+  // One saved field: this slab's part of the whole field in the checkpoint.
+  void serialize_field(Archive& a, const std::string& name, const View3D<real>& slab);
+  template <class Each>
+  void each_saved_field(bool fractions, Each&& each);
   void update_subgrid_viscosity();
   template <bool ImplicitY, bool Subgrid, bool Source, bool Weighted>
   void substep(const kernels::fluid::RK3Coefficients& rk, double dt);
 
   FluidSettings settings_;
   FluidGrid grid_;
+  FluidSlabs slabs_;
   std::unique_ptr<PoissonSolver> poisson_;
   std::string poisson_name_;
   kernels::fluid::Velocity velocity_, previous_, delta_, source_, step_start_;
@@ -165,6 +183,9 @@ class FluidSolver {
   double step_shift_ = 0;  // sum of the flow-rate corrections within the current step, m/s
   double last_divergence_ = -1;
   PhaseTimer timer_;
+  View3D<real> solid_slab_;  // set_solid_fraction's slab of the whole grid's solid fraction
+  std::vector<FluidSlabs::HostField> gathered_;  // gather_for_checkpoint(), in serialize order
+  std::size_t next_gathered_ = 0;
 };
 
 }  // namespace barchan

@@ -24,6 +24,8 @@
 
 namespace barchan {
 
+class FluidSlabs;
+
 class PoissonSolver {
  public:
   virtual ~PoissonSolver() = default;
@@ -39,7 +41,9 @@ class PoissonSolver {
 
 // The solver this build provides for `grid` (throws std::runtime_error when it has no FFT library).
 // FFTW's transforms run on `fft_threads` threads (0: as many as the host execution space has, one
-// on Serial; one without FFTW's threads library); cuFFT ignores it.
-std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid, int fft_threads = 0);
+// on Serial; one without FFTW's threads library); cuFFT ignores it. With `slabs` cut across the
+// ranks, the solver of one slab each (collective: every rank solves at once).
+std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid, int fft_threads = 0,
+                                                   const FluidSlabs* slabs = nullptr);
 
 }  // namespace barchan

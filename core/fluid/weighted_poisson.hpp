@@ -17,6 +17,7 @@
 // last solve's pressure as the starting guess.
 #pragma once
 
+#include "core/fluid/fluid_slabs.hpp"
 #include "core/fluid/poisson_solver.hpp"
 #include "kernels/fluid/grid.hpp"
 
@@ -32,7 +33,10 @@ struct WeightedPoissonResult {
 
 class WeightedPoissonSolver {
  public:
-  explicit WeightedPoissonSolver(const FluidGrid& grid);
+  // On this rank's slab of `slabs` (the whole grid when not decomposed; collective otherwise).
+  WeightedPoissonSolver(const FluidGrid& grid, const FluidSlabs& slabs);
+  explicit WeightedPoissonSolver(const FluidGrid& grid)  // the whole grid on this rank
+      : WeightedPoissonSolver(grid, FluidSlabs(grid.views(), false)) {}
 
   // phi = div(b grad)^-1 rhs on the interior cells, starting from phi's current values; b's x and z
   // ghosts are filled here. Throws RunError when `max_iterations` do not reach `tolerance`.
@@ -44,7 +48,7 @@ class WeightedPoissonSolver {
   void precondition(const View3D<real>& r, const View3D<real>& z);
   void update_profile(const kernels::fluid::Velocity& b);
 
-  const FluidGrid& grid_;
+  FluidSlabs slabs_;
   std::unique_ptr<PoissonSolver> fft_;
   View3D<real> r_, z_, p_, ap_, scratch_;
   View1D<real> plane_mean_;

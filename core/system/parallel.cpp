@@ -203,6 +203,63 @@ std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
   return out;
 }
 
+namespace {
+// Block counts as MPI's ints, with their displacements end to end.
+struct IntBlocks {
+  std::vector<int> counts, at;
+  explicit IntBlocks(const std::vector<std::size_t>& sizes) : counts(sizes.size()) {
+    for (std::size_t r = 0; r < sizes.size(); ++r) {
+      if (sizes[r] > 2147483647u)
+        throw std::runtime_error("parallel: a block of more than 2^31 values in one call");
+      counts[r] = static_cast<int>(sizes[r]);
+    }
+    at = displacements(counts);
+  }
+};
+}  // namespace
+
+void send_receive(const double* send, std::size_t count, int to, double* receive, int from) {
+  if (count > 2147483647u) throw std::runtime_error("parallel: a halo of more than 2^31 values");
+  if (!active()) {
+    std::copy(send, send + count, receive);
+    return;
+  }
+  MPI_Sendrecv(send, static_cast<int>(count), MPI_DOUBLE, to, 11, receive, static_cast<int>(count),
+               MPI_DOUBLE, from, 11, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+}
+
+void all_gather_blocks(const double* mine, double* all, const std::vector<std::size_t>& counts) {
+  const IntBlocks b(counts);
+  const int me = rank();
+  if (!active()) {
+    std::copy(mine, mine + counts[0], all);
+    return;
+  }
+  MPI_Allgatherv(mine, b.counts[me], MPI_DOUBLE, all, b.counts.data(), b.at.data(), MPI_DOUBLE,
+                 MPI_COMM_WORLD);
+}
+
+void reduce_scatter_blocks(const double* all, double* mine,
+                           const std::vector<std::size_t>& counts) {
+  const IntBlocks b(counts);
+  if (!active()) {
+    std::copy(all, all + counts[0], mine);
+    return;
+  }
+  MPI_Reduce_scatter(all, mine, b.counts.data(), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+}
+
+void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
+                       double* receive, const std::vector<std::size_t>& receive_counts) {
+  const IntBlocks s(send_counts), r(receive_counts);
+  if (!active()) {
+    std::copy(send, send + send_counts[0], receive);
+    return;
+  }
+  MPI_Alltoallv(send, s.counts.data(), s.at.data(), MPI_DOUBLE, receive, r.counts.data(),
+                r.at.data(), MPI_DOUBLE, MPI_COMM_WORLD);
+}
+
 #else
 
 MpiSession::MpiSession(int&, char**&) {}
@@ -254,6 +311,20 @@ std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& ou
 }
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
   return {mine};
+}
+void send_receive(const double* send, std::size_t count, int, double* receive, int) {
+  std::copy(send, send + count, receive);
+}
+void all_gather_blocks(const double* mine, double* all, const std::vector<std::size_t>& counts) {
+  std::copy(mine, mine + counts[0], all);
+}
+void reduce_scatter_blocks(const double* all, double* mine,
+                           const std::vector<std::size_t>& counts) {
+  std::copy(all, all + counts[0], mine);
+}
+void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
+                       double* receive, const std::vector<std::size_t>&) {
+  std::copy(send, send + send_counts[0], receive);
 }
 
 #endif

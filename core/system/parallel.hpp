@@ -51,4 +51,17 @@ std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& ou
 // Every rank's buffer, in rank order, on every rank.
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine);
 
+// Blocks of doubles, for the fields of a decomposed grid. counts[r] is rank r's block (every rank
+// passes the same counts); the blocks lie end to end in rank order in `all`.
+// Sends `count` values to rank `to` and receives as many from rank `from` (a halo exchange).
+void send_receive(const double* send, std::size_t count, int to, double* receive, int from);
+// This rank's block to every rank: `all` gets every rank's block.
+void all_gather_blocks(const double* mine, double* all, const std::vector<std::size_t>& counts);
+// Element-wise sums of every rank's `all`, of which this rank receives its own block in `mine`.
+void reduce_scatter_blocks(const double* all, double* mine, const std::vector<std::size_t>& counts);
+// send holds send_counts[r] values for each rank r end to end; receive gets receive_counts[r]
+// from each rank r end to end (a transpose of a decomposed grid).
+void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
+                       double* receive, const std::vector<std::size_t>& receive_counts);
+
 }  // namespace barchan::parallel

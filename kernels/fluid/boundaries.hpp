@@ -18,17 +18,19 @@ inline WallMirror tangential_mirror(WallType type, real wall_velocity) {
   return type == WallType::no_slip ? WallMirror{-1, 2 * wall_velocity} : WallMirror{1, 0};
 }
 
-// Periodic copies in x (over interior j, k) then in z (over all i, interior j): afterwards every
-// ghost but the y ones is filled.
+// Periodic copies in x (over all j, k) then in z (over all i and j): afterwards every ghost but
+// the y ones is filled. On a slab of a cut grid (g.periodic_x false) the x ghost planes are the
+// caller's, exchanged with the neighbouring slabs before this call (fluid_slabs.hpp).
 inline void fill_periodic_ghosts(const View3D<real>& f, const GridViews& g) {
   const int nx = g.nx, ny = g.ny, nz = g.nz;
   using Policy2D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>;
-  Kokkos::parallel_for(
-      "fluid::ghosts_x", Policy2D({0, 0}, {ny + 2, nz + 2}),
-      KOKKOS_LAMBDA(const int j, const int k) {
-        f(0, j, k) = f(nx, j, k);
-        f(nx + 1, j, k) = f(1, j, k);
-      });
+  if (g.periodic_x)
+    Kokkos::parallel_for(
+        "fluid::ghosts_x", Policy2D({0, 0}, {ny + 2, nz + 2}),
+        KOKKOS_LAMBDA(const int j, const int k) {
+          f(0, j, k) = f(nx, j, k);
+          f(nx + 1, j, k) = f(1, j, k);
+        });
   Kokkos::parallel_for(
       "fluid::ghosts_z", Policy2D({0, 0}, {nx + 2, ny + 2}),
       KOKKOS_LAMBDA(const int i, const int j) {

@@ -13,14 +13,18 @@
 
 namespace barchan::kernels::fluid {
 
-// eps = 1 - solid at the interior centres, then on the faces; every ghost filled (zero normal
-// gradient at the walls, where the face means are never used as fluxes: v = 0 there).
-inline void fluid_fraction_from_solid(const View3D<real>& solid, const GridViews& g,
-                                      const View3D<real>& eps, const Velocity& eps_faces) {
+// eps = 1 - solid at the interior centres (its ghosts are the caller's: fill_scalar_ghosts, zero
+// normal gradient at the walls, where the face means are never used as fluxes: v = 0 there).
+inline void fluid_fraction_at_centres(const View3D<real>& solid, const GridViews& g,
+                                      const View3D<real>& eps) {
   for_each_cell(
       "fluid::fluid_fraction", g,
       KOKKOS_LAMBDA(const int i, const int j, const int k) { eps(i, j, k) = 1 - solid(i, j, k); });
-  fill_scalar_ghosts(eps, g);
+}
+
+// eps on the interior faces from eps at the centres, ghosts filled (the faces' ghosts are the
+// caller's, as the centres').
+inline void face_fractions(const View3D<real>& eps, const GridViews& g, const Velocity& eps_faces) {
   const auto eu = eps_faces.u, ev = eps_faces.v, ew = eps_faces.w;
   for_each_cell(
       "fluid::face_fraction", g, KOKKOS_LAMBDA(const int i, const int j, const int k) {
@@ -28,8 +32,6 @@ inline void fluid_fraction_from_solid(const View3D<real>& solid, const GridViews
         ev(i, j, k) = real(0.5) * (eps(i, j, k) + eps(i, j + 1, k));
         ew(i, j, k) = real(0.5) * (eps(i, j, k) + eps(i, j, k + 1));
       });
-  for (const View3D<real>* f : {&eps_faces.u, &eps_faces.v, &eps_faces.w})
-    fill_scalar_ghosts(*f, g);
 }
 
 // The least value of a cell field over the interior cells.

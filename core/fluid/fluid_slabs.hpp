@@ -1,0 +1,79 @@
+// FluidSlabs: the fluid grid cut along x into one slab of whole y-z planes per rank, or kept
+// whole on every rank (not decomposed: one rank, or a grid too small to cut). Each slab is a
+// GridViews of its own planes (i_offset, periodic_x false) with one ghost plane on each side,
+// which the halo exchange fills from the neighbouring slabs; y and z stay whole, so the wall and
+// spanwise ghosts, the implicit y solves and the z transforms stay local.
+//
+// Why x slabs: the fields are LayoutRight (i, j, k) Views, so a plane of fixed i is one contiguous
+// block. A halo, a slab and the whole grid are then contiguous runs of planes, and exchanging,
+// gathering or summing them needs no packing. The Poisson solve transposes once each way
+// (poisson_solver.cpp). Slabs reach min(nx, nz/2 + 1) ranks; docs/numerics.md ("The fluid on
+// several ranks") has the volumes and where pencils would take over.
+#pragma once
+
+#include "kernels/fluid/grid.hpp"
+
+#include <string>
+#include <vector>
+
+namespace barchan {
+
+class FluidSlabs {
+ public:
+  using HostField = View3D<real>::HostMirror;
+
+  // The slabs of `whole` over parallel::size() ranks when `decompose` and the grid has at least
+  // one plane and one z mode per rank; otherwise the whole grid on every rank.
+  FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose);
+
+  bool decomposed() const { return decomposed_; }
+  const kernels::fluid::GridViews& whole() const { return whole_; }
+  const kernels::fluid::GridViews& local() const { return local_; }  // this rank's slab
+  int ranks() const { return static_cast<int>(first_.size()); }
+  int first_plane(int rank) const { return first_[rank]; }  // its planes are first + 1 .. first + n
+  int planes(int rank) const { return planes_[rank]; }
+  // Why the grid was not cut although asked to (empty when it was, or when not asked).
+  const std::string& kept_whole_because() const { return kept_whole_because_; }
+
+  // Ghosts of a slab's field (the whole field when not decomposed): the x ghost planes from the
+  // neighbouring slabs, then kernels/fluid/boundaries.hpp's z and y ghosts.
+  void exchange_x_ghosts(const View3D<real>& f) const;
+  void fill_periodic_ghosts(const View3D<real>& f) const;
+  void fill_velocity_ghosts(const kernels::fluid::Velocity& v) const;
+  void fill_scalar_ghosts(const View3D<real>& f) const;
+  void fill_viscosity_ghosts(const View3D<real>& nu) const;
+
+  // The whole field on every rank from every slab's interior planes (collective), x ghost planes
+  // filled periodically; the y and z ghosts come as the slabs hold them. Not decomposed: a copy.
+  HostField gather(const View3D<real>& slab) const;
+  void gather(const View3D<real>& slab, const View3D<real>& whole) const;  // into a device field
+  // This slab's planes, ghosts included, out of a whole field with its ghosts filled.
+  void extract(const View3D<real>& whole, const View3D<real>& slab) const;
+  void extract(const HostField& whole, const View3D<real>& slab) const;
+  // This slab's interior planes of `whole`, summed over every rank when `over_ranks` (collective:
+  // each rank held a part, e.g. its own grains' forces), into the slab's interior planes (its
+  // ghost planes untouched). Not decomposed, `slab` may be `whole` itself.
+  void sum_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks) const;
+
+  // Reductions of per-slab results over the slabs (the value itself when not decomposed): a sum,
+  // an extreme, and the whole grid's mean from each slab's mean over its own cells.
+  double sum(double local) const;
+  double max(double local) const;
+  double min(double local) const;
+  double mean(double slab_mean) const;
+  void sum_in_place(std::vector<double>& values) const;
+
+ private:
+  std::size_t plane_values() const {
+    return static_cast<std::size_t>(whole_.ny + 2) * (whole_.nz + 2);
+  }
+  std::vector<std::size_t> plane_counts() const;  // each rank's interior values
+
+  kernels::fluid::GridViews whole_, local_;
+  bool decomposed_ = false;
+  int rank_ = 0;
+  std::vector<int> first_, planes_;
+  std::string kept_whole_because_;
+};
+
+}  // namespace barchan

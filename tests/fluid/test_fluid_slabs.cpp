@@ -1,0 +1,232 @@
+// The fluid cut into x slabs across MPI ranks (ctest runs these at 1 to 4 ranks): the slabs'
+// halos, gathers and sums against the whole field; a WALE channel, a volume-averaged one with a
+// bed of solid fraction and the implicit source, stepped on the slabs and on the whole grid,
+// agreeing to round-off; a checkpoint of the slabs resumed on the whole grid and on the slabs.
+#include <catch2/catch.hpp>
+
+#include "core/fluid/fluid_slabs.hpp"
+#include "core/fluid/fluid_solver.hpp"
+#include "core/system/parallel.hpp"
+#include "kernels/fluid/boundaries.hpp"
+#include "tests/coupling/coupling_test_helpers.hpp"
+#include "tests/system/parallel_test_helpers.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+using namespace barchan;
+using namespace barchan::testing;
+namespace fluid = barchan::kernels::fluid;
+
+namespace {
+
+// A field of the whole grid whose every value (ghosts included) names its cell, as on every rank.
+FluidSlabs::HostField numbered_field(const fluid::GridViews& g) {
+  FluidSlabs::HostField f("numbered", g.nx + 2, g.ny + 2, g.nz + 2);
+  for (int i = 0; i < g.nx + 2; ++i)
+    for (int j = 0; j < g.ny + 2; ++j)
+      for (int k = 0; k < g.nz + 2; ++k) f(i, j, k) = 1e4 * i + 1e2 * j + k + 0.5;
+  return f;
+}
+
+// The largest difference between two host fields of the whole grid, over the interior cells.
+double largest_difference(const FluidSlabs::HostField& a, const FluidSlabs::HostField& b) {
+  double most = 0;
+  for (std::size_t i = 1; i + 1 < a.extent(0); ++i)
+    for (std::size_t j = 1; j + 1 < a.extent(1); ++j)
+      for (std::size_t k = 1; k + 1 < a.extent(2); ++k)
+        most = std::max(most, std::abs(a(i, j, k) - b(i, j, k)));
+  return most;
+}
+
+double largest_velocity_difference(const FluidSolver& a, const FluidSolver& b) {
+  const fluid::HostVelocity va = a.host_velocity(), vb = b.host_velocity();
+  return std::max({largest_difference(va.u, vb.u), largest_difference(va.v, vb.v),
+                   largest_difference(va.w, vb.w)});
+}
+
+double largest_speed(const FluidSolver& s) {
+  const fluid::HostVelocity v = s.host_velocity();
+  double most = 0;
+  for (const auto* f : {&v.u, &v.v, &v.w})
+    for (std::size_t n = 0; n < f->span(); ++n) most = std::max(most, std::abs(f->data()[n]));
+  return most;
+}
+
+// A channel of 12 x 16 x 8 cells with WALE at a held flow rate (the coupled tests' channel).
+FluidSettings channel(bool decompose) {
+  FluidSettings s = sheared_channel();
+  s.decompose = decompose;
+  return s;
+}
+
+// A solid fraction of the whole grid: a bed of 0.4 below y = 1 mm with a bump along x.
+View3D<real> bed_fraction(const FluidSolver& solver) {
+  const fluid::GridViews& g = solver.slabs().whole();
+  const auto& yc = solver.grid().y_centre();
+  View3D<real> solid = fluid::make_field("bed", g);
+  auto h = Kokkos::create_mirror_view(solid);
+  for (int i = 1; i <= g.nx; ++i)
+    for (int j = 1; j <= g.ny; ++j)
+      for (int k = 1; k <= g.nz; ++k) {
+        const double top = 1e-3 * (1 + 0.5 * std::sin(2 * M_PI * (i - 0.5) / g.nx));
+        h(i, j, k) = yc[j] < top ? 0.4 * (1 + 0.1 * std::cos(2 * M_PI * k / g.nz)) : 0;
+      }
+  Kokkos::deep_copy(solid, h);
+  fluid::fill_periodic_ghosts(solid, g);
+  return solid;
+}
+
+}  // namespace
+
+TEST_CASE("x slabs exchange, gather and sum whole planes", "[decomposition]") {
+  const FluidSolver solver(channel(true));
+  const FluidSlabs& slabs = solver.slabs();
+  const fluid::GridViews& whole = slabs.whole();
+  const int ranks = parallel::size();
+  CHECK(slabs.decomposed() == (ranks > 1));
+  int planes = 0;
+  for (int r = 0; r < slabs.ranks(); ++r) {
+    CHECK(slabs.first_plane(r) == planes);
+    planes += slabs.planes(r);
+  }
+  CHECK(planes == whole.nx);
+
+  // A slab cut out of the numbered field, its x ghosts spoiled, then exchanged: every value of
+  // the slab, ghost planes included, is the whole field's.
+  const FluidSlabs::HostField numbered = numbered_field(whole);
+  const fluid::GridViews& g = slabs.local();
+  View3D<real> slab = fluid::make_field("slab", g);
+  slabs.extract(numbered, slab);
+  auto spoiled = Kokkos::create_mirror_view_and_copy(HostSpace(), slab);
+  for (int j = 0; j < g.ny + 2; ++j)
+    for (int k = 0; k < g.nz + 2; ++k) spoiled(0, j, k) = spoiled(g.nx + 1, j, k) = -1;
+  Kokkos::deep_copy(slab, spoiled);
+  FluidSlabs::HostField periodic = numbered_field(whole);  // ghosts as the whole grid's own
+  for (int j = 0; j < whole.ny + 2; ++j)
+    for (int k = 0; k < whole.nz + 2; ++k) {
+      periodic(0, j, k) = numbered(whole.nx, j, k);
+      periodic(whole.nx + 1, j, k) = numbered(1, j, k);
+    }
+  slabs.exchange_x_ghosts(slab);
+  if (!slabs.decomposed()) fluid::fill_periodic_ghosts(slab, g);
+  const auto exchanged = Kokkos::create_mirror_view_and_copy(HostSpace(), slab);
+  int wrong = 0;
+  for (int i = 0; i < g.nx + 2; ++i)
+    for (int j = 0; j < g.ny + 2; ++j)  // the ghost planes' y ghosts too
+      for (int k = 1; k <= g.nz; ++k)
+        wrong += exchanged(i, j, k) != periodic(g.i_offset + i, j, k);
+  CHECK(wrong == 0);
+
+  // Gathered, the slabs are the whole field again, its x ghost planes periodic.
+  const FluidSlabs::HostField gathered = slabs.gather(slab);
+  wrong = 0;
+  for (int i = 0; i < whole.nx + 2; ++i)
+    for (int j = 0; j < whole.ny + 2; ++j)
+      for (int k = 1; k <= whole.nz; ++k) wrong += gathered(i, j, k) != periodic(i, j, k);
+  CHECK(wrong == 0);
+
+  // Each rank's whole field times (rank + 1), summed into the slabs: (1 + ... + ranks) times it.
+  View3D<real> part = fluid::make_field("part", whole);
+  auto part_h = Kokkos::create_mirror_view(part);
+  for (std::size_t n = 0; n < part_h.span(); ++n)
+    part_h.data()[n] = numbered.data()[n] * (parallel::rank() + 1);
+  Kokkos::deep_copy(part, part_h);
+  View3D<real> summed = fluid::make_field("summed", g);
+  slabs.sum_into_slab(part, summed, true);
+  const auto summed_h = Kokkos::create_mirror_view_and_copy(HostSpace(), summed);
+  const double factor = 0.5 * ranks * (ranks + 1);
+  wrong = 0;
+  for (int i = 1; i <= g.nx; ++i)
+    for (int j = 0; j < g.ny + 2; ++j)
+      for (int k = 0; k < g.nz + 2; ++k)
+        wrong += summed_h(i, j, k) != factor * numbered(g.i_offset + i, j, k);
+  CHECK(wrong == 0);
+  CHECK(slabs.mean(1.5) == Approx(1.5).epsilon(1e-15));
+  CHECK(slabs.sum(1.0) == static_cast<double>(slabs.decomposed() ? ranks : 1));
+}
+
+TEST_CASE("a WALE channel on x slabs steps as on the whole grid", "[decomposition]") {
+  FluidSolver slabs(channel(true)), whole(channel(false));
+  CHECK(slabs.slabs().decomposed() ==
+        (slabs.poisson_name().find("x slabs") != std::string::npos));
+  for (FluidSolver* s : {&slabs, &whole}) s->set_laminar_perturbed(0.3, 7);
+  const double scale = largest_speed(whole);
+  CHECK(largest_velocity_difference(slabs, whole) <= 1e-14 * scale);
+  for (int step = 0; step < 20; ++step) {
+    const double dt = whole.stable_dt(1e-3);
+    CHECK(slabs.stable_dt(1e-3) == Approx(dt).epsilon(1e-12));
+    slabs.step(dt);
+    whole.step(dt);
+  }
+  CHECK(largest_velocity_difference(slabs, whole) <= 1e-12 * scale);
+  CHECK(slabs.bulk_velocity() == Approx(whole.bulk_velocity()).epsilon(1e-12));
+  CHECK(slabs.kinetic_energy() == Approx(whole.kinetic_energy()).epsilon(1e-12));
+  CHECK(slabs.friction_velocity() == Approx(whole.friction_velocity()).epsilon(1e-12));
+  CHECK(slabs.mean_pressure_gradient() ==
+        Approx(whole.mean_pressure_gradient()).epsilon(1e-10));
+  CHECK(slabs.last_divergence() < 1e-10);
+  CHECK(largest_difference(slabs.host_field(slabs.pressure()), whole.host_field(whole.pressure())) <=
+        1e-10 * scale * scale);
+  CHECK(largest_difference(slabs.host_field(slabs.subgrid_viscosity()),
+                           whole.host_field(whole.subgrid_viscosity())) <= 1e-12 * 1e-6 * 10);
+}
+
+TEST_CASE("a volume-averaged channel over a bed on x slabs steps as on the whole grid",
+          "[decomposition]") {
+  auto settings = [](bool decompose) {
+    FluidSettings s = channel(decompose);
+    s.volume_averaged = true;
+    s.implicit_source = true;
+    return s;
+  };
+  FluidSolver slabs(settings(true)), whole(settings(false));
+  for (FluidSolver* s : {&slabs, &whole}) {
+    s->set_laminar_perturbed(0.3, 7);
+    s->set_solid_fraction(bed_fraction(*s));
+  }
+  const double scale = largest_speed(whole);
+  for (int step = 0; step < 10; ++step) {
+    const double dt = whole.stable_dt(1e-3);
+    slabs.step(dt);
+    whole.step(dt);
+  }
+  CHECK(whole.pressure_solves().iterations > whole.pressure_solves().solves);  // not one each
+  CHECK(slabs.pressure_solves().iterations == whole.pressure_solves().iterations);
+  CHECK(largest_velocity_difference(slabs, whole) <= 1e-12 * scale);
+  CHECK(slabs.bulk_velocity() == Approx(whole.bulk_velocity()).epsilon(1e-12));
+  CHECK(slabs.max_divergence_now() < 1e-9);
+}
+
+TEST_CASE("a checkpoint of x slabs resumes on the whole grid and on the slabs",
+          "[decomposition]") {
+  const auto path = std::filesystem::temp_directory_path() / "barchan_fluid_slabs.ckpt";
+  FluidSolver slabs(channel(true)), control(channel(false));
+  for (FluidSolver* s : {&slabs, &control}) s->set_laminar_perturbed(0.3, 7);
+  for (int step = 0; step < 5; ++step) {
+    const double dt = control.stable_dt(1e-3);
+    slabs.step(dt);
+    control.step(dt);
+  }
+  save_checkpoint_on_root(
+      path, [&] { slabs.gather_for_checkpoint(); }, [&](Archive& a) { slabs.serialize(a); });
+  FluidSolver on_slabs(channel(true)), on_whole(channel(false));
+  for (FluidSolver* s : {&on_slabs, &on_whole}) {
+    CheckpointReader in(path.string());
+    Archive a(in);
+    s->serialize(a);
+    in.finish();
+  }
+  CHECK(largest_velocity_difference(on_slabs, slabs) == 0);
+  CHECK(on_whole.steps() == slabs.steps());
+  const double scale = largest_speed(control);
+  for (int step = 0; step < 5; ++step) {
+    const double dt = control.stable_dt(1e-3);
+    for (FluidSolver* s : {&slabs, &control, &on_slabs, &on_whole}) s->step(dt);
+  }
+  CHECK(largest_velocity_difference(on_slabs, slabs) == 0);  // the same slabs, bit for bit
+  CHECK(largest_velocity_difference(on_whole, control) <= 1e-12 * scale);
+  parallel::barrier();
+  if (parallel::is_root()) std::filesystem::remove(path);
+}
