@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <vector>
 
 namespace barchan {
 
@@ -17,8 +18,22 @@ ChannelStatistics::ChannelStatistics(const FluidGrid& grid)
     : grid_(grid), sums_("fluid::statistics", grid.spec().ny + 2, plane_moment_count) {}
 
 void ChannelStatistics::sample(const FluidSolver& solver) {
-  add_plane_moments(solver.velocity(), grid_.views(), sums_);
-  const WallGradients g = mean_wall_gradients(solver.velocity(), grid_.views());
+  const FluidSlabs& slabs = solver.slabs();
+  if (!slabs.decomposed()) {
+    add_plane_moments(solver.velocity(), slabs.local(), sums_);
+  } else {  // each slab's sums over its own planes, summed over the slabs on every rank
+    const View2D<real> slab_sums("fluid::statistics_slab", sums_.extent(0), sums_.extent(1));
+    add_plane_moments(solver.velocity(), slabs.local(), slab_sums);
+    const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), slab_sums);
+    std::vector<double> values(host.data(), host.data() + host.span());
+    slabs.sum_in_place(values);
+    auto sums = Kokkos::create_mirror_view_and_copy(HostSpace(), sums_);
+    for (std::size_t n = 0; n < values.size(); ++n) sums.data()[n] += values[n];
+    Kokkos::deep_copy(sums_, sums);
+  }
+  WallGradients g = mean_wall_gradients(solver.velocity(), slabs.local());
+  g.bottom = slabs.mean(g.bottom);
+  g.top = slabs.mean(g.top);
   wall_gradient_sum_ += grid_.spec().top == WallType::no_slip ? 0.5 * (g.bottom + g.top) : g.bottom;
   ++samples_;
 }

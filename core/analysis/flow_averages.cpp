@@ -20,7 +20,18 @@ void FlowAverages::reset() {
 }
 
 void FlowAverages::sample(const FluidSolver& solver) {
-  kernels::fluid::add_cell_moments(solver.velocity(), grid_.views(), sums_);
+  const FluidSlabs& slabs = solver.slabs();
+  if (!slabs.decomposed()) {
+    kernels::fluid::add_cell_moments(solver.velocity(), grid_.views(), sums_);
+  } else {  // the whole field from the slabs on every rank (collective), then as on one rank
+    if (!whole_.u.is_allocated())
+      whole_ = kernels::fluid::make_velocity("windows.flow", grid_.views());
+    const kernels::fluid::Velocity& v = solver.velocity();
+    slabs.gather(v.u, whole_.u);
+    slabs.gather(v.v, whole_.v);
+    slabs.gather(v.w, whole_.w);
+    kernels::fluid::add_cell_moments(whole_, grid_.views(), sums_);
+  }
   ++samples_;
 }
 

@@ -30,8 +30,10 @@ class FlowAverages {
  public:
   explicit FlowAverages(const FluidGrid& grid);
 
-  void reset();                            // a window opens
-  void sample(const FluidSolver& solver);  // one kernel launch, nothing read back
+  void reset();  // a window opens
+  // One kernel launch, nothing read back; on x slabs the whole velocity is gathered first on
+  // every rank (collective), so every rank holds the same sums.
+  void sample(const FluidSolver& solver);
   long long samples() const { return samples_; }
   // The sub-boxes of the dunes present in `dunes` (the tracker's last measures).
   std::vector<DuneFlow> finish(const std::vector<DuneMeasure>& dunes) const;
@@ -41,6 +43,7 @@ class FlowAverages {
  private:
   const FluidGrid& grid_;
   kernels::fluid::CellMomentView sums_;
+  kernels::fluid::Velocity whole_;  // the gathered velocity (x slabs only)
   long long samples_ = 0;
 };
 

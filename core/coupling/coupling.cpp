@@ -132,6 +132,21 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     return add_fluid_forces<std::remove_pointer_t<decltype(on_grain)>>;
   });
 
+  if (fluid.slabs().decomposed()) {
+    if (settings.two_way) source_whole_ = fluid::make_velocity("coupling::source_whole", g);
+    if (settings_.implicit_drag)
+      coefficient_whole_ = fluid::make_field("coupling::source_coefficient_whole", g);
+    velocity_whole_ = fluid::make_velocity("coupling::velocity_whole", g);
+    pressure_whole_ = fluid::make_field("coupling::pressure_whole", g);
+    if (fluid.settings().subgrid.model != fluid::SubgridModel::none)
+      viscosity_whole_ = fluid::make_field("coupling::subgrid_viscosity_whole", g);
+  } else {
+    source_whole_ = fluid.source();
+    coefficient_whole_ = fluid.source_coefficient();
+    velocity_whole_ = fluid.velocity();
+    pressure_whole_ = fluid.pressure();
+    viscosity_whole_ = fluid.subgrid_viscosity();
+  }
   if (voidage || feeds_fraction_) solid_ = fluid::make_field("coupling::solid_fraction", g);
   if (settings.viscous_force || settings.virtual_mass) {
     stress_ = fluid::make_velocity("coupling::stress_divergence", g);
@@ -147,6 +162,7 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     sum_over_ranks(solid_);
   }
   if (feeds_fraction_) fluid.set_solid_fraction(solid_);
+  gather_fluid();
   sample_grains(dem.grains());
 }
 
@@ -165,8 +181,29 @@ void Coupling::sum_over_ranks(const View3D<real>& field) const {
   Kokkos::deep_copy(field, host);
 }
 
-void Coupling::sum_over_ranks(const fluid::Velocity& field) const {
-  for (const View3D<real>* component : {&field.u, &field.v, &field.w}) sum_over_ranks(*component);
+void Coupling::give_sums_to_fluid() {
+  const FluidSlabs& slabs = fluid_.slabs();
+  const bool over_ranks = dem_.decomposed();
+  const fluid::Velocity& source = fluid_.source();
+  slabs.add_into_slab(source_whole_.u, source.u, over_ranks);
+  slabs.add_into_slab(source_whole_.v, source.v, over_ranks);
+  slabs.add_into_slab(source_whole_.w, source.w, over_ranks);
+  if (settings_.implicit_drag)
+    slabs.add_into_slab(coefficient_whole_, fluid_.source_coefficient(), over_ranks);
+  if (!slabs.decomposed()) return;  // the fields are the fluid's own
+  zero_fields(source_whole_);
+  if (settings_.implicit_drag) Kokkos::deep_copy(coefficient_whole_, 0.0);
+}
+
+void Coupling::gather_fluid() {
+  const FluidSlabs& slabs = fluid_.slabs();
+  if (!slabs.decomposed()) return;
+  const fluid::Velocity& v = fluid_.velocity();
+  slabs.gather(v.u, velocity_whole_.u);
+  slabs.gather(v.v, velocity_whole_.v);
+  slabs.gather(v.w, velocity_whole_.w);
+  slabs.gather(fluid_.pressure(), pressure_whole_);
+  if (viscosity_whole_.extent(0) > 0) slabs.gather(fluid_.subgrid_viscosity(), viscosity_whole_);
 }
 
 void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
@@ -185,11 +222,11 @@ void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
   if (with_solid) Kokkos::deep_copy(solid_, 0.0);
   const View3D<real> solid = with_solid ? solid_ : View3D<real>();
   if (settings_.implicit_drag) {
-    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(), scatters_,
-                    state_.drag_coefficient_sum, 1, fluid_.source_coefficient(), solid);
+    add_face_forces(grains, state_.exchanged, 1, filter_, source_whole_, scatters_,
+                    state_.drag_coefficient_sum, 1, coefficient_whole_, solid);
     Kokkos::deep_copy(state_.drag_coefficient_sum, 0.0);
   } else {
-    add_face_forces(grains, state_.exchanged, 1, filter_, fluid_.source(), scatters_, {}, 0, {},
+    add_face_forces(grains, state_.exchanged, 1, filter_, source_whole_, scatters_, {}, 0, {},
                     solid);
   }
   Kokkos::deep_copy(state_.exchanged, 0.0);
@@ -209,8 +246,7 @@ void Coupling::feed_fluid() {
     // projected in the same pass.
     const bool with_solid = settings_.voidage || feeds_fraction_;
     flush(dem_.grains(), with_solid);
-    sum_over_ranks(source);
-    if (settings_.implicit_drag) sum_over_ranks(fluid_.source_coefficient());
+    give_sums_to_fluid();
     if (with_solid) sum_over_ranks(solid_);
     if (feeds_fraction_) fluid_.set_solid_fraction(solid_);
     // The summed force densities of every substep -> the mean momentum source per unit mass.
@@ -219,8 +255,9 @@ void Coupling::feed_fluid() {
       scale_field(fluid_.source_coefficient(), 1 / (parameters_.density * substeps_));
   }
   auto phase = timer_.scope("balance");
-  const Vec3 fluid = face_integral(source, fluid_.grid().views()) * parameters_.density;
-  fluid_force_ = {fluid.x, fluid.y, fluid.z};
+  const FluidSlabs& slabs = fluid_.slabs();
+  const Vec3 fluid = face_integral(source, slabs.local()) * parameters_.density;
+  fluid_force_ = {slabs.sum(fluid.x), slabs.sum(fluid.y), slabs.sum(fluid.z)};
   if (dem_.decomposed()) {  // each rank summed its own grains' forces
     std::vector<double> pending{pending_grain_force_[0], pending_grain_force_[1],
                                 pending_grain_force_[2], pending_unexchanged_[0],
@@ -259,7 +296,7 @@ void Coupling::compute_stress_and_acceleration(double dt_fluid) {
   int rows = 1;
   while (rows < g.ny && yc[rows] <= reach) ++rows;
   g.ny = std::min(fluid_.grid().views().ny, rows + 2);
-  const fluid::Velocity& vel = fluid_.velocity();
+  const fluid::Velocity& vel = velocity_whole_;
   const fluid::RK3Coefficients plain{1, 0, 0, 0};  // the stage then writes H(u) itself
   // The momentum stage's own discretisation, so that the grains see the fluid's terms: once
   // without viscosity (H = -advection), once with it (H = -advection + div(2 nu_eff S)). Passing
@@ -273,7 +310,7 @@ void Coupling::compute_stress_and_acceleration(double dt_fluid) {
         fluid::MomentumStage<false, decltype(subgrid)::value, false> full{
             g,
             vel,
-            fluid_.subgrid_viscosity(),
+            viscosity_whole_,
             fluid::Velocity(),
             stress_,
             stress_,
@@ -305,9 +342,11 @@ void Coupling::sample_fluid(double dt_fluid) {
     if (settings_.two_way) zero_fields(fluid_.source());  // consumed by the fluid step just taken
     if (settings_.implicit_drag) {
       // What the implicit part added: -rho_f B (u^{n+1} - u^n) over the faces.
-      const Vec3 f = implicit_source_integral(fluid_.source_coefficient(), fluid_.velocity(),
-                                              fluid_.step_start_velocity(), filter_.g) *
-                     (-parameters_.density);
+      const FluidSlabs& slabs = fluid_.slabs();
+      Vec3 f = implicit_source_integral(fluid_.source_coefficient(), fluid_.velocity(),
+                                        fluid_.step_start_velocity(), slabs.local()) *
+               (-parameters_.density);
+      f = Vec3(slabs.sum(f.x), slabs.sum(f.y), slabs.sum(f.z));
       implicit_force_ = {f.x, f.y, f.z};
       const double grain = std::hypot(grain_force_[0], grain_force_[1], grain_force_[2]);
       if (grain > 0)
@@ -323,6 +362,7 @@ void Coupling::sample_fluid(double dt_fluid) {
     solid_current_ = false;
   }
   auto phase = timer_.scope("interpolation");
+  gather_fluid();
   if (settings_.viscous_force || settings_.virtual_mass) compute_stress_and_acceleration(dt_fluid);
   sample_grains(dem_.grains());
 }
@@ -331,10 +371,10 @@ void Coupling::sample_grains(const kernels::dem::GrainViews& grains) {
   if (static_cast<int>(state_.u_fluid.extent(0)) != grains.count)
     allocate_grain_state(grains.count);
   FrozenFluid frozen{filter_.g,
-                     fluid_.velocity(),
+                     velocity_whole_,
                      stress_,
                      acceleration_,
-                     fluid_.pressure(),
+                     pressure_whole_,
                      solid_,
                      fluid_.mean_pressure_gradient() / parameters_.density};
   ForceSwitches on{settings_.drag == DragLaw::di_felice, settings_.voidage,
@@ -635,6 +675,7 @@ Coupling::GrainStateRows Coupling::all_ranks_rows(const GrainStateRows& mine) co
 }
 
 void Coupling::gather_for_checkpoint() {
+  if (settings_.two_way && fluid_.slabs().decomposed()) give_sums_to_fluid();
   if (!dem_.decomposed()) return;
   // The state of one rank holding every grain, in id order.
   GrainStateRows all = all_ranks_rows(grain_state_rows(dem_.grains()));
@@ -654,15 +695,15 @@ void Coupling::gather_for_checkpoint() {
 
 void Coupling::hold_partial_sums_on_root(bool sum_first) {
   if (!settings_.two_way) return;
-  if (sum_first) sum_over_ranks(fluid_.source());
-  if (sum_first && settings_.implicit_drag) sum_over_ranks(fluid_.source_coefficient());
+  const bool whole_fluid = !fluid_.slabs().decomposed();  // else each slab holds its own part
+  if (sum_first && whole_fluid) give_sums_to_fluid();
   std::vector<double> pending{pending_grain_force_[0], pending_grain_force_[1],
                               pending_grain_force_[2], pending_unexchanged_[0],
                               pending_unexchanged_[1], pending_unexchanged_[2]};
   if (sum_first) parallel::sum_in_place(pending);
   if (!parallel::is_root()) {
-    zero_fields(fluid_.source());
-    if (settings_.implicit_drag) Kokkos::deep_copy(fluid_.source_coefficient(), 0.0);
+    if (whole_fluid) zero_fields(fluid_.source());
+    if (whole_fluid && settings_.implicit_drag) Kokkos::deep_copy(fluid_.source_coefficient(), 0.0);
     pending.assign(pending.size(), 0.0);
   }
   for (int a = 0; a < 3; ++a) {

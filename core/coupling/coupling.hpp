@@ -126,7 +126,9 @@ class Coupling final : public GrainForceContribution {
   // takes the state of the grains the DEM holds). With a decomposed DEM, every rank first calls
   // gather_for_checkpoint(): every grain's state, and the sums the ranks hold apart, on the root.
   void serialize(Archive& a);
-  void gather_for_checkpoint();  // collective when the DEM is decomposed; a no-op otherwise
+  // Collective when the DEM or the fluid is decomposed; a no-op otherwise. Before the fluid's own
+  // gather_for_checkpoint(): the partial sums of its source go into the fluid's slabs.
+  void gather_for_checkpoint();
 
  private:
   // Projects the per-grain sums into the fluid's fields (and the solid fraction when asked).
@@ -134,9 +136,15 @@ class Coupling final : public GrainForceContribution {
   void sample_grains(const kernels::dem::GrainViews& grains);
   void compute_stress_and_acceleration(double dt_fluid);
   // Decomposed DEM: each rank projected its own grains; summed over the ranks, every rank holds
-  // the field of all of them (the fluid is replicated). A no-op otherwise.
+  // the field of all of them. A no-op otherwise.
   void sum_over_ranks(const View3D<real>& field) const;
-  void sum_over_ranks(const kernels::fluid::Velocity& field) const;
+  // The grains' sums on the whole grid (source_whole_, coefficient_whole_) into the fluid's own
+  // fields, summed over the ranks where the DEM is decomposed; on x slabs each rank adds its
+  // planes to its slab and the whole-grid sums restart from zero.
+  void give_sums_to_fluid();
+  // On x slabs: the whole grid's velocity, pressure and subgrid viscosity, which the grains
+  // sample, gathered from the slabs (collective). A no-op otherwise (they are the fluid's own).
+  void gather_fluid();
 
   // The per-grain state (state_'s Views), row by row with the grains' ids: what a checkpoint
   // holds.
@@ -154,10 +162,11 @@ class Coupling final : public GrainForceContribution {
   // state_ for `grains`' rows, each from the row of its id in `rows` (every one must be there).
   void restore_grain_state(const kernels::dem::GrainViews& grains, const GrainStateRows& rows);
   GrainStateRows all_ranks_rows(const GrainStateRows& mine) const;  // every rank's, by id
-  // Decomposed: what the ranks sum apart between two feeds (the source fields and the grains'
+  // Decomposed DEM: what the ranks sum apart between two feeds (the source fields and the grains'
   // force sums, which a removal's flush adds to) held on the root alone, the other ranks' zeroed,
   // so that a checkpoint has all of it and the sum over ranks stays the same. sum_first false:
-  // every rank holds the root's already (a loaded checkpoint).
+  // every rank holds the root's already (a loaded checkpoint). On x slabs the source fields are
+  // the fluid's slabs' own (give_sums_to_fluid() at a save), and only the force sums move.
   void hold_partial_sums_on_root(bool sum_first);
 
   using ForceKernel = void (*)(const kernels::dem::GrainViews&,
@@ -172,8 +181,12 @@ class Coupling final : public GrainForceContribution {
   kernels::coupling::FluidForceParameters parameters_;
   kernels::coupling::GrainFluidState state_;
   ForceKernel force_kernel_ = nullptr;
-  GrainStateRows gathered_;                // every grain's, for a decomposed checkpoint
-  View3D<real> solid_;                     // solid volume fraction (with the voidage)
+  GrainStateRows gathered_;  // every grain's, for a decomposed checkpoint
+  View3D<real> solid_;       // solid volume fraction (with the voidage)
+  // The whole grid's fields the grains' forces go into and the fluid they sample: the fluid's
+  // own where it is not cut into slabs, copies of the whole grid where it is.
+  kernels::fluid::Velocity source_whole_, velocity_whole_;
+  View3D<real> coefficient_whole_, pressure_whole_, viscosity_whole_;
   kernels::fluid::Velocity stress_;        // div(2 nu_eff S) on the faces (viscous or virtual mass)
   kernels::fluid::Velocity acceleration_;  // Du/Dt on the faces (virtual mass)
   kernels::fluid::Velocity scratch_, previous_velocity_;

@@ -134,10 +134,9 @@ Bracket sorted_bracket(double y, const std::vector<double>& ys) {
 
 }  // namespace
 
-void write_fluid_field(const std::string& path, const FluidSolver& solver) {
+void write_fluid_field(const std::string& path, const FluidSolver& solver, const HostVelocity& h) {
   const FluidGrid& grid = solver.grid();
   const auto& s = grid.spec();
-  const HostVelocity h = solver.host_velocity();
   std::string bytes;
   auto put = [&](const void* p, std::size_t n) { bytes.append(static_cast<const char*>(p), n); };
   put(magic, magic_size);

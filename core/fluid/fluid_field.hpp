@@ -11,8 +11,13 @@
 
 namespace barchan {
 
-// Writes atomically (output_files.hpp). Throws RunError when it cannot.
-void write_fluid_field(const std::string& path, const FluidSolver& solver);
+// Writes the whole velocity `velocity` (solver.host_velocity(), which every rank gathers)
+// atomically (output_files.hpp). Throws RunError when it cannot.
+void write_fluid_field(const std::string& path, const FluidSolver& solver,
+                       const kernels::fluid::HostVelocity& velocity);
+inline void write_fluid_field(const std::string& path, const FluidSolver& solver) {
+  write_fluid_field(path, solver, solver.host_velocity());
+}
 
 // Sets the solver's velocity from a stored field: copied when the grids are the same, otherwise
 // interpolated (linear in each direction, periodic in x and z; in y constant beyond the outermost

@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include <cstring>
+#include <stdexcept>
 
 namespace barchan {
 
@@ -132,10 +132,12 @@ void FluidSlabs::extract(const HostField& whole, const View3D<real>& slab) const
   Kokkos::deep_copy(slab, planes_of(whole, local_.i_offset, local_.nx + 2));
 }
 
-void FluidSlabs::sum_into_slab(const View3D<real>& whole, const View3D<real>& slab,
+void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& slab,
                                bool over_ranks) const {
   if (!decomposed_) {
-    if (whole.data() != slab.data()) Kokkos::deep_copy(slab, whole);
+    if (whole.data() != slab.data())
+      throw std::logic_error(
+          "FluidSlabs::add_into_slab: the whole grid's slab is the field itself");
     if (!over_ranks) return;
     const auto host = Kokkos::create_mirror_view(slab);  // the field itself on host backends
     Kokkos::deep_copy(host, slab);
@@ -152,7 +154,10 @@ void FluidSlabs::sum_into_slab(const View3D<real>& whole, const View3D<real>& sl
   } else {
     Kokkos::deep_copy(planes_in(mine, n, whole), planes_of(whole, local_.i_offset + 1, n));
   }
-  Kokkos::deep_copy(planes_of(slab, 1, n), planes_in(mine, n, slab));
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), slab);
+  const HostPlanes own = planes_of(host, 1, n);
+  for (std::size_t v = 0; v < mine.size(); ++v) own.data()[v] += mine[v];
+  Kokkos::deep_copy(slab, host);
 }
 
 double FluidSlabs::sum(double local) const {

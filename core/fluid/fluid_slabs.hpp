@@ -50,10 +50,11 @@ class FluidSlabs {
   // This slab's planes, ghosts included, out of a whole field with its ghosts filled.
   void extract(const View3D<real>& whole, const View3D<real>& slab) const;
   void extract(const HostField& whole, const View3D<real>& slab) const;
-  // This slab's interior planes of `whole`, summed over every rank when `over_ranks` (collective:
-  // each rank held a part, e.g. its own grains' forces), into the slab's interior planes (its
-  // ghost planes untouched). Not decomposed, `slab` may be `whole` itself.
-  void sum_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks) const;
+  // Adds this slab's interior planes of `whole`, summed over every rank when `over_ranks`
+  // (collective: each rank held a part, e.g. its own grains' forces), to the slab's interior
+  // planes (its ghost planes untouched). Not decomposed, `slab` must be `whole` itself, summed in
+  // place when `over_ranks`.
+  void add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks) const;
 
   // Reductions of per-slab results over the slabs (the value itself when not decomposed): a sum,
   // an extreme, and the whole grid's mean from each slab's mean over its own cells.

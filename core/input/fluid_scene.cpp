@@ -63,6 +63,9 @@ FluidSettings fluid_settings_from_scene(const Scene& scene) {
     s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
     s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
   }
+  // On several ranks the grid is cut into x slabs, one per rank (docs/numerics.md, "The fluid on
+  // several ranks"); one rank, or a grid with fewer planes or z modes than ranks, keeps it whole.
+  s.decompose = true;
   return s;
 }
 

@@ -32,8 +32,8 @@ SimulationSetup simulation_setup_from_scene(const Scene& scene) {
     t.settled_speed = scene.real("grains.settled_speed");
     t.settled_window = scene.real("grains.settled_window");
   }
-  // The fluid is not decomposed yet: on several ranks every rank steps the whole channel, the
-  // same on each (the coupling sums the grains' fields over the ranks first).
+  // The fluid is cut into x slabs on several ranks (fluid_scene.cpp); the coupling projects and
+  // samples on the whole grid and exchanges with the slabs (docs/numerics.md).
   if (scene.enabled("fluid")) setup.fluid = fluid_solver_from_scene(scene);
   if (scene.enabled("coupling")) {
     if (!setup.dem || !setup.fluid)

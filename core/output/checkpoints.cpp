@@ -60,10 +60,13 @@ void CheckpointOutput::write(const Simulation& simulation, const RunMoment& now)
 
 void FinalStateOutput::close(const Simulation& simulation) {
   const HostGrains grains = simulation.dem() ? simulation.dem()->host_grains() : HostGrains();
-  if (!parallel::is_root()) return;  // host_grains() gathers on every rank first
+  const kernels::fluid::HostVelocity velocity =
+      simulation.fluid() ? simulation.fluid()->host_velocity() : kernels::fluid::HostVelocity();
+  if (!parallel::is_root()) return;  // host_grains() and host_velocity() gather on every rank
   if (simulation.dem()) write_grain_state((fs::path(dir_) / "grains_final.csv").string(), grains);
   if (simulation.fluid())
-    write_fluid_field((fs::path(dir_) / "fluid_final.field").string(), *simulation.fluid());
+    write_fluid_field((fs::path(dir_) / "fluid_final.field").string(), *simulation.fluid(),
+                      velocity);
 }
 
 }  // namespace barchan

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <system_error>
 #include <type_traits>
@@ -139,16 +140,25 @@ void write_grains(const std::string& path, const DemEngine& dem,
   file.commit();
 }
 
+}  // namespace
+
+WholeFluidFields::WholeFluidFields(const FluidSolver& fluid)
+    : velocity(fluid.host_velocity()),
+      pressure(fluid.host_field(fluid.pressure())),
+      subgrid_viscosity(fluid.host_field(fluid.subgrid_viscosity())) {}
+
+namespace {
+
 // `solid_fraction`: the coupling's (empty without one).
-void write_fluid(const std::string& path, const FluidSolver& fluid,
+void write_fluid(const std::string& path, const FluidSolver& fluid, const WholeFluidFields& whole,
                  const View3D<real>& solid_fraction, double time, long long step, int index) {
   const bool coupling = solid_fraction.is_allocated();
   const FluidGrid& grid = fluid.grid();
   const auto& s = grid.spec();
   const int nx = s.nx, ny = s.ny, nz = s.nz;
-  const kernels::fluid::HostVelocity h = fluid.host_velocity();
-  const auto phi = Kokkos::create_mirror_view_and_copy(HostSpace(), fluid.pressure());
-  const auto nu_sgs = Kokkos::create_mirror_view_and_copy(HostSpace(), fluid.subgrid_viscosity());
+  const kernels::fluid::HostVelocity& h = whole.velocity;
+  const auto& phi = whole.pressure;
+  const auto& nu_sgs = whole.subgrid_viscosity;
   View3D<real>::HostMirror solid;
   if (coupling) solid = Kokkos::create_mirror_view_and_copy(HostSpace(), solid_fraction);
 
@@ -300,16 +310,18 @@ void SnapshotsOutput::start(const Simulation&, const OutputStart& start) {
 
 void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) {
   std::string failure;
-  // Every grain, gathered on every rank when the DEM is decomposed, and their solid fraction
-  // (summed over the ranks).
+  // Every grain, gathered on every rank when the DEM is decomposed, their solid fraction (summed
+  // over the ranks) and the whole fluid (gathered from its slabs).
   const kernels::dem::GrainViews grains =
       simulation.dem() ? simulation.dem()->all_grains() : kernels::dem::GrainViews();
+  const std::optional<WholeFluidFields> fluid =
+      simulation.fluid() ? std::optional<WholeFluidFields>(*simulation.fluid()) : std::nullopt;
   const View3D<real> solid_fraction = simulation.fluid() && simulation.coupling()
                                           ? simulation.coupling()->current_solid_fraction()
                                           : View3D<real>();
   if (parallel::is_root()) {
     try {
-      write_on_root(simulation, grains, solid_fraction);
+      write_on_root(simulation, grains, fluid, solid_fraction);
     } catch (const std::exception& e) {  // any failure reaches every rank
       failure = e.what();
     }
@@ -328,6 +340,7 @@ void SnapshotsOutput::close(const Simulation&) {
 
 void SnapshotsOutput::write_on_root(const Simulation& simulation,
                                     const kernels::dem::GrainViews& all_grains,
+                                    const std::optional<WholeFluidFields>& whole_fluid,
                                     const View3D<real>& solid_fraction) {
   const int index = written_;
   if (series_.empty()) {  // the first here (a run resumed elsewhere continues the numbering)
@@ -346,8 +359,8 @@ void SnapshotsOutput::write_on_root(const Simulation& simulation,
     grains = all_grains.count;
   }
   if (const FluidSolver* fluid = simulation.fluid()) {
-    write_fluid((dir / file_name("fluid", index)).string(), *fluid, solid_fraction, time, step,
-                index);
+    write_fluid((dir / file_name("fluid", index)).string(), *fluid, *whole_fluid, solid_fraction,
+                time, step, index);
     const auto& s = fluid->grid().spec();
     fluid_shape_ = {s.nx, s.ny, s.nz};
   }

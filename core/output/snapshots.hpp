@@ -10,17 +10,27 @@
 // Every dataset carries "unit" and "description" attributes, every file its time, step and
 // snapshot number. NNNNNN counts the snapshots from 0 (t = 0); the last is the final state.
 // Each file is written atomically (a temporary name, then a rename). Only the modules a scene has
-// are written. On MPI the DEM is replicated: rank 0 writes, and a failure there is a RunError on
-// every rank.
+// are written. On MPI every rank gathers the grains and the fluid's slabs, rank 0 writes, and a
+// failure there is a RunError on every rank.
 #pragma once
 
+#include "core/fluid/fluid_solver.hpp"
 #include "core/output/output.hpp"
 #include "kernels/dem/grains.hpp"
 
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace barchan {
+
+// The fluid fields a snapshot writes, of the whole grid on the host (collective: gathered from the
+// slabs on every rank).
+struct WholeFluidFields {
+  explicit WholeFluidFields(const FluidSolver& fluid);
+  kernels::fluid::HostVelocity velocity;
+  FluidSlabs::HostField pressure, subgrid_viscosity;
+};
 
 class SnapshotsOutput final : public Output {
  public:
@@ -43,6 +53,7 @@ class SnapshotsOutput final : public Output {
 
  private:
   void write_on_root(const Simulation& simulation, const kernels::dem::GrainViews& all_grains,
+                     const std::optional<WholeFluidFields>& whole_fluid,
                      const View3D<real>& solid_fraction);
 
   struct Entry {  // no padding: saved whole in checkpoints

@@ -250,11 +250,27 @@ std::vector<std::string> distribution_lines(const Simulation& simulation) {
         "not decompose yet)",
         ranks, dem->total_grains()));
   }
-  if (const FluidSolver* fluid = simulation.fluid())
-    lines.push_back(
-        fmt::format("fluid: replicated, every one of the {} ranks steps all {} cells "
-                    "(the fluid is not decomposed yet)",
-                    ranks, fluid->grid().cells()));
+  if (const FluidSolver* fluid = simulation.fluid()) {
+    const FluidSlabs& slabs = fluid->slabs();
+    const auto& g = slabs.whole();
+    if (!slabs.decomposed()) {
+      lines.push_back(
+          fmt::format("fluid: replicated, every one of the {} ranks steps all {} cells ({})", ranks,
+                      fluid->grid().cells(), slabs.kept_whole_because()));
+    } else {
+      int most = 0;
+      for (int r = 0; r < ranks; ++r) most = std::max(most, slabs.planes(r));
+      lines.push_back(fmt::format(
+          "fluid: {} x slabs of {} x {} x {} cells, imbalance {:.3f}, Poisson solve: {}", ranks,
+          g.nx, g.ny, g.nz, most * ranks / static_cast<double>(g.nx), fluid->poisson_name()));
+      for (int r = 0; r < ranks; ++r)
+        lines.push_back(fmt::format(
+            "  rank {}: x planes {}-{} (x in [{:.6g}, {:.6g}] m), {} cells", r,
+            slabs.first_plane(r) + 1, slabs.first_plane(r) + slabs.planes(r),
+            slabs.first_plane(r) * g.dx, (slabs.first_plane(r) + slabs.planes(r)) * g.dx,
+            static_cast<long long>(slabs.planes(r)) * g.ny * g.nz));
+    }
+  }
   return lines;
 }
 

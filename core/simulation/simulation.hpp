@@ -49,7 +49,8 @@ class Simulation {
   // when it is decomposed).
   void gather_for_checkpoint() {
     if (dem_) dem_->gather_for_checkpoint();
-    if (coupling_) coupling_->gather_for_checkpoint();
+    if (coupling_) coupling_->gather_for_checkpoint();  // moves sums into the fluid's slabs
+    if (fluid_) fluid_->gather_for_checkpoint();
   }
   const FluidSolver* fluid() const { return fluid_.get(); }
   const Coupling* coupling() const { return coupling_.get(); }

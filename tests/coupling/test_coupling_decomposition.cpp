@@ -1,8 +1,8 @@
-// The coupled run with the DEM decomposed across MPI ranks and the fluid replicated (ctest runs
-// these at 1, 2 and 3 ranks): a dense bed drifting through a sheared channel agrees grain by grain
-// and cell by cell with the same run replicated on every rank, in the paper's formulation with an
-// open outlet and in the volume-averaged one with the implicit drag; every rank holds the same
-// fluid; the momentum balance holds; a checkpoint resumes on one rank and on these ranks.
+// The coupled run with the DEM decomposed across MPI ranks and the fluid cut into x slabs (ctest
+// runs these at 1 to 4 ranks): a dense bed drifting through a sheared channel agrees grain by
+// grain and cell by cell with the same run replicated on every rank, in the paper's formulation
+// with an open outlet and in the volume-averaged one with the implicit drag; every rank holds the
+// same fluid; the momentum balance holds; a checkpoint resumes on one rank and on these ranks.
 #include <catch2/catch.hpp>
 
 #include "core/io/archive.hpp"
@@ -67,6 +67,11 @@ struct CoupledRun {
   void steps(int count, double dt, int substeps) {
     for (int k = 0; k < count; ++k) coupled_step(*coupling, *fluid, *dem, dt, substeps);
   }
+  void gather_for_checkpoint() {  // Simulation's order
+    dem->gather_for_checkpoint();
+    coupling->gather_for_checkpoint();
+    fluid->gather_for_checkpoint();
+  }
   void serialize(Archive& a) {  // Simulation's order
     dem->serialize(a);
     fluid->serialize(a);
@@ -114,6 +119,12 @@ bool same_fluid_on_every_rank(const FluidSolver& fluid) {
   return !parallel::any(parallel::broadcast(bytes, 0) != bytes);
 }
 
+// The same fluid cut into x slabs over the ranks.
+FluidSettings on_slabs(FluidSettings s) {
+  s.decompose = true;
+  return s;
+}
+
 struct Variant {
   const char* name;
   bool averaged;  // volume-averaged with the implicit drag; else the paper's form, open in x
@@ -137,8 +148,9 @@ TEST_CASE("a coupled run with the DEM decomposed steps as the replicated one doe
     spatial.distribution = GrainDistribution::spatial;
     const HostGrains bed = drifting_bed(0.1);
 
-    CoupledRun reference(fs, replicated, cs, bed), decomposed(fs, spatial, cs, bed);
+    CoupledRun reference(fs, replicated, cs, bed), decomposed(on_slabs(fs), spatial, cs, bed);
     CHECK(decomposed.dem->decomposed() == (ranks > 1));
+    CHECK(decomposed.fluid->slabs().decomposed() == (ranks > 1));
     const auto owned_ids = [&decomposed]() {
       const auto id =
           Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), decomposed.dem->grains().id);
@@ -194,7 +206,7 @@ TEST_CASE("a coupled run's checkpoint with the DEM decomposed resumes on one ran
   const HostGrains bed = drifting_bed(0.25);
   const double dt = 4e-5;  // 20 DEM steps a fluid step: 3 before the checkpoint, 2 after
 
-  CoupledRun reference(fluid, replicated, cs, bed), decomposed(fluid, spatial, cs, bed);
+  CoupledRun reference(fluid, replicated, cs, bed), decomposed(on_slabs(fluid), spatial, cs, bed);
   reference.steps(2, dt, 20);
   const long long removed_before = reference.dem->removed_grains();
   reference.steps(1, dt, 20);
@@ -203,13 +215,9 @@ TEST_CASE("a coupled run's checkpoint with the DEM decomposed resumes on one ran
   decomposed.steps(3, dt, 20);
   const fs::path file = dir / "coupled.ckpt";
   save_checkpoint_on_root(
-      file,
-      [&]() {  // as Simulation's gather does
-        decomposed.dem->gather_for_checkpoint();
-        decomposed.coupling->gather_for_checkpoint();
-      },
+      file, [&]() { decomposed.gather_for_checkpoint(); },
       [&](Archive& a) { decomposed.serialize(a); });
-  CoupledRun on_one(fluid, replicated, cs, bed), on_these(fluid, spatial, cs, bed),
+  CoupledRun on_one(fluid, replicated, cs, bed), on_these(on_slabs(fluid), spatial, cs, bed),
       fresh(fluid, replicated, cs, bed);
   for (CoupledRun* run : {&on_one, &on_these, &fresh}) {
     CheckpointReader in(file.string());

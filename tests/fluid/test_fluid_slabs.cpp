@@ -115,8 +115,7 @@ TEST_CASE("x slabs exchange, gather and sum whole planes", "[decomposition]") {
   int wrong = 0;
   for (int i = 0; i < g.nx + 2; ++i)
     for (int j = 0; j < g.ny + 2; ++j)  // the ghost planes' y ghosts too
-      for (int k = 1; k <= g.nz; ++k)
-        wrong += exchanged(i, j, k) != periodic(g.i_offset + i, j, k);
+      for (int k = 1; k <= g.nz; ++k) wrong += exchanged(i, j, k) != periodic(g.i_offset + i, j, k);
   CHECK(wrong == 0);
 
   // Gathered, the slabs are the whole field again, its x ghost planes periodic.
@@ -127,30 +126,34 @@ TEST_CASE("x slabs exchange, gather and sum whole planes", "[decomposition]") {
       for (int k = 1; k <= whole.nz; ++k) wrong += gathered(i, j, k) != periodic(i, j, k);
   CHECK(wrong == 0);
 
-  // Each rank's whole field times (rank + 1), summed into the slabs: (1 + ... + ranks) times it.
-  View3D<real> part = fluid::make_field("part", whole);
-  auto part_h = Kokkos::create_mirror_view(part);
-  for (std::size_t n = 0; n < part_h.span(); ++n)
-    part_h.data()[n] = numbered.data()[n] * (parallel::rank() + 1);
-  Kokkos::deep_copy(part, part_h);
-  View3D<real> summed = fluid::make_field("summed", g);
-  slabs.sum_into_slab(part, summed, true);
-  const auto summed_h = Kokkos::create_mirror_view_and_copy(HostSpace(), summed);
-  const double factor = 0.5 * ranks * (ranks + 1);
-  wrong = 0;
-  for (int i = 1; i <= g.nx; ++i)
-    for (int j = 0; j < g.ny + 2; ++j)
-      for (int k = 0; k < g.nz + 2; ++k)
-        wrong += summed_h(i, j, k) != factor * numbered(g.i_offset + i, j, k);
-  CHECK(wrong == 0);
+  // Each rank's whole field times (rank + 1), added to the slabs holding the field once: 1 + (1 +
+  // ... + ranks) times it; without the sum over the ranks 1 + (rank + 1) times it.
+  for (const bool over_ranks : {true, false}) {
+    View3D<real> part = fluid::make_field("part", whole);
+    auto part_h = Kokkos::create_mirror_view(part);
+    for (std::size_t n = 0; n < part_h.span(); ++n)
+      part_h.data()[n] = numbered.data()[n] * (parallel::rank() + 1);
+    Kokkos::deep_copy(part, part_h);
+    View3D<real> summed = slabs.decomposed() ? fluid::make_field("summed", g) : part;
+    if (slabs.decomposed()) slabs.extract(numbered, summed);
+    slabs.add_into_slab(part, summed, over_ranks);
+    const auto summed_h = Kokkos::create_mirror_view_and_copy(HostSpace(), summed);
+    double factor = over_ranks ? 0.5 * ranks * (ranks + 1) : parallel::rank() + 1.0;
+    if (slabs.decomposed()) factor += 1;
+    wrong = 0;
+    for (int i = 1; i <= g.nx; ++i)
+      for (int j = 0; j < g.ny + 2; ++j)
+        for (int k = 0; k < g.nz + 2; ++k)
+          wrong += summed_h(i, j, k) != factor * numbered(g.i_offset + i, j, k);
+    CHECK(wrong == 0);
+  }
   CHECK(slabs.mean(1.5) == Approx(1.5).epsilon(1e-15));
   CHECK(slabs.sum(1.0) == static_cast<double>(slabs.decomposed() ? ranks : 1));
 }
 
 TEST_CASE("a WALE channel on x slabs steps as on the whole grid", "[decomposition]") {
   FluidSolver slabs(channel(true)), whole(channel(false));
-  CHECK(slabs.slabs().decomposed() ==
-        (slabs.poisson_name().find("x slabs") != std::string::npos));
+  CHECK(slabs.slabs().decomposed() == (slabs.poisson_name().find("x slabs") != std::string::npos));
   for (FluidSolver* s : {&slabs, &whole}) s->set_laminar_perturbed(0.3, 7);
   const double scale = largest_speed(whole);
   CHECK(largest_velocity_difference(slabs, whole) <= 1e-14 * scale);
@@ -164,11 +167,10 @@ TEST_CASE("a WALE channel on x slabs steps as on the whole grid", "[decompositio
   CHECK(slabs.bulk_velocity() == Approx(whole.bulk_velocity()).epsilon(1e-12));
   CHECK(slabs.kinetic_energy() == Approx(whole.kinetic_energy()).epsilon(1e-12));
   CHECK(slabs.friction_velocity() == Approx(whole.friction_velocity()).epsilon(1e-12));
-  CHECK(slabs.mean_pressure_gradient() ==
-        Approx(whole.mean_pressure_gradient()).epsilon(1e-10));
+  CHECK(slabs.mean_pressure_gradient() == Approx(whole.mean_pressure_gradient()).epsilon(1e-10));
   CHECK(slabs.last_divergence() < 1e-10);
-  CHECK(largest_difference(slabs.host_field(slabs.pressure()), whole.host_field(whole.pressure())) <=
-        1e-10 * scale * scale);
+  CHECK(largest_difference(slabs.host_field(slabs.pressure()),
+                           whole.host_field(whole.pressure())) <= 1e-10 * scale * scale);
   CHECK(largest_difference(slabs.host_field(slabs.subgrid_viscosity()),
                            whole.host_field(whole.subgrid_viscosity())) <= 1e-12 * 1e-6 * 10);
 }
@@ -199,8 +201,7 @@ TEST_CASE("a volume-averaged channel over a bed on x slabs steps as on the whole
   CHECK(slabs.max_divergence_now() < 1e-9);
 }
 
-TEST_CASE("a checkpoint of x slabs resumes on the whole grid and on the slabs",
-          "[decomposition]") {
+TEST_CASE("a checkpoint of x slabs resumes on the whole grid and on the slabs", "[decomposition]") {
   const auto path = std::filesystem::temp_directory_path() / "barchan_fluid_slabs.ckpt";
   FluidSolver slabs(channel(true)), control(channel(false));
   for (FluidSolver* s : {&slabs, &control}) s->set_laminar_perturbed(0.3, 7);
