@@ -4,9 +4,12 @@
 // times STEPS steps REPEATS times. One "cell-step" is one full RK3 step (three substeps, three
 // projections) of one cell. Prints one JSON line last: the median cell-steps/s, the phase split and
 // the bytes per cell-step our kernels move at the least (the traffic model below), for the roofline
-// fraction.
+// fraction. Under mpiexec the grid is cut into x slabs, one per rank (core/fluid/fluid_slabs.hpp):
+// a repeat lasts as long as its slowest rank, and the JSON (rank 0's) adds the ranks and the share
+// of the timed steps spent communicating.
 #include "core/fluid/fluid_solver.hpp"
 #include "core/system/build_info.hpp"
+#include "core/system/parallel.hpp"
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
@@ -40,6 +43,7 @@ constexpr double bytes_per_cell_step = (4 + 3 * sweeps_per_substep) * sizeof(rea
 }  // namespace
 
 int main(int argc, char** argv) {
+  parallel::MpiSession mpi(argc, argv);
   Kokkos::ScopeGuard kokkos(argc, argv);
   std::string grid = "40x30x50";
   int steps = 20, repeats = 3, warmup = 30;
@@ -63,18 +67,22 @@ int main(int argc, char** argv) {
     return 2;
   }
   s.grid.stretching = 2.5;
+  s.decompose = true;
   FluidSolver fluid(s);
   fluid.set_laminar_perturbed(0.2, 1);
   for (int n = 0; n < warmup; ++n) fluid.step(fluid.stable_dt(0.01));
   const PhaseTimer before = fluid.timer();
+  const double communication_before = fluid.slabs().communication_seconds();
   std::vector<double> seconds;
   for (int r = 0; r < repeats; ++r) {
+    parallel::barrier();
     const auto start = std::chrono::steady_clock::now();
     for (int n = 0; n < steps; ++n) fluid.step(fluid.stable_dt(0.01));
     Kokkos::fence();
-    seconds.push_back(
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    seconds.push_back(parallel::max(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()));
   }
+  const double communication = fluid.slabs().communication_seconds() - communication_before;
   std::vector<double> sorted = seconds;
   std::sort(sorted.begin(), sorted.end());
   const double median = sorted[sorted.size() / 2];
@@ -99,8 +107,11 @@ int main(int argc, char** argv) {
       {"bytes_per_cell_step", bytes_per_cell_step},
       {"re_tau_now", fluid.friction_velocity() * s.grid.ly / s.viscosity},
       {"poisson", fluid.poisson_name()},
+      {"ranks", parallel::size()},
+      {"decomposed", fluid.slabs().decomposed()},
+      {"communication_fraction", communication / timed},
       {"backend", build_info_json()["execution space"]},
   };
-  std::cout << result.dump() << std::endl;
+  if (parallel::is_root()) std::cout << result.dump() << std::endl;
   return 0;
 }

@@ -13,11 +13,15 @@ not installed).
 The coupled entry: the paper's grains sheared over a settled bed, two-way coupled
 (cases/bedload.toml over cases/bedload_bed.toml's bed, at the bedload bench's Shields number,
 perf/bedload_flow.py), run for --coupled-time simulated seconds at 1 and 2 ranks in the same
-alternation: the DEM decomposed, the fluid replicated on both ranks (docs/numerics.md, "Coupled
-runs on several ranks"). Its rate is fluid steps per wall second of stepping (summary.json's
-wall_s less the writing of outputs and the final checkpoint); the communication share is that of
-the DEM's ghost refreshes and migrations in the 2-rank step. The fluid is not decomposed yet: its
-entry says so.
+alternation: the DEM decomposed, the fluid cut into x slabs (docs/numerics.md, "Coupled runs on
+several ranks"). Its rate is fluid steps per wall second of stepping (summary.json's wall_s less
+the writing of outputs and the final checkpoint); the communication share is that of the DEM's
+ghost refreshes and migrations and the fluid's halos, gathers, sums and transposes in the 2-rank
+step.
+
+The fluid entry: perf/fluid.cpp's channel on the paper's grid (--fluid-grid, 208 x 48 x 112), in
+x slabs on 2 ranks (docs/numerics.md, "The fluid on several ranks"), in the same alternation; the
+communication share is that of its halos, reductions and the Poisson solve's transposes.
 """
 import argparse
 import json
@@ -48,6 +52,9 @@ parser.add_argument("--coupled-bed-grains", type=int, default=0,
                     help="grains in the settled bed (0: the scene's 7000; fewer for a smoke test)")
 parser.add_argument("--coupled-bed-time", type=float, default=0,
                     help="settle the bed at most this long (0: the scene's end_time)")
+parser.add_argument("--fluid-grid", default="208x48x112",
+                    help="NXxNYxNZ of the fluid entry (the paper's grid; 'none' skips it)")
+parser.add_argument("--fluid-steps", type=int, default=10, help="timed fluid steps per run")
 args = parser.parse_args()
 
 bench = os.path.join(args.build, "bin", "bench_dem")
@@ -138,6 +145,8 @@ if args.coupled_time > 0:
 runs = {1: [], 2: []}
 peer_runs = {1: [], 2: []}
 coupled_runs = {1: [], 2: []}
+fluid_runs = {1: [], 2: []}
+bench_fluid = os.path.join(args.build, "bin", "bench_fluid")
 for _ in range(args.repeats):
     for ranks in (1, 2):
         runs[ranks].append(last_json([mpiexec] + flags + ["-n", str(ranks), bench, "--bed", bed,
@@ -148,6 +157,11 @@ for _ in range(args.repeats):
             coupled_runs[ranks].append(run_scene(ranks, "bedload.toml",
                                                  os.path.join(work, f"coupled_{ranks}"),
                                                  coupled_sets))
+        if args.fluid_grid != "none":
+            fluid_runs[ranks].append(last_json(
+                [mpiexec] + flags + ["-n", str(ranks), bench_fluid, "--grid", args.fluid_grid,
+                                     "--steps", str(args.fluid_steps), "--repeats", "1",
+                                     "--warmup", "2"]))
 shutil.rmtree(work, ignore_errors=True)
 
 
@@ -167,7 +181,8 @@ def coupled_entry():
     two = median_run(coupled_runs[2])
     grains = two["results"]["grains"]
     dem_phases = grains["phase_seconds"]
-    exchange = sum(dem_phases.get(p, 0) for p in ("ghosts", "migration")) / stepping_s(two)
+    exchange = (sum(dem_phases.get(p, 0) for p in ("ghosts", "migration")) +
+                two["results"]["fluid"]["communication_seconds"]) / stepping_s(two)
     return {
         "scene": "bedload (cases/bedload.toml over a settled bed)",
         "grains": grains["count"],
@@ -181,7 +196,27 @@ def coupled_entry():
         "communication_fraction_2_ranks": exchange,
         "phases_1_rank": median_run(coupled_runs[1])["phases"],
         "phases_2_ranks": two["phases"],
-        "fluid": "replicated: both ranks step the whole channel",
+        "fluid": two["results"]["fluid"]["poisson"],
+    }
+
+
+def fluid_entry():
+    if args.fluid_grid == "none":
+        return {"speedup_2_ranks": None, "status": "skipped (--fluid-grid none)"}
+    rate = {k: statistics.median(r["cell_steps_per_s"] for r in v) for k, v in fluid_runs.items()}
+    two = sorted(fluid_runs[2], key=lambda r: r["cell_steps_per_s"])[len(fluid_runs[2]) // 2]
+    return {
+        "grid": args.fluid_grid,
+        "cells": two["cells"],
+        "steps": args.fluid_steps,
+        "repeats": args.repeats,
+        "cell_steps_per_s_1_rank": rate[1],
+        "cell_steps_per_s_2_ranks": rate[2],
+        "speedup_2_ranks": rate[2] / rate[1],
+        "communication_fraction_2_ranks": two["communication_fraction"],
+        "decomposed_2_ranks": two["decomposed"],
+        "poisson_2_ranks": two["poisson"],
+        "phases_2_ranks": two["phases"],
     }
 
 
@@ -190,7 +225,6 @@ exchange = statistics.median(
     sum(r["phases"].get(p, {"fraction": 0})["fraction"] for p in ("ghosts", "migration"))
     for r in runs[2])
 two = runs[2][len(runs[2]) // 2]
-not_yet = "not decomposed yet: every rank steps the whole fluid (issue 15)"
 result = {
     "bench": "mpi",
     "dem": {
@@ -210,6 +244,6 @@ result = {
             statistics.median(peer_runs[2]) / statistics.median(peer_runs[1]) if peer else None,
     },
     "coupled": coupled_entry(),
-    "fluid": {"speedup_2_ranks": None, "status": not_yet},
+    "fluid": fluid_entry(),
 }
 print(json.dumps(result))

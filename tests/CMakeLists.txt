@@ -90,11 +90,11 @@ if(BARCHAN_ENABLE_MPI)
   add_test(NAME bench_script_mpi
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench mpi --particles 300 --steps 20 --repeats 1
                    --settle-steps 50 --no-peer --coupled-bed-grains 300 --coupled-bed-time 0.01
-                   --coupled-time 5e-4)
+                   --coupled-time 5e-4 --fluid-grid 16x12x8 --fluid-steps 2)
   set_tests_properties(bench_script_mpi PROPERTIES
     LABELS "unit;mpi"
     ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
-    PASS_REGULAR_EXPRESSION "\\{\"bench\": \"mpi\", \"dem\": \\{\"particles\": 300, .*\"speedup_2_ranks\": [0-9].*\"coupled\": \\{\"scene\": \"bedload.*\"grains\": 300, .*\"speedup_2_ranks\": [0-9]")
+    PASS_REGULAR_EXPRESSION "\\{\"bench\": \"mpi\", \"dem\": \\{\"particles\": 300, .*\"speedup_2_ranks\": [0-9].*\"coupled\": \\{\"scene\": \"bedload.*\"grains\": 300, .*\"speedup_2_ranks\": [0-9].*\"fluid\": \\{\"grid\": \"16x12x8\", .*\"speedup_2_ranks\": [0-9].*\"decomposed_2_ranks\": true")
 endif()
 add_test(NAME bench_script_dem_dt
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench dem-dt --fractions 0.3 --grains 100

@@ -59,6 +59,13 @@ FluidSlabs::FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose)
   local_.periodic_x = false;
 }
 
+FluidSlabs::CommunicationTimer::CommunicationTimer(const FluidSlabs& slabs)
+    : total_(slabs.communication_s_.get()), start_(std::chrono::steady_clock::now()) {}
+
+FluidSlabs::CommunicationTimer::~CommunicationTimer() {
+  *total_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
 std::vector<std::size_t> FluidSlabs::plane_counts() const {
   std::vector<std::size_t> counts;
   for (const int n : planes_) counts.push_back(static_cast<std::size_t>(n) * plane_values());
@@ -67,6 +74,7 @@ std::vector<std::size_t> FluidSlabs::plane_counts() const {
 
 void FluidSlabs::exchange_x_ghosts(const View3D<real>& f) const {
   if (!decomposed_) return;
+  const CommunicationTimer timer(*this);
   const int n = local_.nx, ranks = this->ranks();
   const int right = (rank_ + 1) % ranks, left = (rank_ + ranks - 1) % ranks;
   std::vector<double> out(plane_values()), in(plane_values());
@@ -106,6 +114,7 @@ FluidSlabs::HostField FluidSlabs::gather(const View3D<real>& slab) const {
     Kokkos::deep_copy(whole, slab);
     return whole;
   }
+  const CommunicationTimer timer(*this);
   const int n = local_.nx, nx = whole_.nx;
   std::vector<double> mine(static_cast<std::size_t>(n) * plane_values());
   Kokkos::deep_copy(planes_in(mine, n, slab), planes_of(slab, 1, n));
@@ -145,6 +154,7 @@ void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& sl
     Kokkos::deep_copy(slab, host);
     return;
   }
+  const CommunicationTimer timer(*this);
   const int n = local_.nx, nx = whole_.nx;
   std::vector<double> mine(static_cast<std::size_t>(n) * plane_values());
   if (over_ranks) {
@@ -161,19 +171,27 @@ void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& sl
 }
 
 double FluidSlabs::sum(double local) const {
-  return decomposed_ ? parallel::sum(local) : local;
+  if (!decomposed_) return local;
+  const CommunicationTimer timer(*this);
+  return parallel::sum(local);
 }
 double FluidSlabs::max(double local) const {
-  return decomposed_ ? parallel::max(local) : local;
+  if (!decomposed_) return local;
+  const CommunicationTimer timer(*this);
+  return parallel::max(local);
 }
 double FluidSlabs::min(double local) const {
-  return decomposed_ ? parallel::min(local) : local;
+  if (!decomposed_) return local;
+  const CommunicationTimer timer(*this);
+  return parallel::min(local);
 }
 double FluidSlabs::mean(double slab_mean) const {
-  return decomposed_ ? parallel::sum(slab_mean * local_.nx) / whole_.nx : slab_mean;
+  return decomposed_ ? sum(slab_mean * local_.nx) / whole_.nx : slab_mean;
 }
 void FluidSlabs::sum_in_place(std::vector<double>& values) const {
-  if (decomposed_) parallel::sum_in_place(values);
+  if (!decomposed_) return;
+  const CommunicationTimer timer(*this);
+  parallel::sum_in_place(values);
 }
 
 }  // namespace barchan

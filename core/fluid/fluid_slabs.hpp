@@ -13,6 +13,8 @@
 
 #include "kernels/fluid/grid.hpp"
 
+#include <chrono>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -64,6 +66,23 @@ class FluidSlabs {
   double mean(double slab_mean) const;
   void sum_in_place(std::vector<double>& values) const;
 
+  // Wall seconds spent in the calls above that talk to other ranks (halo exchanges, gathers, sums
+  // into the slabs, reductions) and in the Poisson solve's transposes, by this object and its
+  // copies: the communication part of a step.
+  double communication_seconds() const { return *communication_s_; }
+  // Times one such call: adds its wall seconds to communication_seconds() when it ends.
+  class CommunicationTimer {
+   public:
+    explicit CommunicationTimer(const FluidSlabs& slabs);
+    ~CommunicationTimer();
+    CommunicationTimer(const CommunicationTimer&) = delete;
+    CommunicationTimer& operator=(const CommunicationTimer&) = delete;
+
+   private:
+    double* total_;
+    std::chrono::steady_clock::time_point start_;
+  };
+
  private:
   std::size_t plane_values() const {
     return static_cast<std::size_t>(whole_.ny + 2) * (whole_.nz + 2);
@@ -75,6 +94,7 @@ class FluidSlabs {
   int rank_ = 0;
   std::vector<int> first_, planes_;
   std::string kept_whole_because_;
+  std::shared_ptr<double> communication_s_ = std::make_shared<double>(0.0);
 };
 
 }  // namespace barchan

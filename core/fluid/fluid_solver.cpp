@@ -360,6 +360,8 @@ nlohmann::ordered_json FluidSolver::report() const {
           {"re_bulk", bulk_velocity() * 2 * half_height() / settings_.viscosity},
           {"last_divergence", last_divergence_},
           {"poisson", poisson_name()},
+          {"ranks", slabs_.ranks()},
+          {"communication_seconds", slabs_.communication_seconds()},
           {"phase_seconds", timer_.seconds_json()}};
 }
 

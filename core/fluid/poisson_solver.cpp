@@ -465,6 +465,7 @@ class SlabPoissonSolver final : public PoissonSolver {
                 v[0] = b[0], v[1] = b[1];
             }
     };
+    const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
     if (forward) {
       slab_blocks(true);
       parallel::all_to_all_blocks(slab_buffer_.data(), slab_side_, mode_buffer_.data(), mode_side_);

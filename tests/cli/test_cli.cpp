@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -1038,10 +1039,10 @@ TEST_CASE(
       CHECK(summary["ranks"] == ranks);
       CHECK(summary["results"]["grains"]["count"] == 200);
       if (!with_fluid) continue;
-      // The fluid, replicated, summed the grains' sources over the ranks.
-      CHECK_THAT(log, Contains("fluid: replicated"));
-      CHECK_THAT(info.out, Contains("fluid: replicated, every one of the " + std::to_string(ranks) +
-                                    " ranks steps all 240 cells"));
+      // The fluid in x slabs took the grains' sources summed over the ranks.
+      CHECK_THAT(log, Contains("fluid: " + std::to_string(ranks) + " x slabs of 8 x 6 x 5 cells"));
+      CHECK_THAT(info.out, Contains("fluid: " + std::to_string(ranks) + " x slabs of "));
+      CHECK_THAT(info.out, Contains("rank " + std::to_string(ranks - 1) + ": x planes "));
       const std::string series = slurp(dir / out / "timeseries.csv");
       for (const char* column : {"fluid_kinetic_energy", "fluid_force_on_grains_x"}) {
         INFO(column);
@@ -1062,21 +1063,67 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("a fluid-only scene on 2 and 3 ranks ends with the fluid of one rank, bit for bit",
+// The largest difference between two fluid_final.field files of one grid, over their floating
+// values (box, time, face heights, velocities) relative to the largest of them; their header
+// (magic line and grid sizes) must be the same.
+double largest_field_difference(const fs::path& a, const fs::path& b) {
+  const std::string fa = slurp(a), fb = slurp(b);
+  constexpr std::size_t header = 16 + 3 * 8;  // "BARCHAN-FLUID-1\n", nx, ny, nz
+  REQUIRE(fa.size() == fb.size());
+  REQUIRE(fa.size() > header);
+  REQUIRE(fa.compare(0, header, fb, 0, header) == 0);
+  double worst = 0, largest = 0;
+  for (std::size_t at = header; at + 8 <= fa.size(); at += 8) {
+    double x, y;
+    std::memcpy(&x, fa.data() + at, 8);
+    std::memcpy(&y, fb.data() + at, 8);
+    worst = std::max(worst, std::abs(x - y));
+    largest = std::max(largest, std::abs(x));
+  }
+  return worst / largest;
+}
+
+TEST_CASE("a fluid-only scene in x slabs on 2 and 3 ranks ends with the fluid of one rank",
           "[cli]") {
   const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
   if (mpiexec.empty()) return;
   const auto dir = scratch("ranks_fluid");
-  write(dir / "channel.toml", small_channel);
+  write(dir / "channel.toml", small_channel + "[output]\ncheckpoint_every_steps = 10\n");
   REQUIRE(run(barchan() + " run channel.toml --out one", dir).exit_code == 0);
+  const std::string one_series = slurp(dir / "one" / "timeseries.csv");
   for (const int ranks : {2, 3}) {
     const std::string out = "on_" + std::to_string(ranks);
     const Result r = run(barchan_on(ranks) + " run channel.toml --out " + out, dir);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    CHECK(slurp(dir / out / "fluid_final.field") == slurp(dir / "one" / "fluid_final.field"));
-    CHECK(slurp(dir / out / "timeseries.csv") == slurp(dir / "one" / "timeseries.csv"));
-    CHECK_THAT(slurp(dir / out / "log.txt"), Contains("fluid: replicated"));
+    // The slabs' transforms and sums differ from the whole grid's by round-off only.
+    CHECK(largest_field_difference(dir / out / "fluid_final.field",
+                                   dir / "one" / "fluid_final.field") <= 1e-12);
+    const std::string series = slurp(dir / out / "timeseries.csv");
+    for (const char* column :
+         {"time", "fluid_cfl", "bulk_velocity", "friction_velocity", "fluid_kinetic_energy"}) {
+      INFO(column);
+      CHECK(last_value(series, column) == Approx(last_value(one_series, column)).epsilon(1e-12));
+    }
+    // The mean pressure gradient is rho (U_b - bulk before the correction) / dt: a difference of
+    // two values of the bulk velocity, so its round-off is that of the bulk, 1e-12 of U_b rho / dt.
+    const double dt = last_value(one_series, "dt");
+    CHECK(std::abs(last_value(series, "mean_pressure_gradient") -
+                   last_value(one_series, "mean_pressure_gradient")) <= 1e-12 * 0.1 * 1000 / dt);
+    CHECK(last_value(series, "step") == last_value(one_series, "step"));
+    CHECK_THAT(slurp(dir / out / "log.txt"),
+               Contains("fluid: " + std::to_string(ranks) + " x slabs of 8 x 8 x 8 cells"));
+  }
+  // The 2-rank run's checkpoint of step 10 resumed on 1 and 3 ranks.
+  for (const int ranks : {1, 3}) {
+    const std::string out = "from_2_on_" + std::to_string(ranks);
+    const Result r =
+        run(barchan_on(ranks) + " resume on_2/checkpoint.previous.bin --out " + out, dir);
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(nlohmann::json::parse(slurp(dir / out / "summary.json"))["resumed"]["at_step"] == 10);
+    CHECK(largest_field_difference(dir / out / "fluid_final.field",
+                                   dir / "one" / "fluid_final.field") <= 1e-12);
   }
 }
 
