@@ -15,16 +15,14 @@ namespace barchan {
 namespace {
 
 using HostPlanes = Kokkos::View<real***, Kokkos::LayoutRight, HostSpace, Kokkos::MemoryUnmanaged>;
-using DevicePlanes = Kokkos::View<real***, Kokkos::LayoutRight, MemSpace, Kokkos::MemoryUnmanaged>;
 
-// Planes first .. first + count - 1 of a field, as a View of their own.
-DevicePlanes planes_of(const View3D<real>& f, int first, int count) {
+// Planes first .. first + count - 1 of a field (on the device or the host), as a View of their own.
+template <class Field>
+auto planes_of(const Field& f, int first, int count) {
+  using Planes = Kokkos::View<real***, Kokkos::LayoutRight, typename Field::memory_space,
+                              Kokkos::MemoryUnmanaged>;
   const std::size_t plane = f.extent(1) * f.extent(2);
-  return DevicePlanes(f.data() + first * plane, count, f.extent(1), f.extent(2));
-}
-HostPlanes planes_of(const FluidSlabs::HostField& f, int first, int count) {
-  const std::size_t plane = f.extent(1) * f.extent(2);
-  return HostPlanes(f.data() + first * plane, count, f.extent(1), f.extent(2));
+  return Planes(f.data() + first * plane, count, f.extent(1), f.extent(2));
 }
 HostPlanes planes_in(std::vector<double>& buffer, int count, const View3D<real>& like) {
   return HostPlanes(buffer.data(), count, like.extent(1), like.extent(2));
@@ -77,8 +75,15 @@ void FluidSlabs::exchange_x_ghosts(const View3D<real>& f) const {
   const CommunicationTimer timer(*this);
   const int n = local_.nx, ranks = this->ranks();
   const int right = (rank_ + 1) % ranks, left = (rank_ + ranks - 1) % ranks;
-  std::vector<double> out(plane_values()), in(plane_values());
   // The last plane goes right and becomes its ghost plane 0; the first goes left, becoming n + 1.
+  if constexpr (Kokkos::SpaceAccessibility<HostSpace, MemSpace>::accessible) {
+    Kokkos::fence();  // the kernels that wrote the planes are done
+    const std::size_t plane = plane_values();
+    parallel::send_receive(f.data() + n * plane, plane, right, f.data(), left);
+    parallel::send_receive(f.data() + plane, plane, left, f.data() + (n + 1) * plane, right);
+    return;
+  }
+  std::vector<double> out(plane_values()), in(plane_values());
   Kokkos::deep_copy(planes_in(out, 1, f), planes_of(f, n, 1));
   parallel::send_receive(out.data(), out.size(), right, in.data(), left);
   Kokkos::deep_copy(planes_of(f, 0, 1), planes_in(in, 1, f));

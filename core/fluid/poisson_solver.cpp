@@ -317,6 +317,15 @@ class SpectralPoissonSolver final : public PoissonSolver {
 };
 
 #if defined(BARCHAN_HAVE_FFTW)
+// The slab solver's layout: a mode (kz local, kx) holds its row j at (kz ny + j) nx + kx, the
+// x transforms' layout. (At namespace scope: nvcc takes no private type into a kernel.)
+struct ModeMajorIndex {
+  int nx, ny;
+  KOKKOS_INLINE_FUNCTION std::size_t operator()(std::size_t mode, int j) const {
+    return ((mode / nx) * ny + j) * nx + mode % nx;
+  }
+};
+
 // The same solve on a grid cut into x slabs (fluid_slabs.hpp), one transpose each way: r2c FFTs
 // along z of the slab's own (i, j) lines; an all-to-all that trades the slab's planes for a share
 // of the z modes on every plane (the modes split over the ranks as the planes are); c2c FFTs along
@@ -422,14 +431,6 @@ class SlabPoissonSolver final : public PoissonSolver {
   }
 
  private:
-  // A mode (kz local, kx) holds its row j at (kz ny + j) nx + kx: the x transforms' layout.
-  struct ModeMajorIndex {
-    int nx, ny;
-    KOKKOS_INLINE_FUNCTION std::size_t operator()(std::size_t mode, int j) const {
-      return ((mode / nx) * ny + j) * nx + mode % nx;
-    }
-  };
-
   // Forward: the z spectra of the slab's lines (i, j, kz) to the x lines of the rank's own z
   // modes (kz, j, i) over every plane; backward the reverse. Each block to or from rank r is
   // ordered (i, j, kz) over the sender's planes and the receiver's modes.
