@@ -162,7 +162,7 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     sum_over_ranks(solid_);
   }
   if (feeds_fraction_) fluid.set_solid_fraction(solid_);
-  gather_fluid();
+  gather_fluid(-1);
   sample_grains(dem.grains());
 }
 
@@ -175,35 +175,75 @@ View3D<real> Coupling::current_solid_fraction() const {
 
 void Coupling::sum_over_ranks(const View3D<real>& field) const {
   if (!dem_.decomposed()) return;
-  const auto host = Kokkos::create_mirror_view(field);  // the field itself on host backends
-  Kokkos::deep_copy(host, field);
-  parallel::sum_in_place(host.data(), host.span());
-  Kokkos::deep_copy(field, host);
+  // A field projected afresh from the grains as they are: zero above the rows they reach.
+  const FluidSlabs& slabs = fluid_.slabs();
+  slabs.sum_over_ranks(field, slabs.decomposed() ? projected_rows(grain_reach()) : -1);
+}
+
+Coupling::GrainReach Coupling::grain_reach() const {
+  const kernels::dem::GrainViews& grains = dem_.grains();
+  GrainReach r{highest_grain_top(grains), largest_radius(grains)};
+  if (dem_.decomposed()) {
+    r.top = parallel::max(r.top);
+    r.radius = parallel::max(r.radius);
+  }
+  return r;
+}
+
+int Coupling::projected_rows(const GrainReach& reach) const {
+  const double height = reach.top + settings_.filter_half_width * 2 * reach.radius;
+  const std::vector<double>& y_face = fluid_.grid().y_face();
+  const int ny = fluid_.grid().views().ny;
+  int j = 1;  // the first cell wholly above `height`, and the v face under it
+  while (j <= ny && y_face[j - 1] <= height) ++j;
+  return std::min(ny + 2, j + 2);
+}
+
+int Coupling::sampled_rows(const GrainReach& reach) const {
+  const double height = reach.top + 10 * 2 * reach.radius;
+  const std::vector<double>& yc = fluid_.grid().y_centre();
+  const int ny = fluid_.grid().views().ny;
+  int rows = 1;
+  while (rows < ny && yc[rows] <= height) ++rows;
+  // compute_stress_and_acceleration's rows (rows + 2), their stencil's row above, and the ghosts.
+  return std::min(ny + 2, rows + 4);
 }
 
 void Coupling::give_sums_to_fluid() {
   const FluidSlabs& slabs = fluid_.slabs();
   const bool over_ranks = dem_.decomposed();
+  // On slabs only the rows the flushed grains reached; a whole grid replicated over the ranks
+  // holds sums a checkpoint kept on rank 0 wherever they are, and sums every row.
+  int rows = -1;
+  if (slabs.decomposed()) {
+    GrainReach reach = flushed_;
+    if (over_ranks) {
+      reach.top = parallel::max(reach.top);
+      reach.radius = parallel::max(reach.radius);
+    }
+    rows = projected_rows(reach);
+  }
   const fluid::Velocity& source = fluid_.source();
-  slabs.add_into_slab(source_whole_.u, source.u, over_ranks);
-  slabs.add_into_slab(source_whole_.v, source.v, over_ranks);
-  slabs.add_into_slab(source_whole_.w, source.w, over_ranks);
+  slabs.add_into_slab(source_whole_.u, source.u, over_ranks, rows);
+  slabs.add_into_slab(source_whole_.v, source.v, over_ranks, rows);
+  slabs.add_into_slab(source_whole_.w, source.w, over_ranks, rows);
   if (settings_.implicit_drag)
-    slabs.add_into_slab(coefficient_whole_, fluid_.source_coefficient(), over_ranks);
+    slabs.add_into_slab(coefficient_whole_, fluid_.source_coefficient(), over_ranks, rows);
   if (!slabs.decomposed()) return;  // the fields are the fluid's own
   zero_fields(source_whole_);
   if (settings_.implicit_drag) Kokkos::deep_copy(coefficient_whole_, 0.0);
 }
 
-void Coupling::gather_fluid() {
+void Coupling::gather_fluid(int rows) {
   const FluidSlabs& slabs = fluid_.slabs();
   if (!slabs.decomposed()) return;
   const fluid::Velocity& v = fluid_.velocity();
-  slabs.gather(v.u, velocity_whole_.u);
-  slabs.gather(v.v, velocity_whole_.v);
-  slabs.gather(v.w, velocity_whole_.w);
-  slabs.gather(fluid_.pressure(), pressure_whole_);
-  if (viscosity_whole_.extent(0) > 0) slabs.gather(fluid_.subgrid_viscosity(), viscosity_whole_);
+  slabs.gather(v.u, velocity_whole_.u, rows);
+  slabs.gather(v.v, velocity_whole_.v, rows);
+  slabs.gather(v.w, velocity_whole_.w, rows);
+  slabs.gather(fluid_.pressure(), pressure_whole_, rows);
+  if (viscosity_whole_.extent(0) > 0)
+    slabs.gather(fluid_.subgrid_viscosity(), viscosity_whole_, rows);
 }
 
 void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
@@ -215,6 +255,10 @@ void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
     pending_unexchanged_[2] += removed.z;
   }
   substeps_in_exchanged_ = 0;
+  if (fluid_.slabs().decomposed()) {  // the rows these grains' sums reach (give_sums_to_fluid)
+    flushed_.top = std::max(flushed_.top, double(highest_grain_top(grains)));
+    flushed_.radius = std::max(flushed_.radius, double(largest_radius(grains)));
+  }
   const Vec3 sum = grain_sum(state_.exchanged, grains.count);
   pending_grain_force_[0] += sum.x;
   pending_grain_force_[1] += sum.y;
@@ -247,6 +291,7 @@ void Coupling::feed_fluid() {
     const bool with_solid = settings_.voidage || feeds_fraction_;
     flush(dem_.grains(), with_solid);
     give_sums_to_fluid();
+    flushed_ = GrainReach();  // the sums start afresh
     if (with_solid) sum_over_ranks(solid_);
     if (feeds_fraction_) fluid_.set_solid_fraction(solid_);
     // The summed force densities of every substep -> the mean momentum source per unit mass.
@@ -362,7 +407,7 @@ void Coupling::sample_fluid(double dt_fluid) {
     solid_current_ = false;
   }
   auto phase = timer_.scope("interpolation");
-  gather_fluid();
+  gather_fluid(fluid_.slabs().decomposed() ? sampled_rows(grain_reach()) : -1);
   if (settings_.viscous_force || settings_.virtual_mass) compute_stress_and_acceleration(dt_fluid);
   sample_grains(dem_.grains());
 }

@@ -143,8 +143,21 @@ class Coupling final : public GrainForceContribution {
   // planes to its slab and the whole-grid sums restart from zero.
   void give_sums_to_fluid();
   // On x slabs: the whole grid's velocity, pressure and subgrid viscosity, which the grains
-  // sample, gathered from the slabs (collective). A no-op otherwise (they are the fluid's own).
-  void gather_fluid();
+  // sample, gathered from the slabs (collective), `rows` of them (sampled_rows(); every row
+  // where negative). A no-op otherwise (they are the fluid's own).
+  void gather_fluid(int rows);
+  // The highest grain top and the largest radius over every rank (collective when decomposed).
+  struct GrainReach {
+    double top = 0, radius = 0;
+  };
+  GrainReach grain_reach() const;
+  // The rows j < rows of the whole grid that the grains' filtered fields can reach, for grains
+  // whose tops lie below `reach.top` (the filter's half width above them, and a row to spare).
+  int projected_rows(const GrainReach& reach) const;
+  // The rows the grains sample and the stress divergence reads until the next fluid step: ten
+  // largest diameters above the highest top (as compute_stress_and_acceleration), and the
+  // stencils.
+  int sampled_rows(const GrainReach& reach) const;
 
   // The per-grain state (state_'s Views), row by row with the grains' ids: what a checkpoint
   // holds.
@@ -187,6 +200,9 @@ class Coupling final : public GrainForceContribution {
   // own where it is not cut into slabs, copies of the whole grid where it is.
   kernels::fluid::Velocity source_whole_, velocity_whole_;
   View3D<real> coefficient_whole_, pressure_whole_, viscosity_whole_;
+  // On x slabs: the highest grain top and largest radius at the flushes since the last feed
+  // (this rank's), which bound the rows the whole-grid sums hold.
+  GrainReach flushed_;
   kernels::fluid::Velocity stress_;        // div(2 nu_eff S) on the faces (viscous or virtual mass)
   kernels::fluid::Velocity acceleration_;  // Du/Dt on the faces (virtual mass)
   kernels::fluid::Velocity scratch_, previous_velocity_;

@@ -1,6 +1,6 @@
-// FluidSlabs (see fluid_slabs.hpp). Every transfer moves whole planes: a run of planes of a
-// LayoutRight field is one contiguous block, copied through host buffers (device fields) and
-// handed to MPI as it is (parallel.hpp).
+// FluidSlabs (see fluid_slabs.hpp). Every transfer moves runs of planes: a run of planes of a
+// LayoutRight field is one contiguous block, and so are a plane's lowest rows; they go through
+// host buffers to MPI (parallel.hpp), halos of host fields straight from the field.
 #include "core/fluid/fluid_slabs.hpp"
 
 #include "core/system/parallel.hpp"
@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace barchan {
@@ -26,6 +27,39 @@ auto planes_of(const Field& f, int first, int count) {
 }
 HostPlanes planes_in(std::vector<double>& buffer, int count, const View3D<real>& like) {
   return HostPlanes(buffer.data(), count, like.extent(1), like.extent(2));
+}
+
+// The values of rows j < rows of one plane: a plane is rows of nz + 2 values, j slowest, so they
+// are the plane's first rows (nz + 2) values.
+std::size_t row_values(const View3D<real>& like, int rows) {
+  return static_cast<std::size_t>(rows) * like.extent(2);
+}
+
+// Rows j < rows of planes first .. first + count - 1 of a field, one plane after another, into
+// `out` (count row_values), through a host copy of the planes for device fields.
+template <class Field>
+void pack_rows(const Field& f, int first, int count, int rows, double* out) {
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes_of(f, first, count));
+  const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
+  for (int p = 0; p < count; ++p)
+    std::copy(host.data() + p * plane, host.data() + p * plane + take, out + p * take);
+}
+
+// The reverse: `in` into those rows, added to them when `add`, the other rows left as they are.
+template <class Field>
+void unpack_rows(const Field& f, int first, int count, int rows, const double* in, bool add) {
+  const auto planes = planes_of(f, first, count);
+  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes);
+  const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
+  for (int p = 0; p < count; ++p) {
+    double* to = host.data() + p * plane;
+    const double* from = in + p * take;
+    if (add)
+      for (std::size_t v = 0; v < take; ++v) to[v] += from[v];
+    else
+      std::copy(from, from + take, to);
+  }
+  Kokkos::deep_copy(planes, host);  // nothing to copy where the planes are host memory
 }
 
 }  // namespace
@@ -62,12 +96,6 @@ FluidSlabs::CommunicationTimer::CommunicationTimer(const FluidSlabs& slabs)
 
 FluidSlabs::CommunicationTimer::~CommunicationTimer() {
   *total_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-}
-
-std::vector<std::size_t> FluidSlabs::plane_counts() const {
-  std::vector<std::size_t> counts;
-  for (const int n : planes_) counts.push_back(static_cast<std::size_t>(n) * plane_values());
-  return counts;
 }
 
 void FluidSlabs::exchange_x_ghosts(const View3D<real>& f) const {
@@ -112,29 +140,46 @@ void FluidSlabs::fill_viscosity_ghosts(const View3D<real>& nu) const {
   kernels::fluid::fill_viscosity_ghosts(nu, local_);
 }
 
+int FluidSlabs::clamp_rows(int rows) const {
+  return rows < 0 || rows > whole_.ny + 2 ? whole_.ny + 2 : rows;
+}
+
+std::vector<std::size_t> FluidSlabs::row_counts(int rows) const {
+  std::vector<std::size_t> counts;
+  for (const int n : planes_)
+    counts.push_back(static_cast<std::size_t>(n) * rows * (whole_.nz + 2));
+  return counts;
+}
+
+template <class Whole>
+void FluidSlabs::gather_rows(const View3D<real>& slab, const Whole& whole, int rows) const {
+  const CommunicationTimer timer(*this);
+  const int n = local_.nx, nx = whole_.nx;
+  std::vector<double> mine(n * row_values(slab, rows)), all(nx * row_values(slab, rows));
+  pack_rows(slab, 1, n, rows, mine.data());
+  parallel::all_gather_blocks(mine.data(), all.data(), row_counts(rows));
+  unpack_rows(whole, 1, nx, rows, all.data(), false);
+  const std::size_t take = row_values(slab, rows);  // periodic in x
+  unpack_rows(whole, 0, 1, rows, all.data() + (nx - 1) * take, false);
+  unpack_rows(whole, nx + 1, 1, rows, all.data(), false);
+}
+
 FluidSlabs::HostField FluidSlabs::gather(const View3D<real>& slab) const {
   HostField whole(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::whole"),
                   whole_.nx + 2, slab.extent(1), slab.extent(2));
-  if (!decomposed_) {
+  if (!decomposed_)
     Kokkos::deep_copy(whole, slab);
-    return whole;
-  }
-  const CommunicationTimer timer(*this);
-  const int n = local_.nx, nx = whole_.nx;
-  std::vector<double> mine(static_cast<std::size_t>(n) * plane_values());
-  Kokkos::deep_copy(planes_in(mine, n, slab), planes_of(slab, 1, n));
-  parallel::all_gather_blocks(mine.data(), planes_of(whole, 1, nx).data(), plane_counts());
-  Kokkos::deep_copy(planes_of(whole, 0, 1), planes_of(whole, nx, 1));  // periodic in x
-  Kokkos::deep_copy(planes_of(whole, nx + 1, 1), planes_of(whole, 1, 1));
+  else
+    gather_rows(slab, whole, whole_.ny + 2);
   return whole;
 }
 
-void FluidSlabs::gather(const View3D<real>& slab, const View3D<real>& whole) const {
+void FluidSlabs::gather(const View3D<real>& slab, const View3D<real>& whole, int rows) const {
   if (!decomposed_) {
     if (whole.data() != slab.data()) Kokkos::deep_copy(whole, slab);
     return;
   }
-  Kokkos::deep_copy(whole, gather(slab));
+  gather_rows(slab, whole, clamp_rows(rows));
 }
 
 void FluidSlabs::extract(const View3D<real>& whole, const View3D<real>& slab) const {
@@ -146,33 +191,38 @@ void FluidSlabs::extract(const HostField& whole, const View3D<real>& slab) const
   Kokkos::deep_copy(slab, planes_of(whole, local_.i_offset, local_.nx + 2));
 }
 
-void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& slab,
-                               bool over_ranks) const {
+void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks,
+                               int rows) const {
+  rows = clamp_rows(rows);
   if (!decomposed_) {
     if (whole.data() != slab.data())
       throw std::logic_error(
           "FluidSlabs::add_into_slab: the whole grid's slab is the field itself");
-    if (!over_ranks) return;
-    const auto host = Kokkos::create_mirror_view(slab);  // the field itself on host backends
-    Kokkos::deep_copy(host, slab);
-    parallel::sum_in_place(host.data(), host.span());
-    Kokkos::deep_copy(slab, host);
+    if (over_ranks) sum_over_ranks(slab, rows);
     return;
   }
   const CommunicationTimer timer(*this);
   const int n = local_.nx, nx = whole_.nx;
-  std::vector<double> mine(static_cast<std::size_t>(n) * plane_values());
+  std::vector<double> mine(n * row_values(whole, rows));
   if (over_ranks) {
-    std::vector<double> all(static_cast<std::size_t>(nx) * plane_values());
-    Kokkos::deep_copy(planes_in(all, nx, whole), planes_of(whole, 1, nx));
-    parallel::reduce_scatter_blocks(all.data(), mine.data(), plane_counts());
+    std::vector<double> all(nx * row_values(whole, rows));
+    pack_rows(whole, 1, nx, rows, all.data());
+    parallel::reduce_scatter_blocks(all.data(), mine.data(), row_counts(rows));
   } else {
-    Kokkos::deep_copy(planes_in(mine, n, whole), planes_of(whole, local_.i_offset + 1, n));
+    pack_rows(whole, local_.i_offset + 1, n, rows, mine.data());
   }
-  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), slab);
-  const HostPlanes own = planes_of(host, 1, n);
-  for (std::size_t v = 0; v < mine.size(); ++v) own.data()[v] += mine[v];
-  Kokkos::deep_copy(slab, host);
+  unpack_rows(slab, 1, n, rows, mine.data(), true);
+}
+
+void FluidSlabs::sum_over_ranks(const View3D<real>& whole, int rows) const {
+  if (parallel::size() == 1) return;
+  rows = clamp_rows(rows);
+  const CommunicationTimer timer(*this);
+  const int planes = static_cast<int>(whole.extent(0));
+  std::vector<double> values(planes * row_values(whole, rows));
+  pack_rows(whole, 0, planes, rows, values.data());
+  parallel::sum_in_place(values);
+  unpack_rows(whole, 0, planes, rows, values.data(), false);
 }
 
 double FluidSlabs::sum(double local) const {

@@ -48,15 +48,22 @@ class FluidSlabs {
   // The whole field on every rank from every slab's interior planes (collective), x ghost planes
   // filled periodically; the y and z ghosts come as the slabs hold them. Not decomposed: a copy.
   HostField gather(const View3D<real>& slab) const;
-  void gather(const View3D<real>& slab, const View3D<real>& whole) const;  // into a device field
+  // The same into a field of the whole grid, only its rows j < rows where rows >= 0 (those the
+  // grains reach: the others keep what they held).
+  void gather(const View3D<real>& slab, const View3D<real>& whole, int rows = -1) const;
   // This slab's planes, ghosts included, out of a whole field with its ghosts filled.
   void extract(const View3D<real>& whole, const View3D<real>& slab) const;
   void extract(const HostField& whole, const View3D<real>& slab) const;
   // Adds this slab's interior planes of `whole`, summed over every rank when `over_ranks`
   // (collective: each rank held a part, e.g. its own grains' forces), to the slab's interior
-  // planes (its ghost planes untouched). Not decomposed, `slab` must be `whole` itself, summed in
-  // place when `over_ranks`.
-  void add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks) const;
+  // planes (its ghost planes untouched); only rows j < rows where rows >= 0 (the other rows of
+  // `whole` must be zero). Not decomposed, `slab` must be `whole` itself, summed in place when
+  // `over_ranks`.
+  void add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks,
+                     int rows = -1) const;
+  // Rows j < rows (every row where rows < 0) of every plane of a field of the whole grid summed
+  // over every rank, in place (collective on several ranks, decomposed or not).
+  void sum_over_ranks(const View3D<real>& whole, int rows = -1) const;
 
   // Reductions of per-slab results over the slabs (the value itself when not decomposed): a sum,
   // an extreme, and the whole grid's mean from each slab's mean over its own cells.
@@ -87,7 +94,10 @@ class FluidSlabs {
   std::size_t plane_values() const {
     return static_cast<std::size_t>(whole_.ny + 2) * (whole_.nz + 2);
   }
-  std::vector<std::size_t> plane_counts() const;  // each rank's interior values
+  int clamp_rows(int rows) const;                       // rows < 0 or past the ghost: all
+  std::vector<std::size_t> row_counts(int rows) const;  // each rank's values of those rows
+  template <class Whole>
+  void gather_rows(const View3D<real>& slab, const Whole& whole, int rows) const;
 
   kernels::fluid::GridViews whole_, local_;
   bool decomposed_ = false;
