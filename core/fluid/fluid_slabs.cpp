@@ -233,7 +233,7 @@ double FluidSlabs::sum(double local) const {
 double FluidSlabs::max(double local) const {
   if (!decomposed_) return local;
   const CommunicationTimer timer(*this);
-  return parallel::max(local);
+  return parallel::max(local);  // a NaN anywhere: +inf everywhere
 }
 double FluidSlabs::min(double local) const {
   if (!decomposed_) return local;

@@ -5,10 +5,12 @@
 // spanwise ghosts, the implicit y solves and the z transforms stay local.
 //
 // Why x slabs: the fields are LayoutRight (i, j, k) Views, so a plane of fixed i is one contiguous
-// block. A halo, a slab and the whole grid are then contiguous runs of planes, and exchanging,
-// gathering or summing them needs no packing. The Poisson solve transposes once each way
-// (poisson_solver.cpp). Slabs reach min(nx, nz/2 + 1) ranks; docs/numerics.md ("The fluid on
-// several ranks") has the volumes and where pencils would take over.
+// block, and so are its lowest rows (j slowest in a plane). A halo, a slab and the whole grid are
+// then contiguous runs of planes, and exchanging, gathering or summing them needs no packing
+// beyond a copy of each plane's first rows where only the rows the grains reach travel. The Poisson
+// solve transposes once each way (poisson_solver.cpp). Slabs reach min(nx, nz/2 + 1) ranks;
+// docs/numerics.md ("The fluid on several ranks") has the volumes and where pencils would take
+// over.
 #pragma once
 
 #include "kernels/fluid/grid.hpp"
@@ -66,7 +68,8 @@ class FluidSlabs {
   void sum_over_ranks(const View3D<real>& whole, int rows = -1) const;
 
   // Reductions of per-slab results over the slabs (the value itself when not decomposed): a sum,
-  // an extreme, and the whole grid's mean from each slab's mean over its own cells.
+  // an extreme (a NaN on any rank gives +inf or -inf on every rank, so that every rank's check
+  // refuses it), and the whole grid's mean from each slab's mean over its own cells.
   double sum(double local) const;
   double max(double local) const;
   double min(double local) const;

@@ -131,19 +131,27 @@ struct PlaneMajorIndex {
 };
 
 #if defined(BARCHAN_HAVE_FFTW)
+// The next FFTW plans run on `threads` threads (one without FFTW's threads library); returns the
+// count they get.
+int plan_on_threads(int threads) {
+#if defined(BARCHAN_HAVE_FFTW_THREADS)
+  static const bool threads_ready = fftw_init_threads() != 0;  // once per process
+  threads = threads_ready ? std::max(1, threads) : 1;
+  fftw_plan_with_nthreads(threads);
+  return threads;
+#else
+  (void)threads;
+  return 1;
+#endif
+}
+
 // FFTW, planned with FFTW_ESTIMATE on `threads` threads: the same plan every run with the same
 // thread count, so runs are reproducible bit for bit. Without FFTW's threads library, one thread.
 class FftwBackend {
  public:
   using execution_space = Kokkos::DefaultHostExecutionSpace;
   FftwBackend(int nx, int ny, int nz, int threads) {
-#if defined(BARCHAN_HAVE_FFTW_THREADS)
-    static const bool threads_ready = fftw_init_threads() != 0;  // once per process
-    threads_ = threads_ready ? std::max(1, threads) : 1;
-    fftw_plan_with_nthreads(threads_);
-#else
-    (void)threads;
-#endif
+    threads_ = plan_on_threads(threads);
     const int nzh = nz / 2 + 1, plane = nx * nz, modes = nx * nzh;
     real_ =
         static_cast<double*>(fftw_malloc(sizeof(double) * static_cast<std::size_t>(plane) * ny));
@@ -167,18 +175,10 @@ class FftwBackend {
   }
   FftwBackend(const FftwBackend&) = delete;
   FftwBackend& operator=(const FftwBackend&) = delete;
-  double* real() {
-    return real_;
-  }
-  double* spectrum() {
-    return reinterpret_cast<double*>(spectrum_);
-  }
-  void forward() {
-    fftw_execute(forward_);
-  }
-  void backward() {
-    fftw_execute(backward_);
-  }
+  double* real() { return real_; }
+  double* spectrum() { return reinterpret_cast<double*>(spectrum_); }
+  void forward() { fftw_execute(forward_); }
+  void backward() { fftw_execute(backward_); }
   std::string name() const {
     return std::string(fftw_version) +
            (threads_ > 1 ? " on " + std::to_string(threads_) + " threads" : "") + " + thomas";
@@ -353,13 +353,7 @@ class SlabPoissonSolver final : public PoissonSolver {
       slab_side_.push_back(2 * static_cast<std::size_t>(planes_) * ny_ * kz_count_[r]);
       mode_side_.push_back(2 * static_cast<std::size_t>(slabs.planes(r)) * ny_ * my_kz_);
     }
-#if defined(BARCHAN_HAVE_FFTW_THREADS)
-    static const bool threads_ready = fftw_init_threads() != 0;  // once per process
-    threads_ = threads_ready ? std::max(1, threads) : 1;
-    fftw_plan_with_nthreads(threads_);
-#else
-    (void)threads;
-#endif
+    threads_ = plan_on_threads(threads);
     const std::size_t lines = static_cast<std::size_t>(planes_) * ny_;
     real_ = static_cast<double*>(fftw_malloc(sizeof(double) * lines * nz_));
     z_spectrum_ = static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * lines * nzh_));

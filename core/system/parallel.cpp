@@ -6,6 +6,8 @@
 #endif
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace barchan::parallel {
@@ -70,7 +72,10 @@ double sum(double local) {
   return all_reduce(local, MPI_DOUBLE, MPI_SUM);
 }
 
+// MPI_MAX and MPI_MIN may pass over a NaN (Open MPI's do): on several ranks it goes in as +inf
+// or -inf, which every check that refuses a NaN refuses too, on every rank.
 double max(double local) {
+  if (std::isnan(local) && size() > 1) local = std::numeric_limits<double>::infinity();
   return all_reduce(local, MPI_DOUBLE, MPI_MAX);
 }
 
@@ -83,6 +88,7 @@ bool any(bool local) {
 }
 
 double min(double local) {
+  if (std::isnan(local) && size() > 1) local = -std::numeric_limits<double>::infinity();
   return all_reduce(local, MPI_DOUBLE, MPI_MIN);
 }
 

@@ -23,6 +23,8 @@ bool is_root();
 bool mpi_enabled();         // built with MPI
 std::string mpi_library();  // first line of MPI_Get_library_version, or "none"
 
+// max and min give +inf and -inf on every rank where any rank passes a NaN (MPI's own reductions
+// may pass over it), so that a check refusing NaN refuses it everywhere.
 double sum(double local);
 double max(double local);
 long long sum(long long local);

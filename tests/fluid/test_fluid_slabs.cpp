@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
 using namespace barchan;
 using namespace barchan::testing;
@@ -148,6 +149,11 @@ TEST_CASE("x slabs exchange, gather and sum whole planes", "[decomposition]") {
     CHECK(wrong == 0);
   }
   CHECK(slabs.mean(1.5) == Approx(1.5).epsilon(1e-15));
+  // A NaN on one rank reaches every rank's checks (MPI_MAX and MPI_MIN may pass over it).
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const bool last = parallel::rank() == ranks - 1;
+  CHECK(!std::isfinite(slabs.max(last ? nan : 1.0)));
+  CHECK(!(slabs.min(last ? nan : 1.0) > 0));
   CHECK(slabs.sum(1.0) == static_cast<double>(slabs.decomposed() ? ranks : 1));
 }
 
