@@ -64,11 +64,14 @@ void unpack_rows(const Field& f, int first, int count, int rows, const double* i
 
 }  // namespace
 
-FluidSlabs::FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose)
+FluidSlabs::FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose,
+                       const std::string& unavailable)
     : whole_(whole), local_(whole), rank_(parallel::rank()) {
   const int ranks = parallel::size();
   if (decompose && ranks > 1) {
-    if (whole.nx < ranks || whole.nz / 2 + 1 < ranks)
+    if (!unavailable.empty())
+      kept_whole_because_ = unavailable;
+    else if (whole.nx < ranks || whole.nz / 2 + 1 < ranks)
       kept_whole_because_ = fmt::format(
           "fluid.nx = {} and fluid.nz / 2 + 1 = {} must both reach the {} ranks to cut the grid "
           "into x slabs",

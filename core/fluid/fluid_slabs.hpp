@@ -26,9 +26,11 @@ class FluidSlabs {
  public:
   using HostField = View3D<real>::HostMirror;
 
-  // The slabs of `whole` over parallel::size() ranks when `decompose` and the grid has at least
-  // one plane and one z mode per rank; otherwise the whole grid on every rank.
-  FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose);
+  // The slabs of `whole` over parallel::size() ranks when `decompose`, the grid has at least
+  // one plane and one z mode per rank, and `unavailable` (why the build cannot, e.g. its FFT) is
+  // empty; otherwise the whole grid on every rank.
+  FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose,
+             const std::string& unavailable = "");
 
   bool decomposed() const { return decomposed_; }
   const kernels::fluid::GridViews& whole() const { return whole_; }

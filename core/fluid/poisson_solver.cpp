@@ -497,6 +497,14 @@ class SlabPoissonSolver final : public PoissonSolver {
 
 }  // namespace
 
+std::string slab_poisson_unavailable() {
+#if defined(BARCHAN_HAVE_FFTW)
+  return "";
+#else
+  return "this build has no FFTW for the slab Poisson solve (a cuFFT one is not written yet)";
+#endif
+}
+
 std::unique_ptr<PoissonSolver> make_poisson_solver([[maybe_unused]] const FluidGrid& grid,
                                                    [[maybe_unused]] int fft_threads,
                                                    const FluidSlabs* slabs) {

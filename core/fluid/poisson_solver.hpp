@@ -45,5 +45,8 @@ class PoissonSolver {
 // ranks, the solver of one slab each (collective: every rank solves at once).
 std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid, int fft_threads = 0,
                                                    const FluidSlabs* slabs = nullptr);
+// Why this build cannot solve on x slabs (empty when it can): the slab solve runs FFTW, and a
+// cuFFT-only build keeps the grid whole on every rank (its GPUs each step the whole fluid).
+std::string slab_poisson_unavailable();
 
 }  // namespace barchan
