@@ -162,7 +162,7 @@ Coupling::Coupling(const CouplingSettings& settings, FluidSolver& fluid, DemEngi
     sum_over_ranks(solid_);
   }
   if (feeds_fraction_) fluid.set_solid_fraction(solid_);
-  gather_fluid(-1);
+  gather_fluid(FluidSlabs::Region());  // all of it: the grains' first sample
   sample_grains(dem.grains());
 }
 
@@ -177,73 +177,89 @@ void Coupling::sum_over_ranks(const View3D<real>& field) const {
   if (!dem_.decomposed()) return;
   // A field projected afresh from the grains as they are: zero above the rows they reach.
   const FluidSlabs& slabs = fluid_.slabs();
-  slabs.sum_over_ranks(field, slabs.decomposed() ? projected_rows(grain_reach()) : -1);
+  slabs.sum_over_ranks(field,
+                       slabs.decomposed() ? projected_region(grain_reach()) : FluidSlabs::Region());
+}
+
+void Coupling::GrainReach::merge(const GrainReach& other) {
+  top = std::max(top, other.top);
+  radius = std::max(radius, other.radius);
+  x_lo = std::min(x_lo, other.x_lo);
+  x_hi = std::max(x_hi, other.x_hi);
 }
 
 Coupling::GrainReach Coupling::grain_reach() const {
   const kernels::dem::GrainViews& grains = dem_.grains();
-  GrainReach r{highest_grain_top(grains), largest_radius(grains)};
+  const GrainSpan span = grain_x_span(grains);
+  return reduced({highest_grain_top(grains), largest_radius(grains), span.lo, span.hi});
+}
+
+Coupling::GrainReach Coupling::reduced(GrainReach r) const {
   if (dem_.decomposed()) {
     r.top = parallel::max(r.top);
     r.radius = parallel::max(r.radius);
+    r.x_lo = -parallel::max(-r.x_lo);
+    r.x_hi = parallel::max(r.x_hi);
   }
   return r;
 }
 
-int Coupling::projected_rows(const GrainReach& reach) const {
-  const double height = reach.top + settings_.filter_half_width * 2 * reach.radius;
+FluidSlabs::Region Coupling::region_near(const GrainReach& reach, double above,
+                                         double aside) const {
+  const fluid::GridViews& g = fluid_.grid().views();
   const std::vector<double>& y_face = fluid_.grid().y_face();
-  const int ny = fluid_.grid().views().ny;
-  int j = 1;  // the first cell wholly above `height`, and the v face under it
-  while (j <= ny && y_face[j - 1] <= height) ++j;
-  return std::min(ny + 2, j + 2);
+  FluidSlabs::Region region;
+  int j = 1;  // the first cell wholly above the reach, and the v face under it
+  while (j <= g.ny && y_face[j - 1] <= reach.top + above) ++j;
+  region.rows = std::min(g.ny + 2, j + 3);  // the stencils' rows above
+  const double lo = reach.x_lo - aside, hi = reach.x_hi + aside;
+  if (lo > 0 && hi < g.lx) {  // else every plane (the reach wraps, or no grain is left)
+    region.first = std::max(1, static_cast<int>(std::floor(lo / g.dx)));  // a plane to spare
+    region.last = std::min(g.nx, static_cast<int>(std::floor(hi / g.dx)) + 2);
+  }
+  return region;
 }
 
-int Coupling::sampled_rows(const GrainReach& reach) const {
-  const double height = reach.top + 10 * 2 * reach.radius;
-  const std::vector<double>& yc = fluid_.grid().y_centre();
-  const int ny = fluid_.grid().views().ny;
-  int rows = 1;
-  while (rows < ny && yc[rows] <= height) ++rows;
-  // compute_stress_and_acceleration's rows (rows + 2), their stencil's row above, and the ghosts.
-  return std::min(ny + 2, rows + 4);
+FluidSlabs::Region Coupling::projected_region(const GrainReach& reach) const {
+  const double h = settings_.filter_half_width * 2 * reach.radius;
+  return region_near(reach, h, h);
+}
+
+FluidSlabs::Region Coupling::sampled_region(const GrainReach& reach) const {
+  const double around = 10 * 2 * reach.radius;
+  FluidSlabs::Region region = region_near(reach, around, around);
+  region.rows = std::min(fluid_.grid().views().ny + 2, region.rows + 2);  // the stress's rows + 2
+  return region;
 }
 
 void Coupling::give_sums_to_fluid() {
   const FluidSlabs& slabs = fluid_.slabs();
   const bool over_ranks = dem_.decomposed();
-  // On slabs only the rows the flushed grains reached; a whole grid replicated over the ranks
-  // holds sums a checkpoint kept on rank 0 wherever they are, and sums every row.
-  int rows = -1;
-  if (slabs.decomposed()) {
-    GrainReach reach = flushed_;
-    if (over_ranks) {
-      reach.top = parallel::max(reach.top);
-      reach.radius = parallel::max(reach.radius);
-    }
-    rows = projected_rows(reach);
-  }
+  // On slabs only the part the flushed grains reached; a whole grid replicated over the ranks
+  // holds sums a checkpoint kept on rank 0 wherever they are, and sums all of it.
+  const FluidSlabs::Region region =
+      slabs.decomposed() ? projected_region(reduced(flushed_)) : FluidSlabs::Region();
   const fluid::Velocity& source = fluid_.source();
-  slabs.add_into_slab(source_whole_.u, source.u, over_ranks, rows);
-  slabs.add_into_slab(source_whole_.v, source.v, over_ranks, rows);
-  slabs.add_into_slab(source_whole_.w, source.w, over_ranks, rows);
+  slabs.add_into_slab(source_whole_.u, source.u, over_ranks, region);
+  slabs.add_into_slab(source_whole_.v, source.v, over_ranks, region);
+  slabs.add_into_slab(source_whole_.w, source.w, over_ranks, region);
   if (settings_.implicit_drag)
-    slabs.add_into_slab(coefficient_whole_, fluid_.source_coefficient(), over_ranks, rows);
+    slabs.add_into_slab(coefficient_whole_, fluid_.source_coefficient(), over_ranks, region);
   if (!slabs.decomposed()) return;  // the fields are the fluid's own
   zero_fields(source_whole_);
   if (settings_.implicit_drag) Kokkos::deep_copy(coefficient_whole_, 0.0);
 }
 
-void Coupling::gather_fluid(int rows) {
+void Coupling::gather_fluid(const FluidSlabs::Region& region) {
   const FluidSlabs& slabs = fluid_.slabs();
   if (!slabs.decomposed()) return;
   const fluid::Velocity& v = fluid_.velocity();
-  slabs.gather(v.u, velocity_whole_.u, rows);
-  slabs.gather(v.v, velocity_whole_.v, rows);
-  slabs.gather(v.w, velocity_whole_.w, rows);
-  slabs.gather(fluid_.pressure(), pressure_whole_, rows);
+  slabs.gather(v.u, velocity_whole_.u, region);
+  slabs.gather(v.v, velocity_whole_.v, region);
+  slabs.gather(v.w, velocity_whole_.w, region);
+  slabs.gather(fluid_.pressure(), pressure_whole_, region);
   if (viscosity_whole_.extent(0) > 0)
-    slabs.gather(fluid_.subgrid_viscosity(), viscosity_whole_, rows);
+    slabs.gather(fluid_.subgrid_viscosity(), viscosity_whole_, region);
 }
 
 void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
@@ -255,9 +271,9 @@ void Coupling::flush(const kernels::dem::GrainViews& grains, bool with_solid) {
     pending_unexchanged_[2] += removed.z;
   }
   substeps_in_exchanged_ = 0;
-  if (fluid_.slabs().decomposed()) {  // the rows these grains' sums reach (give_sums_to_fluid)
-    flushed_.top = std::max(flushed_.top, double(highest_grain_top(grains)));
-    flushed_.radius = std::max(flushed_.radius, double(largest_radius(grains)));
+  if (fluid_.slabs().decomposed()) {  // the part these grains' sums reach (give_sums_to_fluid)
+    const GrainSpan span = grain_x_span(grains);
+    flushed_.merge({highest_grain_top(grains), largest_radius(grains), span.lo, span.hi});
   }
   const Vec3 sum = grain_sum(state_.exchanged, grains.count);
   pending_grain_force_[0] += sum.x;
@@ -407,7 +423,7 @@ void Coupling::sample_fluid(double dt_fluid) {
     solid_current_ = false;
   }
   auto phase = timer_.scope("interpolation");
-  gather_fluid(fluid_.slabs().decomposed() ? sampled_rows(grain_reach()) : -1);
+  gather_fluid(fluid_.slabs().decomposed() ? sampled_region(grain_reach()) : FluidSlabs::Region());
   if (settings_.viscous_force || settings_.virtual_mass) compute_stress_and_acceleration(dt_fluid);
   sample_grains(dem_.grains());
 }

@@ -26,6 +26,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace barchan {
@@ -143,21 +144,29 @@ class Coupling final : public GrainForceContribution {
   // planes to its slab and the whole-grid sums restart from zero.
   void give_sums_to_fluid();
   // On x slabs: the whole grid's velocity, pressure and subgrid viscosity, which the grains
-  // sample, gathered from the slabs (collective), `rows` of them (sampled_rows(); every row
-  // where negative). A no-op otherwise (they are the fluid's own).
-  void gather_fluid(int rows);
-  // The highest grain top and the largest radius over every rank (collective when decomposed).
+  // sample, gathered from the slabs (collective), within `region` (sampled_region()). A no-op
+  // otherwise (they are the fluid's own).
+  void gather_fluid(const FluidSlabs::Region& region);
+  // The highest grain top, the largest radius and the grains' extent along x, over every rank
+  // (collective when decomposed; merge() widens one by another).
   struct GrainReach {
     double top = 0, radius = 0;
+    double x_lo = std::numeric_limits<double>::infinity();
+    double x_hi = -std::numeric_limits<double>::infinity();
+    void merge(const GrainReach& other);
   };
   GrainReach grain_reach() const;
-  // The rows j < rows of the whole grid that the grains' filtered fields can reach, for grains
-  // whose tops lie below `reach.top` (the filter's half width above them, and a row to spare).
-  int projected_rows(const GrainReach& reach) const;
-  // The rows the grains sample and the stress divergence reads until the next fluid step: ten
-  // largest diameters above the highest top (as compute_stress_and_acceleration), and the
-  // stencils.
-  int sampled_rows(const GrainReach& reach) const;
+  GrainReach reduced(GrainReach mine) const;  // `mine` over the ranks when decomposed
+  // The part of the whole grid within `above` of the grains' tops and `aside` of their x extent
+  // (m), with the stencils' rows and planes to spare; every plane where that crosses the periodic
+  // x seam (or no grain is left).
+  FluidSlabs::Region region_near(const GrainReach& reach, double above, double aside) const;
+  // What the grains' filtered fields can reach: the filter's half width around them.
+  FluidSlabs::Region projected_region(const GrainReach& reach) const;
+  // What the grains sample and the stress divergence reads until the next fluid step: ten
+  // largest diameters around them (compute_stress_and_acceleration's rows; grains move far less
+  // in one fluid step).
+  FluidSlabs::Region sampled_region(const GrainReach& reach) const;
 
   // The per-grain state (state_'s Views), row by row with the grains' ids: what a checkpoint
   // holds.

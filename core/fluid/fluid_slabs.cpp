@@ -39,6 +39,7 @@ std::size_t row_values(const View3D<real>& like, int rows) {
 // `out` (count row_values), through a host copy of the planes for device fields.
 template <class Field>
 void pack_rows(const Field& f, int first, int count, int rows, double* out) {
+  if (count <= 0) return;
   const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes_of(f, first, count));
   const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
   for (int p = 0; p < count; ++p)
@@ -48,6 +49,7 @@ void pack_rows(const Field& f, int first, int count, int rows, double* out) {
 // The reverse: `in` into those rows, added to them when `add`, the other rows left as they are.
 template <class Field>
 void unpack_rows(const Field& f, int first, int count, int rows, const double* in, bool add) {
+  if (count <= 0) return;
   const auto planes = planes_of(f, first, count);
   const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes);
   const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
@@ -143,28 +145,46 @@ void FluidSlabs::fill_viscosity_ghosts(const View3D<real>& nu) const {
   kernels::fluid::fill_viscosity_ghosts(nu, local_);
 }
 
-int FluidSlabs::clamp_rows(int rows) const {
-  return rows < 0 || rows > whole_.ny + 2 ? whole_.ny + 2 : rows;
+FluidSlabs::Region FluidSlabs::clamped(Region region) const {
+  if (region.rows < 0 || region.rows > whole_.ny + 2) region.rows = whole_.ny + 2;
+  if (region.last < region.first) {
+    region.first = 1;
+    region.last = whole_.nx;
+  }
+  region.first = std::max(region.first, 1);
+  region.last = std::min(region.last, whole_.nx);
+  return region;
 }
 
-std::vector<std::size_t> FluidSlabs::row_counts(int rows) const {
+std::pair<int, int> FluidSlabs::planes_in_region(int rank, const Region& region) const {
+  const int first = std::max(first_[rank] + 1, region.first);
+  const int last = std::min(first_[rank] + planes_[rank], region.last);
+  return {first, std::max(0, last - first + 1)};
+}
+
+std::vector<std::size_t> FluidSlabs::region_counts(const Region& region) const {
   std::vector<std::size_t> counts;
-  for (const int n : planes_)
-    counts.push_back(static_cast<std::size_t>(n) * rows * (whole_.nz + 2));
+  for (int r = 0; r < ranks(); ++r)
+    counts.push_back(static_cast<std::size_t>(planes_in_region(r, region).second) * region.rows *
+                     (whole_.nz + 2));
   return counts;
 }
 
 template <class Whole>
-void FluidSlabs::gather_rows(const View3D<real>& slab, const Whole& whole, int rows) const {
+void FluidSlabs::gather_region(const View3D<real>& slab, const Whole& whole,
+                               const Region& region) const {
   const CommunicationTimer timer(*this);
-  const int n = local_.nx, nx = whole_.nx;
-  std::vector<double> mine(n * row_values(slab, rows)), all(nx * row_values(slab, rows));
-  pack_rows(slab, 1, n, rows, mine.data());
-  parallel::all_gather_blocks(mine.data(), all.data(), row_counts(rows));
-  unpack_rows(whole, 1, nx, rows, all.data(), false);
-  const std::size_t take = row_values(slab, rows);  // periodic in x
-  unpack_rows(whole, 0, 1, rows, all.data() + (nx - 1) * take, false);
-  unpack_rows(whole, nx + 1, 1, rows, all.data(), false);
+  const int rows = region.rows, count = region.last - region.first + 1, nx = whole_.nx;
+  const auto [first, mine_count] = planes_in_region(rank_, region);
+  const std::size_t take = row_values(slab, rows);
+  std::vector<double> mine(mine_count * take), all(count * take);
+  pack_rows(slab, first - local_.i_offset, mine_count, rows, mine.data());
+  // The ranks' planes within the region, in rank order, are the region's planes in order.
+  parallel::all_gather_blocks(mine.data(), all.data(), region_counts(region));
+  unpack_rows(whole, region.first, count, rows, all.data(), false);
+  if (region.last == nx)  // periodic in x
+    unpack_rows(whole, 0, 1, rows, all.data() + (nx - region.first) * take, false);
+  if (region.first == 1) unpack_rows(whole, nx + 1, 1, rows, all.data(), false);
 }
 
 FluidSlabs::HostField FluidSlabs::gather(const View3D<real>& slab) const {
@@ -173,16 +193,16 @@ FluidSlabs::HostField FluidSlabs::gather(const View3D<real>& slab) const {
   if (!decomposed_)
     Kokkos::deep_copy(whole, slab);
   else
-    gather_rows(slab, whole, whole_.ny + 2);
+    gather_region(slab, whole, clamped({}));
   return whole;
 }
 
-void FluidSlabs::gather(const View3D<real>& slab, const View3D<real>& whole, int rows) const {
+void FluidSlabs::gather(const View3D<real>& slab, const View3D<real>& whole, Region region) const {
   if (!decomposed_) {
     if (whole.data() != slab.data()) Kokkos::deep_copy(whole, slab);
     return;
   }
-  gather_rows(slab, whole, clamp_rows(rows));
+  gather_region(slab, whole, clamped(region));
 }
 
 void FluidSlabs::extract(const View3D<real>& whole, const View3D<real>& slab) const {
@@ -195,37 +215,40 @@ void FluidSlabs::extract(const HostField& whole, const View3D<real>& slab) const
 }
 
 void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks,
-                               int rows) const {
-  rows = clamp_rows(rows);
+                               Region region) const {
   if (!decomposed_) {
     if (whole.data() != slab.data())
       throw std::logic_error(
           "FluidSlabs::add_into_slab: the whole grid's slab is the field itself");
-    if (over_ranks) sum_over_ranks(slab, rows);
+    if (over_ranks) sum_over_ranks(slab, region);
     return;
   }
+  region = clamped(region);
   const CommunicationTimer timer(*this);
-  const int n = local_.nx, nx = whole_.nx;
-  std::vector<double> mine(n * row_values(whole, rows));
+  const int rows = region.rows;
+  const auto [first, count] = planes_in_region(rank_, region);
+  std::vector<double> mine(count * row_values(whole, rows));
   if (over_ranks) {
-    std::vector<double> all(nx * row_values(whole, rows));
-    pack_rows(whole, 1, nx, rows, all.data());
-    parallel::reduce_scatter_blocks(all.data(), mine.data(), row_counts(rows));
+    std::vector<double> all((region.last - region.first + 1) * row_values(whole, rows));
+    pack_rows(whole, region.first, region.last - region.first + 1, rows, all.data());
+    parallel::reduce_scatter_blocks(all.data(), mine.data(), region_counts(region));
   } else {
-    pack_rows(whole, local_.i_offset + 1, n, rows, mine.data());
+    pack_rows(whole, first, count, rows, mine.data());
   }
-  unpack_rows(slab, 1, n, rows, mine.data(), true);
+  unpack_rows(slab, first - local_.i_offset, count, rows, mine.data(), true);
 }
 
-void FluidSlabs::sum_over_ranks(const View3D<real>& whole, int rows) const {
+void FluidSlabs::sum_over_ranks(const View3D<real>& whole, Region region) const {
   if (parallel::size() == 1) return;
-  rows = clamp_rows(rows);
+  const bool every_plane = region.last < region.first;
+  region = clamped(region);
   const CommunicationTimer timer(*this);
-  const int planes = static_cast<int>(whole.extent(0));
-  std::vector<double> values(planes * row_values(whole, rows));
-  pack_rows(whole, 0, planes, rows, values.data());
+  const int first = every_plane ? 0 : region.first;  // every plane: the ghost planes too
+  const int planes = every_plane ? static_cast<int>(whole.extent(0)) : region.last - first + 1;
+  std::vector<double> values(planes * row_values(whole, region.rows));
+  pack_rows(whole, first, planes, region.rows, values.data());
   parallel::sum_in_place(values);
-  unpack_rows(whole, 0, planes, rows, values.data(), false);
+  unpack_rows(whole, first, planes, region.rows, values.data(), false);
 }
 
 double FluidSlabs::sum(double local) const {

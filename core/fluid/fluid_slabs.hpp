@@ -18,13 +18,21 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace barchan {
 
+// The part of the whole grid a transfer carries: rows j < rows (all where negative) of the
+// interior planes first .. last (all where last < first), e.g. those the grains reach.
+struct FluidRegion {
+  int rows = -1, first = 1, last = 0;
+};
+
 class FluidSlabs {
  public:
   using HostField = View3D<real>::HostMirror;
+  using Region = FluidRegion;
 
   // The slabs of `whole` over parallel::size() ranks when `decompose`, the grid has at least
   // one plane and one z mode per rank, and `unavailable` (why the build cannot, e.g. its FFT) is
@@ -52,22 +60,21 @@ class FluidSlabs {
   // The whole field on every rank from every slab's interior planes (collective), x ghost planes
   // filled periodically; the y and z ghosts come as the slabs hold them. Not decomposed: a copy.
   HostField gather(const View3D<real>& slab) const;
-  // The same into a field of the whole grid, only its rows j < rows where rows >= 0 (those the
-  // grains reach: the others keep what they held).
-  void gather(const View3D<real>& slab, const View3D<real>& whole, int rows = -1) const;
+  // The same into a field of the whole grid, only its `region` (the rest keeps what it held).
+  void gather(const View3D<real>& slab, const View3D<real>& whole, Region region = {}) const;
   // This slab's planes, ghosts included, out of a whole field with its ghosts filled.
   void extract(const View3D<real>& whole, const View3D<real>& slab) const;
   void extract(const HostField& whole, const View3D<real>& slab) const;
   // Adds this slab's interior planes of `whole`, summed over every rank when `over_ranks`
   // (collective: each rank held a part, e.g. its own grains' forces), to the slab's interior
-  // planes (its ghost planes untouched); only rows j < rows where rows >= 0 (the other rows of
-  // `whole` must be zero). Not decomposed, `slab` must be `whole` itself, summed in place when
-  // `over_ranks`.
+  // planes (its ghost planes untouched); only within `region` (`whole` must be zero outside it).
+  // Not decomposed, `slab` must be `whole` itself, summed in place when `over_ranks`.
   void add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks,
-                     int rows = -1) const;
-  // Rows j < rows (every row where rows < 0) of every plane of a field of the whole grid summed
-  // over every rank, in place (collective on several ranks, decomposed or not).
-  void sum_over_ranks(const View3D<real>& whole, int rows = -1) const;
+                     Region region = {}) const;
+  // A field of the whole grid summed over every rank in place, every plane with its ghosts, or
+  // only `region`'s interior planes where it names some (collective on several ranks, decomposed
+  // or not).
+  void sum_over_ranks(const View3D<real>& whole, Region region = {}) const;
 
   // Reductions of per-slab results over the slabs (the value itself when not decomposed): a sum,
   // an extreme (a NaN on any rank gives +inf or -inf on every rank, so that every rank's check
@@ -99,10 +106,13 @@ class FluidSlabs {
   std::size_t plane_values() const {
     return static_cast<std::size_t>(whole_.ny + 2) * (whole_.nz + 2);
   }
-  int clamp_rows(int rows) const;                       // rows < 0 or past the ghost: all
-  std::vector<std::size_t> row_counts(int rows) const;  // each rank's values of those rows
+  // `region` with its rows and planes within the grid (every one where it names none).
+  Region clamped(Region region) const;
+  // Rank r's interior planes within `region`: first (whole-grid index) and count (0: none).
+  std::pair<int, int> planes_in_region(int rank, const Region& region) const;
+  std::vector<std::size_t> region_counts(const Region& region) const;  // each rank's values
   template <class Whole>
-  void gather_rows(const View3D<real>& slab, const Whole& whole, int rows) const;
+  void gather_region(const View3D<real>& slab, const Whole& whole, const Region& region) const;
 
   kernels::fluid::GridViews whole_, local_;
   bool decomposed_ = false;

@@ -187,6 +187,29 @@ inline real highest_grain_top(const dem::GrainViews& grains) {
   return grains.count > 0 ? top : real(0);
 }
 
+// The extent of the grains along x, [min(x - r), max(x + r)] ([+inf, -inf] for no grains).
+struct GrainSpan {
+  real lo, hi;
+};
+inline GrainSpan grain_x_span(const dem::GrainViews& grains) {
+  const auto x = grains.x;
+  const auto radius = grains.radius;
+  GrainSpan span{Kokkos::reduction_identity<real>::min(), Kokkos::reduction_identity<real>::max()};
+  Kokkos::parallel_reduce(
+      "coupling::grain_x_lo", RangePolicy(0, grains.count),
+      KOKKOS_LAMBDA(const int p, real& least) {
+        if (x(p, 0) - radius(p) < least) least = x(p, 0) - radius(p);
+      },
+      Kokkos::Min<real>(span.lo));
+  Kokkos::parallel_reduce(
+      "coupling::grain_x_hi", RangePolicy(0, grains.count),
+      KOKKOS_LAMBDA(const int p, real& most) {
+        if (x(p, 0) + radius(p) > most) most = x(p, 0) + radius(p);
+      },
+      Kokkos::Max<real>(span.hi));
+  return span;
+}
+
 inline real largest_radius(const dem::GrainViews& grains) {
   const auto radius = grains.radius;
   real largest = 0;

@@ -28,9 +28,10 @@ namespace {
 constexpr double spacing = 2e-4;  // grains of radius 0.97 to 1.005e-4 m: pressed into their
                                   // neighbours by up to 0.5 % of a diameter
 
-// 30 x 20 spacings of channel, 4 mm high, 12 x 16 x 8 cells, the flow rate held at 0.05 m/s.
-FluidSettings channel(bool averaged) {
-  FluidSettings s = water_box(12, 16, 8, 30 * spacing, 4e-3, 20 * spacing, 1.5);
+// 30 x 20 spacings of channel, 4 mm high, 12 x 16 x 8 cells, the flow rate held at 0.05 m/s;
+// or `lengths` times as long with as many times the cells along x.
+FluidSettings channel(bool averaged, int lengths = 1) {
+  FluidSettings s = water_box(12 * lengths, 16, 8, 30 * lengths * spacing, 4e-3, 20 * spacing, 1.5);
   s.forcing = FluidForcing::flow_rate;
   s.bulk_velocity = 0.05;
   s.subgrid.model = kernels::fluid::SubgridModel::wale;
@@ -125,9 +126,19 @@ FluidSettings on_slabs(FluidSettings s) {
   return s;
 }
 
+// A patch of 10 x 4 x 20 grains from x = 40 to 50 spacings of a channel 90 long, drifting as
+// the bed above: the coupling's transfers between the slabs carry only the planes near it.
+HostGrains drifting_patch() {
+  HostGrains g = lattice_grains({40 * spacing, 0, 0}, {50 * spacing, 4.5 * spacing, 20.5 * spacing},
+                                spacing, 0.97e-4, 1.005e-4, 1e-7, 0.05, 13);
+  for (auto& v : g.v) v[0] += 0.5;
+  return g;
+}
+
 struct Variant {
   const char* name;
-  bool averaged;  // volume-averaged with the implicit drag; else the paper's form, open in x
+  bool averaged;       // volume-averaged with the implicit drag; else the paper's form, open in x
+  bool patch = false;  // drifting_patch() in a channel 3 times as long, else drifting_bed()
 };
 
 }  // namespace
@@ -136,9 +147,10 @@ TEST_CASE("a coupled run with the DEM decomposed steps as the replicated one doe
           "[decomposition]") {
   const int ranks = parallel::size();
   for (const Variant variant :
-       {Variant{"paper, open outlet", false}, Variant{"volume-averaged, implicit drag", true}}) {
+       {Variant{"paper, open outlet", false}, Variant{"volume-averaged, implicit drag", true},
+        Variant{"volume-averaged, a patch in a long channel", true, true}}) {
     INFO(variant.name << " on " << ranks << " ranks");
-    const FluidSettings fs = channel(variant.averaged);
+    const FluidSettings fs = channel(variant.averaged, variant.patch ? 3 : 1);
     CouplingSettings cs;  // every force on
     cs.volume_averaged = cs.implicit_drag = variant.averaged;
     DemSettings replicated = grains_in(fs, 2e-6);
@@ -146,7 +158,7 @@ TEST_CASE("a coupled run with the DEM decomposed steps as the replicated one doe
     if (!variant.averaged) replicated.boundary[0] = GrainBoundary::open;
     DemSettings spatial = replicated;
     spatial.distribution = GrainDistribution::spatial;
-    const HostGrains bed = drifting_bed(0.1);
+    const HostGrains bed = variant.patch ? drifting_patch() : drifting_bed(0.1);
 
     CoupledRun reference(fs, replicated, cs, bed), decomposed(on_slabs(fs), spatial, cs, bed);
     CHECK(decomposed.dem->decomposed() == (ranks > 1));
