@@ -40,6 +40,7 @@ std::size_t row_values(const View3D<real>& like, int rows) {
 template <class Field>
 void pack_rows(const Field& f, int first, int count, int rows, double* out) {
   if (count <= 0) return;
+  Kokkos::fence();  // the kernels that wrote the field are done (the host reads it below)
   const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes_of(f, first, count));
   const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
   for (int p = 0; p < count; ++p)
@@ -50,6 +51,7 @@ void pack_rows(const Field& f, int first, int count, int rows, double* out) {
 template <class Field>
 void unpack_rows(const Field& f, int first, int count, int rows, const double* in, bool add) {
   if (count <= 0) return;
+  Kokkos::fence();
   const auto planes = planes_of(f, first, count);
   const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes);
   const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
