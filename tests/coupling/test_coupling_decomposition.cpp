@@ -1,7 +1,8 @@
 // The coupled run with the DEM decomposed across MPI ranks and the fluid cut into x slabs (ctest
 // runs these at 1 to 4 ranks): a dense bed drifting through a sheared channel agrees grain by
 // grain and cell by cell with the same run replicated on every rank, in the paper's formulation
-// with an open outlet and in the volume-averaged one with the implicit drag; every rank holds the
+// with an open outlet and in the volume-averaged one with the implicit drag, and a patch of it in
+// a longer channel (the slabs' transfers then carry only the planes near it); every rank holds the
 // same fluid; the momentum balance holds; a checkpoint resumes on one rank and on these ranks.
 #include <catch2/catch.hpp>
 
