@@ -432,18 +432,21 @@ class SlabPoissonSolver final : public PoissonSolver {
     const int ranks = slabs_.ranks(), ny = ny_, nx = nx_;
     double* z = reinterpret_cast<double*>(z_spectrum_);
     double* x = reinterpret_cast<double*>(x_spectrum_);
+    // One complex value between a spectrum and a buffer: into the buffer when packing.
+    const auto move = [](double* spectrum, double* buffer, bool pack) {
+      double* to = pack ? buffer : spectrum;
+      const double* from = pack ? spectrum : buffer;
+      to[0] = from[0];
+      to[1] = from[1];
+    };
     auto slab_blocks = [&](bool pack) {  // this slab's planes, every rank's modes
       std::size_t at = 0;
       for (int r = 0; r < ranks; ++r)
         for (int i = 0; i < planes_; ++i)
           for (int j = 0; j < ny; ++j)
             for (int kz = kz_first_[r]; kz < kz_first_[r] + kz_count_[r]; ++kz, at += 2) {
-              double* v = z + 2 * ((static_cast<std::size_t>(i) * ny + j) * nzh_ + kz);
-              double* b = slab_buffer_.data() + at;
-              if (pack)
-                b[0] = v[0], b[1] = v[1];
-              else
-                v[0] = b[0], v[1] = b[1];
+              move(z + 2 * ((static_cast<std::size_t>(i) * ny + j) * nzh_ + kz),
+                   slab_buffer_.data() + at, pack);
             }
     };
     auto mode_blocks = [&](bool pack) {  // every slab's planes, this rank's modes
@@ -452,12 +455,8 @@ class SlabPoissonSolver final : public PoissonSolver {
         for (int i = slabs_.first_plane(s); i < slabs_.first_plane(s) + slabs_.planes(s); ++i)
           for (int j = 0; j < ny; ++j)
             for (int kz = 0; kz < my_kz_; ++kz, at += 2) {
-              double* v = x + 2 * ((static_cast<std::size_t>(kz) * ny + j) * nx + i);
-              double* b = mode_buffer_.data() + at;
-              if (pack)
-                b[0] = v[0], b[1] = v[1];
-              else
-                v[0] = b[0], v[1] = b[1];
+              move(x + 2 * ((static_cast<std::size_t>(kz) * ny + j) * nx + i),
+                   mode_buffer_.data() + at, pack);
             }
     };
     const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
