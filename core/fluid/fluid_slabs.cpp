@@ -1,14 +1,17 @@
-// FluidSlabs (see fluid_slabs.hpp). Every transfer moves runs of planes: a run of planes of a
-// LayoutRight field is one contiguous block, and so are a plane's lowest rows; they go through
-// host buffers to MPI (parallel.hpp), halos of host fields straight from the field.
+// FluidSlabs (see fluid_slabs.hpp). Every transfer moves boxes of cells: a run of planes of a
+// LayoutRight field is one contiguous block, and within it a box's z cells of each row are a
+// contiguous run. They go through host buffers to MPI (parallel.hpp), the x halos of host fields
+// straight from the field.
 #include "core/fluid/fluid_slabs.hpp"
 
+#include "base/errors.hpp"
 #include "core/system/parallel.hpp"
 #include "kernels/fluid/boundaries.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <numeric>
 #include <stdexcept>
 
 namespace barchan {
@@ -29,73 +32,119 @@ HostPlanes planes_in(std::vector<double>& buffer, int count, const View3D<real>&
   return HostPlanes(buffer.data(), count, like.extent(1), like.extent(2));
 }
 
-// The values of rows j < rows of one plane: a plane is rows of nz + 2 values, j slowest, so they
-// are the plane's first rows (nz + 2) values.
-std::size_t row_values(const View3D<real>& like, int rows) {
-  return static_cast<std::size_t>(rows) * like.extent(2);
+// Each row of a box, planes and rows in order: each(where its cells start in a copy of the box's
+// planes, which starts at plane i_first; where they start in the box's values).
+template <class Field, class Box, class Each>
+void each_box_row(const Field& like, const Box& b, Each&& each) {
+  const std::size_t plane = like.extent(1) * like.extent(2), row = like.extent(2);
+  std::size_t at = 0;
+  for (int p = 0; p < b.planes; ++p)
+    for (int j = 0; j < b.rows; ++j, at += b.depth) each(p * plane + j * row + b.k_first, at);
 }
 
-// Rows j < rows of planes first .. first + count - 1 of a field, one plane after another, into
-// `out` (count row_values), through a host copy of the planes for device fields.
-template <class Field>
-void pack_rows(const Field& f, int first, int count, int rows, double* out) {
-  if (count <= 0) return;
+// A box of a field (on the device or the host), row after row, into `out` (box.values()), through
+// a host copy of its planes for device fields.
+template <class Field, class Box>
+void pack_box(const Field& f, const Box& b, double* out) {
+  if (b.values() == 0) return;
   Kokkos::fence();  // the kernels that wrote the field are done (the host reads it below)
-  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes_of(f, first, count));
-  const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
-  for (int p = 0; p < count; ++p)
-    std::copy(host.data() + p * plane, host.data() + p * plane + take, out + p * take);
+  const auto host =
+      Kokkos::create_mirror_view_and_copy(HostSpace(), planes_of(f, b.i_first, b.planes));
+  each_box_row(f, b, [&](std::size_t from, std::size_t to) {
+    std::copy(host.data() + from, host.data() + from + b.depth, out + to);
+  });
 }
 
-// The reverse: `in` into those rows, added to them when `add`, the other rows left as they are.
-template <class Field>
-void unpack_rows(const Field& f, int first, int count, int rows, const double* in, bool add) {
-  if (count <= 0) return;
+// The reverse: `in` into the box, added to it when `add`, the rest of the field as it was.
+template <class Field, class Box>
+void unpack_box(const Field& f, const Box& b, const double* in, bool add) {
+  if (b.values() == 0) return;
   Kokkos::fence();
-  const auto planes = planes_of(f, first, count);
+  const auto planes = planes_of(f, b.i_first, b.planes);
   const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes);
-  const std::size_t plane = f.extent(1) * f.extent(2), take = rows * f.extent(2);
-  for (int p = 0; p < count; ++p) {
-    double* to = host.data() + p * plane;
-    const double* from = in + p * take;
+  each_box_row(f, b, [&](std::size_t to, std::size_t from) {
+    double* row = host.data() + to;
     if (add)
-      for (std::size_t v = 0; v < take; ++v) to[v] += from[v];
+      for (int k = 0; k < b.depth; ++k) row[k] += in[from + k];
     else
-      std::copy(from, from + take, to);
-  }
+      std::copy(in + from, in + from + b.depth, row);
+  });
   Kokkos::deep_copy(planes, host);  // nothing to copy where the planes are host memory
+}
+
+// A field's cells i_offset .. i_offset + nx + 1 and k_offset .. k_offset + nz + 1 (a block with
+// its ghosts, in whole-grid indices), as a View of its own.
+template <class Field>
+auto block_of(const Field& whole, const kernels::fluid::GridViews& block) {
+  return Kokkos::subview(whole, Kokkos::make_pair(block.i_offset, block.i_offset + block.nx + 2),
+                         Kokkos::ALL,
+                         Kokkos::make_pair(block.k_offset, block.k_offset + block.nz + 2));
 }
 
 }  // namespace
 
+EvenSplit::EvenSplit(int n, int parts) {
+  const int base = n / parts, extra = n % parts;
+  for (int r = 0; r < parts; ++r) {
+    first.push_back(r * base + std::min(r, extra));
+    count.push_back(base + (r < extra ? 1 : 0));
+  }
+}
+
 FluidSlabs::FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose,
-                       const std::string& unavailable)
+                       const std::string& unavailable, int z_parts)
     : whole_(whole), local_(whole), rank_(parallel::rank()) {
   const int ranks = parallel::size();
+  // x parts need a plane and a z mode each (poisson_solver.cpp splits the z modes over them), z
+  // parts a z cell, a y row and an x mode each (the y rows and x modes of the transposes).
+  const int most_x = std::min(whole.nx, whole.nz / 2 + 1);
+  const int most_z = std::min({whole.nz, whole.ny, whole.nx});
+  const auto fits = [&](int z) { return ranks % z == 0 && ranks / z <= most_x && z <= most_z; };
   if (decompose && ranks > 1) {
-    if (!unavailable.empty())
+    if (!unavailable.empty()) {
       kept_whole_because_ = unavailable;
-    else if (whole.nx < ranks || whole.nz / 2 + 1 < ranks)
-      kept_whole_because_ = fmt::format(
-          "fluid.nx = {} and fluid.nz / 2 + 1 = {} must both reach the {} ranks to cut the grid "
-          "into x slabs",
-          whole.nx, whole.nz / 2 + 1, ranks);
-    else
-      decomposed_ = true;
+    } else if (z_parts > 0) {
+      if (!fits(z_parts))
+        throw InputError(fmt::format(
+            "fluid.z_ranks = {} does not fit {} ranks on a {} x {} x {} grid: it must divide the "
+            "ranks into at most min(nx, nz/2 + 1) = {} x parts of at most min(nx, ny, nz) = {} z "
+            "parts",
+            z_parts, ranks, whole.nx, whole.ny, whole.nz, most_x, most_z));
+      z_parts_ = z_parts;
+    } else {
+      int z = 1;  // the fewest z parts: slabs where they reach
+      while (z <= ranks && !fits(z)) ++z;
+      if (z <= ranks)
+        z_parts_ = z;
+      else
+        kept_whole_because_ = fmt::format(
+            "no x-by-z grid of {} ranks fits the {} x {} x {} cells: at most min(nx, nz/2 + 1) "
+            "= {} x parts of at most min(nx, ny, nz) = {} z parts",
+            ranks, whole.nx, whole.ny, whole.nz, most_x, most_z);
+    }
+    decomposed_ = kept_whole_because_.empty();
   }
   if (!decomposed_) {
+    z_parts_ = 1;
     first_ = {0};
     planes_ = {whole.nx};
+    k_first_ = {0};
+    depth_ = {whole.nz};
     return;
   }
-  const int base = whole.nx / ranks, extra = whole.nx % ranks;
-  for (int r = 0; r < ranks; ++r) {
-    first_.push_back(r * base + std::min(r, extra));
-    planes_.push_back(base + (r < extra ? 1 : 0));
-  }
-  local_.nx = planes_[rank_];
-  local_.i_offset = first_[rank_];
-  local_.periodic_x = false;
+  x_parts_ = ranks / z_parts_;
+  const EvenSplit x(whole.nx, x_parts_), z(whole.nz, z_parts_);
+  first_ = x.first;
+  planes_ = x.count;
+  k_first_ = z.first;
+  depth_ = z.count;
+  const int px = x_part(rank_), pz = z_part(rank_);
+  local_.nx = planes_[px];
+  local_.i_offset = first_[px];
+  local_.periodic_x = x_parts_ == 1;
+  local_.nz = depth_[pz];
+  local_.k_offset = k_first_[pz];
+  local_.periodic_z = z_parts_ == 1;
 }
 
 FluidSlabs::CommunicationTimer::CommunicationTimer(const FluidSlabs& slabs)
@@ -106,19 +155,20 @@ FluidSlabs::CommunicationTimer::~CommunicationTimer() {
 }
 
 void FluidSlabs::exchange_x_ghosts(const View3D<real>& f) const {
-  if (!decomposed_) return;
+  if (x_parts_ == 1) return;
   const CommunicationTimer timer(*this);
-  const int n = local_.nx, ranks = this->ranks();
-  const int right = (rank_ + 1) % ranks, left = (rank_ + ranks - 1) % ranks;
+  const int n = local_.nx, px = x_part(rank_), pz = z_part(rank_);
+  const int right = rank_of((px + 1) % x_parts_, pz),
+            left = rank_of((px + x_parts_ - 1) % x_parts_, pz);
   // The last plane goes right and becomes its ghost plane 0; the first goes left, becoming n + 1.
+  const std::size_t plane = f.extent(1) * f.extent(2);
   if constexpr (Kokkos::SpaceAccessibility<HostSpace, MemSpace>::accessible) {
     Kokkos::fence();  // the kernels that wrote the planes are done
-    const std::size_t plane = plane_values();
     parallel::send_receive(f.data() + n * plane, plane, right, f.data(), left);
     parallel::send_receive(f.data() + plane, plane, left, f.data() + (n + 1) * plane, right);
     return;
   }
-  std::vector<double> out(plane_values()), in(plane_values());
+  std::vector<double> out(plane), in(plane);
   Kokkos::deep_copy(planes_in(out, 1, f), planes_of(f, n, 1));
   parallel::send_receive(out.data(), out.size(), right, in.data(), left);
   Kokkos::deep_copy(planes_of(f, 0, 1), planes_in(in, 1, f));
@@ -127,24 +177,54 @@ void FluidSlabs::exchange_x_ghosts(const View3D<real>& f) const {
   Kokkos::deep_copy(planes_of(f, n + 1, 1), planes_in(in, 1, f));
 }
 
+void FluidSlabs::exchange_z_ghosts(const View3D<real>& f) const {
+  if (z_parts_ == 1) return;
+  const CommunicationTimer timer(*this);
+  const int n = local_.nz, px = x_part(rank_), pz = z_part(rank_);
+  const int up = rank_of(px, (pz + 1) % z_parts_),
+            down = rank_of(px, (pz + z_parts_ - 1) % z_parts_);
+  // The sheet of cells k of every (i, j), ghosts included: strided, so copied into a buffer.
+  using Sheet = Kokkos::View<real**, Kokkos::LayoutRight, MemSpace>;
+  const Sheet out(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::z_out"),
+                  f.extent(0), f.extent(1));
+  const Sheet in(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::z_in"), f.extent(0),
+                 f.extent(1));
+  const auto out_host = Kokkos::create_mirror_view(out);
+  const auto in_host = Kokkos::create_mirror_view(in);
+  const auto trade = [&](int send_k, int to, int receive_k, int from) {
+    Kokkos::deep_copy(out, Kokkos::subview(f, Kokkos::ALL, Kokkos::ALL, send_k));
+    Kokkos::deep_copy(out_host, out);  // (blocking: the copy above is done)
+    parallel::send_receive(out_host.data(), out_host.size(), to, in_host.data(), from);
+    Kokkos::deep_copy(in, in_host);
+    Kokkos::deep_copy(Kokkos::subview(f, Kokkos::ALL, Kokkos::ALL, receive_k), in);
+  };
+  // The last z cells go up and become its ghosts k = 0; the first go down, becoming n + 1.
+  trade(n, up, 0, down);
+  trade(1, down, n + 1, up);
+}
+
 void FluidSlabs::fill_periodic_ghosts(const View3D<real>& f) const {
   exchange_x_ghosts(f);
   kernels::fluid::fill_periodic_ghosts(f, local_);
+  exchange_z_ghosts(f);
 }
 
 void FluidSlabs::fill_velocity_ghosts(const kernels::fluid::Velocity& v) const {
   for (const View3D<real>* c : {&v.u, &v.v, &v.w}) exchange_x_ghosts(*c);
   kernels::fluid::fill_velocity_ghosts(v, local_);
+  for (const View3D<real>* c : {&v.u, &v.v, &v.w}) exchange_z_ghosts(*c);
 }
 
 void FluidSlabs::fill_scalar_ghosts(const View3D<real>& f) const {
   exchange_x_ghosts(f);
   kernels::fluid::fill_scalar_ghosts(f, local_);
+  exchange_z_ghosts(f);
 }
 
 void FluidSlabs::fill_viscosity_ghosts(const View3D<real>& nu) const {
   exchange_x_ghosts(nu);
   kernels::fluid::fill_viscosity_ghosts(nu, local_);
+  exchange_z_ghosts(nu);
 }
 
 FluidSlabs::Region FluidSlabs::clamped(Region region) const {
@@ -158,17 +238,20 @@ FluidSlabs::Region FluidSlabs::clamped(Region region) const {
   return region;
 }
 
-std::pair<int, int> FluidSlabs::planes_in_region(int rank, const Region& region) const {
-  const int first = std::max(first_[rank] + 1, region.first);
-  const int last = std::min(first_[rank] + planes_[rank], region.last);
-  return {first, std::max(0, last - first + 1)};
+FluidSlabs::Box FluidSlabs::box_in_region(int rank, const Region& region) const {
+  const int px = x_part(rank), pz = z_part(rank);
+  Box b;
+  b.i_first = std::max(first_[px] + 1, region.first);
+  b.planes = std::max(0, std::min(first_[px] + planes_[px], region.last) - b.i_first + 1);
+  b.rows = region.rows;
+  b.k_first = pz == 0 ? 0 : k_first_[pz] + 1;
+  b.depth = k_first_[pz] + depth_[pz] + (pz == z_parts_ - 1 ? 1 : 0) - b.k_first + 1;
+  return b;
 }
 
 std::vector<std::size_t> FluidSlabs::region_counts(const Region& region) const {
   std::vector<std::size_t> counts;
-  for (int r = 0; r < ranks(); ++r)
-    counts.push_back(static_cast<std::size_t>(planes_in_region(r, region).second) * region.rows *
-                     (whole_.nz + 2));
+  for (int r = 0; r < ranks(); ++r) counts.push_back(box_in_region(r, region).values());
   return counts;
 }
 
@@ -176,22 +259,32 @@ template <class Whole>
 void FluidSlabs::gather_region(const View3D<real>& slab, const Whole& whole,
                                const Region& region) const {
   const CommunicationTimer timer(*this);
-  const int rows = region.rows, count = region.last - region.first + 1, nx = whole_.nx;
-  const auto [first, mine_count] = planes_in_region(rank_, region);
-  const std::size_t take = row_values(slab, rows);
-  std::vector<double> mine(mine_count * take), all(count * take);
-  pack_rows(slab, first - local_.i_offset, mine_count, rows, mine.data());
-  // The ranks' planes within the region, in rank order, are the region's planes in order.
-  parallel::all_gather_blocks(mine.data(), all.data(), region_counts(region));
-  unpack_rows(whole, region.first, count, rows, all.data(), false);
-  if (region.last == nx)  // periodic in x
-    unpack_rows(whole, 0, 1, rows, all.data() + (nx - region.first) * take, false);
-  if (region.first == 1) unpack_rows(whole, nx + 1, 1, rows, all.data(), false);
+  const std::vector<std::size_t> counts = region_counts(region);
+  Box mine = box_in_region(rank_, region);
+  std::vector<double> own(mine.values()),
+      all(std::accumulate(counts.begin(), counts.end(), std::size_t(0)));
+  mine.i_first -= local_.i_offset;
+  mine.k_first -= local_.k_offset;
+  pack_box(slab, mine, own.data());
+  parallel::all_gather_blocks(own.data(), all.data(), counts);
+  std::size_t at = 0;
+  for (int r = 0; r < ranks(); at += counts[r], ++r)
+    unpack_box(whole, box_in_region(r, region), all.data() + at, false);
+  // The x ghost planes, periodic in x, from the planes just gathered.
+  const int nx = whole_.nx;
+  const Box column{0, 1, region.rows, 0, whole_.nz + 2};
+  std::vector<double> plane(column.values());
+  const auto wrap = [&](int from, int to) {
+    pack_box(whole, Box{from, 1, column.rows, 0, column.depth}, plane.data());
+    unpack_box(whole, Box{to, 1, column.rows, 0, column.depth}, plane.data(), false);
+  };
+  if (region.last == nx) wrap(nx, 0);
+  if (region.first == 1) wrap(1, nx + 1);
 }
 
 FluidSlabs::HostField FluidSlabs::gather(const View3D<real>& slab) const {
   HostField whole(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::whole"),
-                  whole_.nx + 2, slab.extent(1), slab.extent(2));
+                  whole_.nx + 2, whole_.ny + 2, whole_.nz + 2);
   if (!decomposed_)
     Kokkos::deep_copy(whole, slab);
   else
@@ -209,11 +302,13 @@ void FluidSlabs::gather(const View3D<real>& slab, const View3D<real>& whole, Reg
 
 void FluidSlabs::extract(const View3D<real>& whole, const View3D<real>& slab) const {
   if (whole.data() == slab.data()) return;
-  Kokkos::deep_copy(slab, planes_of(whole, local_.i_offset, local_.nx + 2));
+  Kokkos::deep_copy(slab, block_of(whole, local_));  // a kernel where the block is strided
 }
 
 void FluidSlabs::extract(const HostField& whole, const View3D<real>& slab) const {
-  Kokkos::deep_copy(slab, planes_of(whole, local_.i_offset, local_.nx + 2));
+  const auto host = Kokkos::create_mirror_view(slab);
+  Kokkos::deep_copy(host, block_of(whole, local_));
+  Kokkos::deep_copy(slab, host);
 }
 
 void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& slab, bool over_ranks,
@@ -227,17 +322,21 @@ void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& sl
   }
   region = clamped(region);
   const CommunicationTimer timer(*this);
-  const int rows = region.rows;
-  const auto [first, count] = planes_in_region(rank_, region);
-  std::vector<double> mine(count * row_values(whole, rows));
-  if (over_ranks) {
-    std::vector<double> all((region.last - region.first + 1) * row_values(whole, rows));
-    pack_rows(whole, region.first, region.last - region.first + 1, rows, all.data());
-    parallel::reduce_scatter_blocks(all.data(), mine.data(), region_counts(region));
+  Box mine = box_in_region(rank_, region);
+  std::vector<double> own(mine.values());
+  if (over_ranks) {  // every rank's box of `whole`, in rank order, summed and scattered
+    const std::vector<std::size_t> counts = region_counts(region);
+    std::vector<double> all(std::accumulate(counts.begin(), counts.end(), std::size_t(0)));
+    std::size_t at = 0;
+    for (int r = 0; r < ranks(); at += counts[r], ++r)
+      pack_box(whole, box_in_region(r, region), all.data() + at);
+    parallel::reduce_scatter_blocks(all.data(), own.data(), counts);
   } else {
-    pack_rows(whole, first, count, rows, mine.data());
+    pack_box(whole, mine, own.data());
   }
-  unpack_rows(slab, first - local_.i_offset, count, rows, mine.data(), true);
+  mine.i_first -= local_.i_offset;
+  mine.k_first -= local_.k_offset;
+  unpack_box(slab, mine, own.data(), true);
 }
 
 void FluidSlabs::sum_over_ranks(const View3D<real>& whole, Region region) const {
@@ -245,12 +344,16 @@ void FluidSlabs::sum_over_ranks(const View3D<real>& whole, Region region) const 
   const bool every_plane = region.last < region.first;
   region = clamped(region);
   const CommunicationTimer timer(*this);
-  const int first = every_plane ? 0 : region.first;  // every plane: the ghost planes too
-  const int planes = every_plane ? static_cast<int>(whole.extent(0)) : region.last - first + 1;
-  std::vector<double> values(planes * row_values(whole, region.rows));
-  pack_rows(whole, first, planes, region.rows, values.data());
+  Box b{region.first, region.last - region.first + 1, region.rows, 0,
+        static_cast<int>(whole.extent(2))};
+  if (every_plane) {  // the ghost planes too
+    b.i_first = 0;
+    b.planes = static_cast<int>(whole.extent(0));
+  }
+  std::vector<double> values(b.values());
+  pack_box(whole, b, values.data());
   parallel::sum_in_place(values);
-  unpack_rows(whole, first, planes, region.rows, values.data(), false);
+  unpack_box(whole, b, values.data(), false);
 }
 
 double FluidSlabs::sum(double local) const {
@@ -269,12 +372,22 @@ double FluidSlabs::min(double local) const {
   return parallel::min(local);
 }
 double FluidSlabs::mean(double slab_mean) const {
-  return decomposed_ ? sum(slab_mean * local_.nx) / whole_.nx : slab_mean;
+  if (!decomposed_) return slab_mean;
+  return sum(slab_mean * local_.nx * local_.nz) / (static_cast<double>(whole_.nx) * whole_.nz);
 }
 void FluidSlabs::sum_in_place(std::vector<double>& values) const {
   if (!decomposed_) return;
   const CommunicationTimer timer(*this);
   parallel::sum_in_place(values);
+}
+
+void FluidSlabs::plane_means_in_place(std::vector<double>& slab_means) const {
+  if (!decomposed_) return;
+  const double mine = static_cast<double>(local_.nx) * local_.nz;
+  const double all = static_cast<double>(whole_.nx) * whole_.nz;
+  for (double& m : slab_means) m *= mine;
+  sum_in_place(slab_means);
+  for (double& m : slab_means) m /= all;
 }
 
 }  // namespace barchan

@@ -56,9 +56,11 @@ struct FluidSettings {
   bool volume_averaged = false;  // CFDEM model A in the fluid fraction of set_solid_fraction
   double pressure_tolerance = 1e-10;  // relative residual of the weighted pressure solve
   int pressure_max_iterations = 200;  // ... and its most iterations (RunError beyond)
-  // Cut the grid into x slabs over the MPI ranks (fluid_slabs.hpp) where it has a plane and a z
-  // mode for each; otherwise every rank steps the whole grid.
+  // Cut the grid over the MPI ranks (fluid_slabs.hpp): x slabs where it has a plane and a z mode
+  // for each, pencils past that; otherwise every rank steps the whole grid. z_ranks: the ranks
+  // across z (0: chosen, slabs first).
   bool decompose = false;
+  int z_ranks = 0;
 };
 
 // The weighted pressure solves of the volume-averaged form so far.

@@ -317,51 +317,75 @@ class SpectralPoissonSolver final : public PoissonSolver {
 };
 
 #if defined(BARCHAN_HAVE_FFTW)
-// The slab solver's layout: a mode (kz local, kx) holds its row j at (kz ny + j) nx + kx, the
-// x transforms' layout. (At namespace scope: nvcc takes no private type into a kernel.)
+// The slabs' layout: a mode (kz local, kx) holds its row j at (kz ny + j) nx + kx, the x
+// transforms' layout; on pencils each mode's rows lie together, at mode ny + j. (At namespace
+// scope: nvcc takes no private type into a kernel.)
 struct ModeMajorIndex {
   int nx, ny;
   KOKKOS_INLINE_FUNCTION std::size_t operator()(std::size_t mode, int j) const {
     return ((mode / nx) * ny + j) * nx + mode % nx;
   }
 };
+struct RowsTogetherIndex {
+  int ny;
+  KOKKOS_INLINE_FUNCTION std::size_t operator()(std::size_t mode, int j) const {
+    return mode * ny + j;
+  }
+};
 
-// The same solve on a grid cut into x slabs (fluid_slabs.hpp), one transpose each way: r2c FFTs
-// along z of the slab's own (i, j) lines; an all-to-all that trades the slab's planes for a share
-// of the z modes on every plane (the modes split over the ranks as the planes are); c2c FFTs along
-// x; the Thomas solves of the rank's own modes (kx, kz); and back. FFTW on the host, staged there
-// for device fields. Its modes are those of the whole-grid solver and so is its arithmetic up to
-// the transforms' round-off.
-class SlabPoissonSolver final : public PoissonSolver {
+// The same solve on a grid cut into x slabs or pencils (fluid_slabs.hpp). On slabs, one
+// transpose each way: r2c FFTs along z of the slab's own (i, j) lines; an all-to-all that trades
+// the slab's planes for a share of the z modes on every plane (the modes split over the x parts
+// as the planes are); c2c FFTs along x; the Thomas solves of the rank's own modes (kx, kz); and
+// back. Pencils (z parts Pz > 1, the process grid of CaNS) add a transpose at each end, within
+// the ranks of one x part: before the z FFTs they trade z cells for rows (each then holds whole z
+// lines of its share of the rows), and before the Thomas solves rows for x modes (each then holds
+// whole y lines of its share of the modes). FFTW on the host, staged there for device fields. Its
+// modes are those of the whole-grid solver and so is its arithmetic up to the transforms'
+// round-off.
+class DecomposedPoissonSolver final : public PoissonSolver {
  public:
-  SlabPoissonSolver(const FluidGrid& grid, const FluidSlabs& slabs, int threads)
+  DecomposedPoissonSolver(const FluidGrid& grid, const FluidSlabs& slabs, int threads)
       : grid_(grid),
         slabs_(slabs),
         nx_(grid.spec().nx),
         ny_(grid.spec().ny),
         nz_(grid.spec().nz),
         nzh_(nz_ / 2 + 1),
-        planes_(slabs.local().nx) {
-    const int ranks = slabs.ranks(), me = parallel::rank();
-    const int base = nzh_ / ranks, extra = nzh_ % ranks;
-    for (int r = 0; r < ranks; ++r) {
-      kz_first_.push_back(r * base + std::min(r, extra));
-      kz_count_.push_back(base + (r < extra ? 1 : 0));
+        px_(slabs.x_part(parallel::rank())),
+        pz_(slabs.z_part(parallel::rank())),
+        planes_(slabs.local().nx),
+        depth_(slabs.local().nz),
+        rows_(ny_, slabs.z_parts()),
+        kz_(nzh_, slabs.x_parts()),
+        kx_(nx_, slabs.z_parts()),
+        my_rows_(rows_.count[pz_]),
+        my_kz_(kz_.count[px_]),
+        my_kx_(kx_.count[pz_]) {
+    const int ranks = slabs.ranks();
+    for (auto* counts : {&rows_out_, &rows_in_, &x_out_, &x_in_, &modes_out_, &modes_in_})
+      counts->assign(ranks, 0);
+    for (int q = 0; q < slabs.z_parts(); ++q) {  // within this x part
+      const int r = slabs.rank_of(px_, q);
+      rows_out_[r] = static_cast<std::size_t>(planes_) * rows_.count[q] * depth_;
+      rows_in_[r] = static_cast<std::size_t>(planes_) * my_rows_ * slabs.depth(q);
+      modes_out_[r] = 2 * static_cast<std::size_t>(my_kz_) * my_rows_ * kx_.count[q];
+      modes_in_[r] = 2 * static_cast<std::size_t>(my_kz_) * rows_.count[q] * my_kx_;
     }
-    my_kz_ = kz_count_[me];
-    for (int r = 0; r < ranks; ++r) {  // complex values as pairs of doubles
-      slab_side_.push_back(2 * static_cast<std::size_t>(planes_) * ny_ * kz_count_[r]);
-      mode_side_.push_back(2 * static_cast<std::size_t>(slabs.planes(r)) * ny_ * my_kz_);
+    for (int p = 0; p < slabs.x_parts(); ++p) {  // within this z part; complex values as pairs
+      const int r = slabs.rank_of(p, pz_);
+      x_out_[r] = 2 * static_cast<std::size_t>(planes_) * my_rows_ * kz_.count[p];
+      x_in_[r] = 2 * static_cast<std::size_t>(slabs.planes(p)) * my_rows_ * my_kz_;
     }
     threads_ = plan_on_threads(threads);
-    const std::size_t lines = static_cast<std::size_t>(planes_) * ny_;
+    const std::size_t lines = static_cast<std::size_t>(planes_) * my_rows_;
     real_ = static_cast<double*>(fftw_malloc(sizeof(double) * lines * nz_));
     z_spectrum_ = static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * lines * nzh_));
     x_spectrum_ = static_cast<fftw_complex*>(
-        fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(my_kz_) * ny_ * nx_));
+        fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(my_kz_) * my_rows_ * nx_));
     if (!real_ || !z_spectrum_ || !x_spectrum_)
       throw std::runtime_error("poisson: out of memory for the FFT buffers");
-    const int z_lines = static_cast<int>(lines), x_lines = my_kz_ * ny_;
+    const int z_lines = static_cast<int>(lines), x_lines = my_kz_ * my_rows_;
     z_forward_ = fftw_plan_many_dft_r2c(1, &nz_, z_lines, real_, nullptr, 1, nz_, z_spectrum_,
                                         nullptr, 1, nzh_, FFTW_ESTIMATE);
     z_backward_ = fftw_plan_many_dft_c2r(1, &nz_, z_lines, z_spectrum_, nullptr, 1, nzh_, real_,
@@ -371,25 +395,27 @@ class SlabPoissonSolver final : public PoissonSolver {
     x_backward_ = fftw_plan_many_dft(1, &nx_, x_lines, x_spectrum_, nullptr, 1, nx_, x_spectrum_,
                                      nullptr, 1, nx_, FFTW_BACKWARD, FFTW_ESTIMATE);
     if (!z_forward_ || !z_backward_ || !x_forward_ || !x_backward_)
-      throw std::runtime_error("poisson: FFTW could not plan the slab transforms");
-    slab_buffer_.resize(std::accumulate(slab_side_.begin(), slab_side_.end(), std::size_t(0)));
-    mode_buffer_.resize(std::accumulate(mode_side_.begin(), mode_side_.end(), std::size_t(0)));
+      throw std::runtime_error("poisson: FFTW could not plan the decomposed transforms");
+    if (slabs.pencils()) modes_.resize(2 * static_cast<std::size_t>(my_kz_) * my_kx_ * ny_);
     const std::vector<double> ones(ny_ + 1, 1.0);
     factorise(ones, ones, ones);
   }
-  ~SlabPoissonSolver() override {
+  ~DecomposedPoissonSolver() override {
     for (fftw_plan p : {z_forward_, z_backward_, x_forward_, x_backward_}) fftw_destroy_plan(p);
     fftw_free(real_);
     fftw_free(z_spectrum_);
     fftw_free(x_spectrum_);
   }
-  SlabPoissonSolver(const SlabPoissonSolver&) = delete;
-  SlabPoissonSolver& operator=(const SlabPoissonSolver&) = delete;
+  DecomposedPoissonSolver(const DecomposedPoissonSolver&) = delete;
+  DecomposedPoissonSolver& operator=(const DecomposedPoissonSolver&) = delete;
 
   std::string name() const override {
+    const std::string cut = slabs_.pencils() ? std::to_string(slabs_.x_parts()) + " x " +
+                                                   std::to_string(slabs_.z_parts()) + " pencils"
+                                             : std::to_string(slabs_.ranks()) + " x slabs";
     return std::string(fftw_version) +
-           (threads_ > 1 ? " on " + std::to_string(threads_) + " threads" : "") + " in " +
-           std::to_string(slabs_.ranks()) + " x slabs + thomas";
+           (threads_ > 1 ? " on " + std::to_string(threads_) + " threads" : "") + " in " + cut +
+           " + thomas";
   }
 
   void set_coefficient_profile(const std::vector<double>& bx, const std::vector<double>& by,
@@ -399,93 +425,171 @@ class SlabPoissonSolver final : public PoissonSolver {
 
   void solve(const View3D<real>& rhs, const View3D<real>& phi) override {
     const auto r = Kokkos::create_mirror_view_and_copy(HostSpace(), rhs);
-    const int n = planes_, ny = ny_, nz = nz_;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < ny; ++j)
-        for (int k = 0; k < nz; ++k)
-          real_[(static_cast<std::size_t>(i) * ny + j) * nz + k] = r(i + 1, j + 1, k + 1);
+    rows_transpose(true,
+                   [&](int i, int j, int k, double* value) { *value = r(i + 1, j + 1, k + 1); });
     fftw_execute(z_forward_);
-    transpose(true);
+    x_transpose(true);
     fftw_execute(x_forward_);
-    const std::size_t singular = parallel::rank() == 0 ? 0 : std::size_t(-1);  // holds kz = 0
-    solve_modes_in_place(reinterpret_cast<double*>(x_spectrum_),
-                         static_cast<std::size_t>(my_kz_) * nx_, ny_, ModeMajorIndex{nx_, ny_},
-                         factors_, singular);
+    const std::size_t singular = parallel::rank() == 0 ? 0 : std::size_t(-1);  // holds (0, 0)
+    if (slabs_.pencils()) {
+      modes_transpose(true);
+      solve_modes_in_place(modes_.data(), static_cast<std::size_t>(my_kz_) * my_kx_, ny_,
+                           RowsTogetherIndex{ny_}, factors_, singular);
+      modes_transpose(false);
+    } else {
+      solve_modes_in_place(reinterpret_cast<double*>(x_spectrum_),
+                           static_cast<std::size_t>(my_kz_) * nx_, ny_, ModeMajorIndex{nx_, ny_},
+                           factors_, singular);
+    }
     fftw_execute(x_backward_);
-    transpose(false);
+    x_transpose(false);
     fftw_execute(z_backward_);
     const real scale = 1.0 / (static_cast<double>(nx_) * nz_);  // FFTs are unnormalised
     const auto p = Kokkos::create_mirror_view(phi);
     Kokkos::deep_copy(p, phi);  // keeps the ghosts
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < ny; ++j)
-        for (int k = 0; k < nz; ++k)
-          p(i + 1, j + 1, k + 1) = scale * real_[(static_cast<std::size_t>(i) * ny + j) * nz + k];
+    rows_transpose(false, [&](int i, int j, int k, double* value) {
+      p(i + 1, j + 1, k + 1) = scale * *value;
+    });
     Kokkos::deep_copy(phi, p);
   }
 
  private:
-  // Forward: the z spectra of the slab's lines (i, j, kz) to the x lines of the rank's own z
-  // modes (kz, j, i) over every plane; backward the reverse. Each block to or from rank r is
-  // ordered (i, j, kz) over the sender's planes and the receiver's modes.
-  void transpose(bool forward) {
-    const int ranks = slabs_.ranks(), ny = ny_, nx = nx_;
-    double* z = reinterpret_cast<double*>(z_spectrum_);
-    double* x = reinterpret_cast<double*>(x_spectrum_);
-    // One complex value between a spectrum and a buffer: into the buffer when packing.
-    const auto move = [](double* spectrum, double* buffer, bool pack) {
-      double* to = pack ? buffer : spectrum;
-      const double* from = pack ? spectrum : buffer;
-      to[0] = from[0];
-      to[1] = from[1];
-    };
-    auto slab_blocks = [&](bool pack) {  // this slab's planes, every rank's modes
-      std::size_t at = 0;
-      for (int r = 0; r < ranks; ++r)
-        for (int i = 0; i < planes_; ++i)
-          for (int j = 0; j < ny; ++j)
-            for (int kz = kz_first_[r]; kz < kz_first_[r] + kz_count_[r]; ++kz, at += 2) {
-              move(z + 2 * ((static_cast<std::size_t>(i) * ny + j) * nzh_ + kz),
-                   slab_buffer_.data() + at, pack);
-            }
-    };
-    auto mode_blocks = [&](bool pack) {  // every slab's planes, this rank's modes
-      std::size_t at = 0;
-      for (int s = 0; s < ranks; ++s)
-        for (int i = slabs_.first_plane(s); i < slabs_.first_plane(s) + slabs_.planes(s); ++i)
-          for (int j = 0; j < ny; ++j)
-            for (int kz = 0; kz < my_kz_; ++kz, at += 2) {
-              move(x + 2 * ((static_cast<std::size_t>(kz) * ny + j) * nx + i),
-                   mode_buffer_.data() + at, pack);
-            }
-    };
-    const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
-    if (forward) {
-      slab_blocks(true);
-      parallel::all_to_all_blocks(slab_buffer_.data(), slab_side_, mode_buffer_.data(), mode_side_);
-      mode_blocks(false);
-    } else {
-      mode_blocks(true);
-      parallel::all_to_all_blocks(mode_buffer_.data(), mode_side_, slab_buffer_.data(), slab_side_);
-      slab_blocks(false);
-    }
+  // One value between a spectrum or line buffer and a transfer buffer: into the transfer buffer
+  // when packing; `values` doubles (2 for a complex value).
+  static void move(double* lines, double* buffer, bool pack, int values) {
+    for (int v = 0; v < values; ++v) (pack ? buffer : lines)[v] = (pack ? lines : buffer)[v];
+  }
+  // One stage's all-to-all: `pack_mine(buffer)` fills the blocks this rank sends, in rank order;
+  // `unpack_theirs(buffer)` reads those it receives.
+  template <class Pack, class Unpack>
+  void trade(const std::vector<std::size_t>& out, const std::vector<std::size_t>& in,
+             Pack&& pack_mine, Unpack&& unpack_theirs) {
+    send_.resize(std::accumulate(out.begin(), out.end(), std::size_t(0)));
+    receive_.resize(std::accumulate(in.begin(), in.end(), std::size_t(0)));
+    pack_mine(send_.data());
+    parallel::all_to_all_blocks(send_.data(), out, receive_.data(), in);
+    unpack_theirs(receive_.data());
   }
 
+  // Forward: the block's field values (i, j, k) (`field(i, j, k, value)` reads one into *value)
+  // to the z lines of its share of the rows (i, j local, k) in real_; backward the reverse
+  // (`field` writes *value). On slabs every row is the rank's own and nothing travels.
+  template <class Field>
+  void rows_transpose(bool forward, Field&& field) {
+    const int nz = nz_, rows = my_rows_;
+    if (!slabs_.pencils()) {
+      for (int i = 0; i < planes_; ++i)
+        for (int j = 0; j < ny_; ++j)
+          for (int k = 0; k < nz; ++k)
+            field(i, j, k, real_ + (static_cast<std::size_t>(i) * ny_ + j) * nz + k);
+      return;
+    }
+    // Each block to or from the rank of z part q is ordered (i, j, k) over the sender's z cells
+    // and the receiver's rows.
+    const auto field_blocks = [&](double* buffer) {  // this block's cells, every part's rows
+      for (int q = 0; q < slabs_.z_parts(); ++q)
+        for (int i = 0; i < planes_; ++i)
+          for (int j = rows_.first[q]; j < rows_.first[q] + rows_.count[q]; ++j)
+            for (int k = 0; k < depth_; ++k) field(i, j, k, buffer++);
+    };
+    const auto line_blocks = [&](double* buffer, bool pack) {  // every part's cells, my rows
+      for (int q = 0; q < slabs_.z_parts(); ++q)
+        for (int i = 0; i < planes_; ++i)
+          for (int j = 0; j < rows; ++j)
+            for (int k = slabs_.first_cell(q); k < slabs_.first_cell(q) + slabs_.depth(q); ++k)
+              move(real_ + (static_cast<std::size_t>(i) * rows + j) * nz + k, buffer++, pack, 1);
+    };
+    const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
+    if (forward)
+      trade(rows_out_, rows_in_, field_blocks, [&](double* b) { line_blocks(b, false); });
+    else
+      trade(
+          rows_in_, rows_out_, [&](double* b) { line_blocks(b, true); }, field_blocks);
+  }
+
+  // Forward: the z spectra of the block's lines (i, j, kz) to the x lines of the rank's own z
+  // modes (kz, j, i) over every plane; backward the reverse. Each block to or from the rank of x
+  // part p is ordered (i, j, kz) over the sender's planes and the receiver's modes.
+  void x_transpose(bool forward) {
+    const int rows = my_rows_, nx = nx_;
+    double* z = reinterpret_cast<double*>(z_spectrum_);
+    double* x = reinterpret_cast<double*>(x_spectrum_);
+    const auto z_blocks = [&](double* buffer, bool pack) {  // my planes, every part's modes
+      for (int p = 0; p < slabs_.x_parts(); ++p)
+        for (int i = 0; i < planes_; ++i)
+          for (int j = 0; j < rows; ++j)
+            for (int kz = kz_.first[p]; kz < kz_.first[p] + kz_.count[p]; ++kz, buffer += 2)
+              move(z + 2 * ((static_cast<std::size_t>(i) * rows + j) * nzh_ + kz), buffer, pack, 2);
+    };
+    const auto x_blocks = [&](double* buffer, bool pack) {  // every part's planes, my modes
+      for (int p = 0; p < slabs_.x_parts(); ++p)
+        for (int i = slabs_.first_plane(p); i < slabs_.first_plane(p) + slabs_.planes(p); ++i)
+          for (int j = 0; j < rows; ++j)
+            for (int kz = 0; kz < my_kz_; ++kz, buffer += 2)
+              move(x + 2 * ((static_cast<std::size_t>(kz) * rows + j) * nx + i), buffer, pack, 2);
+    };
+    const FluidSlabs::CommunicationTimer timer(slabs_);
+    if (forward)
+      trade(
+          x_out_, x_in_, [&](double* b) { z_blocks(b, true); },
+          [&](double* b) { x_blocks(b, false); });
+    else
+      trade(
+          x_in_, x_out_, [&](double* b) { x_blocks(b, true); },
+          [&](double* b) { z_blocks(b, false); });
+  }
+
+  // Pencils only. Forward: the x spectra of the rank's rows (kz, j, kx) to whole y lines of its
+  // share of the x modes (kz, kx, j) in modes_; backward the reverse. Each block to or from the
+  // rank of z part q is ordered (kz, j, kx) over the sender's rows and the receiver's x modes.
+  void modes_transpose(bool forward) {
+    const int rows = my_rows_, nx = nx_, ny = ny_;
+    double* x = reinterpret_cast<double*>(x_spectrum_);
+    const auto x_blocks = [&](double* buffer, bool pack) {  // my rows, every part's x modes
+      for (int q = 0; q < slabs_.z_parts(); ++q)
+        for (int kz = 0; kz < my_kz_; ++kz)
+          for (int j = 0; j < rows; ++j)
+            for (int kx = kx_.first[q]; kx < kx_.first[q] + kx_.count[q]; ++kx, buffer += 2)
+              move(x + 2 * ((static_cast<std::size_t>(kz) * rows + j) * nx + kx), buffer, pack, 2);
+    };
+    const auto mode_blocks = [&](double* buffer, bool pack) {  // every part's rows, my x modes
+      for (int q = 0; q < slabs_.z_parts(); ++q)
+        for (int kz = 0; kz < my_kz_; ++kz)
+          for (int j = rows_.first[q]; j < rows_.first[q] + rows_.count[q]; ++j)
+            for (int kx = 0; kx < my_kx_; ++kx, buffer += 2)
+              move(modes_.data() + 2 * ((static_cast<std::size_t>(kz) * my_kx_ + kx) * ny + j),
+                   buffer, pack, 2);
+    };
+    const FluidSlabs::CommunicationTimer timer(slabs_);
+    if (forward)
+      trade(
+          modes_out_, modes_in_, [&](double* b) { x_blocks(b, true); },
+          [&](double* b) { mode_blocks(b, false); });
+    else
+      trade(
+          modes_in_, modes_out_, [&](double* b) { mode_blocks(b, true); },
+          [&](double* b) { x_blocks(b, false); });
+  }
+
+  // The rank's modes (kx, kz) in the order of its Thomas solves: kz slowest.
   void factorise(const std::vector<double>& bx, const std::vector<double>& by,
                  const std::vector<double>& bz) {
     std::vector<std::array<int, 2>> modes;
-    const int first = kz_first_[parallel::rank()];
+    const int kx_first = slabs_.pencils() ? kx_.first[pz_] : 0;
+    const int kx_count = slabs_.pencils() ? my_kx_ : nx_;
     for (int kz = 0; kz < my_kz_; ++kz)
-      for (int kx = 0; kx < nx_; ++kx) modes.push_back({kx, first + kz});
+      for (int kx = 0; kx < kx_count; ++kx) modes.push_back({kx_first + kx, kz_.first[px_] + kz});
     factors_.upload(factorise_modes(modes, grid_, bx, by, bz));
   }
 
   FluidGrid grid_;
   FluidSlabs slabs_;
-  int nx_, ny_, nz_, nzh_, planes_, my_kz_ = 0, threads_ = 1;
-  std::vector<int> kz_first_, kz_count_;
-  std::vector<std::size_t> slab_side_, mode_side_;  // doubles to and from each rank
-  std::vector<double> slab_buffer_, mode_buffer_;
+  int nx_, ny_, nz_, nzh_, px_, pz_, planes_, depth_;
+  EvenSplit rows_, kz_, kx_;  // the rows and x modes over the z parts, the z modes over the x parts
+  int my_rows_, my_kz_, my_kx_, threads_ = 1;
+  // Doubles to and from each rank in each transpose (zero outside its x or z part).
+  std::vector<std::size_t> rows_out_, rows_in_, x_out_, x_in_, modes_out_, modes_in_;
+  std::vector<double> send_, receive_, modes_;
   double* real_ = nullptr;
   fftw_complex *z_spectrum_ = nullptr, *x_spectrum_ = nullptr;
   fftw_plan z_forward_ = nullptr, z_backward_ = nullptr, x_forward_ = nullptr,
@@ -510,7 +614,7 @@ std::unique_ptr<PoissonSolver> make_poisson_solver([[maybe_unused]] const FluidG
   if (slabs && slabs->decomposed()) {
 #if defined(BARCHAN_HAVE_FFTW)
     if (fft_threads <= 0) fft_threads = Kokkos::DefaultHostExecutionSpace().concurrency();
-    return std::make_unique<SlabPoissonSolver>(grid, *slabs, fft_threads);
+    return std::make_unique<DecomposedPoissonSolver>(grid, *slabs, fft_threads);
 #else
     throw std::runtime_error(
         "the fluid on several ranks needs FFTW for its slab Poisson solve (configure with "

@@ -40,11 +40,7 @@ void WeightedPoissonSolver::update_profile(const Velocity& b) {
     plane_means(*faces[a], g, plane_mean_);
     const auto host = Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), plane_mean_);
     std::vector<double> means(host.data(), host.data() + host.size());
-    if (slabs_.decomposed()) {  // each slab's mean over its own cells -> the whole planes'
-      for (double& m : means) m *= g.nx;
-      slabs_.sum_in_place(means);
-      for (double& m : means) m /= slabs_.whole().nx;
-    }
+    slabs_.plane_means_in_place(means);  // each block's means -> the whole planes'
     for (int j = 1; j <= g.ny; ++j) {
       const double m = a == 1 && j == g.ny ? 1.0 : means[j];  // no v face above the top row
       changed = changed || m != profile_[a][j];

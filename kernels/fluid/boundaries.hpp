@@ -19,8 +19,9 @@ inline WallMirror tangential_mirror(WallType type, real wall_velocity) {
 }
 
 // Periodic copies in x (over all j, k) then in z (over all i and j): afterwards every ghost but
-// the y ones is filled. On a slab of a cut grid (g.periodic_x false) the x ghost planes are the
-// caller's, exchanged with the neighbouring slabs before this call (fluid_slabs.hpp).
+// the y ones is filled. On a block of a cut grid (g.periodic_x or g.periodic_z false) the ghosts
+// across a cut are the caller's, exchanged with the neighbouring blocks (fluid_slabs.hpp): the x
+// ones before this call, the z ones after it.
 inline void fill_periodic_ghosts(const View3D<real>& f, const GridViews& g) {
   const int nx = g.nx, ny = g.ny, nz = g.nz;
   using Policy2D = Kokkos::MDRangePolicy<ExecSpace, Kokkos::Rank<2>>;
@@ -31,12 +32,13 @@ inline void fill_periodic_ghosts(const View3D<real>& f, const GridViews& g) {
           f(0, j, k) = f(nx, j, k);
           f(nx + 1, j, k) = f(1, j, k);
         });
-  Kokkos::parallel_for(
-      "fluid::ghosts_z", Policy2D({0, 0}, {nx + 2, ny + 2}),
-      KOKKOS_LAMBDA(const int i, const int j) {
-        f(i, j, 0) = f(i, j, nz);
-        f(i, j, nz + 1) = f(i, j, 1);
-      });
+  if (g.periodic_z)
+    Kokkos::parallel_for(
+        "fluid::ghosts_z", Policy2D({0, 0}, {nx + 2, ny + 2}),
+        KOKKOS_LAMBDA(const int i, const int j) {
+          f(i, j, 0) = f(i, j, nz);
+          f(i, j, nz + 1) = f(i, j, 1);
+        });
 }
 
 // y ghosts of a cell-centred or tangential field (u, w, the subgrid viscosity), over all i and k.

@@ -35,11 +35,12 @@ struct GridViews {
   real first_centre_height = 0, last_centre_depth = 0;  // y_centre(1) and ly - y_centre(ny)
   WallType bottom = WallType::no_slip, top = WallType::free_slip;
   real top_velocity = 0;  // x velocity of a no-slip top wall (Couette), m/s
-  // A slab of a grid cut along x (core/fluid/fluid_slabs.hpp): nx counts this slab's planes, its
-  // plane i is the whole grid's plane i + i_offset, and its x ghosts come from the neighbouring
-  // slabs, not from its own far side (periodic_x false).
-  int i_offset = 0;
-  bool periodic_x = true;
+  // A block of a grid cut along x, and along z for pencils (core/fluid/fluid_slabs.hpp): nx and
+  // nz count this block's planes and z cells, its cell (i, j, k) is the whole grid's
+  // (i + i_offset, j, k + k_offset), and along a cut axis its ghosts come from the neighbouring
+  // blocks, not from its own far side (periodic_x or periodic_z false).
+  int i_offset = 0, k_offset = 0;
+  bool periodic_x = true, periodic_z = true;
 
   long long cells() const { return static_cast<long long>(nx) * ny * nz; }
 };
