@@ -63,14 +63,21 @@ FluidSettings fluid_settings_from_scene(const Scene& scene) {
     s.pressure_tolerance = scene.real("coupling.pressure_tolerance");
     s.pressure_max_iterations = static_cast<int>(scene.integer("coupling.pressure_max_iterations"));
   }
-  // On several ranks the grid is cut into x slabs, one per rank (docs/numerics.md, "The fluid on
-  // several ranks"); one rank, or a grid with fewer planes or z modes than ranks, keeps it whole.
+  // On several ranks the grid is cut into x slabs, one per rank, or past them into pencils
+  // (docs/numerics.md, "The fluid on several ranks"); one rank, or a grid too small for any cut,
+  // keeps it whole.
   s.decompose = true;
+  s.z_ranks = static_cast<int>(scene.integer("fluid.z_ranks"));
   return s;
 }
 
 std::unique_ptr<FluidSolver> fluid_solver_from_scene(const Scene& scene) {
-  auto solver = std::make_unique<FluidSolver>(fluid_settings_from_scene(scene));
+  std::unique_ptr<FluidSolver> solver;
+  try {
+    solver = std::make_unique<FluidSolver>(fluid_settings_from_scene(scene));
+  } catch (const InputError& e) {  // a cut that does not fit (fluid.z_ranks)
+    throw InputError(fmt::format("{}: {}", scene.origin("fluid.z_ranks"), e.what()));
+  }
   const double floor = scene.real("fluid.laminar_floor");
   if (floor >= scene.real("domain.ly"))
     throw InputError(fmt::format("{}: fluid.laminar_floor = {:g} m is not below domain.ly = {:g} m",

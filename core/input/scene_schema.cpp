@@ -165,6 +165,10 @@ void add_fluid_keys(std::vector<KeySpec>& k) {
                           "steps between divergence checks (0: never)"));
   k.push_back(real_key("fluid", "divergence_limit", 1e-8, positive(), "",
                        "the run stops when dt max|div u| exceeds this after a projection"));
+  k.push_back(integer_key("fluid", "z_ranks", 0, at_least(0), "ranks",
+                          "on several ranks, how many the grid is cut across along z (it must "
+                          "divide them); 0 chooses: x slabs while they reach, then pencils with "
+                          "the fewest z parts"));
   k.push_back(real_key("fluid", "perturbation", 0.2, at_least(0.0), "",
                        "amplitude of the laminar start's perturbations relative to bulk_velocity"));
   k.push_back(

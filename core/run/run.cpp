@@ -258,17 +258,31 @@ std::vector<std::string> distribution_lines(const Simulation& simulation) {
           fmt::format("fluid: replicated, every one of the {} ranks steps all {} cells ({})", ranks,
                       fluid->grid().cells(), slabs.kept_whole_because()));
     } else {
-      int most = 0;
-      for (int r = 0; r < ranks; ++r) most = std::max(most, slabs.planes(r));
-      lines.push_back(fmt::format(
-          "fluid: {} x slabs of {} x {} x {} cells, imbalance {:.3f}, Poisson solve: {}", ranks,
-          g.nx, g.ny, g.nz, most * ranks / static_cast<double>(g.nx), fluid->poisson_name()));
+      // The imbalance of the most cells on a rank against the mean.
+      long long most = 0;
       for (int r = 0; r < ranks; ++r)
+        most = std::max(most, static_cast<long long>(slabs.planes(slabs.x_part(r))) *
+                                  slabs.depth(slabs.z_part(r)));
+      const std::string cut = slabs.pencils()
+                                  ? fmt::format("{} x {} pencils", slabs.x_parts(), slabs.z_parts())
+                                  : fmt::format("{} x slabs", ranks);
+      lines.push_back(
+          fmt::format("fluid: {} of {} x {} x {} cells, imbalance {:.3f}, Poisson "
+                      "solve: {}",
+                      cut, g.nx, g.ny, g.nz, most * ranks / (static_cast<double>(g.nx) * g.nz),
+                      fluid->poisson_name()));
+      for (int r = 0; r < ranks; ++r) {
+        const int p = slabs.x_part(r), q = slabs.z_part(r);
+        const int i0 = slabs.first_plane(p), n = slabs.planes(p);
+        const int k0 = slabs.first_cell(q), d = slabs.depth(q);
+        const std::string z_part = slabs.pencils()
+                                       ? fmt::format(", z cells {}-{} (z in [{:.6g}, {:.6g}] m)",
+                                                     k0 + 1, k0 + d, k0 * g.dz, (k0 + d) * g.dz)
+                                       : "";
         lines.push_back(fmt::format(
-            "  rank {}: x planes {}-{} (x in [{:.6g}, {:.6g}] m), {} cells", r,
-            slabs.first_plane(r) + 1, slabs.first_plane(r) + slabs.planes(r),
-            slabs.first_plane(r) * g.dx, (slabs.first_plane(r) + slabs.planes(r)) * g.dx,
-            static_cast<long long>(slabs.planes(r)) * g.ny * g.nz));
+            "  rank {}: x planes {}-{} (x in [{:.6g}, {:.6g}] m){}, {} cells", r, i0 + 1, i0 + n,
+            i0 * g.dx, (i0 + n) * g.dx, z_part, static_cast<long long>(n) * g.ny * d));
+      }
     }
   }
   return lines;

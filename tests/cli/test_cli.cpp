@@ -1083,20 +1083,24 @@ double largest_field_difference(const fs::path& a, const fs::path& b) {
   return worst / largest;
 }
 
-TEST_CASE("a fluid-only scene in x slabs on 2 and 3 ranks ends with the fluid of one rank",
-          "[cli]") {
+TEST_CASE(
+    "a fluid-only scene in x slabs and in pencils on 2 and 3 ranks ends with the fluid of one rank",
+    "[cli]") {
   const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
   if (mpiexec.empty()) return;
   const auto dir = scratch("ranks_fluid");
   write(dir / "channel.toml", small_channel + "[output]\ncheckpoint_every_steps = 10\n");
   REQUIRE(run(barchan() + " run channel.toml --out one", dir).exit_code == 0);
   const std::string one_series = slurp(dir / "one" / "timeseries.csv");
-  for (const int ranks : {2, 3}) {
-    const std::string out = "on_" + std::to_string(ranks);
-    const Result r = run(barchan_on(ranks) + " run channel.toml --out " + out, dir);
+  // Slabs, then every rank across z (fluid.z_ranks).
+  for (const auto& [ranks, z_ranks] : {std::pair{2, 0}, {3, 0}, {2, 2}, {3, 3}}) {
+    const std::string out = "on_" + std::to_string(ranks) + (z_ranks > 0 ? "_pencils" : "");
+    const Result r = run(barchan_on(ranks) + " run channel.toml --out " + out +
+                             " --set fluid.z_ranks=" + std::to_string(z_ranks),
+                         dir);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    // The slabs' transforms and sums differ from the whole grid's by round-off only.
+    // The blocks' transforms and sums differ from the whole grid's by round-off only.
     CHECK(largest_field_difference(dir / out / "fluid_final.field",
                                    dir / "one" / "fluid_final.field") <= 1e-12);
     const std::string series = slurp(dir / out / "timeseries.csv");
@@ -1111,17 +1115,29 @@ TEST_CASE("a fluid-only scene in x slabs on 2 and 3 ranks ends with the fluid of
     CHECK(std::abs(last_value(series, "mean_pressure_gradient") -
                    last_value(one_series, "mean_pressure_gradient")) <= 1e-12 * 0.1 * 1000 / dt);
     CHECK(last_value(series, "step") == last_value(one_series, "step"));
-    CHECK_THAT(slurp(dir / out / "log.txt"),
-               Contains("fluid: " + std::to_string(ranks) + " x slabs of 8 x 8 x 8 cells"));
+    CHECK_THAT(
+        slurp(dir / out / "log.txt"),
+        Contains(z_ranks > 0 ? "fluid: 1 x " + std::to_string(ranks) + " pencils of 8 x 8 x 8 cells"
+                             : "fluid: " + std::to_string(ranks) + " x slabs of 8 x 8 x 8 cells"));
   }
-  // The 2-rank run's checkpoint of step 10 resumed on 1 and 3 ranks.
-  for (const int ranks : {1, 3}) {
-    const std::string out = "from_2_on_" + std::to_string(ranks);
+  // A cut that does not divide the ranks is refused, naming the key.
+  const Result refused =
+      run(barchan_on(2) + " run channel.toml --out refused --set fluid.z_ranks=3", dir);
+  CHECK(refused.exit_code != 0);
+  CHECK_THAT(refused.err, Contains("fluid.z_ranks = 3 does not fit 2 ranks"));
+  CHECK(!fs::exists(dir / "refused" / "summary.json"));
+  // The 2-rank runs' checkpoints of step 10 resumed on other ranks: the slabs' on 1 and 3, the
+  // pencils' (fluid.z_ranks = 2 in its scene) on 1 and on 4, in 2 x 2 pencils.
+  for (const auto& [from, ranks] :
+       {std::pair{"on_2", 1}, {"on_2", 3}, {"on_2_pencils", 1}, {"on_2_pencils", 4}}) {
+    const std::string out = std::string("from_") + from + "_on_" + std::to_string(ranks);
     const Result r =
-        run(barchan_on(ranks) + " resume on_2/checkpoint.previous.bin --out " + out, dir);
+        run(barchan_on(ranks) + " resume " + from + "/checkpoint.previous.bin --out " + out, dir);
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
     CHECK(nlohmann::json::parse(slurp(dir / out / "summary.json"))["resumed"]["at_step"] == 10);
+    if (ranks == 4)
+      CHECK_THAT(slurp(dir / out / "log.txt"), Contains("fluid: 2 x 2 pencils of 8 x 8 x 8 cells"));
     CHECK(largest_field_difference(dir / out / "fluid_final.field",
                                    dir / "one" / "fluid_final.field") <= 1e-12);
   }

@@ -1,9 +1,10 @@
-// The coupled run with the DEM decomposed across MPI ranks and the fluid cut into x slabs (ctest
-// runs these at 1 to 4 ranks): a dense bed drifting through a sheared channel agrees grain by
-// grain and cell by cell with the same run replicated on every rank, in the paper's formulation
-// with an open outlet and in the volume-averaged one with the implicit drag, and a patch of it in
-// a longer channel (the slabs' transfers then carry only the planes near it); every rank holds the
-// same fluid; the momentum balance holds; a checkpoint resumes on one rank and on these ranks.
+// The coupled run with the DEM decomposed across MPI ranks and the fluid cut into x slabs or
+// pencils (ctest runs these at 1 to 4 ranks): a dense bed drifting through a sheared channel
+// agrees grain by grain and cell by cell with the same run replicated on every rank, in the
+// paper's formulation with an open outlet and in the volume-averaged one with the implicit drag,
+// and a patch of it in a longer channel (the transfers between the fluid's blocks then carry only
+// the planes near it); every rank holds the same fluid; the momentum balance holds; a checkpoint
+// resumes on one rank and on these ranks.
 #include <catch2/catch.hpp>
 
 #include "core/io/archive.hpp"
@@ -121,10 +122,19 @@ bool same_fluid_on_every_rank(const FluidSolver& fluid) {
   return !parallel::any(parallel::broadcast(bytes, 0) != bytes);
 }
 
-// The same fluid cut into x slabs over the ranks.
-FluidSettings on_slabs(FluidSettings s) {
+// The same fluid cut over the ranks: into x slabs, or with z_ranks ranks across z.
+FluidSettings on_slabs(FluidSettings s, int z_ranks = 0) {
   s.decompose = true;
+  s.z_ranks = z_ranks;
   return s;
+}
+
+// The fluid's cuts to test at this rank count: slabs, and pencils (2 x 2 on 4 ranks, else every
+// rank across z).
+std::vector<int> fluid_cuts() {
+  const int ranks = parallel::size();
+  if (ranks == 1) return {0};
+  return {0, ranks == 4 ? 2 : ranks};
 }
 
 // A patch of 10 x 4 x 20 grains from x = 40 to 50 spacings of a channel 90 long, drifting as
@@ -150,54 +160,58 @@ TEST_CASE("a coupled run with the DEM decomposed steps as the replicated one doe
   for (const Variant variant :
        {Variant{"paper, open outlet", false}, Variant{"volume-averaged, implicit drag", true},
         Variant{"volume-averaged, a patch in a long channel", true, true}}) {
-    INFO(variant.name << " on " << ranks << " ranks");
-    const FluidSettings fs = channel(variant.averaged, variant.patch ? 3 : 1);
-    CouplingSettings cs;  // every force on
-    cs.volume_averaged = cs.implicit_drag = variant.averaged;
-    DemSettings replicated = grains_in(fs, 2e-6);
-    replicated.reorder_every = 3;  // the replicated run reorders too: the state follows the ids
-    if (!variant.averaged) replicated.boundary[0] = GrainBoundary::open;
-    DemSettings spatial = replicated;
-    spatial.distribution = GrainDistribution::spatial;
-    const HostGrains bed = variant.patch ? drifting_patch() : drifting_bed(0.1);
+    for (const int z_ranks : fluid_cuts()) {
+      INFO(variant.name << " on " << ranks << " ranks, fluid.z_ranks = " << z_ranks);
+      const FluidSettings fs = channel(variant.averaged, variant.patch ? 3 : 1);
+      CouplingSettings cs;  // every force on
+      cs.volume_averaged = cs.implicit_drag = variant.averaged;
+      DemSettings replicated = grains_in(fs, 2e-6);
+      replicated.reorder_every = 3;  // the replicated run reorders too: the state follows the ids
+      if (!variant.averaged) replicated.boundary[0] = GrainBoundary::open;
+      DemSettings spatial = replicated;
+      spatial.distribution = GrainDistribution::spatial;
+      const HostGrains bed = variant.patch ? drifting_patch() : drifting_bed(0.1);
 
-    CoupledRun reference(fs, replicated, cs, bed), decomposed(on_slabs(fs), spatial, cs, bed);
-    CHECK(decomposed.dem->decomposed() == (ranks > 1));
-    CHECK(decomposed.fluid->slabs().decomposed() == (ranks > 1));
-    const auto owned_ids = [&decomposed]() {
-      const auto id =
-          Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), decomposed.dem->grains().id);
-      std::vector<std::int64_t> ids(id.data(), id.data() + decomposed.dem->grains().count);
-      std::sort(ids.begin(), ids.end());
-      return ids;
-    };
-    const std::vector<std::int64_t> owned_at_start = owned_ids();
-    // 100 DEM steps in 5 fluid steps.
-    reference.steps(5, 4e-5, 20);
-    decomposed.steps(5, 4e-5, 20);
-    CHECK(reference.dem->rebuilds() >= 3);
-    if (!variant.averaged) CHECK(reference.dem->removed_grains() > 0);
-    // Grains moved between the ranks (besides those removed).
-    if (ranks > 1) CHECK(parallel::any(owned_ids() != owned_at_start));
+      CoupledRun reference(fs, replicated, cs, bed),
+          decomposed(on_slabs(fs, z_ranks), spatial, cs, bed);
+      CHECK(decomposed.dem->decomposed() == (ranks > 1));
+      CHECK(decomposed.fluid->slabs().decomposed() == (ranks > 1));
+      CHECK(decomposed.fluid->slabs().pencils() == (z_ranks > 1));
+      const auto owned_ids = [&decomposed]() {
+        const auto id =
+            Kokkos::create_mirror_view_and_copy(Kokkos::HostSpace(), decomposed.dem->grains().id);
+        std::vector<std::int64_t> ids(id.data(), id.data() + decomposed.dem->grains().count);
+        std::sort(ids.begin(), ids.end());
+        return ids;
+      };
+      const std::vector<std::int64_t> owned_at_start = owned_ids();
+      // 100 DEM steps in 5 fluid steps.
+      reference.steps(5, 4e-5, 20);
+      decomposed.steps(5, 4e-5, 20);
+      CHECK(reference.dem->rebuilds() >= 3);
+      if (!variant.averaged) CHECK(reference.dem->removed_grains() > 0);
+      // Grains moved between the ranks (besides those removed).
+      if (ranks > 1) CHECK(parallel::any(owned_ids() != owned_at_start));
 
-    // The grains, counted and matched by id, and the fluid.
-    CHECK(decomposed.dem->total_grains() == reference.dem->total_grains());
-    CHECK(decomposed.dem->removed_grains() == reference.dem->removed_grains());
-    const double grains = largest_position_difference(*reference.dem, *decomposed.dem);
-    const double cells = relative_velocity_difference(*reference.fluid, *decomposed.fluid);
-    INFO("largest position difference " << grains << " m, fluid velocity " << cells);
-    CHECK(grains <= 1e-10 * fs.grid.lx);
-    CHECK(cells <= 1e-12);
-    CHECK(same_fluid_on_every_rank(*decomposed.fluid));
-    // The exchange, summed over the ranks: the same force, balanced by the fluid's.
-    const auto& f = decomposed.coupling->grain_force();
-    const auto& f_reference = reference.coupling->grain_force();
-    const double size = std::hypot(f_reference[0], f_reference[1], f_reference[2]);
-    REQUIRE(size > 0);
-    for (int a = 0; a < 3; ++a) CHECK(std::abs(f[a] - f_reference[a]) <= 1e-10 * size);
-    CHECK(decomposed.coupling->worst_balance_error() <= 1e-12);
-    CHECK(decomposed.coupling->stable_dt() ==
-          Approx(reference.coupling->stable_dt()).epsilon(1e-10));
+      // The grains, counted and matched by id, and the fluid.
+      CHECK(decomposed.dem->total_grains() == reference.dem->total_grains());
+      CHECK(decomposed.dem->removed_grains() == reference.dem->removed_grains());
+      const double grains = largest_position_difference(*reference.dem, *decomposed.dem);
+      const double cells = relative_velocity_difference(*reference.fluid, *decomposed.fluid);
+      INFO("largest position difference " << grains << " m, fluid velocity " << cells);
+      CHECK(grains <= 1e-10 * fs.grid.lx);
+      CHECK(cells <= 1e-12);
+      CHECK(same_fluid_on_every_rank(*decomposed.fluid));
+      // The exchange, summed over the ranks: the same force, balanced by the fluid's.
+      const auto& f = decomposed.coupling->grain_force();
+      const auto& f_reference = reference.coupling->grain_force();
+      const double size = std::hypot(f_reference[0], f_reference[1], f_reference[2]);
+      REQUIRE(size > 0);
+      for (int a = 0; a < 3; ++a) CHECK(std::abs(f[a] - f_reference[a]) <= 1e-10 * size);
+      CHECK(decomposed.coupling->worst_balance_error() <= 1e-12);
+      CHECK(decomposed.coupling->stable_dt() ==
+            Approx(reference.coupling->stable_dt()).epsilon(1e-10));
+    }
   }
 }
 
