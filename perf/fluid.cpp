@@ -57,9 +57,14 @@ int main(int argc, char** argv) {
   app.add_option("--fft-threads", fft_threads,
                  "threads of FFTW's transforms (0: the host execution space's, one on Serial)")
       ->check(CLI::Range(0, 1024));
+  int z_ranks = 0;
+  app.add_option("--z-ranks", z_ranks,
+                 "on several ranks, the ranks across z (fluid.z_ranks; 0: slabs while they reach)")
+      ->check(CLI::Range(0, 1 << 20));
   CLI11_PARSE(app, argc, argv);
   FluidSettings s;
   s.fft_threads = fft_threads;
+  s.z_ranks = z_ranks;
   if (std::sscanf(grid.c_str(), "%dx%dx%d", &s.grid.nx, &s.grid.ny, &s.grid.nz) != 3 ||
       s.grid.nx < 1 || s.grid.ny < 2 || s.grid.nz < 1) {
     std::cerr << "bench fluid: --grid must be NXxNYxNZ with NX, NZ >= 1 and NY >= 2 (got '" << grid
@@ -109,6 +114,8 @@ int main(int argc, char** argv) {
       {"poisson", fluid.poisson_name()},
       {"ranks", parallel::size()},
       {"decomposed", fluid.slabs().decomposed()},
+      {"x_parts", fluid.slabs().x_parts()},
+      {"z_parts", fluid.slabs().z_parts()},
       {"communication_fraction", communication / timed},
       {"backend", build_info_json()["execution space"]},
   };
