@@ -361,21 +361,18 @@ class DecomposedPoissonSolver final : public PoissonSolver {
         kx_(nx_, slabs.z_parts()),
         my_rows_(rows_.count[pz_]),
         my_kz_(kz_.count[px_]),
-        my_kx_(kx_.count[pz_]) {
-    const int ranks = slabs.ranks();
-    for (auto* counts : {&rows_out_, &rows_in_, &x_out_, &x_in_, &modes_out_, &modes_in_})
-      counts->assign(ranks, 0);
-    for (int q = 0; q < slabs.z_parts(); ++q) {  // within this x part
-      const int r = slabs.rank_of(px_, q);
-      rows_out_[r] = static_cast<std::size_t>(planes_) * rows_.count[q] * depth_;
-      rows_in_[r] = static_cast<std::size_t>(planes_) * my_rows_ * slabs.depth(q);
-      modes_out_[r] = 2 * static_cast<std::size_t>(my_kz_) * my_rows_ * kx_.count[q];
-      modes_in_[r] = 2 * static_cast<std::size_t>(my_kz_) * rows_.count[q] * my_kx_;
+        my_kx_(kx_.count[pz_]),
+        x_part_(px_, pz_),
+        z_part_(pz_, px_) {
+    for (int q = 0; q < slabs.z_parts(); ++q) {  // to and from the ranks of this x part
+      rows_out_.push_back(static_cast<std::size_t>(planes_) * rows_.count[q] * depth_);
+      rows_in_.push_back(static_cast<std::size_t>(planes_) * my_rows_ * slabs.depth(q));
+      modes_out_.push_back(2 * static_cast<std::size_t>(my_kz_) * my_rows_ * kx_.count[q]);
+      modes_in_.push_back(2 * static_cast<std::size_t>(my_kz_) * rows_.count[q] * my_kx_);
     }
-    for (int p = 0; p < slabs.x_parts(); ++p) {  // within this z part; complex values as pairs
-      const int r = slabs.rank_of(p, pz_);
-      x_out_[r] = 2 * static_cast<std::size_t>(planes_) * my_rows_ * kz_.count[p];
-      x_in_[r] = 2 * static_cast<std::size_t>(slabs.planes(p)) * my_rows_ * my_kz_;
+    for (int p = 0; p < slabs.x_parts(); ++p) {  // this z part's; complex values as pairs
+      x_out_.push_back(2 * static_cast<std::size_t>(planes_) * my_rows_ * kz_.count[p]);
+      x_in_.push_back(2 * static_cast<std::size_t>(slabs.planes(p)) * my_rows_ * my_kz_);
     }
     threads_ = plan_on_threads(threads);
     const std::size_t lines = static_cast<std::size_t>(planes_) * my_rows_;
@@ -459,15 +456,15 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   static void move(double* lines, double* buffer, bool pack, int values) {
     for (int v = 0; v < values; ++v) (pack ? buffer : lines)[v] = (pack ? lines : buffer)[v];
   }
-  // One stage's all-to-all: `pack_mine(buffer)` fills the blocks this rank sends, in rank order;
-  // `unpack_theirs(buffer)` reads those it receives.
+  // One stage's all-to-all within `group`: `pack_mine(buffer)` fills the blocks this rank sends,
+  // in the group's order; `unpack_theirs(buffer)` reads those it receives.
   template <class Pack, class Unpack>
-  void trade(const std::vector<std::size_t>& out, const std::vector<std::size_t>& in,
-             Pack&& pack_mine, Unpack&& unpack_theirs) {
+  void trade(const parallel::RankGroup& group, const std::vector<std::size_t>& out,
+             const std::vector<std::size_t>& in, Pack&& pack_mine, Unpack&& unpack_theirs) {
     send_.resize(std::accumulate(out.begin(), out.end(), std::size_t(0)));
     receive_.resize(std::accumulate(in.begin(), in.end(), std::size_t(0)));
     pack_mine(send_.data());
-    parallel::all_to_all_blocks(send_.data(), out, receive_.data(), in);
+    group.all_to_all_blocks(send_.data(), out, receive_.data(), in);
     unpack_theirs(receive_.data());
   }
 
@@ -501,10 +498,10 @@ class DecomposedPoissonSolver final : public PoissonSolver {
     };
     const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
     if (forward)
-      trade(rows_out_, rows_in_, field_blocks, [&](double* b) { line_blocks(b, false); });
+      trade(x_part_, rows_out_, rows_in_, field_blocks, [&](double* b) { line_blocks(b, false); });
     else
       trade(
-          rows_in_, rows_out_, [&](double* b) { line_blocks(b, true); }, field_blocks);
+          x_part_, rows_in_, rows_out_, [&](double* b) { line_blocks(b, true); }, field_blocks);
   }
 
   // Forward: the z spectra of the block's lines (i, j, kz) to the x lines of the rank's own z
@@ -531,11 +528,11 @@ class DecomposedPoissonSolver final : public PoissonSolver {
     const FluidSlabs::CommunicationTimer timer(slabs_);
     if (forward)
       trade(
-          x_out_, x_in_, [&](double* b) { z_blocks(b, true); },
+          z_part_, x_out_, x_in_, [&](double* b) { z_blocks(b, true); },
           [&](double* b) { x_blocks(b, false); });
     else
       trade(
-          x_in_, x_out_, [&](double* b) { x_blocks(b, true); },
+          z_part_, x_in_, x_out_, [&](double* b) { x_blocks(b, true); },
           [&](double* b) { z_blocks(b, false); });
   }
 
@@ -563,11 +560,11 @@ class DecomposedPoissonSolver final : public PoissonSolver {
     const FluidSlabs::CommunicationTimer timer(slabs_);
     if (forward)
       trade(
-          modes_out_, modes_in_, [&](double* b) { x_blocks(b, true); },
+          x_part_, modes_out_, modes_in_, [&](double* b) { x_blocks(b, true); },
           [&](double* b) { mode_blocks(b, false); });
     else
       trade(
-          modes_in_, modes_out_, [&](double* b) { mode_blocks(b, true); },
+          x_part_, modes_in_, modes_out_, [&](double* b) { mode_blocks(b, true); },
           [&](double* b) { x_blocks(b, false); });
   }
 
@@ -587,7 +584,9 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   int nx_, ny_, nz_, nzh_, px_, pz_, planes_, depth_;
   EvenSplit rows_, kz_, kx_;  // the rows and x modes over the z parts, the z modes over the x parts
   int my_rows_, my_kz_, my_kx_, threads_ = 1;
-  // Doubles to and from each rank in each transpose (zero outside its x or z part).
+  // The ranks of this x part (numbered by z part: the rows and modes transposes) and of this z
+  // part (by x part: the x transpose), and the doubles to and from each in each transpose.
+  parallel::RankGroup x_part_, z_part_;
   std::vector<std::size_t> rows_out_, rows_in_, x_out_, x_in_, modes_out_, modes_in_;
   std::vector<double> send_, receive_, modes_;
   double* real_ = nullptr;

@@ -266,6 +266,33 @@ void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_
                 r.at.data(), MPI_DOUBLE, MPI_COMM_WORLD);
 }
 
+RankGroup::RankGroup(int colour, int key) {
+  if (!active()) return;
+  MPI_Comm split;
+  MPI_Comm_split(MPI_COMM_WORLD, colour, key, &split);
+  communicator_ = new MPI_Comm(split);
+  MPI_Comm_size(split, &size_);
+}
+
+RankGroup::~RankGroup() {
+  if (!communicator_) return;
+  auto* communicator = static_cast<MPI_Comm*>(communicator_);
+  if (active()) MPI_Comm_free(communicator);
+  delete communicator;
+}
+
+void RankGroup::all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
+                                  double* receive,
+                                  const std::vector<std::size_t>& receive_counts) const {
+  if (!communicator_ || !active()) {
+    std::copy(send, send + send_counts[0], receive);
+    return;
+  }
+  const IntBlocks s(send_counts), r(receive_counts);
+  MPI_Alltoallv(send, s.counts.data(), s.at.data(), MPI_DOUBLE, receive, r.counts.data(),
+                r.at.data(), MPI_DOUBLE, *static_cast<MPI_Comm*>(communicator_));
+}
+
 #else
 
 MpiSession::MpiSession(int&, char**&) {}
@@ -330,6 +357,13 @@ void reduce_scatter_blocks(const double* all, double* mine,
 }
 void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
                        double* receive, const std::vector<std::size_t>&) {
+  std::copy(send, send + send_counts[0], receive);
+}
+
+RankGroup::RankGroup(int, int) {}
+RankGroup::~RankGroup() = default;
+void RankGroup::all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
+                                  double* receive, const std::vector<std::size_t>&) const {
   std::copy(send, send + send_counts[0], receive);
 }
 

@@ -66,4 +66,23 @@ void reduce_scatter_blocks(const double* all, double* mine, const std::vector<st
 void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
                        double* receive, const std::vector<std::size_t>& receive_counts);
 
+// Some of the ranks as a communicator of their own, for the collectives of one row or column of
+// a process grid: every rank that passed the same `colour`, numbered by `key` (collective over
+// every rank, MPI_Comm_split). Without MPI, or on one rank, the one rank.
+class RankGroup {
+ public:
+  RankGroup(int colour, int key);
+  ~RankGroup();
+  RankGroup(const RankGroup&) = delete;
+  RankGroup& operator=(const RankGroup&) = delete;
+  int size() const { return size_; }
+  // all_to_all_blocks within the group: the counts are per rank of the group, in its numbering.
+  void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
+                         double* receive, const std::vector<std::size_t>& receive_counts) const;
+
+ private:
+  void* communicator_ = nullptr;  // an MPI_Comm, owned (null: the one rank)
+  int size_ = 1;
+};
+
 }  // namespace barchan::parallel
