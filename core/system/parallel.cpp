@@ -255,17 +255,6 @@ void reduce_scatter_blocks(const double* all, double* mine,
   MPI_Reduce_scatter(all, mine, b.counts.data(), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
 }
 
-void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
-                       double* receive, const std::vector<std::size_t>& receive_counts) {
-  const IntBlocks s(send_counts), r(receive_counts);
-  if (!active()) {
-    std::copy(send, send + send_counts[0], receive);
-    return;
-  }
-  MPI_Alltoallv(send, s.counts.data(), s.at.data(), MPI_DOUBLE, receive, r.counts.data(),
-                r.at.data(), MPI_DOUBLE, MPI_COMM_WORLD);
-}
-
 RankGroup::RankGroup(int colour, int key) {
   if (!active()) return;
   MPI_Comm split;
@@ -355,11 +344,6 @@ void reduce_scatter_blocks(const double* all, double* mine,
                            const std::vector<std::size_t>& counts) {
   std::copy(all, all + counts[0], mine);
 }
-void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
-                       double* receive, const std::vector<std::size_t>&) {
-  std::copy(send, send + send_counts[0], receive);
-}
-
 RankGroup::RankGroup(int, int) {}
 RankGroup::~RankGroup() = default;
 void RankGroup::all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,

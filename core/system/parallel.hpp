@@ -61,11 +61,6 @@ void send_receive(const double* send, std::size_t count, int to, double* receive
 void all_gather_blocks(const double* mine, double* all, const std::vector<std::size_t>& counts);
 // Element-wise sums of every rank's `all`, of which this rank receives its own block in `mine`.
 void reduce_scatter_blocks(const double* all, double* mine, const std::vector<std::size_t>& counts);
-// send holds send_counts[r] values for each rank r end to end; receive gets receive_counts[r]
-// from each rank r end to end (a transpose of a decomposed grid).
-void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
-                       double* receive, const std::vector<std::size_t>& receive_counts);
-
 // Some of the ranks as a communicator of their own, for the collectives of one row or column of
 // a process grid: every rank that passed the same `colour`, numbered by `key` (collective over
 // every rank, MPI_Comm_split). Without MPI, or on one rank, the one rank.
@@ -76,7 +71,8 @@ class RankGroup {
   RankGroup(const RankGroup&) = delete;
   RankGroup& operator=(const RankGroup&) = delete;
   int size() const { return size_; }
-  // all_to_all_blocks within the group: the counts are per rank of the group, in its numbering.
+  // send holds send_counts[r] values for each rank r of the group end to end; receive gets
+  // receive_counts[r] from each end to end (a transpose of a decomposed grid).
   void all_to_all_blocks(const double* send, const std::vector<std::size_t>& send_counts,
                          double* receive, const std::vector<std::size_t>& receive_counts) const;
 
