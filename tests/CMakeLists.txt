@@ -15,7 +15,7 @@ add_executable(barchan_unit_tests main.cpp
   output/test_outputs.cpp
   system/test_dispatch.cpp system/test_kokkos.cpp system/test_launch_budget.cpp
   system/test_parallel.cpp)
-target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_kokkos_counter barchan_mpi
+target_link_libraries(barchan_unit_tests PRIVATE barchan::core barchan_kokkos_counter barchan_mpi barchan_hdf5
                                                  Catch2::Catch2 Eigen3::Eigen barchan_compile_flags)
 barchan_kokkos_sources(barchan_unit_tests)
 # The shipped scenes (cases/) that the scene corpus test sets every numeric key of.

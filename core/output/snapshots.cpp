@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -96,23 +97,52 @@ std::vector<typename HostView::non_const_value_type> rows_of(const HostView& v, 
   return flat;
 }
 
-// `grains`: every grain (DemEngine::all_grains()).
-void write_grains(const std::string& path, const DemEngine& dem,
-                  const kernels::dem::GrainViews& grains, double time, long long step, int index) {
-  const kernels::dem::HostGrainViews g = host_mirror(grains);
-  const std::size_t n = static_cast<std::size_t>(g.count);
-  Hdf5File file(path);
+// Where this rank's `count` rows start among every rank's (in rank order), and all the rows.
+std::pair<std::size_t, std::size_t> rows_before_and_total(std::size_t count) {
+  std::vector<char> mine(sizeof(count));
+  std::memcpy(mine.data(), &count, sizeof(count));
+  std::size_t before = 0, total = 0;
+  const std::vector<std::vector<char>> all = parallel::all_gather(mine);
+  for (int r = 0; r < static_cast<int>(all.size()); ++r) {
+    std::size_t n = 0;
+    std::memcpy(&n, all[r].data(), sizeof(n));
+    if (r < parallel::rank()) before += n;
+    total += n;
+  }
+  return {before, total};
+}
+
+// The grains this rank writes: its own where the DEM is decomposed, every grain on rank 0 where
+// it is replicated. Their rows follow each other in rank order; returns every rank's rows.
+long long write_grains(const std::string& path, const DemEngine& dem, double time, long long step,
+                       int index) {
+  const bool mine = dem.decomposed() || parallel::is_root();
+  const kernels::dem::HostGrainViews g = host_mirror(dem.grains());
+  const std::size_t n = mine ? static_cast<std::size_t>(g.count) : 0;
+  const auto [first, total] = rows_before_and_total(n);
+  Hdf5File file = Hdf5File::every_rank(path);
   write_header(file, "barchan grains snapshot 1", time, step, index);
   const DemSettings& s = dem.settings();
   file.attribute("box_lo", std::vector<double>(s.box_lo.begin(), s.box_lo.end()));
   file.attribute("box_hi", std::vector<double>(s.box_hi.begin(), s.box_hi.end()));
+  // This rank's rows of a dataset of `columns` values a row (0: one value, not a vector).
+  const std::size_t first_row = first, rows_in_all = total;
+  const auto rows = [&](const char* name, const auto& values, std::size_t columns, const char* unit,
+                        const char* description) {
+    std::vector<std::size_t> shape{rows_in_all}, offset{first_row}, count{n};
+    if (columns > 0) {
+      shape.push_back(columns);
+      offset.push_back(0);
+      count.push_back(columns);
+    }
+    file.write_part(name, values, shape, offset, count, unit, description);
+  };
   kernels::dem::for_each_grain_field(
       [&](const char* name, const auto& view) {
         const GrainSnapshotField& f = grain_snapshot_field(name);
         if (!f.dataset) return;
-        std::vector<std::size_t> shape{n};
-        if (view.rank == 2) shape.push_back(view.extent(1));
-        file.write(f.dataset, rows_of(view, n), shape, f.unit, f.description);
+        rows(f.dataset, rows_of(view, n), view.rank == 2 ? view.extent(1) : 0, f.unit,
+             f.description);
       },
       g);
   std::vector<std::uint8_t> fixed(n);
@@ -123,95 +153,95 @@ void write_grains(const std::string& path, const DemEngine& dem,
   // (inv_mass 0 while it sleeps, docs/numerics.md) is held at rest: its resultant is 0.
   // (A decomposed engine has no sleeping grains.)
   const std::vector<char> asleep =
-      dem.decomposed() ? std::vector<char>(n, 0) : dem.sleeping_flags();
+      dem.decomposed() || n == 0 ? std::vector<char>(n, 0) : dem.sleeping_flags();
   std::vector<double> resultant(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
     fixed[i] = g.inv_mass(i) == 0 && !asleep[i] ? 1 : 0;
-    vertices[i] = static_cast<std::int64_t>(i);
+    vertices[i] = static_cast<std::int64_t>(first_row + i);
     const double share = fixed[i] ? 1.0 : g.mass(i) * g.inv_mass(i);
     for (int k = 0; k < 3; ++k) resultant[3 * i + k] = share * g.force(i, k);
   }
-  file.write("force", resultant, {n, 3}, "N",
-             "resultant force m_p a on the grain at the last DEM step (the applied forces and the "
-             "whole virtual mass); a fixed grain's is the applied force, a sleeping grain's 0");
-  file.write("fixed", fixed, {n}, "", "1: an immovable grain");
-  file.write("vertices", vertices, {n}, "",
-             "0..N-1: the point indices of XDMF's Polyvertex topology");
+  rows("force", resultant, 3, "N",
+       "resultant force m_p a on the grain at the last DEM step (the applied forces and the "
+       "whole virtual mass); a fixed grain's is the applied force, a sleeping grain's 0");
+  rows("fixed", fixed, 0, "", "1: an immovable grain");
+  rows("vertices", vertices, 0, "", "0..N-1: the point indices of XDMF's Polyvertex topology");
   file.commit();
+  return static_cast<long long>(rows_in_all);
 }
 
-}  // namespace
-
-WholeFluidFields::WholeFluidFields(const FluidSolver& fluid)
-    : velocity(fluid.host_velocity()),
-      pressure(fluid.host_field(fluid.pressure())),
-      subgrid_viscosity(fluid.host_field(fluid.subgrid_viscosity())) {}
-
-namespace {
-
-// `solid_fraction`: the coupling's (empty without one).
-void write_fluid(const std::string& path, const FluidSolver& fluid, const WholeFluidFields& whole,
+// `solid_fraction`: the coupling's over the whole grid (empty without one). Each rank writes its
+// block of cells where the fluid is decomposed, rank 0 all of them where it is whole.
+void write_fluid(const std::string& path, const FluidSolver& fluid,
                  const View3D<real>& solid_fraction, double time, long long step, int index) {
   const bool coupling = solid_fraction.is_allocated();
   const FluidGrid& grid = fluid.grid();
   const auto& s = grid.spec();
-  const int nx = s.nx, ny = s.ny, nz = s.nz;
-  const kernels::fluid::HostVelocity& h = whole.velocity;
-  const auto& phi = whole.pressure;
-  const auto& nu_sgs = whole.subgrid_viscosity;
+  const kernels::fluid::GridViews& b = fluid.slabs().local();
+  const bool mine = fluid.slabs().decomposed() || parallel::is_root();
+  const int nx = mine ? b.nx : 0, ny = s.ny, nz = mine ? b.nz : 0;
+  const auto host = [](const View3D<real>& f) {
+    return Kokkos::create_mirror_view_and_copy(HostSpace(), f);
+  };
+  const kernels::fluid::Velocity& velocity = fluid.velocity();
+  const auto hu = host(velocity.u), hv = host(velocity.v), hw = host(velocity.w);
+  const auto phi = host(fluid.pressure()), nu_sgs = host(fluid.subgrid_viscosity());
   View3D<real>::HostMirror solid;
-  if (coupling) solid = Kokkos::create_mirror_view_and_copy(HostSpace(), solid_fraction);
+  if (coupling) solid = host(solid_fraction);
 
   const std::size_t cells = static_cast<std::size_t>(nx) * ny * nz;
   std::vector<double> u(cells), v(cells), w(cells), p(cells), fraction(cells, 1.0), nu(cells);
   const double density = fluid.settings().density;
   std::size_t c = 0;
-  // Cell (i, j, k) has u on its faces i - 1 and i (periodic: face 0 is face nx), v on y faces
-  // j - 1 and j (walls at 0 and ny), w on z faces k - 1 and k (periodic); x runs fastest.
+  // Cell (i, j, k) has u on its faces i - 1 and i, v on y faces j - 1 and j (walls at 0 and ny),
+  // w on z faces k - 1 and k; faces 0 are ghosts (the periodic images, or the neighbouring
+  // block's faces). x runs fastest.
   for (int k = 1; k <= nz; ++k)
     for (int j = 1; j <= ny; ++j)
       for (int i = 1; i <= nx; ++i, ++c) {
-        const int i_lower = i == 1 ? nx : i - 1, k_lower = k == 1 ? nz : k - 1;
-        u[c] = 0.5 * (h.u(i_lower, j, k) + h.u(i, j, k));
-        v[c] = 0.5 * (h.v(i, j - 1, k) + h.v(i, j, k));
-        w[c] = 0.5 * (h.w(i, j, k_lower) + h.w(i, j, k));
+        u[c] = 0.5 * (hu(i - 1, j, k) + hu(i, j, k));
+        v[c] = 0.5 * (hv(i, j - 1, k) + hv(i, j, k));
+        w[c] = 0.5 * (hw(i, j, k - 1) + hw(i, j, k));
         p[c] = density * phi(i, j, k);
         nu[c] = nu_sgs(i, j, k);
-        if (coupling) fraction[c] = 1 - solid(i, j, k);
+        if (coupling) fraction[c] = 1 - solid(i + b.i_offset, j, k + b.k_offset);
       }
-  std::vector<double> x_nodes(nx + 1), z_nodes(nz + 1);
-  for (int i = 0; i <= nx; ++i) x_nodes[i] = s.lx * i / nx;
-  for (int k = 0; k <= nz; ++k) z_nodes[k] = s.lz * k / nz;
+  std::vector<double> x_nodes(s.nx + 1), z_nodes(s.nz + 1);
+  for (int i = 0; i <= s.nx; ++i) x_nodes[i] = s.lx * i / s.nx;
+  for (int k = 0; k <= s.nz; ++k) z_nodes[k] = s.lz * k / s.nz;
 
-  Hdf5File file(path);
+  Hdf5File file = Hdf5File::every_rank(path);
   write_header(file, "barchan fluid snapshot 1", time, step, index);
   file.attribute("layout", std::string("cell arrays are [k][j][i] = (z, y, x), x fastest, as "
                                        "XDMF's 3DRectMesh reads them; nodes are the cell faces"));
   file.attribute("density", density);
   file.attribute("viscosity", fluid.settings().viscosity);
   file.attribute("mean_pressure_gradient", fluid.mean_pressure_gradient());
-  const std::vector<std::size_t> shape{static_cast<std::size_t>(nz), static_cast<std::size_t>(ny),
-                                       static_cast<std::size_t>(nx)};
+  const auto size = [](int n) { return static_cast<std::size_t>(n); };
+  const std::vector<std::size_t> shape{size(s.nz), size(s.ny), size(s.nx)};
+  const std::vector<std::size_t> offset{size(b.k_offset), 0, size(b.i_offset)};
+  const std::vector<std::size_t> count{size(nz), size(ny), size(nx)};
+  const auto cells_of = [&](const char* name, const std::vector<double>& values, const char* unit,
+                            const char* description) {
+    file.write_part(name, values, shape, offset, count, unit, description);
+  };
   file.write("x_nodes", x_nodes, {x_nodes.size()}, "m", "cell faces along x (uniform)");
   file.write("y_nodes", grid.y_face(), {grid.y_face().size()}, "m",
              "cell faces along y (stretched towards the no-slip walls)");
   file.write("z_nodes", z_nodes, {z_nodes.size()}, "m", "cell faces along z (uniform)");
-  file.write("u", u, shape, "m/s",
-             "streamwise velocity at the cell centre (mean of its two x faces)");
-  file.write("v", v, shape, "m/s",
-             "wall-normal velocity at the cell centre (mean of its two y faces)");
-  file.write("w", w, shape, "m/s",
-             "spanwise velocity at the cell centre (mean of its two z faces)");
-  file.write("p", p, shape, "Pa",
-             "pressure (rho_f times the kinematic pressure of the last projection, defined up to a "
-             "constant; 0 before the first step), without the mean driving gradient "
-             "(attribute mean_pressure_gradient, -dP/dx in Pa/m)");
-  file.write("fluid_fraction", fraction, shape, "1",
-             coupling ? "fluid volume fraction 1 - phi_s, phi_s the grains' solid fraction through "
-                        "the coupling's filter (coupling.filter_half_width)"
-                      : "fluid volume fraction: 1, the scene has no coupling (no grains in the "
-                        "water)");
-  file.write("nu_sgs", nu, shape, "m^2/s", "subgrid eddy viscosity (0 without a subgrid model)");
+  cells_of("u", u, "m/s", "streamwise velocity at the cell centre (mean of its two x faces)");
+  cells_of("v", v, "m/s", "wall-normal velocity at the cell centre (mean of its two y faces)");
+  cells_of("w", w, "m/s", "spanwise velocity at the cell centre (mean of its two z faces)");
+  cells_of("p", p, "Pa",
+           "pressure (rho_f times the kinematic pressure of the last projection, defined up to a "
+           "constant; 0 before the first step), without the mean driving gradient "
+           "(attribute mean_pressure_gradient, -dP/dx in Pa/m)");
+  cells_of("fluid_fraction", fraction, "1",
+           coupling ? "fluid volume fraction 1 - phi_s, phi_s the grains' solid fraction through "
+                      "the coupling's filter (coupling.filter_half_width)"
+                    : "fluid volume fraction: 1, the scene has no coupling (no grains in the "
+                      "water)");
+  cells_of("nu_sgs", nu, "m^2/s", "subgrid eddy viscosity (0 without a subgrid model)");
   file.commit();
 }
 
@@ -309,25 +339,42 @@ void SnapshotsOutput::start(const Simulation&, const OutputStart& start) {
 }
 
 void SnapshotsOutput::write(const Simulation& simulation, const RunMoment& now) {
+  const int index = written_;
+  const fs::path dir(directory_);
   std::string failure;
-  // Every grain, gathered on every rank when the DEM is decomposed, their solid fraction (summed
-  // over the ranks) and the whole fluid (gathered from its slabs).
-  const kernels::dem::GrainViews grains =
-      simulation.dem() ? simulation.dem()->all_grains() : kernels::dem::GrainViews();
-  const std::optional<WholeFluidFields> fluid =
-      simulation.fluid() ? std::optional<WholeFluidFields>(*simulation.fluid()) : std::nullopt;
-  const View3D<real> solid_fraction = simulation.fluid() && simulation.coupling()
-                                          ? simulation.coupling()->current_solid_fraction()
-                                          : View3D<real>();
+  if (series_.empty() && parallel::is_root()) {  // the first here (a run resumed elsewhere
+    std::error_code ec;                          // continues the numbering)
+    fs::create_directories(directory_, ec);
+    if (ec)
+      failure =
+          fmt::format("cannot create the snapshot directory '{}': {}", directory_, ec.message());
+  }
+  if (parallel::any(!failure.empty()))
+    throw RunError(failure.empty() ? "creating the snapshot directory failed on rank 0" : failure);
+  // Every rank writes its own grains and its own cells into the same files (collective); the
+  // grains' solid fraction is summed over the ranks first.
+  const double time = simulation.time();
+  const long long step = simulation.steps();
+  long long grains = -1;
+  if (const DemEngine* dem = simulation.dem())
+    grains = write_grains((dir / file_name("grains", index)).string(), *dem, time, step, index);
+  if (const FluidSolver* fluid = simulation.fluid()) {
+    const View3D<real> solid_fraction =
+        simulation.coupling() ? simulation.coupling()->current_solid_fraction() : View3D<real>();
+    write_fluid((dir / file_name("fluid", index)).string(), *fluid, solid_fraction, time, step,
+                index);
+    const auto& s = fluid->grid().spec();
+    fluid_shape_ = {s.nx, s.ny, s.nz};
+  }
   if (parallel::is_root()) {
     try {
-      write_on_root(simulation, grains, fluid, solid_fraction);
+      write_series(index, time, grains);
     } catch (const std::exception& e) {  // any failure reaches every rank
       failure = e.what();
     }
   }
   if (parallel::any(!failure.empty()))
-    throw RunError(failure.empty() ? "writing a snapshot failed on rank 0" : failure);
+    throw RunError(failure.empty() ? "writing the snapshot series failed on rank 0" : failure);
   ++written_;
   if (cadence_.due(now)) cadence_.passed(now);  // the end's extra snapshot keeps the grid
 }
@@ -338,34 +385,9 @@ void SnapshotsOutput::close(const Simulation&) {
                            written_, directory_));
 }
 
-void SnapshotsOutput::write_on_root(const Simulation& simulation,
-                                    const kernels::dem::GrainViews& all_grains,
-                                    const std::optional<WholeFluidFields>& whole_fluid,
-                                    const View3D<real>& solid_fraction) {
-  const int index = written_;
-  if (series_.empty()) {  // the first here (a run resumed elsewhere continues the numbering)
-    std::error_code ec;
-    fs::create_directories(directory_, ec);
-    if (ec)
-      throw RunError(
-          fmt::format("cannot create the snapshot directory '{}': {}", directory_, ec.message()));
-  }
-  const double time = simulation.time();
-  const long long step = simulation.steps();
+void SnapshotsOutput::write_series(int index, double time, long long grains) {
   const fs::path dir(directory_);
-  long long grains = -1;
-  if (const DemEngine* dem = simulation.dem()) {
-    write_grains((dir / file_name("grains", index)).string(), *dem, all_grains, time, step, index);
-    grains = all_grains.count;
-  }
-  if (const FluidSolver* fluid = simulation.fluid()) {
-    write_fluid((dir / file_name("fluid", index)).string(), *fluid, *whole_fluid, solid_fraction,
-                time, step, index);
-    const auto& s = fluid->grid().spec();
-    fluid_shape_ = {s.nx, s.ny, s.nz};
-  }
   series_.push_back({index, time, grains});
-
   std::string grains_grids, fluid_grids;
   for (const Entry& e : series_) {
     if (e.grains >= 0) grains_grids += grains_grid(static_cast<int>(e.index), e.time, e.grains);

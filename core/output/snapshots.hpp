@@ -10,8 +10,10 @@
 // Every dataset carries "unit" and "description" attributes, every file its time, step and
 // snapshot number. NNNNNN counts the snapshots from 0 (t = 0); the last is the final state.
 // Each file is written atomically (a temporary name, then a rename). Only the modules a scene has
-// are written. On MPI every rank gathers the grains and the fluid's slabs, rank 0 writes, and a
-// failure there is a RunError on every rank.
+// are written. On MPI every rank writes its own grains (rows in rank order) and its own block of
+// the fluid into the same file (core/io/hdf5_file.hpp: parallel HDF5, or through rank 0 where the
+// build's HDF5 is serial); rank 0 writes the .xmf files; a failure anywhere is a RunError on every
+// rank.
 #pragma once
 
 #include "core/fluid/fluid_solver.hpp"
@@ -23,14 +25,6 @@
 #include <vector>
 
 namespace barchan {
-
-// The fluid fields a snapshot writes, of the whole grid on the host (collective: gathered from the
-// slabs on every rank).
-struct WholeFluidFields {
-  explicit WholeFluidFields(const FluidSolver& fluid);
-  kernels::fluid::HostVelocity velocity;
-  FluidSlabs::HostField pressure, subgrid_viscosity;
-};
 
 class SnapshotsOutput final : public Output {
  public:
@@ -52,9 +46,8 @@ class SnapshotsOutput final : public Output {
   void serialize(Archive& a) override;
 
  private:
-  void write_on_root(const Simulation& simulation, const kernels::dem::GrainViews& all_grains,
-                     const std::optional<WholeFluidFields>& whole_fluid,
-                     const View3D<real>& solid_fraction);
+  // On rank 0: the new snapshot into the series and its .xmf files.
+  void write_series(int index, double time, long long grains);
 
   struct Entry {  // no padding: saved whole in checkpoints
     long long index;

@@ -927,25 +927,50 @@ TEST_CASE("a snapshot that cannot be written ends the run with one error line an
   CHECK_THAT(summary["error"].get<std::string>(), Contains("fluid_000000.h5"));
 }
 
-TEST_CASE("on two MPI ranks (the DEM replicated) rank 0 alone writes the snapshots",
-          "[snapshots]") {
+// The barchan command on `ranks` MPI ranks (through mpiexec past one).
+std::string barchan_on(int ranks) {
+  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
+  return ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
+}
+
+TEST_CASE(
+    "on several MPI ranks every rank writes its grains and its fluid block into the snapshots, "
+    "which pass the independent check",
+    "[snapshots]") {
   const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
   const auto dir = scratch("snapshots_mpi");
   if (mpiexec.empty() || !build_has_hdf5(dir)) return;  // a single-process build
-  const Result r = run(mpiexec + " -n 2 " + barchan() + " run '" + BARCHAN_SOURCE_DIR +
-                           "/cases/dem_settle.toml' --out grains --set insert[1].count=300 "
-                           "--set run.end_time=1e-3 --set output.snapshot_every=5e-4 "
-                           "--set output.timeseries_every=1",
-                       dir);
-  INFO(r.err);
-  REQUIRE(r.exit_code == 0);
-  CHECK(nlohmann::json::parse(slurp(dir / "grains" / "summary.json"))["ranks"] == 2);
+  write(dir / "coupled.toml", small_coupled_scene);
+  const std::string cases = std::string(BARCHAN_SOURCE_DIR) + "/cases/";
+  // The grains decomposed on 2 ranks; the coupled scene's fluid in 2 x slabs on 2 ranks and in 2
+  // x 2 pencils on 4; a fluid-only channel in 1 x 3 pencils on 3.
+  for (const auto& [ranks, out, command] :
+       {std::tuple{2, "grains",
+                   "run '" + cases +
+                       "dem_settle.toml' --set insert[1].count=300 --set run.end_time=1e-3 "
+                       "--set output.snapshot_every=5e-4 --set output.timeseries_every=1"},
+        std::tuple{2, "coupled_2", std::string("run coupled.toml")},
+        std::tuple{4, "coupled_4", std::string("run coupled.toml")},
+        std::tuple{3, "fluid_3",
+                   "run '" + cases +
+                       "channel_spinup.toml' --set fluid.nx=16 --set fluid.ny=12 --set "
+                       "fluid.nz=8 --set run.end_time=0.05 --set output.snapshot_every=0.015 "
+                       "--set output.timeseries_every=1 --set fluid.z_ranks=3"}}) {
+    const Result r = run(barchan_on(ranks) + " " + command + " --out " + out, dir);
+    INFO(out << ": " << r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(nlohmann::json::parse(slurp(dir / out / "summary.json"))["ranks"] == ranks);
+  }
+  CHECK_THAT(slurp(dir / "coupled_4" / "log.txt"), Contains("fluid: 2 x 2 pencils"));
+  CHECK_THAT(slurp(dir / "fluid_3" / "log.txt"), Contains("fluid: 1 x 3 pencils"));
   const Result check = run(std::string("'") + BARCHAN_TEST_PYTHON + "' '" + BARCHAN_SOURCE_DIR +
-                               "/tests/cli/check_snapshots.py' grains",
+                               "/tests/cli/check_snapshots.py' grains coupled_2 coupled_4 fluid_3",
                            dir);
-  INFO(check.out);
+  INFO(check.out << check.err);
   CHECK(check.exit_code == 0);
   CHECK_THAT(check.out, Contains("grains: ok: 3 grains snapshots"));
+  CHECK_THAT(check.out, Contains("coupled_4: ok: 4 grains, 4 fluid snapshots"));
+  CHECK_THAT(check.out, Contains("fluid_3: ok: 4 fluid snapshots at t = [0.0, 0.02, 0.03, 0.05]"));
 }
 
 namespace {
@@ -991,12 +1016,6 @@ double last_value(const std::string& csv, const std::string& column) {
     if (name == column) return std::stod(value);
   FAIL("no column " << column);
   return 0;
-}
-
-// The barchan command on `ranks` MPI ranks (through mpiexec past one).
-std::string barchan_on(int ranks) {
-  const std::string mpiexec = BARCHAN_MPIEXEC_COMMAND;
-  return ranks == 1 ? barchan() : mpiexec + " -n " + std::to_string(ranks) + " " + barchan();
 }
 
 TEST_CASE(

@@ -1,14 +1,21 @@
 // The run directory rules: results are never overwritten by accident, atomic writes (text and
-// HDF5) leave either the old or the new file, and write failures are errors, not silent losses.
+// HDF5) leave either the old or the new file, and write failures are errors, not silent losses;
+// an HDF5 file every MPI rank writes its part of (ctest runs that at 1 to 4 ranks) holds every
+// part, read back through HDF5's own API, and a failure is an error on every rank.
 #include <catch2/catch.hpp>
 
 #include "base/errors.hpp"
 #include "core/io/hdf5_file.hpp"
 #include "core/io/output_files.hpp"
+#include "core/system/parallel.hpp"
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+
+#if defined(BARCHAN_HAVE_HDF5)
+#include <hdf5.h>
+#endif
 
 namespace fs = std::filesystem;
 using namespace barchan;
@@ -153,4 +160,110 @@ TEST_CASE("a resumed timeseries keeps its rows up to the checkpoint's step and a
   fresh.flush();
   CHECK(slurp(dir / "none.csv") == "step\n");
   fs::remove_all(dir);
+}
+
+#if defined(BARCHAN_HAVE_HDF5)
+namespace {
+// A dataset's values and shape, read through HDF5's own API.
+std::pair<std::vector<double>, std::vector<hsize_t>> read_dataset(const std::string& path,
+                                                                  const char* name) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  REQUIRE(file >= 0);
+  const hid_t set = H5Dopen2(file, name, H5P_DEFAULT);
+  REQUIRE(set >= 0);
+  const hid_t space = H5Dget_space(set);
+  std::vector<hsize_t> dims(H5Sget_simple_extent_ndims(space));
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  std::size_t n = 1;
+  for (const hsize_t d : dims) n *= d;
+  std::vector<double> values(n);
+  CHECK(H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) >= 0);
+  H5Sclose(space);
+  H5Dclose(set);
+  H5Fclose(file);
+  return {values, dims};
+}
+}  // namespace
+#endif
+
+TEST_CASE("an HDF5 file every rank writes holds every rank's part, and fails on every rank",
+          "[decomposition]") {
+  if (!hdf5_available()) return;  // the one-rank case above checks the refusal
+#if defined(BARCHAN_HAVE_HDF5)
+  const int ranks = barchan::parallel::size(), me = barchan::parallel::rank();
+  const fs::path dir =
+      fs::temp_directory_path() / ("barchan_test_hdf5_parts_" + std::to_string(ranks));
+  if (barchan::parallel::is_root()) {
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  barchan::parallel::barrier();
+  for (const bool through_rank_0 : {false, true}) {
+    INFO("through rank 0: " << through_rank_0);
+    const std::string path = (dir / (through_rank_0 ? "gathered.h5" : "parallel.h5")).string();
+    {
+      Hdf5File file = Hdf5File::every_rank(path, through_rank_0);
+      file.attribute("time", 0.25);
+      file.write("nodes", std::vector<double>{0, 1, 2}, {3}, "m", "rank 0's values");
+      // Rows: rank r holds rows 2r and 2r + 1 of a (2 ranks) x 3 table, value 10 row + column.
+      std::vector<double> rows;
+      for (int row = 2 * me; row < 2 * me + 2; ++row)
+        for (int column = 0; column < 3; ++column) rows.push_back(10 * row + column);
+      file.write_part("rows", rows, {2 * static_cast<std::size_t>(ranks), 3},
+                      {2 * static_cast<std::size_t>(me), 0}, {2, 3}, "", "two rows a rank");
+      // Blocks of a [z][y][x] = 2 x 2 x (2 ranks) array: rank r holds x = 2r .. 2r + 1 of the
+      // lower z plane and, on rank 0 only, the whole upper one (no part on the other ranks).
+      std::vector<double> block;
+      for (int y = 0; y < 2; ++y)
+        for (int x = 2 * me; x < 2 * me + 2; ++x) block.push_back(100 * 0 + 10 * y + x);
+      const std::size_t nx = 2 * static_cast<std::size_t>(ranks);
+      file.write_part("lower", block, {1, 2, nx}, {0, 0, 2 * static_cast<std::size_t>(me)},
+                      {1, 2, 2}, "", "a block a rank");
+      std::vector<double> upper;
+      if (me == 0)
+        for (int y = 0; y < 2; ++y)
+          for (std::size_t x = 0; x < nx; ++x) upper.push_back(100 + 10 * y + x);
+      const std::size_t mine = me == 0 ? 1 : 0;
+      file.write_part("upper", upper, {1, 2, nx}, {0, 0, 0}, {mine, mine * 2, mine * nx}, "",
+                      "rank 0's alone");
+      CHECK_THROWS_AS(file.write_part("wrong", std::vector<double>{1}, {2}, {0}, {2}, "", ""),
+                      std::logic_error);  // a part that does not fill its box (each rank alone)
+      file.commit();
+    }
+    barchan::parallel::barrier();
+    const auto [rows, row_shape] = read_dataset(path, "rows");
+    CHECK(row_shape == std::vector<hsize_t>{2 * static_cast<hsize_t>(ranks), 3});
+    int wrong = 0;
+    for (std::size_t n = 0; n < rows.size(); ++n) wrong += rows[n] != 10 * (n / 3) + n % 3;
+    CHECK(wrong == 0);
+    const auto [lower, lower_shape] = read_dataset(path, "lower");
+    const auto [upper, upper_shape] = read_dataset(path, "upper");
+    const std::size_t nx = 2 * static_cast<std::size_t>(ranks);
+    wrong = 0;
+    for (std::size_t y = 0; y < 2; ++y)
+      for (std::size_t x = 0; x < nx; ++x) {
+        wrong += lower[y * nx + x] != 10.0 * y + x;
+        wrong += upper[y * nx + x] != 100 + 10.0 * y + x;
+      }
+    CHECK(wrong == 0);
+    CHECK(read_dataset(path, "nodes").first == std::vector<double>{0, 1, 2});
+    CHECK_FALSE(fs::exists(path + ".tmp"));
+    // A directory that is not there: every rank's commit is the same error, and nothing is left.
+    const std::string lost = (dir / "missing" / "lost.h5").string();
+    try {
+      Hdf5File file = Hdf5File::every_rank(lost, through_rank_0);
+      file.write_part("rows", std::vector<double>{1.0 * me}, {static_cast<std::size_t>(ranks)},
+                      {static_cast<std::size_t>(me)}, {1}, "", "");
+      file.commit();
+      FAIL("a file in a missing directory was committed");
+    } catch (const RunError& e) {
+      CHECK_THAT(e.what(),
+                 Catch::Contains("missing/lost.h5") || Catch::Contains("failed on another rank"));
+    }
+    barchan::parallel::barrier();
+    CHECK_FALSE(fs::exists(dir / "missing"));
+  }
+  barchan::parallel::barrier();
+  if (barchan::parallel::is_root()) fs::remove_all(dir);
+#endif
 }
