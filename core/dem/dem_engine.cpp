@@ -621,7 +621,9 @@ nlohmann::ordered_json DemEngine::report() const {
         {"most_grains_on_a_rank", parallel::max(static_cast<long long>(grains_.count))},
         {"ghosts", parallel::sum(static_cast<long long>(grains_.ghosts))},  // over every rank
         {"imbalance", imbalance_},
-        {"rebalances", rebalances_}};
+        {"rebalances", rebalances_},
+        {"migrations_among_neighbours", migrations_among_neighbours_},
+        {"migrations_among_all_ranks", migrations_among_all_}};
   return r;
 }
 

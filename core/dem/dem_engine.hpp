@@ -129,6 +129,10 @@ class DemEngine {
   const GrainDecomposition& decomposition() const { return decomposition_; }
   double imbalance() const { return imbalance_; }  // at the last rebuild (1 when replicated)
   long long rebalances() const { return rebalances_; }
+  // Rebuilds whose grains moved between neighbouring sub-domains only (point to point with the
+  // neighbours), and those that sent them through every rank (new cuts, a loaded checkpoint).
+  long long migrations_among_neighbours() const { return migrations_among_neighbours_; }
+  long long migrations_among_all() const { return migrations_among_all_; }
   int sleeping_grains() const;  // 0 without sleeping grains
   // Per grain in host_grains()' order: 1 while asleep (all 0 without sleeping grains).
   std::vector<char> sleeping_flags() const;
@@ -239,6 +243,7 @@ class DemEngine {
   std::vector<int> ghosts_received_;
   double imbalance_ = 1;
   long long rebalances_ = 0;
+  long long migrations_among_neighbours_ = 0, migrations_among_all_ = 0;
   // What gather_for_checkpoint() collected: the state of one rank holding every grain.
   struct GatheredState;
   std::shared_ptr<GatheredState> gathered_;

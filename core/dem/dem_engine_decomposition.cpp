@@ -266,6 +266,16 @@ void DemEngine::redistribute(bool reorder) {
   std::vector<int> kept;
   for (int i = 0; i < n; ++i)
     if (destination[i] == me) kept.push_back(i);
+  // The ranks whose sub-domains come within reach of this one's: every ghost goes to one of them,
+  // and so does every grain that moved less than the reach since the last cut. A grain bound
+  // elsewhere (new cuts, a loaded checkpoint) sends every rank's migration through all of them.
+  const std::vector<int> partners = decomposition_.neighbours(me, reach_);
+  std::vector<char> partner(ranks, 0);
+  for (const int r : partners) partner[r] = 1;
+  bool stray = false;
+  for (int i = 0; i < n; ++i) stray = stray || (destination[i] != me && !partner[destination[i]]);
+  const bool among_partners = !parallel::any(stray);
+  (among_partners ? migrations_among_neighbours_ : migrations_among_all_) += 1;
 
   with_history([&](auto& history) {
     using History = std::decay_t<decltype(history.current)>;
@@ -346,7 +356,9 @@ void DemEngine::redistribute(bool reorder) {
       put_entries(out, carried[i]);
     }
     GrainRecords arrivals;
-    const std::vector<std::vector<char>> arrived = parallel::exchange(outgoing);
+    const std::vector<std::vector<char>> arrived =
+        among_partners ? parallel::exchange_among(partners, outgoing)
+                       : parallel::exchange(outgoing);
     for (int r = 0; r < ranks; ++r)
       if (r != me)
         split_records(arrived[r], arrivals, [&](const char* p) {
@@ -391,14 +403,15 @@ void DemEngine::redistribute(bool reorder) {
       source.swap(sorted);
     }
 
-    // Ghosts: each owned grain to every other rank whose sub-domain it is within reach of.
+    // Ghosts: each owned grain to every other rank whose sub-domain it is within reach of (a
+    // partner, since the grain lies in this rank's sub-domain).
     ghost_rows_sent_.assign(ranks, {});
     ghosts_received_.assign(ranks, 0);
     std::vector<std::vector<char>> ghost_out(ranks);
     for (int k = 0; k < owned; ++k) {
       const auto p = position(source[k]);
-      for (int r = 0; r < ranks; ++r) {
-        if (r == me || !decomposition_.near(r, p[0], p[2], reach_)) continue;
+      for (const int r : partners) {
+        if (!decomposition_.near(r, p[0], p[2], reach_)) continue;
         ghost_rows_sent_[r].push_back(k);
         if (source[k] >= 0) {
           for_each_grain_field(
@@ -409,7 +422,7 @@ void DemEngine::redistribute(bool reorder) {
         }
       }
     }
-    const std::vector<std::vector<char>> ghost_in = parallel::exchange(ghost_out);
+    const std::vector<std::vector<char>> ghost_in = parallel::exchange_among(partners, ghost_out);
     int ghost_count = 0;
     for (int r = 0; r < ranks; ++r) {
       ghosts_received_[r] = static_cast<int>(ghost_in[r].size() / grain_bytes);

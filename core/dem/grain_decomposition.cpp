@@ -130,6 +130,43 @@ bool GrainDecomposition::near(int r, double x, double z, double reach) const {
                        bound(zc, row, axis_z, true)) < reach;
 }
 
+std::vector<int> GrainDecomposition::neighbours(int r, double reach) const {
+  std::vector<int> near_ranks;
+  if (!balanced()) {  // no cuts yet: every other rank
+    for (int s = 0; s < ranks(); ++s)
+      if (s != r) near_ranks.push_back(s);
+    return near_ranks;
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  // Rank s's extent along an axis: its cuts, the outer ones of a bounded axis to infinity.
+  const auto extent = [&](const std::vector<double>& cuts, int k, int axis) {
+    const int last = static_cast<int>(cuts.size()) - 1;
+    const bool bounded = !box_.periodic[axis];
+    return std::pair{bounded && k == 0 ? -inf : cuts[k],
+                     bounded && k + 1 == last ? inf : cuts[k + 1]};
+  };
+  // The gap between two extents along an axis, the shorter way round a periodic one.
+  const auto gap = [&](std::pair<double, double> a, std::pair<double, double> b, int axis) {
+    double g = std::max({0.0, b.first - a.second, a.first - b.second});
+    if (box_.periodic[axis]) {
+      const double length = box_.hi[axis] - box_.lo[axis];
+      for (const double shift : {-length, length})
+        g = std::min(g, std::max({0.0, b.first + shift - a.second, a.first - b.second - shift}));
+    }
+    return g;
+  };
+  const int column = r / rows_, row = r % rows_;
+  const auto rx = extent(x_cuts_, column, axis_x), rz = extent(z_cuts_[column], row, axis_z);
+  for (int s = 0; s < ranks(); ++s) {
+    if (s == r) continue;
+    const int c = s / rows_, w = s % rows_;
+    if (gap(rx, extent(x_cuts_, c, axis_x), axis_x) < reach &&
+        gap(rz, extent(z_cuts_[c], w, axis_z), axis_z) < reach)
+      near_ranks.push_back(s);
+  }
+  return near_ranks;
+}
+
 std::vector<double> GrainDecomposition::sub_domain(int r) const {
   const int column = r / rows_, row = r % rows_;
   return {x_cuts_[column], x_cuts_[column + 1], z_cuts_[column][row], z_cuts_[column][row + 1]};

@@ -28,6 +28,10 @@ class GrainDecomposition {
   int owner(double x, double z) const;  // the rank whose sub-domain holds (x, z)
   // Whether (x, z) lies within `reach` of rank r's sub-domain (across periodic seams too).
   bool near(int r, double x, double z, double reach) const;
+  // The other ranks whose sub-domains come within `reach` of rank r's (across periodic seams):
+  // every rank that a point of r's sub-domain is near(), so the only ranks its grains can be
+  // ghosts on, or move to while they move less than `reach`. Symmetric: s is r's when r is s's.
+  std::vector<int> neighbours(int r, double reach) const;
 
   int ranks() const { return columns_ * rows_; }
   int columns() const { return columns_; }  // along x

@@ -193,6 +193,33 @@ std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& ou
   return incoming;
 }
 
+std::vector<std::vector<char>> exchange_among(const std::vector<int>& partners,
+                                              const std::vector<std::vector<char>>& outgoing) {
+  const int ranks = size(), me = rank();
+  if (static_cast<int>(outgoing.size()) != ranks)
+    throw std::logic_error("parallel::exchange_among: one buffer per rank");
+  std::vector<char> partner(ranks, 0);
+  for (const int r : partners) partner[r] = 1;
+  for (int r = 0; r < ranks; ++r)
+    if (r != me && !partner[r] && !outgoing[r].empty())
+      throw std::logic_error("parallel::exchange_among: a buffer for a rank that is no partner");
+  std::vector<unsigned long long> out_bytes(ranks, 0), in_bytes(ranks, 0);
+  std::vector<MPI_Request> requests;
+  constexpr int tag = 8;
+  if (active()) {
+    for (const int r : partners) {
+      if (r == me) continue;
+      out_bytes[r] = outgoing[r].size();
+      requests.emplace_back();
+      MPI_Irecv(&in_bytes[r], 1, MPI_UNSIGNED_LONG_LONG, r, tag, MPI_COMM_WORLD, &requests.back());
+      requests.emplace_back();
+      MPI_Isend(&out_bytes[r], 1, MPI_UNSIGNED_LONG_LONG, r, tag, MPI_COMM_WORLD, &requests.back());
+    }
+    MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
+  }
+  return exchange(outgoing, std::vector<std::size_t>(in_bytes.begin(), in_bytes.end()));
+}
+
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
   if (!active()) return {mine};
   const int ranks = size();
@@ -329,6 +356,10 @@ std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& ou
 }
 std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing,
                                         const std::vector<std::size_t>&) {
+  return outgoing;
+}
+std::vector<std::vector<char>> exchange_among(const std::vector<int>&,
+                                              const std::vector<std::vector<char>>& outgoing) {
   return outgoing;
 }
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {

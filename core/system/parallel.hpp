@@ -50,6 +50,11 @@ std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& ou
 // collective call (the ghosts' refresh between two rebuilds).
 std::vector<std::vector<char>> exchange(const std::vector<std::vector<char>>& outgoing,
                                         const std::vector<std::size_t>& incoming_bytes);
+// The same among `partners` alone (this rank's; the relation must be symmetric: r names s
+// exactly when s names r): outgoing[r] must be empty for every other rank. Sizes first, then the
+// buffers, point to point: no collective call, so its cost grows with the partners, not the ranks.
+std::vector<std::vector<char>> exchange_among(const std::vector<int>& partners,
+                                              const std::vector<std::vector<char>>& outgoing);
 // Every rank's buffer, in rank order, on every rank.
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine);
 

@@ -1,8 +1,9 @@
-// The DEM's spatial decomposition across MPI ranks (ctest runs these at 1, 2 and 3 ranks): a
+// The DEM's spatial decomposition across MPI ranks (ctest runs these at 1 to 4 ranks): a
 // compressed, drifting bed stepped decomposed agrees grain by grain with the same bed stepped
 // replicated on every rank, through rebuilds that move grains between ranks and rebalances; count,
-// mass and momentum are kept; a checkpoint resumes on another rank count; a guard's fault stops
-// every rank naming the grain and the step.
+// mass and momentum are kept; a sub-domain's neighbours are the sub-domains within reach of it,
+// and a long bed cut into columns trades its grains with its neighbours alone; a checkpoint
+// resumes on another rank count; a guard's fault stops every rank naming the grain and the step.
 #include <catch2/catch.hpp>
 
 #include "base/errors.hpp"
@@ -131,6 +132,96 @@ TEST_CASE("a spatially decomposed DEM steps a bed as the replicated one does", "
     const std::array<double, 3> p = momentum(g, density);
     for (int a = 0; a < 3; ++a) CHECK(std::abs(p[a] - p0[a]) <= 1e-12 * std::abs(p0[0]));
   }
+}
+
+TEST_CASE("a sub-domain's neighbours are the other sub-domains within reach of it",
+          "[decomposition]") {
+  // 9 sub-domains of a square box, from points uniform over it (rank 0 passes them all): 3 x 3
+  // of side 1/3, rank = column x 3 + row.
+  for (const bool periodic : {false, true}) {
+    INFO("periodic in x and z: " << periodic);
+    kernels::dem::Box box;
+    box.periodic[0] = box.periodic[2] = periodic;
+    GrainDecomposition d(box, 9);
+    std::vector<double> x, z;
+    if (parallel::is_root())
+      for (int i = 0; i < 90; ++i)
+        for (int k = 0; k < 90; ++k) {
+          x.push_back((i + 0.5) / 90);
+          z.push_back((k + 0.5) / 90);
+        }
+    d.balance(x, z);
+    REQUIRE(d.columns() == 3);
+    REQUIRE(d.rows() == 3);
+    // A corner touches its edge and diagonal neighbours; with periodic seams every other one.
+    const std::vector<int> corner = d.neighbours(0, 0.05), centre = d.neighbours(4, 0.05);
+    CHECK(corner ==
+          (periodic ? std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8} : std::vector<int>{1, 3, 4}));
+    CHECK(centre == std::vector<int>{0, 1, 2, 3, 5, 6, 7, 8});
+    // Symmetric, and every point near() a rank lies in a neighbour's reach.
+    for (int r = 0; r < 9; ++r)
+      for (const int s : d.neighbours(r, 0.05)) {
+        const std::vector<int> back = d.neighbours(s, 0.05);
+        CHECK(std::find(back.begin(), back.end(), r) != back.end());
+      }
+    int missed = 0;
+    for (int i = 0; i < 90; ++i)
+      for (int k = 0; k < 90; ++k) {
+        const double px = (i + 0.5) / 90, pz = (k + 0.5) / 90;
+        const int owner = d.owner(px, pz);
+        const std::vector<int> near_owner = d.neighbours(owner, 0.05);
+        for (int r = 0; r < 9; ++r)
+          missed += r != owner && d.near(r, px, pz, 0.05) &&
+                    std::find(near_owner.begin(), near_owner.end(), r) == near_owner.end();
+      }
+    CHECK(missed == 0);
+  }
+}
+
+TEST_CASE("a long bed cut into columns trades grains with its neighbours alone, as replicated",
+          "[decomposition]") {
+  // 48 x 6 x 12 grains drifting along a periodic x four times the z width: cut into 4 columns
+  // on 4 ranks, each of which is the neighbour of two only.
+  DemSettings replicated_settings = bed_settings();
+  replicated_settings.box_hi[0] = 48 * spacing;
+  DemSettings spatial = replicated_settings;
+  spatial.distribution = GrainDistribution::spatial;
+  HostGrains bed = lattice_grains({0, spacing, 0}, {48 * spacing, 7 * spacing, 12 * spacing},
+                                  spacing, 0.97e-4, 1e-4, 1e-7, 0.05, 9);
+  for (auto& v : bed.v) v[0] += 0.5;
+  DemEngine replicated(replicated_settings, bed), decomposed(spatial, bed);
+  const int ranks = parallel::size();
+  for (int k = 0; k < 4; ++k) {
+    replicated.advance(50);
+    decomposed.advance(50);
+  }
+  if (ranks > 1) {
+    CHECK(decomposed.migrations_among_neighbours() >= 10);
+    CHECK(decomposed.migrations_among_all() == 0);
+  }
+  if (ranks == 4) {
+    CHECK(decomposed.decomposition().columns() == 4);
+    const int me = parallel::rank();
+    CHECK(decomposed.decomposition().neighbours(me, 1e-3) ==
+          (me == 0   ? std::vector<int>{1, 3}
+           : me == 3 ? std::vector<int>{0, 2}
+                     : std::vector<int>{me - 1, me + 1}));
+  }
+  CHECK(decomposed.total_grains() == static_cast<long long>(bed.size()));
+  CHECK(decomposed.kinetic_energy() == Approx(replicated.kinetic_energy()).epsilon(1e-12));
+  const HostGrains a = replicated.host_grains(), b = decomposed.host_grains();
+  const auto at = index_by_id(a);
+  REQUIRE(a.size() == b.size());
+  const double length = replicated_settings.box_hi[0];
+  double worst = 0;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      double dx = b.x[i][c] - a.x[at.at(b.id[i])][c];
+      if (c == 0) dx -= length * std::round(dx / length);
+      if (c == 2) dx -= 12 * spacing * std::round(dx / (12 * spacing));
+      worst = std::max(worst, std::abs(dx));
+    }
+  CHECK(worst <= 1e-10 * length);
 }
 
 // The largest position difference between two engines' grains, matched by id (collective).
