@@ -316,7 +316,8 @@ class SpectralPoissonSolver final : public PoissonSolver {
   Packed packed_;
 };
 
-#if defined(BARCHAN_HAVE_FFTW)
+#if defined(BARCHAN_HAVE_FFTW) || (defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA))
+#define BARCHAN_DECOMPOSED_POISSON 1
 // The slabs' layout: a mode (kz local, kx) holds its row j at (kz ny + j) nx + kx, the x
 // transforms' layout; on pencils each mode's rows lie together, at mode ny + j. (At namespace
 // scope: nvcc takes no private type into a kernel.)
@@ -333,6 +334,139 @@ struct RowsTogetherIndex {
   }
 };
 
+// Where element (a, b, c) of a box lies in an array: base + a sa + b sb + c sc, counted in
+// values (a complex value is one). Every transfer of the decomposed solve copies a box between
+// two such maps: a field and a buffer, lines and a buffer.
+struct AffineMap {
+  std::ptrdiff_t base = 0, sa = 0, sb = 0, sc = 0;
+  KOKKOS_INLINE_FUNCTION std::ptrdiff_t operator()(int a, int b, int c) const {
+    return base + a * sa + b * sb + c * sc;
+  }
+};
+// A box of n0 x n1 x n2 values packed row-major.
+inline AffineMap packed_box(int n1, int n2) {
+  return {0, static_cast<std::ptrdiff_t>(n1) * n2, n2, 1};
+}
+
+// to[to_at(a, b, c)] = scale from[from_at(a, b, c)] for the box n0 x n1 x n2, Values doubles a
+// value (1 real, 2 complex), in the execution space Exec. On host backends a work item is a run
+// along c, a plain strided loop (a 3D MDRange's tiles cost 4x the instructions there); on devices
+// every value has its thread.
+template <class Exec, int Values>
+void copy_box(double* to, AffineMap to_at, const double* from, AffineMap from_at, int n0, int n1,
+              int n2, double scale = 1) {
+  if (n0 <= 0 || n1 <= 0 || n2 <= 0) return;
+  if constexpr (Kokkos::SpaceAccessibility<HostSpace, typename Exec::memory_space>::accessible) {
+    Kokkos::parallel_for(
+        "poisson::transpose_copy", Kokkos::RangePolicy<Exec>(0, n0 * n1),
+        KOKKOS_LAMBDA(const int run) {
+          const int a = run / n1, b = run % n1;
+          double* t = to + to_at(a, b, 0) * Values;
+          const double* f = from + from_at(a, b, 0) * Values;
+          const std::ptrdiff_t ts = to_at.sc * Values, fs = from_at.sc * Values;
+          for (int c = 0; c < n2; ++c)
+            for (int v = 0; v < Values; ++v) t[c * ts + v] = scale * f[c * fs + v];
+        });
+  } else {
+    Kokkos::parallel_for(
+        "poisson::transpose_copy",
+        Kokkos::MDRangePolicy<Exec, Kokkos::Rank<3>>({0, 0, 0}, {n0, n1, n2}),
+        KOKKOS_LAMBDA(const int a, const int b, const int c) {
+          const std::ptrdiff_t t = to_at(a, b, c) * Values, f = from_at(a, b, c) * Values;
+          for (int v = 0; v < Values; ++v) to[t + v] = scale * from[f + v];
+        });
+  }
+}
+
+#if defined(BARCHAN_HAVE_FFTW)
+// The decomposed solve's batched 1D transforms with FFTW on the host: r2c and c2r along z of
+// `z_lines` lines of nz reals (spectra of nz/2 + 1), c2c along x of `x_lines` lines of nx, in
+// place. Planned with FFTW_ESTIMATE, as FftwBackend.
+class FftwLines {
+ public:
+  using execution_space = Kokkos::DefaultHostExecutionSpace;
+  FftwLines(int threads, double* real, double* z, int z_lines, int nz, double* x, int x_lines,
+            int nx) {
+    threads_ = plan_on_threads(threads);
+    const int nzh = nz / 2 + 1;
+    auto* zc = reinterpret_cast<fftw_complex*>(z);
+    auto* xc = reinterpret_cast<fftw_complex*>(x);
+    z_forward_ = fftw_plan_many_dft_r2c(1, &nz, z_lines, real, nullptr, 1, nz, zc, nullptr, 1, nzh,
+                                        FFTW_ESTIMATE);
+    z_backward_ = fftw_plan_many_dft_c2r(1, &nz, z_lines, zc, nullptr, 1, nzh, real, nullptr, 1, nz,
+                                         FFTW_ESTIMATE);
+    x_forward_ = fftw_plan_many_dft(1, &nx, x_lines, xc, nullptr, 1, nx, xc, nullptr, 1, nx,
+                                    FFTW_FORWARD, FFTW_ESTIMATE);
+    x_backward_ = fftw_plan_many_dft(1, &nx, x_lines, xc, nullptr, 1, nx, xc, nullptr, 1, nx,
+                                     FFTW_BACKWARD, FFTW_ESTIMATE);
+    if (!z_forward_ || !z_backward_ || !x_forward_ || !x_backward_)
+      throw std::runtime_error("poisson: FFTW could not plan the decomposed transforms");
+  }
+  ~FftwLines() {
+    for (fftw_plan p : {z_forward_, z_backward_, x_forward_, x_backward_})
+      if (p) fftw_destroy_plan(p);
+  }
+  FftwLines(const FftwLines&) = delete;
+  FftwLines& operator=(const FftwLines&) = delete;
+  void z_forward() { fftw_execute(z_forward_); }
+  void z_backward() { fftw_execute(z_backward_); }
+  void x_forward() { fftw_execute(x_forward_); }
+  void x_backward() { fftw_execute(x_backward_); }
+  std::string name() const {
+    return std::string(fftw_version) +
+           (threads_ > 1 ? " on " + std::to_string(threads_) + " threads" : "");
+  }
+
+ private:
+  int threads_ = 1;
+  fftw_plan z_forward_ = nullptr, z_backward_ = nullptr, x_forward_ = nullptr,
+            x_backward_ = nullptr;
+};
+#endif
+
+#if defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA)
+// The same transforms with cuFFT on Kokkos' CUDA stream, the lines in device memory.
+class CufftLines {
+ public:
+  using execution_space = Kokkos::Cuda;
+  CufftLines(int /* threads */, double* real, double* z, int z_lines, int nz, double* x,
+             int x_lines, int nx)
+      : real_(real),
+        z_(reinterpret_cast<cufftDoubleComplex*>(z)),
+        x_(reinterpret_cast<cufftDoubleComplex*>(x)) {
+    const int nzh = nz / 2 + 1;
+    int n_z[1] = {nz}, n_x[1] = {nx};
+    if (cufftPlanMany(&z_forward_, 1, n_z, nullptr, 1, nz, nullptr, 1, nzh, CUFFT_D2Z, z_lines) !=
+            CUFFT_SUCCESS ||
+        cufftPlanMany(&z_backward_, 1, n_z, nullptr, 1, nzh, nullptr, 1, nz, CUFFT_Z2D, z_lines) !=
+            CUFFT_SUCCESS ||
+        cufftPlanMany(&x_plan_, 1, n_x, nullptr, 1, nx, nullptr, 1, nx, CUFFT_Z2Z, x_lines) !=
+            CUFFT_SUCCESS)
+      throw std::runtime_error("poisson: cuFFT could not plan the decomposed transforms");
+    for (cufftHandle p : {z_forward_, z_backward_, x_plan_})
+      cufftSetStream(p, execution_space().cuda_stream());
+  }
+  ~CufftLines() {
+    for (cufftHandle p : {z_forward_, z_backward_, x_plan_}) cufftDestroy(p);
+  }
+  CufftLines(const CufftLines&) = delete;
+  CufftLines& operator=(const CufftLines&) = delete;
+  void z_forward() { check(cufftExecD2Z(z_forward_, real_, z_)); }
+  void z_backward() { check(cufftExecZ2D(z_backward_, z_, real_)); }
+  void x_forward() { check(cufftExecZ2Z(x_plan_, x_, x_, CUFFT_FORWARD)); }
+  void x_backward() { check(cufftExecZ2Z(x_plan_, x_, x_, CUFFT_INVERSE)); }
+  std::string name() const { return "cufft"; }
+
+ private:
+  static void check(cufftResult r) {
+    if (r != CUFFT_SUCCESS) throw std::runtime_error("poisson: a cuFFT transform failed");
+  }
+  double* real_;
+  cufftDoubleComplex *z_, *x_;
+  cufftHandle z_forward_ = 0, z_backward_ = 0, x_plan_ = 0;
+};
+#endif
+
 // The same solve on a grid cut into x slabs or pencils (fluid_slabs.hpp). On slabs, one
 // transpose each way: r2c FFTs along z of the slab's own (i, j) lines; an all-to-all that trades
 // the slab's planes for a share of the z modes on every plane (the modes split over the x parts
@@ -340,10 +474,16 @@ struct RowsTogetherIndex {
 // back. Pencils (z parts Pz > 1, the process grid of CaNS) add a transpose at each end, within
 // the ranks of one x part: before the z FFTs they trade z cells for rows (each then holds whole z
 // lines of its share of the rows), and before the Thomas solves rows for x modes (each then holds
-// whole y lines of its share of the modes). FFTW on the host, staged there for device fields. Its
+// whole y lines of its share of the modes). One code path for both FFT libraries (Lines: FftwLines
+// on the host, device fields staged there; CufftLines on the GPU): the packing and unpacking are
+// kernels in the transforms' execution space, and the all-to-alls go through host buffers. Its
 // modes are those of the whole-grid solver and so is its arithmetic up to the transforms'
 // round-off.
+template <class Lines>
 class DecomposedPoissonSolver final : public PoissonSolver {
+  using Exec = typename Lines::execution_space;
+  using Buffer = Kokkos::View<double*, typename Exec::memory_space>;
+
  public:
   DecomposedPoissonSolver(const FluidGrid& grid, const FluidSlabs& slabs, int threads)
       : grid_(grid),
@@ -363,7 +503,14 @@ class DecomposedPoissonSolver final : public PoissonSolver {
         my_kz_(kz_.count[px_]),
         my_kx_(kx_.count[pz_]),
         x_part_(px_, pz_),
-        z_part_(pz_, px_) {
+        z_part_(pz_, px_),
+        real_("poisson::z_lines", static_cast<std::size_t>(planes_) * my_rows_ * nz_),
+        z_spectrum_("poisson::z_spectra", 2 * static_cast<std::size_t>(planes_) * my_rows_ * nzh_),
+        x_spectrum_("poisson::x_spectra", 2 * static_cast<std::size_t>(my_kz_) * my_rows_ * nx_),
+        modes_("poisson::y_lines",
+               slabs.pencils() ? 2 * static_cast<std::size_t>(my_kz_) * my_kx_ * ny_ : 0),
+        lines_(threads, real_.data(), z_spectrum_.data(), planes_ * my_rows_, nz_,
+               x_spectrum_.data(), my_kz_ * my_rows_, nx_) {
     for (int q = 0; q < slabs.z_parts(); ++q) {  // to and from the ranks of this x part
       rows_out_.push_back(static_cast<std::size_t>(planes_) * rows_.count[q] * depth_);
       rows_in_.push_back(static_cast<std::size_t>(planes_) * my_rows_ * slabs.depth(q));
@@ -374,45 +521,15 @@ class DecomposedPoissonSolver final : public PoissonSolver {
       x_out_.push_back(2 * static_cast<std::size_t>(planes_) * my_rows_ * kz_.count[p]);
       x_in_.push_back(2 * static_cast<std::size_t>(slabs.planes(p)) * my_rows_ * my_kz_);
     }
-    threads_ = plan_on_threads(threads);
-    const std::size_t lines = static_cast<std::size_t>(planes_) * my_rows_;
-    real_ = static_cast<double*>(fftw_malloc(sizeof(double) * lines * nz_));
-    z_spectrum_ = static_cast<fftw_complex*>(fftw_malloc(sizeof(fftw_complex) * lines * nzh_));
-    x_spectrum_ = static_cast<fftw_complex*>(
-        fftw_malloc(sizeof(fftw_complex) * static_cast<std::size_t>(my_kz_) * my_rows_ * nx_));
-    if (!real_ || !z_spectrum_ || !x_spectrum_)
-      throw std::runtime_error("poisson: out of memory for the FFT buffers");
-    const int z_lines = static_cast<int>(lines), x_lines = my_kz_ * my_rows_;
-    z_forward_ = fftw_plan_many_dft_r2c(1, &nz_, z_lines, real_, nullptr, 1, nz_, z_spectrum_,
-                                        nullptr, 1, nzh_, FFTW_ESTIMATE);
-    z_backward_ = fftw_plan_many_dft_c2r(1, &nz_, z_lines, z_spectrum_, nullptr, 1, nzh_, real_,
-                                         nullptr, 1, nz_, FFTW_ESTIMATE);
-    x_forward_ = fftw_plan_many_dft(1, &nx_, x_lines, x_spectrum_, nullptr, 1, nx_, x_spectrum_,
-                                    nullptr, 1, nx_, FFTW_FORWARD, FFTW_ESTIMATE);
-    x_backward_ = fftw_plan_many_dft(1, &nx_, x_lines, x_spectrum_, nullptr, 1, nx_, x_spectrum_,
-                                     nullptr, 1, nx_, FFTW_BACKWARD, FFTW_ESTIMATE);
-    if (!z_forward_ || !z_backward_ || !x_forward_ || !x_backward_)
-      throw std::runtime_error("poisson: FFTW could not plan the decomposed transforms");
-    if (slabs.pencils()) modes_.resize(2 * static_cast<std::size_t>(my_kz_) * my_kx_ * ny_);
     const std::vector<double> ones(ny_ + 1, 1.0);
     factorise(ones, ones, ones);
   }
-  ~DecomposedPoissonSolver() override {
-    for (fftw_plan p : {z_forward_, z_backward_, x_forward_, x_backward_}) fftw_destroy_plan(p);
-    fftw_free(real_);
-    fftw_free(z_spectrum_);
-    fftw_free(x_spectrum_);
-  }
-  DecomposedPoissonSolver(const DecomposedPoissonSolver&) = delete;
-  DecomposedPoissonSolver& operator=(const DecomposedPoissonSolver&) = delete;
 
   std::string name() const override {
     const std::string cut = slabs_.pencils() ? std::to_string(slabs_.x_parts()) + " x " +
                                                    std::to_string(slabs_.z_parts()) + " pencils"
                                              : std::to_string(slabs_.ranks()) + " x slabs";
-    return std::string(fftw_version) +
-           (threads_ > 1 ? " on " + std::to_string(threads_) + " threads" : "") + " in " + cut +
-           " + thomas";
+    return lines_.name() + " in " + cut + " + thomas";
   }
 
   void set_coefficient_profile(const std::vector<double>& bx, const std::vector<double>& by,
@@ -421,12 +538,29 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   }
 
   void solve(const View3D<real>& rhs, const View3D<real>& phi) override {
-    const auto r = Kokkos::create_mirror_view_and_copy(HostSpace(), rhs);
-    rows_transpose(true,
-                   [&](int i, int j, int k, double* value) { *value = r(i + 1, j + 1, k + 1); });
-    fftw_execute(z_forward_);
+    const auto r = Kokkos::create_mirror_view_and_copy(typename Exec::memory_space(), rhs);
+    rows_transpose(true, r.data(), field_map(r, 0), 1);
+    Kokkos::fence();
+    lines_.z_forward();
     x_transpose(true);
-    fftw_execute(x_forward_);
+    Kokkos::fence();
+    lines_.x_forward();
+    solve_modes();
+    lines_.x_backward();
+    Kokkos::fence();
+    x_transpose(false);
+    Kokkos::fence();
+    lines_.z_backward();
+    Kokkos::fence();
+    const auto p = Kokkos::create_mirror_view(typename Exec::memory_space(), phi);
+    Kokkos::deep_copy(p, phi);                                  // keeps the ghosts
+    const real scale = 1.0 / (static_cast<double>(nx_) * nz_);  // FFTs are unnormalised
+    rows_transpose(false, p.data(), field_map(p, 0), scale);
+    Kokkos::deep_copy(phi, p);
+  }
+
+  // Public only because nvcc requires the function around a device lambda to be.
+  void solve_modes() {
     const std::size_t singular = parallel::rank() == 0 ? 0 : std::size_t(-1);  // holds (0, 0)
     if (slabs_.pencils()) {
       modes_transpose(true);
@@ -434,74 +568,92 @@ class DecomposedPoissonSolver final : public PoissonSolver {
                            RowsTogetherIndex{ny_}, factors_, singular);
       modes_transpose(false);
     } else {
-      solve_modes_in_place(reinterpret_cast<double*>(x_spectrum_),
-                           static_cast<std::size_t>(my_kz_) * nx_, ny_, ModeMajorIndex{nx_, ny_},
-                           factors_, singular);
+      solve_modes_in_place(x_spectrum_.data(), static_cast<std::size_t>(my_kz_) * nx_, ny_,
+                           ModeMajorIndex{nx_, ny_}, factors_, singular);
     }
-    fftw_execute(x_backward_);
-    x_transpose(false);
-    fftw_execute(z_backward_);
-    const real scale = 1.0 / (static_cast<double>(nx_) * nz_);  // FFTs are unnormalised
-    const auto p = Kokkos::create_mirror_view(phi);
-    Kokkos::deep_copy(p, phi);  // keeps the ghosts
-    rows_transpose(false, [&](int i, int j, int k, double* value) {
-      p(i + 1, j + 1, k + 1) = scale * *value;
-    });
-    Kokkos::deep_copy(phi, p);
   }
 
  private:
-  // One value between a spectrum or line buffer and a transfer buffer: into the transfer buffer
-  // when packing; `values` doubles (2 for a complex value).
-  static void move(double* lines, double* buffer, bool pack, int values) {
-    for (int v = 0; v < values; ++v) (pack ? buffer : lines)[v] = (pack ? lines : buffer)[v];
-  }
-  // One stage's all-to-all within `group`: `pack_mine(buffer)` fills the blocks this rank sends,
-  // in the group's order; `unpack_theirs(buffer)` reads those it receives.
-  template <class Pack, class Unpack>
-  void trade(const parallel::RankGroup& group, const std::vector<std::size_t>& out,
-             const std::vector<std::size_t>& in, Pack&& pack_mine, Unpack&& unpack_theirs) {
-    send_.resize(std::accumulate(out.begin(), out.end(), std::size_t(0)));
-    receive_.resize(std::accumulate(in.begin(), in.end(), std::size_t(0)));
-    pack_mine(send_.data());
-    group.all_to_all_blocks(send_.data(), out, receive_.data(), in);
-    unpack_theirs(receive_.data());
+  // The interior cell (a + 1, j0 + b + 1, c + 1) of a ghosted LayoutRight field.
+  template <class Field>
+  static AffineMap field_map(const Field& f, int j0) {
+    const auto s0 = static_cast<std::ptrdiff_t>(f.stride_0()),
+               s1 = static_cast<std::ptrdiff_t>(f.stride_1());
+    return {s0 + (j0 + 1) * s1 + 1, s0, s1, 1};
   }
 
-  // Forward: the block's field values (i, j, k) (`field(i, j, k, value)` reads one into *value)
-  // to the z lines of its share of the rows (i, j local, k) in real_; backward the reverse
-  // (`field` writes *value). On slabs every row is the rank's own and nothing travels.
-  template <class Field>
-  void rows_transpose(bool forward, Field&& field) {
+  // One stage's all-to-all within `group`: `pack(send)` fills the blocks this rank sends, in the
+  // group's order, at the offsets `out` gives; `unpack(receive)` reads those it receives. Through
+  // host buffers (no GPU-aware MPI is assumed).
+  template <class Pack, class Unpack>
+  void trade(const parallel::RankGroup& group, const std::vector<std::size_t>& out,
+             const std::vector<std::size_t>& in, Pack&& pack, Unpack&& unpack) {
+    const auto grow = [](Buffer& b, std::size_t n) {
+      if (b.extent(0) < n)
+        b = Buffer(Kokkos::view_alloc(Kokkos::WithoutInitializing, b.label()), n);
+    };
+    grow(send_, std::accumulate(out.begin(), out.end(), std::size_t(0)));
+    grow(receive_, std::accumulate(in.begin(), in.end(), std::size_t(0)));
+    pack(send_.data());
+    Kokkos::fence();
+    const auto send_host = Kokkos::create_mirror_view_and_copy(HostSpace(), send_);
+    const auto receive_host = Kokkos::create_mirror_view(HostSpace(), receive_);
+    group.all_to_all_blocks(send_host.data(), out, receive_host.data(), in);
+    Kokkos::deep_copy(receive_, receive_host);
+    unpack(receive_.data());
+  }
+  // Where each rank's block starts in a trade's buffer.
+  static std::vector<std::size_t> starts(const std::vector<std::size_t>& counts) {
+    std::vector<std::size_t> at(counts.size(), 0);
+    for (std::size_t r = 1; r < counts.size(); ++r) at[r] = at[r - 1] + counts[r - 1];
+    return at;
+  }
+
+  // Forward: the block's interior cells of `field` (at `cell`) to the z lines of its share of the
+  // rows in real_; backward the reverse, times `scale`. On slabs every row is the rank's own and
+  // nothing travels. Each block to or from the rank of z part q is ordered (i, j, k) over the
+  // sender's z cells and the receiver's rows.
+  void rows_transpose(bool forward, double* field, AffineMap cell, double scale) {
     const int nz = nz_, rows = my_rows_;
+    const AffineMap lines{0, static_cast<std::ptrdiff_t>(rows) * nz, nz, 1};
     if (!slabs_.pencils()) {
-      for (int i = 0; i < planes_; ++i)
-        for (int j = 0; j < ny_; ++j)
-          for (int k = 0; k < nz; ++k)
-            field(i, j, k, real_ + (static_cast<std::size_t>(i) * ny_ + j) * nz + k);
+      if (forward)
+        copy_box<Exec, 1>(real_.data(), lines, field, cell, planes_, ny_, nz);
+      else
+        copy_box<Exec, 1>(field, cell, real_.data(), lines, planes_, ny_, nz, scale);
       return;
     }
-    // Each block to or from the rank of z part q is ordered (i, j, k) over the sender's z cells
-    // and the receiver's rows.
-    const auto field_blocks = [&](double* buffer) {  // this block's cells, every part's rows
-      for (int q = 0; q < slabs_.z_parts(); ++q)
-        for (int i = 0; i < planes_; ++i)
-          for (int j = rows_.first[q]; j < rows_.first[q] + rows_.count[q]; ++j)
-            for (int k = 0; k < depth_; ++k) field(i, j, k, buffer++);
-    };
-    const auto line_blocks = [&](double* buffer, bool pack) {  // every part's cells, my rows
-      for (int q = 0; q < slabs_.z_parts(); ++q)
-        for (int i = 0; i < planes_; ++i)
-          for (int j = 0; j < rows; ++j)
-            for (int k = slabs_.first_cell(q); k < slabs_.first_cell(q) + slabs_.depth(q); ++k)
-              move(real_ + (static_cast<std::size_t>(i) * rows + j) * nz + k, buffer++, pack, 1);
-    };
     const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
+    const auto field_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
+      for (int q = 0; q < slabs_.z_parts(); ++q) {  // this block's cells, part q's rows
+        AffineMap c = cell;
+        c.base += rows_.first[q] * cell.sb;
+        const AffineMap b = packed_box(rows_.count[q], depth_);
+        if (pack)
+          copy_box<Exec, 1>(buffer + at[q], b, field, c, planes_, rows_.count[q], depth_);
+        else
+          copy_box<Exec, 1>(field, c, buffer + at[q], b, planes_, rows_.count[q], depth_, scale);
+      }
+    };
+    const auto line_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
+      for (int q = 0; q < slabs_.z_parts(); ++q) {  // part q's cells, my rows
+        AffineMap l = lines;
+        l.base = slabs_.first_cell(q);
+        const AffineMap b = packed_box(rows, slabs_.depth(q));
+        if (pack)
+          copy_box<Exec, 1>(buffer + at[q], b, real_.data(), l, planes_, rows, slabs_.depth(q));
+        else
+          copy_box<Exec, 1>(real_.data(), l, buffer + at[q], b, planes_, rows, slabs_.depth(q));
+      }
+    };
     if (forward)
-      trade(x_part_, rows_out_, rows_in_, field_blocks, [&](double* b) { line_blocks(b, false); });
+      trade(
+          x_part_, rows_out_, rows_in_, [&](double* b) { field_side(b, starts(rows_out_), true); },
+          [&](double* b) { line_side(b, starts(rows_in_), false); });
     else
       trade(
-          x_part_, rows_in_, rows_out_, [&](double* b) { line_blocks(b, true); }, field_blocks);
+          x_part_, rows_in_, rows_out_, [&](double* b) { line_side(b, starts(rows_in_), true); },
+          [&](double* b) { field_side(b, starts(rows_out_), false); });
   }
 
   // Forward: the z spectra of the block's lines (i, j, kz) to the x lines of the rank's own z
@@ -509,31 +661,37 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   // part p is ordered (i, j, kz) over the sender's planes and the receiver's modes.
   void x_transpose(bool forward) {
     const int rows = my_rows_, nx = nx_;
-    double* z = reinterpret_cast<double*>(z_spectrum_);
-    double* x = reinterpret_cast<double*>(x_spectrum_);
-    const auto z_blocks = [&](double* buffer, bool pack) {  // my planes, every part's modes
-      for (int p = 0; p < slabs_.x_parts(); ++p)
-        for (int i = 0; i < planes_; ++i)
-          for (int j = 0; j < rows; ++j)
-            for (int kz = kz_.first[p]; kz < kz_.first[p] + kz_.count[p]; ++kz, buffer += 2)
-              move(z + 2 * ((static_cast<std::size_t>(i) * rows + j) * nzh_ + kz), buffer, pack, 2);
-    };
-    const auto x_blocks = [&](double* buffer, bool pack) {  // every part's planes, my modes
-      for (int p = 0; p < slabs_.x_parts(); ++p)
-        for (int i = slabs_.first_plane(p); i < slabs_.first_plane(p) + slabs_.planes(p); ++i)
-          for (int j = 0; j < rows; ++j)
-            for (int kz = 0; kz < my_kz_; ++kz, buffer += 2)
-              move(x + 2 * ((static_cast<std::size_t>(kz) * rows + j) * nx + i), buffer, pack, 2);
-    };
     const FluidSlabs::CommunicationTimer timer(slabs_);
+    const auto z_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
+      for (int p = 0; p < slabs_.x_parts(); ++p) {  // my planes, part p's modes
+        const AffineMap z{kz_.first[p], static_cast<std::ptrdiff_t>(rows) * nzh_, nzh_, 1};
+        const AffineMap b = packed_box(rows, kz_.count[p]);
+        if (pack)
+          copy_box<Exec, 2>(buffer + at[p], b, z_spectrum_.data(), z, planes_, rows, kz_.count[p]);
+        else
+          copy_box<Exec, 2>(z_spectrum_.data(), z, buffer + at[p], b, planes_, rows, kz_.count[p]);
+      }
+    };
+    const auto x_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
+      for (int p = 0; p < slabs_.x_parts(); ++p) {  // part p's planes, my modes
+        const AffineMap x{slabs_.first_plane(p), 1, nx, static_cast<std::ptrdiff_t>(rows) * nx};
+        const AffineMap b = packed_box(rows, my_kz_);
+        if (pack)
+          copy_box<Exec, 2>(buffer + at[p], b, x_spectrum_.data(), x, slabs_.planes(p), rows,
+                            my_kz_);
+        else
+          copy_box<Exec, 2>(x_spectrum_.data(), x, buffer + at[p], b, slabs_.planes(p), rows,
+                            my_kz_);
+      }
+    };
     if (forward)
       trade(
-          z_part_, x_out_, x_in_, [&](double* b) { z_blocks(b, true); },
-          [&](double* b) { x_blocks(b, false); });
+          z_part_, x_out_, x_in_, [&](double* b) { z_side(b, starts(x_out_), true); },
+          [&](double* b) { x_side(b, starts(x_in_), false); });
     else
       trade(
-          z_part_, x_in_, x_out_, [&](double* b) { x_blocks(b, true); },
-          [&](double* b) { z_blocks(b, false); });
+          z_part_, x_in_, x_out_, [&](double* b) { x_side(b, starts(x_in_), true); },
+          [&](double* b) { z_side(b, starts(x_out_), false); });
   }
 
   // Pencils only. Forward: the x spectra of the rank's rows (kz, j, kx) to whole y lines of its
@@ -541,31 +699,35 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   // rank of z part q is ordered (kz, j, kx) over the sender's rows and the receiver's x modes.
   void modes_transpose(bool forward) {
     const int rows = my_rows_, nx = nx_, ny = ny_;
-    double* x = reinterpret_cast<double*>(x_spectrum_);
-    const auto x_blocks = [&](double* buffer, bool pack) {  // my rows, every part's x modes
-      for (int q = 0; q < slabs_.z_parts(); ++q)
-        for (int kz = 0; kz < my_kz_; ++kz)
-          for (int j = 0; j < rows; ++j)
-            for (int kx = kx_.first[q]; kx < kx_.first[q] + kx_.count[q]; ++kx, buffer += 2)
-              move(x + 2 * ((static_cast<std::size_t>(kz) * rows + j) * nx + kx), buffer, pack, 2);
-    };
-    const auto mode_blocks = [&](double* buffer, bool pack) {  // every part's rows, my x modes
-      for (int q = 0; q < slabs_.z_parts(); ++q)
-        for (int kz = 0; kz < my_kz_; ++kz)
-          for (int j = rows_.first[q]; j < rows_.first[q] + rows_.count[q]; ++j)
-            for (int kx = 0; kx < my_kx_; ++kx, buffer += 2)
-              move(modes_.data() + 2 * ((static_cast<std::size_t>(kz) * my_kx_ + kx) * ny + j),
-                   buffer, pack, 2);
-    };
     const FluidSlabs::CommunicationTimer timer(slabs_);
+    const auto x_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
+      for (int q = 0; q < slabs_.z_parts(); ++q) {  // my rows, part q's x modes
+        const AffineMap x{kx_.first[q], static_cast<std::ptrdiff_t>(rows) * nx, nx, 1};
+        const AffineMap b = packed_box(rows, kx_.count[q]);
+        if (pack)
+          copy_box<Exec, 2>(buffer + at[q], b, x_spectrum_.data(), x, my_kz_, rows, kx_.count[q]);
+        else
+          copy_box<Exec, 2>(x_spectrum_.data(), x, buffer + at[q], b, my_kz_, rows, kx_.count[q]);
+      }
+    };
+    const auto mode_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
+      for (int q = 0; q < slabs_.z_parts(); ++q) {  // part q's rows, my x modes
+        const AffineMap m{rows_.first[q], static_cast<std::ptrdiff_t>(my_kx_) * ny, 1, ny};
+        const AffineMap b = packed_box(rows_.count[q], my_kx_);
+        if (pack)
+          copy_box<Exec, 2>(buffer + at[q], b, modes_.data(), m, my_kz_, rows_.count[q], my_kx_);
+        else
+          copy_box<Exec, 2>(modes_.data(), m, buffer + at[q], b, my_kz_, rows_.count[q], my_kx_);
+      }
+    };
     if (forward)
       trade(
-          x_part_, modes_out_, modes_in_, [&](double* b) { x_blocks(b, true); },
-          [&](double* b) { mode_blocks(b, false); });
+          x_part_, modes_out_, modes_in_, [&](double* b) { x_side(b, starts(modes_out_), true); },
+          [&](double* b) { mode_side(b, starts(modes_in_), false); });
     else
       trade(
-          x_part_, modes_in_, modes_out_, [&](double* b) { mode_blocks(b, true); },
-          [&](double* b) { x_blocks(b, false); });
+          x_part_, modes_in_, modes_out_, [&](double* b) { mode_side(b, starts(modes_in_), true); },
+          [&](double* b) { x_side(b, starts(modes_out_), false); });
   }
 
   // The rank's modes (kx, kz) in the order of its Thomas solves: kz slowest.
@@ -583,41 +745,48 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   FluidSlabs slabs_;
   int nx_, ny_, nz_, nzh_, px_, pz_, planes_, depth_;
   EvenSplit rows_, kz_, kx_;  // the rows and x modes over the z parts, the z modes over the x parts
-  int my_rows_, my_kz_, my_kx_, threads_ = 1;
+  int my_rows_, my_kz_, my_kx_;
   // The ranks of this x part (numbered by z part: the rows and modes transposes) and of this z
   // part (by x part: the x transpose), and the doubles to and from each in each transpose.
   parallel::RankGroup x_part_, z_part_;
   std::vector<std::size_t> rows_out_, rows_in_, x_out_, x_in_, modes_out_, modes_in_;
-  std::vector<double> send_, receive_, modes_;
-  double* real_ = nullptr;
-  fftw_complex *z_spectrum_ = nullptr, *x_spectrum_ = nullptr;
-  fftw_plan z_forward_ = nullptr, z_backward_ = nullptr, x_forward_ = nullptr,
-            x_backward_ = nullptr;
-  DeviceFactors<Kokkos::DefaultHostExecutionSpace> factors_;
+  // The lines of each stage (complex values as pairs of doubles), and the trades' buffers.
+  Buffer real_, z_spectrum_, x_spectrum_, modes_, send_{"poisson::send", 0},
+      receive_{"poisson::receive", 0};
+  Lines lines_;  // after the buffers it transforms
+  DeviceFactors<Exec> factors_;
 };
 #endif
 
 }  // namespace
 
 std::string slab_poisson_unavailable() {
+#if defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA)
+  if (std::is_same<ExecSpace, Kokkos::Cuda>::value) return "";
+#endif
 #if defined(BARCHAN_HAVE_FFTW)
   return "";
 #else
-  return "this build has no FFTW for the slab Poisson solve (a cuFFT one is not written yet)";
+  return "this build has no FFT library for the decomposed Poisson solve (FFTW, or cuFFT on "
+         "CUDA)";
 #endif
 }
 
 std::unique_ptr<PoissonSolver> make_poisson_solver([[maybe_unused]] const FluidGrid& grid,
                                                    [[maybe_unused]] int fft_threads,
-                                                   const FluidSlabs* slabs) {
+                                                   [[maybe_unused]] const FluidSlabs* slabs) {
   if (slabs && slabs->decomposed()) {
+#if defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA)
+    if constexpr (std::is_same<ExecSpace, Kokkos::Cuda>::value)
+      return std::make_unique<DecomposedPoissonSolver<CufftLines>>(grid, *slabs, 1);
+#endif
 #if defined(BARCHAN_HAVE_FFTW)
     if (fft_threads <= 0) fft_threads = Kokkos::DefaultHostExecutionSpace().concurrency();
-    return std::make_unique<DecomposedPoissonSolver>(grid, *slabs, fft_threads);
+    return std::make_unique<DecomposedPoissonSolver<FftwLines>>(grid, *slabs, fft_threads);
 #else
     throw std::runtime_error(
-        "the fluid on several ranks needs FFTW for its slab Poisson solve (configure with "
-        "-DBARCHAN_FFT=fftw)");
+        "the fluid on several ranks needs FFTW (or cuFFT on CUDA) for its decomposed Poisson "
+        "solve (configure with -DBARCHAN_FFT=fftw)");
 #endif
   }
 #if defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA)

@@ -217,7 +217,7 @@ std::vector<std::vector<char>> exchange_among(const std::vector<int>& partners,
     }
     MPI_Waitall(static_cast<int>(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
   }
-  return exchange(outgoing, std::vector<std::size_t>(in_bytes.begin(), in_bytes.end()));
+  return parallel::exchange(outgoing, std::vector<std::size_t>(in_bytes.begin(), in_bytes.end()));
 }
 
 std::vector<std::vector<char>> all_gather(const std::vector<char>& mine) {
