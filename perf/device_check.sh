@@ -8,6 +8,9 @@
 #      the piles of cases/piles_aligned.toml 0.019 s into their fall, and the laminar start in
 #      place of the precursor's field; once as a user runs it (particle-steps/s) and once with
 #      run.profile = true (the phase split, every phase fenced);
+#   3. where mpiexec and the build's unit tests are there, the decomposition tests on 2 ranks
+#      sharing the GPU: the DEM decomposed, the fluid in slabs and pencils through the cuFFT
+#      decomposed Poisson solve, the coupling between them (pass or fail, and the tail of the log);
 # and prints one JSON line: particle-steps/s, the counts per substep and the phase splits, against
 # the goal of 1.2e9 particle-steps/s at 2e5 grains (240 s of barchans_aligned in 6 h).
 # BARCHAN_DEVICE_CHECK_SMALL=1 runs the same steps at a size a CPU finishes in minutes (2000
@@ -48,7 +51,18 @@ for profile in false true; do
     --set run.max_steps=3 --set run.profile=$profile > "$out/barchans_profile_$profile.log" 2>&1
 done
 
-python3 - "$out" <<'PY'
+mpi_tests=skipped
+if command -v mpiexec > /dev/null && [[ -x $bin/barchan_unit_tests ]]; then
+  echo "device_check: the decomposition tests on 2 ranks" >&2
+  if ${BARCHAN_MPIEXEC:-mpiexec --oversubscribe --allow-run-as-root} -n 2 \
+      "$bin/barchan_unit_tests" "[decomposition]" > "$out/decomposition_tests.log" 2>&1; then
+    mpi_tests=passed
+  else
+    mpi_tests=failed
+  fi
+fi
+
+python3 - "$out" "$mpi_tests" <<'PY'
 import json, os, sys
 out = sys.argv[1]
 def load(name):  # a JSON file, or the last line of a log
@@ -71,6 +85,10 @@ for profile in ("false", "true"):
     result[f"barchans_aligned_profile_{profile}"] = {
         k: summary.get(k) for k in ("steps", "wall_s", "particle_steps_per_s", "phases_fenced",
                                     "phases")}
+result["decomposition_tests_2_ranks"] = sys.argv[2]
+if sys.argv[2] != "skipped":
+    with open(os.path.join(out, "decomposition_tests.log")) as f:
+        result["decomposition_tests_tail"] = f.read()[-600:]
 result["build"] = load("bench_dem_full.json").get("build")
 print(json.dumps(result))
 PY
