@@ -582,31 +582,53 @@ class DecomposedPoissonSolver final : public PoissonSolver {
     return {s0 + (j0 + 1) * s1 + 1, s0, s1, 1};
   }
 
-  // One stage's all-to-all within `group`: `pack(send)` fills the blocks this rank sends, in the
-  // group's order, at the offsets `out` gives; `unpack(receive)` reads those it receives. Through
-  // host buffers (no GPU-aware MPI is assumed).
-  template <class Pack, class Unpack>
-  void trade(const parallel::RankGroup& group, const std::vector<std::size_t>& out,
-             const std::vector<std::size_t>& in, Pack&& pack, Unpack&& unpack) {
-    const auto grow = [](Buffer& b, std::size_t n) {
-      if (b.extent(0) < n)
-        b = Buffer(Kokkos::view_alloc(Kokkos::WithoutInitializing, b.label()), n);
+  // One transpose within `group` between two sides, a (this rank's blocks for every rank of the
+  // group, counts a_counts) and b (every rank's blocks for this one, b_counts): forward from a to
+  // b, backward from b to a. side(buffer, starts, pack) moves each block between the side's lines
+  // and the buffer at starts[r], into the buffer when packing. Through host buffers (no GPU-aware
+  // MPI is assumed).
+  template <class SideA, class SideB>
+  void transpose(const parallel::RankGroup& group, const std::vector<std::size_t>& a_counts,
+                 const std::vector<std::size_t>& b_counts, bool forward, SideA&& a, SideB&& b) {
+    const std::vector<std::size_t>& out = forward ? a_counts : b_counts;
+    const std::vector<std::size_t>& in = forward ? b_counts : a_counts;
+    const auto grow = [](Buffer& buffer, std::size_t n) {
+      if (buffer.extent(0) < n)
+        buffer = Buffer(Kokkos::view_alloc(Kokkos::WithoutInitializing, buffer.label()), n);
     };
     grow(send_, std::accumulate(out.begin(), out.end(), std::size_t(0)));
     grow(receive_, std::accumulate(in.begin(), in.end(), std::size_t(0)));
-    pack(send_.data());
+    const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
+    if (forward)
+      a(send_.data(), starts(out), true);
+    else
+      b(send_.data(), starts(out), true);
     Kokkos::fence();
     const auto send_host = Kokkos::create_mirror_view_and_copy(HostSpace(), send_);
     const auto receive_host = Kokkos::create_mirror_view(HostSpace(), receive_);
     group.all_to_all_blocks(send_host.data(), out, receive_host.data(), in);
     Kokkos::deep_copy(receive_, receive_host);
-    unpack(receive_.data());
+    if (forward)
+      b(receive_.data(), starts(in), false);
+    else
+      a(receive_.data(), starts(in), false);
   }
-  // Where each rank's block starts in a trade's buffer.
+  // Where each rank's block starts in a transpose's buffer.
   static std::vector<std::size_t> starts(const std::vector<std::size_t>& counts) {
     std::vector<std::size_t> at(counts.size(), 0);
     for (std::size_t r = 1; r < counts.size(); ++r) at[r] = at[r - 1] + counts[r - 1];
     return at;
+  }
+  // One block between lines (element (a, b, c) at `at`) and a buffer (packed n0 x n1 x n2),
+  // into the buffer when packing, out of it times `scale` otherwise.
+  template <int Values>
+  static void move_box(bool pack, double* buffer, double* lines, AffineMap at, int n0, int n1,
+                       int n2, double scale = 1) {
+    const AffineMap packed = packed_box(n1, n2);
+    if (pack)
+      copy_box<Exec, Values>(buffer, packed, lines, at, n0, n1, n2);
+    else
+      copy_box<Exec, Values>(lines, at, buffer, packed, n0, n1, n2, scale);
   }
 
   // Forward: the block's interior cells of `field` (at `cell`) to the z lines of its share of the
@@ -623,37 +645,21 @@ class DecomposedPoissonSolver final : public PoissonSolver {
         copy_box<Exec, 1>(field, cell, real_.data(), lines, planes_, ny_, nz, scale);
       return;
     }
-    const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
     const auto field_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
       for (int q = 0; q < slabs_.z_parts(); ++q) {  // this block's cells, part q's rows
         AffineMap c = cell;
         c.base += rows_.first[q] * cell.sb;
-        const AffineMap b = packed_box(rows_.count[q], depth_);
-        if (pack)
-          copy_box<Exec, 1>(buffer + at[q], b, field, c, planes_, rows_.count[q], depth_);
-        else
-          copy_box<Exec, 1>(field, c, buffer + at[q], b, planes_, rows_.count[q], depth_, scale);
+        move_box<1>(pack, buffer + at[q], field, c, planes_, rows_.count[q], depth_, scale);
       }
     };
     const auto line_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
       for (int q = 0; q < slabs_.z_parts(); ++q) {  // part q's cells, my rows
         AffineMap l = lines;
         l.base = slabs_.first_cell(q);
-        const AffineMap b = packed_box(rows, slabs_.depth(q));
-        if (pack)
-          copy_box<Exec, 1>(buffer + at[q], b, real_.data(), l, planes_, rows, slabs_.depth(q));
-        else
-          copy_box<Exec, 1>(real_.data(), l, buffer + at[q], b, planes_, rows, slabs_.depth(q));
+        move_box<1>(pack, buffer + at[q], real_.data(), l, planes_, rows, slabs_.depth(q));
       }
     };
-    if (forward)
-      trade(
-          x_part_, rows_out_, rows_in_, [&](double* b) { field_side(b, starts(rows_out_), true); },
-          [&](double* b) { line_side(b, starts(rows_in_), false); });
-    else
-      trade(
-          x_part_, rows_in_, rows_out_, [&](double* b) { line_side(b, starts(rows_in_), true); },
-          [&](double* b) { field_side(b, starts(rows_out_), false); });
+    transpose(x_part_, rows_out_, rows_in_, forward, field_side, line_side);
   }
 
   // Forward: the z spectra of the block's lines (i, j, kz) to the x lines of the rank's own z
@@ -661,37 +667,19 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   // part p is ordered (i, j, kz) over the sender's planes and the receiver's modes.
   void x_transpose(bool forward) {
     const int rows = my_rows_, nx = nx_;
-    const FluidSlabs::CommunicationTimer timer(slabs_);
     const auto z_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
       for (int p = 0; p < slabs_.x_parts(); ++p) {  // my planes, part p's modes
         const AffineMap z{kz_.first[p], static_cast<std::ptrdiff_t>(rows) * nzh_, nzh_, 1};
-        const AffineMap b = packed_box(rows, kz_.count[p]);
-        if (pack)
-          copy_box<Exec, 2>(buffer + at[p], b, z_spectrum_.data(), z, planes_, rows, kz_.count[p]);
-        else
-          copy_box<Exec, 2>(z_spectrum_.data(), z, buffer + at[p], b, planes_, rows, kz_.count[p]);
+        move_box<2>(pack, buffer + at[p], z_spectrum_.data(), z, planes_, rows, kz_.count[p]);
       }
     };
     const auto x_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
       for (int p = 0; p < slabs_.x_parts(); ++p) {  // part p's planes, my modes
         const AffineMap x{slabs_.first_plane(p), 1, nx, static_cast<std::ptrdiff_t>(rows) * nx};
-        const AffineMap b = packed_box(rows, my_kz_);
-        if (pack)
-          copy_box<Exec, 2>(buffer + at[p], b, x_spectrum_.data(), x, slabs_.planes(p), rows,
-                            my_kz_);
-        else
-          copy_box<Exec, 2>(x_spectrum_.data(), x, buffer + at[p], b, slabs_.planes(p), rows,
-                            my_kz_);
+        move_box<2>(pack, buffer + at[p], x_spectrum_.data(), x, slabs_.planes(p), rows, my_kz_);
       }
     };
-    if (forward)
-      trade(
-          z_part_, x_out_, x_in_, [&](double* b) { z_side(b, starts(x_out_), true); },
-          [&](double* b) { x_side(b, starts(x_in_), false); });
-    else
-      trade(
-          z_part_, x_in_, x_out_, [&](double* b) { x_side(b, starts(x_in_), true); },
-          [&](double* b) { z_side(b, starts(x_out_), false); });
+    transpose(z_part_, x_out_, x_in_, forward, z_side, x_side);
   }
 
   // Pencils only. Forward: the x spectra of the rank's rows (kz, j, kx) to whole y lines of its
@@ -699,35 +687,19 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   // rank of z part q is ordered (kz, j, kx) over the sender's rows and the receiver's x modes.
   void modes_transpose(bool forward) {
     const int rows = my_rows_, nx = nx_, ny = ny_;
-    const FluidSlabs::CommunicationTimer timer(slabs_);
     const auto x_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
       for (int q = 0; q < slabs_.z_parts(); ++q) {  // my rows, part q's x modes
         const AffineMap x{kx_.first[q], static_cast<std::ptrdiff_t>(rows) * nx, nx, 1};
-        const AffineMap b = packed_box(rows, kx_.count[q]);
-        if (pack)
-          copy_box<Exec, 2>(buffer + at[q], b, x_spectrum_.data(), x, my_kz_, rows, kx_.count[q]);
-        else
-          copy_box<Exec, 2>(x_spectrum_.data(), x, buffer + at[q], b, my_kz_, rows, kx_.count[q]);
+        move_box<2>(pack, buffer + at[q], x_spectrum_.data(), x, my_kz_, rows, kx_.count[q]);
       }
     };
     const auto mode_side = [&](double* buffer, const std::vector<std::size_t>& at, bool pack) {
       for (int q = 0; q < slabs_.z_parts(); ++q) {  // part q's rows, my x modes
         const AffineMap m{rows_.first[q], static_cast<std::ptrdiff_t>(my_kx_) * ny, 1, ny};
-        const AffineMap b = packed_box(rows_.count[q], my_kx_);
-        if (pack)
-          copy_box<Exec, 2>(buffer + at[q], b, modes_.data(), m, my_kz_, rows_.count[q], my_kx_);
-        else
-          copy_box<Exec, 2>(modes_.data(), m, buffer + at[q], b, my_kz_, rows_.count[q], my_kx_);
+        move_box<2>(pack, buffer + at[q], modes_.data(), m, my_kz_, rows_.count[q], my_kx_);
       }
     };
-    if (forward)
-      trade(
-          x_part_, modes_out_, modes_in_, [&](double* b) { x_side(b, starts(modes_out_), true); },
-          [&](double* b) { mode_side(b, starts(modes_in_), false); });
-    else
-      trade(
-          x_part_, modes_in_, modes_out_, [&](double* b) { mode_side(b, starts(modes_in_), true); },
-          [&](double* b) { x_side(b, starts(modes_out_), false); });
+    transpose(x_part_, modes_out_, modes_in_, forward, x_side, mode_side);
   }
 
   // The rank's modes (kx, kz) in the order of its Thomas solves: kz slowest.
