@@ -107,8 +107,8 @@ FluidSlabs::FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose,
       if (!fits(z_parts))
         throw InputError(fmt::format(
             "fluid.z_ranks = {} does not fit {} ranks on a {} x {} x {} grid: it must divide the "
-            "ranks into at most min(nx, nz/2 + 1) = {} x parts of at most min(nx, ny, nz) = {} z "
-            "parts",
+            "ranks, leave at most min(nx, nz/2 + 1) = {} x parts and be at most min(nx, ny, nz) "
+            "= {}",
             z_parts, ranks, whole.nx, whole.ny, whole.nz, most_x, most_z));
       z_parts_ = z_parts;
     } else {
