@@ -20,8 +20,10 @@ ghost refreshes and migrations and the fluid's halos, gathers, sums and transpos
 step.
 
 The fluid entry: perf/fluid.cpp's channel on the paper's grid (--fluid-grid, 208 x 48 x 112), in
-x slabs on 2 ranks (docs/numerics.md, "The fluid on several ranks"), in the same alternation; the
-communication share is that of its halos, reductions and the Poisson solve's transposes.
+x slabs on 2 ranks (docs/numerics.md, "The fluid on several ranks"), and in 1 x 2 pencils (the
+cut past the slabs' reach, timed here at equal ranks: `pencils_over_slabs`), in the same
+alternation; the communication share is that of its halos, reductions and the Poisson solve's
+transposes.
 """
 import argparse
 import json
@@ -145,7 +147,7 @@ if args.coupled_time > 0:
 runs = {1: [], 2: []}
 peer_runs = {1: [], 2: []}
 coupled_runs = {1: [], 2: []}
-fluid_runs = {1: [], 2: []}
+fluid_runs = {1: [], 2: [], "pencils": []}
 bench_fluid = os.path.join(args.build, "bin", "bench_fluid")
 for _ in range(args.repeats):
     for ranks in (1, 2):
@@ -158,10 +160,12 @@ for _ in range(args.repeats):
                                                  os.path.join(work, f"coupled_{ranks}"),
                                                  coupled_sets))
         if args.fluid_grid != "none":
-            fluid_runs[ranks].append(last_json(
-                [mpiexec] + flags + ["-n", str(ranks), bench_fluid, "--grid", args.fluid_grid,
-                                     "--steps", str(args.fluid_steps), "--repeats", "1",
-                                     "--warmup", "2"]))
+            fluid = [mpiexec] + flags + ["-n", str(ranks), bench_fluid, "--grid", args.fluid_grid,
+                                         "--steps", str(args.fluid_steps), "--repeats", "1",
+                                         "--warmup", "2"]
+            fluid_runs[ranks].append(last_json(fluid))
+            if ranks == 2:
+                fluid_runs["pencils"].append(last_json(fluid + ["--z-ranks", "2"]))
 shutil.rmtree(work, ignore_errors=True)
 
 
@@ -217,6 +221,13 @@ def fluid_entry():
         "decomposed_2_ranks": two["decomposed"],
         "poisson_2_ranks": two["poisson"],
         "phases_2_ranks": two["phases"],
+        "cell_steps_per_s_2_ranks_pencils": rate["pencils"],
+        "pencils_over_slabs": statistics.median(
+            p["cell_steps_per_s"] / s["cell_steps_per_s"]
+            for p, s in zip(fluid_runs["pencils"], fluid_runs[2])),
+        "communication_fraction_2_ranks_pencils": statistics.median(
+            r["communication_fraction"] for r in fluid_runs["pencils"]),
+        "poisson_2_ranks_pencils": fluid_runs["pencils"][0]["poisson"],
     }
 
 

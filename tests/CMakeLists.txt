@@ -94,7 +94,7 @@ if(BARCHAN_ENABLE_MPI)
   set_tests_properties(bench_script_mpi PROPERTIES
     LABELS "unit;mpi"
     ENVIRONMENT "BARCHAN_BENCH_NO_BUILD=1;BARCHAN_BUILD_DIR=${CMAKE_BINARY_DIR};${BARCHAN_TEST_ENVIRONMENT}"
-    PASS_REGULAR_EXPRESSION "\\{\"bench\": \"mpi\", \"dem\": \\{\"particles\": 300, .*\"speedup_2_ranks\": [0-9].*\"coupled\": \\{\"scene\": \"bedload.*\"grains\": 300, .*\"speedup_2_ranks\": [0-9].*\"fluid\": \\{\"grid\": \"16x12x8\", .*\"speedup_2_ranks\": [0-9].*\"decomposed_2_ranks\": true")
+    PASS_REGULAR_EXPRESSION "\\{\"bench\": \"mpi\", \"dem\": \\{\"particles\": 300, .*\"speedup_2_ranks\": [0-9].*\"coupled\": \\{\"scene\": \"bedload.*\"grains\": 300, .*\"speedup_2_ranks\": [0-9].*\"fluid\": \\{\"grid\": \"16x12x8\", .*\"speedup_2_ranks\": [0-9].*\"decomposed_2_ranks\": true.*\"poisson_2_ranks_pencils\": \"[^\"]* in 1 x 2 pencils")
 endif()
 add_test(NAME bench_script_dem_dt
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench dem-dt --fractions 0.3 --grains 100
