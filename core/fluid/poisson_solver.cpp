@@ -317,7 +317,6 @@ class SpectralPoissonSolver final : public PoissonSolver {
 };
 
 #if defined(BARCHAN_HAVE_FFTW) || (defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA))
-#define BARCHAN_DECOMPOSED_POISSON 1
 // The slabs' layout: a mode (kz local, kx) holds its row j at (kz ny + j) nx + kx, the x
 // transforms' layout; on pencils each mode's rows lie together, at mode ny + j. (At namespace
 // scope: nvcc takes no private type into a kernel.)

@@ -42,11 +42,12 @@ class PoissonSolver {
 // The solver this build provides for `grid` (throws std::runtime_error when it has no FFT library).
 // FFTW's transforms run on `fft_threads` threads (0: as many as the host execution space has, one
 // on Serial; one without FFTW's threads library); cuFFT ignores it. With `slabs` cut across the
-// ranks, the solver of one slab each (collective: every rank solves at once).
+// ranks (x slabs or pencils), the solver of one block each (collective: every rank solves at
+// once).
 std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid, int fft_threads = 0,
                                                    const FluidSlabs* slabs = nullptr);
-// Why this build cannot solve on x slabs (empty when it can): the slab solve runs FFTW, and a
-// cuFFT-only build keeps the grid whole on every rank (its GPUs each step the whole fluid).
+// Why this build cannot solve on a cut grid (empty when it can): the decomposed solve runs FFTW,
+// or cuFFT where the fields live on a CUDA device; a build with neither keeps the grid whole.
 std::string slab_poisson_unavailable();
 
 }  // namespace barchan
