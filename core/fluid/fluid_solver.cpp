@@ -361,6 +361,8 @@ nlohmann::ordered_json FluidSolver::report() const {
           {"last_divergence", last_divergence_},
           {"poisson", poisson_name()},
           {"ranks", slabs_.ranks()},
+          {"x_parts", slabs_.x_parts()},
+          {"z_parts", slabs_.z_parts()},
           {"communication_seconds", slabs_.communication_seconds()},
           {"phase_seconds", timer_.seconds_json()}};
 }

@@ -1134,6 +1134,9 @@ TEST_CASE(
     CHECK(std::abs(last_value(series, "mean_pressure_gradient") -
                    last_value(one_series, "mean_pressure_gradient")) <= 1e-12 * 0.1 * 1000 / dt);
     CHECK(last_value(series, "step") == last_value(one_series, "step"));
+    const auto fluid = nlohmann::json::parse(slurp(dir / out / "summary.json"))["results"]["fluid"];
+    CHECK(fluid["z_parts"] == std::max(1, z_ranks));
+    CHECK(fluid["x_parts"].get<int>() * fluid["z_parts"].get<int>() == ranks);
     CHECK_THAT(
         slurp(dir / out / "log.txt"),
         Contains(z_ranks > 0 ? "fluid: 1 x " + std::to_string(ranks) + " pencils of 8 x 8 x 8 cells"
