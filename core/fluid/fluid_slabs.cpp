@@ -1,7 +1,7 @@
 // FluidSlabs (see fluid_slabs.hpp). Every transfer moves boxes of cells: a run of planes of a
 // LayoutRight field is one contiguous block, and within it a box's z cells of each row are a
-// contiguous run. They go through host buffers to MPI (parallel.hpp), the x halos of host fields
-// straight from the field.
+// contiguous run. They go through host buffers to MPI (parallel.hpp), packed on the device for
+// device fields; the x halos of host fields go straight from the field.
 #include "core/fluid/fluid_slabs.hpp"
 
 #include "base/errors.hpp"
@@ -42,17 +42,49 @@ void each_box_row(const Field& like, const Box& b, Each&& each) {
     for (int j = 0; j < b.rows; ++j, at += b.depth) each(p * plane + j * row + b.k_first, at);
 }
 
-// A box of a field (on the device or the host), row after row, into `out` (box.values()), through
-// a host copy of its planes for device fields.
+// A device field's box (planes i0 .., rows j < rows, cells k0 ..) through a buffer of its own
+// size on the device: the box's cells row after row into `buffer` (pack) or out of it (unpack:
+// set, or added when `add`). Host fields never come here: their planes are read and written in
+// place. (The box comes as ints: nvcc takes no private type into the template around a kernel.)
+template <class Field, class Buffer>
+void device_box_copy(const Field& f, int i0, int planes, int rows, int k0, int depth,
+                     const Buffer& buffer, bool pack, bool add) {
+  Kokkos::parallel_for(
+      "fluid_slabs::box_copy",
+      Kokkos::MDRangePolicy<typename Field::execution_space, Kokkos::Rank<3>>(
+          {0, 0, 0}, {planes, rows, depth}),
+      KOKKOS_LAMBDA(const int p, const int j, const int k) {
+        const std::size_t at = (static_cast<std::size_t>(p) * rows + j) * depth + k;
+        real& cell = f(i0 + p, j, k0 + k);
+        if (pack)
+          buffer(at) = cell;
+        else
+          cell = add ? cell + buffer(at) : buffer(at);
+      });
+}
+
+template <class Field>
+constexpr bool on_host =
+    Kokkos::SpaceAccessibility<HostSpace, typename Field::memory_space>::accessible;
+
+// A box of a field (on the device or the host), row after row, into `out` (box.values()): read in
+// place on the host, packed on the device and only the box copied over.
 template <class Field, class Box>
 void pack_box(const Field& f, const Box& b, double* out) {
   if (b.values() == 0) return;
   Kokkos::fence();  // the kernels that wrote the field are done (the host reads it below)
-  const auto host =
-      Kokkos::create_mirror_view_and_copy(HostSpace(), planes_of(f, b.i_first, b.planes));
-  each_box_row(f, b, [&](std::size_t from, std::size_t to) {
-    std::copy(host.data() + from, host.data() + from + b.depth, out + to);
-  });
+  if constexpr (on_host<Field>) {
+    const auto planes = planes_of(f, b.i_first, b.planes);
+    each_box_row(f, b, [&](std::size_t from, std::size_t to) {
+      std::copy(planes.data() + from, planes.data() + from + b.depth, out + to);
+    });
+  } else {
+    Kokkos::View<double*, typename Field::memory_space> buffer(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::box"), b.values());
+    device_box_copy(f, b.i_first, b.planes, b.rows, b.k_first, b.depth, buffer, true, false);
+    Kokkos::deep_copy(Kokkos::View<double*, HostSpace, Kokkos::MemoryUnmanaged>(out, b.values()),
+                      buffer);
+  }
 }
 
 // The reverse: `in` into the box, added to it when `add`, the rest of the field as it was.
@@ -60,16 +92,22 @@ template <class Field, class Box>
 void unpack_box(const Field& f, const Box& b, const double* in, bool add) {
   if (b.values() == 0) return;
   Kokkos::fence();
-  const auto planes = planes_of(f, b.i_first, b.planes);
-  const auto host = Kokkos::create_mirror_view_and_copy(HostSpace(), planes);
-  each_box_row(f, b, [&](std::size_t to, std::size_t from) {
-    double* row = host.data() + to;
-    if (add)
-      for (int k = 0; k < b.depth; ++k) row[k] += in[from + k];
-    else
-      std::copy(in + from, in + from + b.depth, row);
-  });
-  Kokkos::deep_copy(planes, host);  // nothing to copy where the planes are host memory
+  if constexpr (on_host<Field>) {
+    const auto planes = planes_of(f, b.i_first, b.planes);
+    each_box_row(f, b, [&](std::size_t to, std::size_t from) {
+      double* row = planes.data() + to;
+      if (add)
+        for (int k = 0; k < b.depth; ++k) row[k] += in[from + k];
+      else
+        std::copy(in + from, in + from + b.depth, row);
+    });
+  } else {
+    Kokkos::View<double*, typename Field::memory_space> buffer(
+        Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::box"), b.values());
+    Kokkos::deep_copy(
+        buffer, Kokkos::View<const double*, HostSpace, Kokkos::MemoryUnmanaged>(in, b.values()));
+    device_box_copy(f, b.i_first, b.planes, b.rows, b.k_first, b.depth, buffer, false, add);
+  }
 }
 
 // A field's cells i_offset .. i_offset + nx + 1 and k_offset .. k_offset + nz + 1 (a block with
