@@ -133,10 +133,6 @@ Hdf5File::~Hdf5File() {
     std::remove(temporary_of(path_).c_str());  // not committed: no temporary left behind
 }
 
-const char* Hdf5File::driver() const {
-  return kind_ == Kind::mpi_io ? "mpi-io" : "memory";
-}
-
 bool Hdf5File::writes() const {
   return failure_.empty() && (kind_ != Kind::gathered || parallel::is_root());
 }
@@ -391,9 +387,6 @@ Hdf5File::Hdf5File(std::string path, Kind kind) : path_(std::move(path)), kind_(
 }
 Hdf5File::Hdf5File(Hdf5File&& other) noexcept : path_(std::move(other.path_)) {}
 Hdf5File::~Hdf5File() = default;
-const char* Hdf5File::driver() const {
-  return "none";
-}
 template <class T>
 void Hdf5File::write(const std::string&, const std::vector<T>&, const std::vector<std::size_t>&,
                      const std::string&, const std::string&) {}

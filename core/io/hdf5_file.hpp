@@ -40,9 +40,6 @@ class Hdf5File {
   Hdf5File& operator=(const Hdf5File&) = delete;
   Hdf5File& operator=(Hdf5File&&) = delete;
 
-  // How this file is written: "memory" (one rank's, or gathered on rank 0) or "mpi-io".
-  const char* driver() const;
-
   // A dataset of the given shape (row-major, the last index fastest); data.size() must be the
   // product of the shape. T is double (stored as IEEE float64), std::int64_t, std::int32_t or
   // std::uint8_t (stored little-endian).
