@@ -69,8 +69,16 @@ constexpr bool on_host =
 
 // A box of a field (on the device or the host), row after row, into `out` (box.values()): read in
 // place on the host, packed on the device and only the box copied over.
+// The device buffer of a box transfer, grown to hold n values.
+using DeviceBox = Kokkos::View<double*, MemSpace>;
+[[maybe_unused]] DeviceBox& box_buffer(DeviceBox& buffer, std::size_t n) {
+  if (buffer.extent(0) < n)
+    buffer = DeviceBox(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::box"), n);
+  return buffer;
+}
+
 template <class Field, class Box>
-void pack_box(const Field& f, const Box& b, double* out) {
+void pack_box(const Field& f, const Box& b, double* out, DeviceBox& scratch) {
   if (b.values() == 0) return;
   Kokkos::fence();  // the kernels that wrote the field are done (the host reads it below)
   if constexpr (on_host<Field>) {
@@ -79,8 +87,8 @@ void pack_box(const Field& f, const Box& b, double* out) {
       std::copy(planes.data() + from, planes.data() + from + b.depth, out + to);
     });
   } else {
-    Kokkos::View<double*, typename Field::memory_space> buffer(
-        Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::box"), b.values());
+    const auto buffer = Kokkos::subview(box_buffer(scratch, b.values()),
+                                        std::make_pair(std::size_t(0), b.values()));
     device_box_copy(f, b.i_first, b.planes, b.rows, b.k_first, b.depth, buffer, true, false);
     Kokkos::deep_copy(Kokkos::View<double*, HostSpace, Kokkos::MemoryUnmanaged>(out, b.values()),
                       buffer);
@@ -89,7 +97,7 @@ void pack_box(const Field& f, const Box& b, double* out) {
 
 // The reverse: `in` into the box, added to it when `add`, the rest of the field as it was.
 template <class Field, class Box>
-void unpack_box(const Field& f, const Box& b, const double* in, bool add) {
+void unpack_box(const Field& f, const Box& b, const double* in, bool add, DeviceBox& scratch) {
   if (b.values() == 0) return;
   Kokkos::fence();
   if constexpr (on_host<Field>) {
@@ -102,8 +110,8 @@ void unpack_box(const Field& f, const Box& b, const double* in, bool add) {
         std::copy(in + from, in + from + b.depth, row);
     });
   } else {
-    Kokkos::View<double*, typename Field::memory_space> buffer(
-        Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::box"), b.values());
+    const auto buffer = Kokkos::subview(box_buffer(scratch, b.values()),
+                                        std::make_pair(std::size_t(0), b.values()));
     Kokkos::deep_copy(
         buffer, Kokkos::View<const double*, HostSpace, Kokkos::MemoryUnmanaged>(in, b.values()));
     device_box_copy(f, b.i_first, b.planes, b.rows, b.k_first, b.depth, buffer, false, add);
@@ -121,6 +129,12 @@ auto block_of(const Field& whole, const kernels::fluid::GridViews& block) {
 
 }  // namespace
 
+struct FluidSlabs::Scratch {
+  Kokkos::View<real**, Kokkos::LayoutRight, MemSpace> sheet_out, sheet_in;  // a z halo's sheets
+  Kokkos::View<real**, Kokkos::LayoutRight, MemSpace>::HostMirror sheet_out_host, sheet_in_host;
+  DeviceBox box;  // a device field's box (host builds never use it)
+};
+
 EvenSplit::EvenSplit(int n, int parts) {
   const int base = n / parts, extra = n % parts;
   for (int r = 0; r < parts; ++r) {
@@ -131,7 +145,7 @@ EvenSplit::EvenSplit(int n, int parts) {
 
 FluidSlabs::FluidSlabs(const kernels::fluid::GridViews& whole, bool decompose,
                        const std::string& unavailable, int z_parts)
-    : whole_(whole), local_(whole), rank_(parallel::rank()) {
+    : whole_(whole), local_(whole), rank_(parallel::rank()), scratch_(std::make_shared<Scratch>()) {
   const int ranks = parallel::size();
   // x parts need a plane and a z mode each (poisson_solver.cpp splits the z modes over them), z
   // parts a z cell, a y row and an x mode each (the y rows and x modes of the transposes).
@@ -221,14 +235,20 @@ void FluidSlabs::exchange_z_ghosts(const View3D<real>& f) const {
   const int n = local_.nz, px = x_part(rank_), pz = z_part(rank_);
   const int up = rank_of(px, (pz + 1) % z_parts_),
             down = rank_of(px, (pz + z_parts_ - 1) % z_parts_);
-  // The sheet of cells k of every (i, j), ghosts included: strided, so copied into a buffer.
-  using Sheet = Kokkos::View<real**, Kokkos::LayoutRight, MemSpace>;
-  const Sheet out(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::z_out"),
-                  f.extent(0), f.extent(1));
-  const Sheet in(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::z_in"), f.extent(0),
-                 f.extent(1));
-  const auto out_host = Kokkos::create_mirror_view(out);
-  const auto in_host = Kokkos::create_mirror_view(in);
+  // The sheet of cells k of every (i, j), ghosts included: strided, so copied into a buffer
+  // (made once: every field of a block has the block's extents).
+  Scratch& s = *scratch_;
+  if (s.sheet_out.extent(0) != f.extent(0) || s.sheet_out.extent(1) != f.extent(1)) {
+    using Sheet = decltype(s.sheet_out);
+    s.sheet_out = Sheet(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::z_out"),
+                        f.extent(0), f.extent(1));
+    s.sheet_in = Sheet(Kokkos::view_alloc(Kokkos::WithoutInitializing, "fluid_slabs::z_in"),
+                       f.extent(0), f.extent(1));
+    s.sheet_out_host = Kokkos::create_mirror_view(s.sheet_out);
+    s.sheet_in_host = Kokkos::create_mirror_view(s.sheet_in);
+  }
+  const auto &out = s.sheet_out, &in = s.sheet_in;
+  const auto &out_host = s.sheet_out_host, &in_host = s.sheet_in_host;
   const auto trade = [&](int send_k, int to, int receive_k, int from) {
     Kokkos::deep_copy(out, Kokkos::subview(f, Kokkos::ALL, Kokkos::ALL, send_k));
     Kokkos::deep_copy(out_host, out);  // (blocking: the copy above is done)
@@ -303,18 +323,18 @@ void FluidSlabs::gather_region(const View3D<real>& slab, const Whole& whole,
       all(std::accumulate(counts.begin(), counts.end(), std::size_t(0)));
   mine.i_first -= local_.i_offset;
   mine.k_first -= local_.k_offset;
-  pack_box(slab, mine, own.data());
+  pack_box(slab, mine, own.data(), scratch_->box);
   parallel::all_gather_blocks(own.data(), all.data(), counts);
   std::size_t at = 0;
   for (int r = 0; r < ranks(); at += counts[r], ++r)
-    unpack_box(whole, box_in_region(r, region), all.data() + at, false);
+    unpack_box(whole, box_in_region(r, region), all.data() + at, false, scratch_->box);
   // The x ghost planes, periodic in x, from the planes just gathered.
   const int nx = whole_.nx;
   const Box column{0, 1, region.rows, 0, whole_.nz + 2};
   std::vector<double> plane(column.values());
   const auto wrap = [&](int from, int to) {
-    pack_box(whole, Box{from, 1, column.rows, 0, column.depth}, plane.data());
-    unpack_box(whole, Box{to, 1, column.rows, 0, column.depth}, plane.data(), false);
+    pack_box(whole, Box{from, 1, column.rows, 0, column.depth}, plane.data(), scratch_->box);
+    unpack_box(whole, Box{to, 1, column.rows, 0, column.depth}, plane.data(), false, scratch_->box);
   };
   if (region.last == nx) wrap(nx, 0);
   if (region.first == 1) wrap(1, nx + 1);
@@ -367,14 +387,14 @@ void FluidSlabs::add_into_slab(const View3D<real>& whole, const View3D<real>& sl
     std::vector<double> all(std::accumulate(counts.begin(), counts.end(), std::size_t(0)));
     std::size_t at = 0;
     for (int r = 0; r < ranks(); at += counts[r], ++r)
-      pack_box(whole, box_in_region(r, region), all.data() + at);
+      pack_box(whole, box_in_region(r, region), all.data() + at, scratch_->box);
     parallel::reduce_scatter_blocks(all.data(), own.data(), counts);
   } else {
-    pack_box(whole, mine, own.data());
+    pack_box(whole, mine, own.data(), scratch_->box);
   }
   mine.i_first -= local_.i_offset;
   mine.k_first -= local_.k_offset;
-  unpack_box(slab, mine, own.data(), true);
+  unpack_box(slab, mine, own.data(), true, scratch_->box);
 }
 
 void FluidSlabs::sum_over_ranks(const View3D<real>& whole, Region region) const {
@@ -389,9 +409,9 @@ void FluidSlabs::sum_over_ranks(const View3D<real>& whole, Region region) const 
     b.planes = static_cast<int>(whole.extent(0));
   }
   std::vector<double> values(b.values());
-  pack_box(whole, b, values.data());
+  pack_box(whole, b, values.data(), scratch_->box);
   parallel::sum_in_place(values);
-  unpack_box(whole, b, values.data(), false);
+  unpack_box(whole, b, values.data(), false, scratch_->box);
 }
 
 double FluidSlabs::sum(double local) const {

@@ -145,6 +145,10 @@ class FluidSlabs {
   std::vector<int> first_, planes_, k_first_, depth_;
   std::string kept_whole_because_;
   std::shared_ptr<double> communication_s_ = std::make_shared<double>(0.0);
+  // The buffers the transfers reuse, shared by this object's copies: grown, never shrunk, so that
+  // a step allocates nothing once they have their size (fluid_slabs.cpp).
+  struct Scratch;
+  std::shared_ptr<Scratch> scratch_;
 };
 
 // n cells split into `parts` runs as even as they go, the first n % parts one longer: the first

@@ -24,7 +24,7 @@ using namespace kernels::fluid;
 FluidSolver::FluidSolver(const FluidSettings& settings)
     : settings_(settings),
       grid_(settings.grid),
-      slabs_(grid_.views(), settings.decompose, slab_poisson_unavailable(), settings.z_ranks),
+      slabs_(grid_.views(), settings.decompose, decomposed_poisson_unavailable(), settings.z_ranks),
       poisson_(make_poisson_solver(grid_, settings.fft_threads, &slabs_)),
       poisson_name_(poisson_->name()) {
   const GridViews& g = slabs_.local();

@@ -482,6 +482,7 @@ template <class Lines>
 class DecomposedPoissonSolver final : public PoissonSolver {
   using Exec = typename Lines::execution_space;
   using Buffer = Kokkos::View<double*, typename Exec::memory_space>;
+  using HostBuffer = typename Buffer::HostMirror;
 
  public:
   DecomposedPoissonSolver(const FluidGrid& grid, const FluidSlabs& slabs, int threads)
@@ -591,22 +592,28 @@ class DecomposedPoissonSolver final : public PoissonSolver {
                  const std::vector<std::size_t>& b_counts, bool forward, SideA&& a, SideB&& b) {
     const std::vector<std::size_t>& out = forward ? a_counts : b_counts;
     const std::vector<std::size_t>& in = forward ? b_counts : a_counts;
-    const auto grow = [](Buffer& buffer, std::size_t n) {
-      if (buffer.extent(0) < n)
-        buffer = Buffer(Kokkos::view_alloc(Kokkos::WithoutInitializing, buffer.label()), n);
+    // The buffers and their host mirrors (the same Views on host backends), grown once.
+    const auto grow = [](Buffer& buffer, HostBuffer& host, std::size_t n) {
+      if (buffer.extent(0) >= n) return;
+      buffer = Buffer(Kokkos::view_alloc(Kokkos::WithoutInitializing, buffer.label()), n);
+      host = Kokkos::create_mirror_view(buffer);
     };
-    grow(send_, std::accumulate(out.begin(), out.end(), std::size_t(0)));
-    grow(receive_, std::accumulate(in.begin(), in.end(), std::size_t(0)));
+    const std::size_t sent = std::accumulate(out.begin(), out.end(), std::size_t(0));
+    const std::size_t received = std::accumulate(in.begin(), in.end(), std::size_t(0));
+    grow(send_, send_host_, sent);
+    grow(receive_, receive_host_, received);
     const FluidSlabs::CommunicationTimer timer(slabs_);  // the packing is the transpose's too
     if (forward)
       a(send_.data(), starts(out), true);
     else
       b(send_.data(), starts(out), true);
     Kokkos::fence();
-    const auto send_host = Kokkos::create_mirror_view_and_copy(HostSpace(), send_);
-    const auto receive_host = Kokkos::create_mirror_view(HostSpace(), receive_);
-    group.all_to_all_blocks(send_host.data(), out, receive_host.data(), in);
-    Kokkos::deep_copy(receive_, receive_host);
+    const auto part = [](const auto& v, std::size_t n) {
+      return Kokkos::subview(v, std::make_pair(std::size_t(0), n));
+    };
+    Kokkos::deep_copy(part(send_host_, sent), part(send_, sent));  // nothing to copy on the host
+    group.all_to_all_blocks(send_host_.data(), out, receive_host_.data(), in);
+    Kokkos::deep_copy(part(receive_, received), part(receive_host_, received));
     if (forward)
       b(receive_.data(), starts(in), false);
     else
@@ -724,6 +731,7 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   // The lines of each stage (complex values as pairs of doubles), and the trades' buffers.
   Buffer real_, z_spectrum_, x_spectrum_, modes_, send_{"poisson::send", 0},
       receive_{"poisson::receive", 0};
+  HostBuffer send_host_, receive_host_;
   Lines lines_;  // after the buffers it transforms
   DeviceFactors<Exec> factors_;
 };
@@ -731,7 +739,7 @@ class DecomposedPoissonSolver final : public PoissonSolver {
 
 }  // namespace
 
-std::string slab_poisson_unavailable() {
+std::string decomposed_poisson_unavailable() {
 #if defined(BARCHAN_HAVE_CUFFT) && defined(KOKKOS_ENABLE_CUDA)
   if (std::is_same<ExecSpace, Kokkos::Cuda>::value) return "";
 #endif

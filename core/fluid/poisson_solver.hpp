@@ -48,6 +48,6 @@ std::unique_ptr<PoissonSolver> make_poisson_solver(const FluidGrid& grid, int ff
                                                    const FluidSlabs* slabs = nullptr);
 // Why this build cannot solve on a cut grid (empty when it can): the decomposed solve runs FFTW,
 // or cuFFT where the fields live on a CUDA device; a build with neither keeps the grid whole.
-std::string slab_poisson_unavailable();
+std::string decomposed_poisson_unavailable();
 
 }  // namespace barchan
