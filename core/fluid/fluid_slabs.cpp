@@ -7,6 +7,7 @@
 #include "base/errors.hpp"
 #include "core/system/parallel.hpp"
 #include "kernels/fluid/boundaries.hpp"
+#include "kernels/fluid/box_copy.hpp"
 
 #include <fmt/format.h>
 
@@ -42,27 +43,6 @@ void each_box_row(const Field& like, const Box& b, Each&& each) {
     for (int j = 0; j < b.rows; ++j, at += b.depth) each(p * plane + j * row + b.k_first, at);
 }
 
-// A device field's box (planes i0 .., rows j < rows, cells k0 ..) through a buffer of its own
-// size on the device: the box's cells row after row into `buffer` (pack) or out of it (unpack:
-// set, or added when `add`). Host fields never come here: their planes are read and written in
-// place. (The box comes as ints: nvcc takes no private type into the template around a kernel.)
-template <class Field, class Buffer>
-void device_box_copy(const Field& f, int i0, int planes, int rows, int k0, int depth,
-                     const Buffer& buffer, bool pack, bool add) {
-  Kokkos::parallel_for(
-      "fluid_slabs::box_copy",
-      Kokkos::MDRangePolicy<typename Field::execution_space, Kokkos::Rank<3>>(
-          {0, 0, 0}, {planes, rows, depth}),
-      KOKKOS_LAMBDA(const int p, const int j, const int k) {
-        const std::size_t at = (static_cast<std::size_t>(p) * rows + j) * depth + k;
-        real& cell = f(i0 + p, j, k0 + k);
-        if (pack)
-          buffer(at) = cell;
-        else
-          cell = add ? cell + buffer(at) : buffer(at);
-      });
-}
-
 template <class Field>
 constexpr bool on_host =
     Kokkos::SpaceAccessibility<HostSpace, typename Field::memory_space>::accessible;
@@ -89,7 +69,9 @@ void pack_box(const Field& f, const Box& b, double* out, DeviceBox& scratch) {
   } else {
     const auto buffer = Kokkos::subview(box_buffer(scratch, b.values()),
                                         std::make_pair(std::size_t(0), b.values()));
-    device_box_copy(f, b.i_first, b.planes, b.rows, b.k_first, b.depth, buffer, true, false);
+    kernels::fluid::copy_box<ExecSpace, 1>(
+        buffer.data(), kernels::fluid::packed_box(b.rows, b.depth), f.data(),
+        kernels::fluid::field_box(f, b.i_first, b.k_first), b.planes, b.rows, b.depth);
     Kokkos::deep_copy(Kokkos::View<double*, HostSpace, Kokkos::MemoryUnmanaged>(out, b.values()),
                       buffer);
   }
@@ -114,7 +96,14 @@ void unpack_box(const Field& f, const Box& b, const double* in, bool add, Device
                                         std::make_pair(std::size_t(0), b.values()));
     Kokkos::deep_copy(
         buffer, Kokkos::View<const double*, HostSpace, Kokkos::MemoryUnmanaged>(in, b.values()));
-    device_box_copy(f, b.i_first, b.planes, b.rows, b.k_first, b.depth, buffer, false, add);
+    const auto box = kernels::fluid::field_box(f, b.i_first, b.k_first);
+    const auto packed = kernels::fluid::packed_box(b.rows, b.depth);
+    if (add)
+      kernels::fluid::copy_box<ExecSpace, 1, true>(f.data(), box, buffer.data(), packed, b.planes,
+                                                   b.rows, b.depth);
+    else
+      kernels::fluid::copy_box<ExecSpace, 1>(f.data(), box, buffer.data(), packed, b.planes, b.rows,
+                                             b.depth);
   }
 }
 

@@ -7,6 +7,7 @@
 
 #include "core/fluid/fluid_slabs.hpp"
 #include "core/system/parallel.hpp"
+#include "kernels/fluid/box_copy.hpp"
 
 #include <algorithm>
 #include <array>
@@ -333,49 +334,9 @@ struct RowsTogetherIndex {
   }
 };
 
-// Where element (a, b, c) of a box lies in an array: base + a sa + b sb + c sc, counted in
-// values (a complex value is one). Every transfer of the decomposed solve copies a box between
-// two such maps: a field and a buffer, lines and a buffer.
-struct AffineMap {
-  std::ptrdiff_t base = 0, sa = 0, sb = 0, sc = 0;
-  KOKKOS_INLINE_FUNCTION std::ptrdiff_t operator()(int a, int b, int c) const {
-    return base + a * sa + b * sb + c * sc;
-  }
-};
-// A box of n0 x n1 x n2 values packed row-major.
-inline AffineMap packed_box(int n1, int n2) {
-  return {0, static_cast<std::ptrdiff_t>(n1) * n2, n2, 1};
-}
-
-// to[to_at(a, b, c)] = scale from[from_at(a, b, c)] for the box n0 x n1 x n2, Values doubles a
-// value (1 real, 2 complex), in the execution space Exec. On host backends a work item is a run
-// along c, a plain strided loop (a 3D MDRange's tiles cost 4x the instructions there); on devices
-// every value has its thread.
-template <class Exec, int Values>
-void copy_box(double* to, AffineMap to_at, const double* from, AffineMap from_at, int n0, int n1,
-              int n2, double scale = 1) {
-  if (n0 <= 0 || n1 <= 0 || n2 <= 0) return;
-  if constexpr (Kokkos::SpaceAccessibility<HostSpace, typename Exec::memory_space>::accessible) {
-    Kokkos::parallel_for(
-        "poisson::transpose_copy", Kokkos::RangePolicy<Exec>(0, n0 * n1),
-        KOKKOS_LAMBDA(const int run) {
-          const int a = run / n1, b = run % n1;
-          double* t = to + to_at(a, b, 0) * Values;
-          const double* f = from + from_at(a, b, 0) * Values;
-          const std::ptrdiff_t ts = to_at.sc * Values, fs = from_at.sc * Values;
-          for (int c = 0; c < n2; ++c)
-            for (int v = 0; v < Values; ++v) t[c * ts + v] = scale * f[c * fs + v];
-        });
-  } else {
-    Kokkos::parallel_for(
-        "poisson::transpose_copy",
-        Kokkos::MDRangePolicy<Exec, Kokkos::Rank<3>>({0, 0, 0}, {n0, n1, n2}),
-        KOKKOS_LAMBDA(const int a, const int b, const int c) {
-          const std::ptrdiff_t t = to_at(a, b, c) * Values, f = from_at(a, b, c) * Values;
-          for (int v = 0; v < Values; ++v) to[t + v] = scale * from[f + v];
-        });
-  }
-}
+using kernels::fluid::AffineMap;
+using kernels::fluid::copy_box;
+using kernels::fluid::packed_box;
 
 #if defined(BARCHAN_HAVE_FFTW)
 // The decomposed solve's batched 1D transforms with FFTW on the host: r2c and c2r along z of
@@ -539,7 +500,7 @@ class DecomposedPoissonSolver final : public PoissonSolver {
 
   void solve(const View3D<real>& rhs, const View3D<real>& phi) override {
     const auto r = Kokkos::create_mirror_view_and_copy(typename Exec::memory_space(), rhs);
-    rows_transpose(true, r.data(), field_map(r, 0), 1);
+    rows_transpose(true, r.data(), interior(r), 1);
     Kokkos::fence();
     lines_.z_forward();
     x_transpose(true);
@@ -555,7 +516,7 @@ class DecomposedPoissonSolver final : public PoissonSolver {
     const auto p = Kokkos::create_mirror_view(typename Exec::memory_space(), phi);
     Kokkos::deep_copy(p, phi);                                  // keeps the ghosts
     const real scale = 1.0 / (static_cast<double>(nx_) * nz_);  // FFTs are unnormalised
-    rows_transpose(false, p.data(), field_map(p, 0), scale);
+    rows_transpose(false, p.data(), interior(p), scale);
     Kokkos::deep_copy(phi, p);
   }
 
@@ -574,12 +535,12 @@ class DecomposedPoissonSolver final : public PoissonSolver {
   }
 
  private:
-  // The interior cell (a + 1, j0 + b + 1, c + 1) of a ghosted LayoutRight field.
+  // The interior cell (a + 1, b + 1, c + 1) of a ghosted field.
   template <class Field>
-  static AffineMap field_map(const Field& f, int j0) {
-    const auto s0 = static_cast<std::ptrdiff_t>(f.stride_0()),
-               s1 = static_cast<std::ptrdiff_t>(f.stride_1());
-    return {s0 + (j0 + 1) * s1 + 1, s0, s1, 1};
+  static AffineMap interior(const Field& f) {
+    AffineMap cell = kernels::fluid::field_box(f, 1, 1);
+    cell.base += cell.sb;
+    return cell;
   }
 
   // One transpose within `group` between two sides, a (this rank's blocks for every rank of the
